@@ -1,0 +1,42 @@
+"""sh_opt: operations research for the robot scavenger hunt.
+
+A robot must find a list of objects in a building; for each object it knows a probability
+distribution over the places where it may be, and learns where the objects are only by going
+there. sh_opt gives the instance model, the belief state, the paper's policies behind one
+interface, exact evaluation, the Bayes-optimal policy, a Monte-Carlo simulator and batch tools.
+"""
+
+from . import policies
+from .belief import Belief
+from .errors import (
+    FormatError,
+    InstanceError,
+    ObservationError,
+    PolicyError,
+    ShOptError,
+)
+from .hunt import MOVEMENTS, HuntRecord, run_hunt
+from .instance import Arrangement, HuntObject, Instance, Placement
+from .session import Session, start
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Arrangement",
+    "Belief",
+    "FormatError",
+    "HuntObject",
+    "HuntRecord",
+    "Instance",
+    "InstanceError",
+    "MOVEMENTS",
+    "ObservationError",
+    "Placement",
+    "PolicyError",
+    "Session",
+    "ShOptError",
+    "__version__",
+    "policies",
+    "run_hunt",
+    "start",
+]

@@ -1,0 +1,145 @@
+"""The policy protocol, the registry and the shared tie-breaking rule.
+
+A policy is a small object: settings in ``__init__`` (stored unchanged, no work), per-instance
+work in :meth:`Policy.prepare` (learned state ends in ``_``), and one decision per call of
+:meth:`Policy.choose`, which sees only the belief state. The one declared exception is the
+clairvoyant ``offline-optimal`` bound, which is told the arrangement by :meth:`Policy.reveal`.
+
+``choose`` returns a *target* node. The movement model (``direct`` or ``walk``) is applied by
+whoever runs the hunt (:mod:`sh_opt.hunt`), never by the policy.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Callable
+from typing import Any, ClassVar
+
+import numpy as np
+
+from ..belief import Belief
+from ..errors import PolicyError
+from ..instance import Instance
+
+__all__ = ["Policy", "register", "get", "available", "select", "TIE_RTOL"]
+
+TIE_RTOL = 1e-9
+"""Scores within this relative distance of the best are ties (rounding noise must not decide)."""
+
+
+class Policy(ABC):
+    """Base class of every policy.
+
+    Class attributes
+    ----------------
+    name
+        Registry name, e.g. ``"prob-prox"``.
+    clairvoyant
+        ``True`` only for bounds that are told the hidden arrangement.
+    deterministic
+        ``True`` if :meth:`choose` is a function of ``belief.key`` (and, for clairvoyant
+        policies, of the arrangement); the simulator and the exact evaluator may then memoise.
+    """
+
+    name: ClassVar[str] = ""
+    clairvoyant: ClassVar[bool] = False
+    deterministic: ClassVar[bool] = True
+
+    instance_: Instance | None = None
+
+    def prepare(self, instance: Instance) -> None:
+        """Do the per-instance work (called once before the hunts on ``instance``).
+
+        Raises
+        ------
+        PolicyError
+            If the policy cannot finish a hunt on this instance.
+        """
+        self.instance_ = instance
+
+    def reveal(self, arrangement: tuple[int, ...]) -> None:
+        """Tell a clairvoyant policy the arrangement of the coming hunt."""
+        if self.clairvoyant:
+            raise NotImplementedError
+        raise PolicyError(f"policy {self.name!r} does not see the arrangement")
+
+    @abstractmethod
+    def choose(self, belief: Belief) -> int:
+        """Return the next target node (an index) given the belief state."""
+
+    def info(self) -> dict[str, Any]:
+        """How the policy was computed (e.g. exact or heuristic tour); empty by default."""
+        return {}
+
+    def get_params(self) -> dict[str, Any]:
+        """The settings given to ``__init__``."""
+        return {k: v for k, v in vars(self).items() if not k.endswith("_")}
+
+    def __repr__(self) -> str:
+        params = ", ".join(f"{k}={v!r}" for k, v in self.get_params().items())
+        return f"{type(self).__name__}({params})"
+
+
+_REGISTRY: dict[str, Callable[..., Policy]] = {}
+
+
+def register(cls: type[Policy]) -> type[Policy]:
+    """Class decorator: add a policy class to the registry under ``cls.name``."""
+    if not cls.name:
+        raise ValueError(f"{cls.__name__} has no name")
+    if cls.name in _REGISTRY:
+        raise ValueError(f"policy name {cls.name!r} is registered twice")
+    _REGISTRY[cls.name] = cls
+    return cls
+
+
+def available() -> list[str]:
+    """Names of the registered policies, in registration order."""
+    return list(_REGISTRY)
+
+
+def get(name: str | Policy, **params: Any) -> Policy:
+    """A new policy by registry name (or the policy itself, if one is given).
+
+    Raises
+    ------
+    KeyError
+        If the name is unknown; the message lists the known names.
+    """
+    if isinstance(name, Policy):
+        return name
+    if name not in _REGISTRY:
+        raise KeyError(f"unknown policy {name!r}; known policies: {', '.join(available())}")
+    return _REGISTRY[name](**params)
+
+
+def select(candidates: np.ndarray, *keys: np.ndarray) -> int:
+    """Lexicographic arg-min over ``candidates`` with relative ties, then lowest node index.
+
+    Parameters
+    ----------
+    candidates
+        Node indices in increasing order.
+    keys
+        One array per criterion, aligned with ``candidates``; smaller is better (negate a
+        score to maximise it). Values within ``TIE_RTOL`` (relative) of the best tie and go
+        on to the next criterion; the final tie-break is node order.
+
+    Examples
+    --------
+    >>> select(np.array([0, 2, 5]), np.array([3.0, 1.0, 1.0 + 1e-12]))
+    2
+    """
+    if len(candidates) == 0:
+        raise PolicyError("no node is worth visiting, but the hunt is not over")
+    idx = np.arange(len(candidates))
+    for key in keys:
+        k = np.asarray(key, dtype=float)[idx]
+        best = k.min()
+        if np.isinf(best):
+            idx = idx[k == best]
+        else:
+            idx = idx[k <= best + TIE_RTOL * abs(best)]
+        if len(idx) == 1:
+            break
+    return int(candidates[idx[0]])
