@@ -15,6 +15,7 @@ from .errors import (
     PolicyError,
     ShOptError,
 )
+from .formats import read, write
 from .hunt import MOVEMENTS, HuntRecord, run_hunt
 from .instance import Arrangement, HuntObject, Instance, Placement
 from .session import Session, start
@@ -37,6 +38,8 @@ __all__ = [
     "ShOptError",
     "__version__",
     "policies",
+    "read",
+    "write",
     "run_hunt",
     "start",
 ]

@@ -1,0 +1,112 @@
+"""Instance file formats behind one registry.
+
+``read(path, fmt=None)`` and ``write(instance, path, fmt=None)`` pick the format from ``fmt``
+or from the file extension. A format turns text into an :class:`~sh_opt.Instance` (parse into
+a plain structure, then one builder, :meth:`Instance.from_dict`) and back.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from .._io import atomic_write
+from ..errors import FormatError, InstanceError
+from ..instance import Instance
+
+__all__ = ["Format", "register_format", "formats", "read", "write", "detect", "decode"]
+
+
+@dataclass(frozen=True)
+class Format:
+    """A registered file format.
+
+    Attributes
+    ----------
+    name
+        Registry name, e.g. ``"json"``.
+    extensions
+        File extensions (with the dot) that select this format.
+    loads
+        ``loads(text, source) -> Instance``; ``source`` names the file in error messages.
+    dumps
+        ``dumps(instance) -> str``, or ``None`` for a read-only format.
+    """
+
+    name: str
+    extensions: tuple[str, ...]
+    loads: Callable[[str, str], Instance]
+    dumps: Callable[[Instance], str] | None = None
+
+
+_FORMATS: dict[str, Format] = {}
+
+
+def register_format(fmt: Format) -> Format:
+    """Add a format to the registry."""
+    if fmt.name in _FORMATS:
+        raise ValueError(f"format {fmt.name!r} is registered twice")
+    _FORMATS[fmt.name] = fmt
+    return fmt
+
+
+def formats() -> dict[str, Format]:
+    """The registered formats by name."""
+    return dict(_FORMATS)
+
+
+def detect(path: str | os.PathLike[str], fmt: str | None = None) -> Format:
+    """The format named ``fmt``, or the one registered for the file's extension."""
+    if fmt is not None:
+        if fmt not in _FORMATS:
+            raise FormatError(f"unknown format {fmt!r}; known formats: {', '.join(_FORMATS)}")
+        return _FORMATS[fmt]
+    name = Path(path).name.lower()
+    for f in _FORMATS.values():
+        if any(name.endswith(ext) for ext in f.extensions):
+            return f
+    known = ", ".join(e for f in _FORMATS.values() for e in f.extensions)
+    raise FormatError(f"cannot tell the format from the extension; known: {known}", path=str(path))
+
+
+def decode(data: bytes, source: str) -> str:
+    """Strict UTF-8 decoding; a bad byte is reported with its line and value."""
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data[: exc.start].count(b"\n") + 1
+        raise FormatError(
+            f"byte 0x{data[exc.start]:02x} at offset {exc.start} is not valid UTF-8",
+            path=source,
+            line=line,
+        ) from None
+
+
+def read(path: str | os.PathLike[str], fmt: str | None = None) -> Instance:
+    """Read an instance file.
+
+    Raises
+    ------
+    InstanceError
+        With the file, the line or field, and the offending value.
+    """
+    f = detect(path, fmt)
+    source = str(path)
+    text = decode(Path(path).read_bytes(), source)
+    try:
+        return f.loads(text, source)
+    except InstanceError as exc:
+        raise exc.located(path=source) if exc.path is None else exc from None
+
+
+def write(instance: Instance, path: str | os.PathLike[str], fmt: str | None = None) -> None:
+    """Write an instance file atomically (a failed write leaves nothing behind)."""
+    f = detect(path, fmt)
+    if f.dumps is None:
+        raise FormatError(f"format {f.name!r} is read-only", path=str(path))
+    atomic_write(path, f.dumps(instance))
+
+
+from . import json_format  # noqa: E402,F401  (registers the formats)
