@@ -523,6 +523,17 @@ class Instance:
 
     __hash__ = None  # type: ignore[assignment]
 
+    def __getstate__(self) -> dict[str, Any]:
+        # only the defining fields: derived caches are rebuilt on demand, and pickles stay small
+        state = {f: getattr(self, f) for f in self.__dataclass_fields__}
+        state["metadata"] = dict(self.metadata)
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        for k, v in state.items():
+            object.__setattr__(self, k, v)
+        object.__setattr__(self, "metadata", MappingProxyType(dict(self.metadata)))
+
     def __repr__(self) -> str:
         return (
             f"Instance(name={self.name!r}, nodes={self.n_nodes}, objects={self.n_objects}, "
