@@ -1,0 +1,363 @@
+"""Monte-Carlo simulation of many hunts, with common random numbers.
+
+:func:`simulate` samples the arrangements once and lets every policy meet the same ones, so
+differences between policies are measured on paired hunts (see :mod:`sh_opt.stats`).
+
+How it is fast, and why it is still the reference hunt
+------------------------------------------------------
+A deterministic policy (``Policy.deterministic``) is a function of the belief state, and the
+belief state is identified by ``Belief.key = (node, visited, found)``. The simulator therefore
+memoises, per policy, the decision taken at each key (the node moved to and its cost) and the
+beliefs it has built, so each distinct state is decided once however many hunts pass through
+it. One hunt is then a tight loop of dictionary look-ups over the arrangement's precomputed
+*found-masks* (for each node, the bitmask of the objects visible there). The costs are added
+in the same order as :func:`sh_opt.hunt.run_hunt` and are identical to it (the tests check).
+Clairvoyant policies are told each distinct arrangement once (``reveal``) and are memoised per
+arrangement; policies that are not deterministic run through :func:`~sh_opt.hunt.run_hunt`.
+
+``decision_time_s`` of a memoised hunt is the sum, over the decisions of that hunt, of the time
+the policy took for that decision when it was first made (each decision is timed once and the
+time is reused), i.e. the thinking time the hunt would have needed without memoisation.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from .belief import Belief
+from .errors import PolicyError
+from .hunt import check_movement, run_hunt, step
+from .instance import Instance
+from .policies.base import Policy, available, get
+
+__all__ = [
+    "COLUMNS",
+    "simulate",
+    "sample_arrangements",
+    "arrangement_ids",
+    "arrangement_from_id",
+]
+
+COLUMNS = (
+    "instance",
+    "policy",
+    "movement",
+    "hunt",
+    "arrangement",
+    "cost",
+    "visits",
+    "decision_time_s",
+)
+"""Column order of the DataFrame returned by :func:`simulate`."""
+
+
+# ---------------------------------------------------------------------- arrangements
+def sample_arrangements(
+    instance: Instance, n_hunts: int, seed: int | np.random.SeedSequence | None
+) -> np.ndarray:
+    """Sample ``n_hunts`` arrangements from the prior, vectorised per object.
+
+    Object ``k`` draws its placement indices from its own stream
+    ``SeedSequence(seed).spawn(n_objects)[k]``, so the same seed always gives the same
+    arrangements, and every policy of a run meets them (common random numbers).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n_hunts, n_objects)`` int64 array; row ``h`` is the index of each object's placement.
+    """
+    if isinstance(n_hunts, bool) or not isinstance(n_hunts, (int, np.integer)) or n_hunts < 1:
+        raise ValueError(f"n_hunts must be a positive integer, got {n_hunts!r}")
+    ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+    out = np.empty((int(n_hunts), instance.n_objects), dtype=np.int64)
+    for k, (obj, child) in enumerate(zip(instance.objects, ss.spawn(instance.n_objects),
+                                         strict=True)):
+        p = np.array([pl.prob for pl in obj.placements])
+        out[:, k] = np.random.default_rng(child).choice(len(p), size=int(n_hunts), p=p / p.sum())
+    return out
+
+
+def _radices(instance: Instance) -> list[int]:
+    return [len(o.placements) for o in instance.objects]
+
+
+def arrangement_ids(instance: Instance, arrangements: np.ndarray) -> np.ndarray:
+    """Integer id of each arrangement: mixed radix over the objects' placement indices.
+
+    ``id = sum_k j_k * prod_{k' < k} m_{k'}``, where ``j_k`` is the placement index of object
+    ``k`` and ``m_k`` its number of placements (object 0 is the least significant digit); ids
+    run over ``0 .. n_arrangements - 1``. int64 when that fits, else Python ints (object dtype).
+    """
+    arrangements = np.asarray(arrangements, dtype=np.int64).reshape(-1, instance.n_objects)
+    if instance.n_arrangements < 2**62:
+        ids = np.zeros(len(arrangements), dtype=np.int64)
+        weight = 1
+        for k, m in enumerate(_radices(instance)):
+            ids += arrangements[:, k] * weight
+            weight *= m
+        return ids
+    ids_obj = np.empty(len(arrangements), dtype=object)
+    for h, row in enumerate(arrangements.tolist()):
+        ids_obj[h] = _id_of(row, _radices(instance))
+    return ids_obj
+
+
+def _id_of(row: Sequence[int], radices: Sequence[int]) -> int:
+    value, weight = 0, 1
+    for j, m in zip(row, radices, strict=True):
+        value += int(j) * weight
+        weight *= m
+    return value
+
+
+def arrangement_from_id(instance: Instance, arrangement_id: int) -> tuple[int, ...]:
+    """Inverse of :func:`arrangement_ids`: the placement index of each object."""
+    rest = int(arrangement_id)
+    if not 0 <= rest < instance.n_arrangements:
+        raise ValueError(
+            f"arrangement id {arrangement_id!r} is outside 0..{instance.n_arrangements - 1}"
+        )
+    out = []
+    for m in _radices(instance):
+        rest, j = divmod(rest, m)
+        out.append(j)
+    return tuple(out)
+
+
+def _found_masks(instance: Instance, arrangement: Sequence[int]) -> dict[int, int]:
+    """``{node: bitmask of the objects visible there}`` for the nodes where any object is."""
+    masks: dict[int, int] = {}
+    for k, (obj, j) in enumerate(zip(instance.objects, arrangement, strict=True)):
+        for n in obj.placements[j].nodes:
+            masks[n] = masks.get(n, 0) | (1 << k)
+    return masks
+
+
+def _resolve_arrangements(
+    instance: Instance, n_hunts: int | None, seed: Any, arrangements: Any
+) -> np.ndarray:
+    if arrangements is None:
+        if n_hunts is None:
+            raise ValueError("n_hunts is required when the arrangements are sampled")
+        return sample_arrangements(instance, n_hunts, seed)
+    if isinstance(arrangements, str):
+        if arrangements != "stored":
+            raise ValueError(
+                f"arrangements must be None, 'stored' or a sequence, got {arrangements!r}"
+            )
+        if not instance.arrangements:
+            raise ValueError(f"instance {instance.name!r} has no stored arrangements")
+        rows = [a.placement for a in instance.arrangements]
+    else:
+        rows = [tuple(a.placement) if hasattr(a, "placement") else tuple(a) for a in arrangements]
+    arr = np.array(rows, dtype=np.int64).reshape(len(rows), instance.n_objects)
+    for k, m in enumerate(_radices(instance)):
+        bad = np.flatnonzero((arr[:, k] < 0) | (arr[:, k] >= m))
+        if len(bad):
+            raise ValueError(
+                f"arrangement {int(bad[0])}: placement {int(arr[bad[0], k])} of object "
+                f"{instance.objects[k].name!r} is outside 0..{m - 1}"
+            )
+    if n_hunts is not None and n_hunts != len(arr):
+        raise ValueError(f"n_hunts={n_hunts} but {len(arr)} arrangements were given")
+    return arr
+
+
+# ---------------------------------------------------------------------- the memoised hunt
+class _Memo:
+    """Decisions of one prepared deterministic policy, keyed on ``Belief.key``.
+
+    Only the decisions are kept (a few numbers per state): a belief is rebuilt, by replaying
+    the hunt's observations through :meth:`Belief.observe_mask`, only when a state is met
+    for the first time, so memory stays small on large instances.
+    """
+
+    def __init__(self, instance: Instance, policy: Policy, movement: str) -> None:
+        self.instance = instance
+        self.policy = policy
+        self.movement = movement
+        self.prior = Belief.prior(instance)
+        self.decisions: dict[tuple[int, int, int], tuple[int, float, float]] = {}
+        self.full = (1 << instance.n_objects) - 1
+        # a hunt without a loop meets each key once; between two growths of the visited set
+        # (at most n of them) it can only change node, so it takes at most n * (n + 1) moves
+        self.max_moves = instance.n_nodes * (instance.n_nodes + 1)
+
+    def forget_decisions(self) -> None:
+        """Drop the decisions (a clairvoyant policy was told a new arrangement)."""
+        self.decisions = {}
+
+    def decide(self, key: tuple[int, int, int], belief: Belief) -> tuple[int, float, float]:
+        t0 = time.perf_counter()
+        target = self.policy.choose(belief)
+        spent = time.perf_counter() - t0
+        inst = self.instance
+        if isinstance(target, bool) or not isinstance(target, (int, np.integer)) or not (
+            0 <= target < inst.n_nodes
+        ):
+            raise PolicyError(f"policy {self.policy.name!r} chose {target!r}, not a node index")
+        nxt = step(inst, self.movement, belief.node, int(target))
+        out = (nxt, float(inst.cost[belief.node, nxt]), spent)
+        self.decisions[key] = out
+        return out
+
+    def hunt(self, found: dict[int, int]) -> tuple[float, int, float]:
+        """One hunt against the found-masks of an arrangement: (cost, visits, decision time)."""
+        start = self.instance.start
+        fm = found.get(start, 0)
+        key = (start, 1 << start, fm)
+        decisions, full = self.decisions, self.full
+        path = [(start, fm)]  # observations so far; `belief` has absorbed path[:done]
+        belief, done = self.prior, 0
+        cost = 0.0
+        spent = 0.0
+        moves = 0
+        while key[2] != full:
+            d = decisions.get(key)
+            if d is None:
+                for n, m in path[done:]:
+                    belief = belief.observe_mask(n, m)
+                done = len(path)
+                d = self.decide(key, belief)
+            nxt, c, t = d
+            cost += c
+            spent += t
+            moves += 1
+            fm = found.get(nxt, 0)
+            path.append((nxt, fm))
+            key = (nxt, key[1] | (1 << nxt), key[2] | fm)
+            if moves > self.max_moves:
+                raise PolicyError(
+                    f"policy {self.policy.name!r} loops: more than {self.max_moves} moves "
+                    f"without finishing (now at node {self.instance.nodes[nxt]!r})"
+                )
+        return cost, moves, spent
+
+
+def _run_policy(
+    instance: Instance, policy: Policy, movement: str, arr: np.ndarray, ids: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    n = len(arr)
+    cost = np.empty(n)
+    visits = np.empty(n, dtype=np.int64)
+    spent = np.empty(n)
+    rows = arr.tolist()
+    if not policy.deterministic:
+        for h, row in enumerate(rows):
+            rec = run_hunt(instance, policy, tuple(row), movement)
+            cost[h], visits[h], spent[h] = rec.cost, rec.visits, rec.decision_time_s
+        return cost, visits, spent
+    memo = _Memo(instance, policy, movement)
+    # distinct arrangements: found-masks built once each; clairvoyant policies told once each
+    order = np.argsort(ids, kind="stable") if policy.clairvoyant else range(n)
+    last_id: Any = None
+    masks: dict[Any, dict[int, int]] = {}
+    for h in order:
+        aid = ids[h]
+        found = masks.get(aid)
+        if found is None:
+            found = masks[aid] = _found_masks(instance, rows[h])
+        if policy.clairvoyant and aid != last_id:
+            policy.reveal(tuple(rows[h]))
+            memo.forget_decisions()
+            last_id = aid
+        cost[h], visits[h], spent[h] = memo.hunt(found)
+    return cost, visits, spent
+
+
+# ---------------------------------------------------------------------- front door
+def _policy_list(policies: str | Policy | Iterable[str | Policy]) -> list[Policy]:
+    if isinstance(policies, (str, Policy)):
+        policies = [policies]
+    names: list[str | Policy] = []
+    for p in policies:
+        names.extend(available() if p == "all" else [p])
+    out = [get(p) for p in names]
+    seen: set[str] = set()
+    for p in out:
+        if p.name in seen:
+            raise ValueError(f"policy {p.name!r} is listed twice")
+        seen.add(p.name)
+    if not out:
+        raise ValueError("no policy given")
+    return out
+
+
+def simulate(
+    instance: Instance,
+    policies: str | Policy | Iterable[str | Policy],
+    n_hunts: int | None = None,
+    seed: int | np.random.SeedSequence | None = None,
+    movement: str = "direct",
+    arrangements: str | Sequence[Sequence[int]] | None = None,
+) -> pd.DataFrame:
+    """Run every policy on the same hunts and return one row per hunt and policy.
+
+    Parameters
+    ----------
+    instance
+        The instance.
+    policies
+        Registry names, policies, or ``"all"`` (every registered policy).
+    n_hunts
+        Number of hunts to sample (required unless ``arrangements`` is given).
+    seed
+        Seed of the arrangement sampler (:func:`sample_arrangements`); same seed, same rows.
+    movement
+        ``"direct"`` or ``"walk"`` (see :mod:`sh_opt.hunt`).
+    arrangements
+        ``None`` to sample from the prior; ``"stored"`` for the instance's stored arrangements
+        (e.g. the robot runs), one hunt each; or a sequence of placement-index tuples.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns :data:`COLUMNS`: ``instance`` (name), ``policy``, ``movement``, ``hunt``
+        (0-based; the same hunt number is the same arrangement for every policy),
+        ``arrangement`` (id, see :func:`arrangement_ids`), ``cost`` (travel cost until the last
+        object is found), ``visits`` (moves), ``decision_time_s`` (see the module docstring).
+        ``df.attrs`` holds ``seed`` (the sampler's entropy) and ``method`` ("monte-carlo").
+
+    Examples
+    --------
+    >>> import sh_opt
+    >>> inst = sh_opt.Instance.from_matrix([[0, 2], [2, 0]], {"mug": {"0": 0.5, "1": 0.5}})
+    >>> df = sh_opt.simulate(inst, ["proximity"], n_hunts=1000, seed=1)
+    >>> sorted(df.cost.unique().tolist())
+    [0.0, 2.0]
+    """
+    check_movement(movement)
+    ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+    arr = _resolve_arrangements(instance, n_hunts, ss, arrangements)
+    ids = arrangement_ids(instance, arr)
+    frames = []
+    for policy in _policy_list(policies):
+        policy.prepare(instance)
+        cost, visits, spent = _run_policy(instance, policy, movement, arr, ids)
+        frames.append(
+            pd.DataFrame(
+                {
+                    "instance": instance.name,
+                    "policy": policy.name,
+                    "movement": movement,
+                    "hunt": np.arange(len(arr), dtype=np.int64),
+                    "arrangement": ids,
+                    "cost": cost,
+                    "visits": visits,
+                    "decision_time_s": spent,
+                },
+                columns=list(COLUMNS),
+            )
+        )
+    df = pd.concat(frames, ignore_index=True)
+    df.attrs.update(
+        method="monte-carlo", seed=ss.entropy if arrangements is None else None,
+        arrangements="sampled" if arrangements is None else "given",
+    )
+    return df
+
