@@ -19,6 +19,7 @@ from .formats import read, write
 from .hunt import MOVEMENTS, HuntRecord, run_hunt
 from .instance import Arrangement, HuntObject, Instance, Placement
 from .session import Session, start
+from .simulate import simulate
 
 __version__ = "0.1.0"
 
@@ -41,5 +42,6 @@ __all__ = [
     "read",
     "write",
     "run_hunt",
+    "simulate",
     "start",
 ]
