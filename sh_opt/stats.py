@@ -1,0 +1,117 @@
+"""Statistics of simulated hunts: per-policy summaries and paired comparisons.
+
+Both functions take the tidy DataFrame of :func:`sh_opt.simulate` (columns ``instance``,
+``policy``, ``movement``, ``hunt``, ``cost`` at least) and return DataFrames with a fixed
+column order. Confidence intervals use Student's t with ``n - 1`` degrees of freedom.
+Paired tests rely on common random numbers: the same ``hunt`` number is the same
+arrangement for every policy of a run, so the per-hunt differences are paired.
+"""
+
+from __future__ import annotations
+
+import warnings
+from itertools import combinations
+
+import numpy as np
+import pandas as pd
+from scipy import stats as _st
+
+__all__ = ["SUMMARY_COLUMNS", "PAIRED_COLUMNS", "mean_ci", "summarize", "paired_tests"]
+
+SUMMARY_COLUMNS = (
+    "instance", "policy", "movement", "n_hunts", "mean", "std", "sem", "ci95_low", "ci95_high",
+)
+"""Column order of :func:`summarize`."""
+
+PAIRED_COLUMNS = (
+    "instance", "movement", "policy_a", "policy_b", "n_pairs", "mean_diff",
+    "ci95_low", "ci95_high", "t_stat", "p_value",
+)
+"""Column order of :func:`paired_tests` (differences are ``policy_a - policy_b``)."""
+
+_GROUP = ["instance", "movement"]
+
+
+def mean_ci(values: np.ndarray, level: float = 0.95) -> tuple[float, float, float, float, float]:
+    """Mean, sample standard deviation, standard error and the Student-t interval.
+
+    Parameters
+    ----------
+    values
+        The sample.
+    level
+        Confidence level of the interval.
+
+    Returns
+    -------
+    tuple of float
+        ``(mean, std, sem, low, high)``; ``std`` uses ``ddof=1``. With a single value the
+        spread and the interval are NaN.
+
+    Examples
+    --------
+    >>> mean_ci(np.array([1.0, 2.0, 3.0]))[:3]
+    (2.0, 1.0, 0.5773502691896258)
+    """
+    x = np.asarray(values, dtype=float)
+    if x.size == 0:
+        raise ValueError("cannot summarise an empty sample")
+    mean = float(x.mean())
+    if x.size < 2:
+        return mean, float("nan"), float("nan"), float("nan"), float("nan")
+    std = float(x.std(ddof=1))
+    sem = std / np.sqrt(x.size)
+    half = float(_st.t.ppf(0.5 + level / 2, x.size - 1)) * sem
+    return mean, std, float(sem), mean - half, mean + half
+
+
+def summarize(df: pd.DataFrame, level: float = 0.95) -> pd.DataFrame:
+    """One row per instance, movement and policy: the cost's mean and its confidence interval.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns :data:`SUMMARY_COLUMNS`, policies in their order of appearance in ``df``.
+    """
+    rows = []
+    for (inst, pol, mov), g in df.groupby(["instance", "policy", "movement"], sort=False):
+        mean, std, sem, lo, hi = mean_ci(g["cost"].to_numpy(), level)
+        rows.append((inst, pol, mov, len(g), mean, std, sem, lo, hi))
+    return pd.DataFrame(rows, columns=list(SUMMARY_COLUMNS))
+
+
+def paired_tests(df: pd.DataFrame, level: float = 0.95) -> pd.DataFrame:
+    """Paired t-tests (``scipy.stats.ttest_rel``) between every two policies of a run.
+
+    Hunts are paired on ``hunt`` (the same arrangement under common random numbers); a pair
+    of policies whose hunts do not carry the same arrangement ids is an error.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns :data:`PAIRED_COLUMNS`. ``mean_diff`` is the mean of ``cost_a - cost_b`` with its
+        Student-t interval. When every difference is 0 the test is undefined and ``t_stat``
+        and ``p_value`` are NaN.
+    """
+    rows = []
+    for (inst, mov), g in df.groupby(_GROUP, sort=False):
+        by_policy = {p: h.set_index("hunt").sort_index() for p, h in g.groupby("policy", sort=False)}
+        for a, b in combinations(by_policy, 2):
+            ha, hb = by_policy[a], by_policy[b]
+            if not ha.index.equals(hb.index):
+                raise ValueError(f"policies {a!r} and {b!r} were not run on the same hunts")
+            if "arrangement" in ha and not np.array_equal(
+                ha["arrangement"].to_numpy(), hb["arrangement"].to_numpy()
+            ):
+                raise ValueError(f"policies {a!r} and {b!r} met different arrangements")
+            ca, cb = ha["cost"].to_numpy(float), hb["cost"].to_numpy(float)
+            mean, _, _, lo, hi = mean_ci(ca - cb, level)
+            if len(ca) < 2 or np.all(ca == cb):
+                t_stat = p_value = float("nan")
+            else:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore", RuntimeWarning)
+                    res = _st.ttest_rel(ca, cb)
+                t_stat, p_value = float(res.statistic), float(res.pvalue)
+            rows.append((inst, mov, a, b, len(ca), mean, lo, hi, t_stat, p_value))
+    return pd.DataFrame(rows, columns=list(PAIRED_COLUMNS))
