@@ -15,6 +15,7 @@ from .errors import (
     PolicyError,
     ShOptError,
 )
+from .exact import EnumerationTooLarge, Evaluation, evaluate
 from .formats import read, write
 from .hunt import MOVEMENTS, HuntRecord, run_hunt
 from .instance import Arrangement, HuntObject, Instance, Placement
@@ -26,6 +27,8 @@ __version__ = "0.1.0"
 __all__ = [
     "Arrangement",
     "Belief",
+    "EnumerationTooLarge",
+    "Evaluation",
     "FormatError",
     "HuntObject",
     "HuntRecord",
@@ -38,6 +41,7 @@ __all__ = [
     "Session",
     "ShOptError",
     "__version__",
+    "evaluate",
     "policies",
     "read",
     "write",

@@ -1,0 +1,11 @@
+"""Exact expected-cost search: exact policy evaluation (and the Bayes-optimal solver).
+
+>>> import sh_opt
+>>> inst = sh_opt.Instance.from_matrix([[0, 1], [1, 0]], {"mug": {"1": 1.0}})
+>>> sh_opt.evaluate(inst, "proximity").expected_cost
+1.0
+"""
+
+from .evaluate import METHODS, EnumerationTooLarge, Evaluation, evaluate
+
+__all__ = ["Evaluation", "EnumerationTooLarge", "METHODS", "evaluate"]

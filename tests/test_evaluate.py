@@ -1,0 +1,207 @@
+"""Exact evaluation (sh_opt.exact.evaluate): hand-computed values, cross-checks, limits."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+from sh_opt import Instance, policies
+from sh_opt.errors import PolicyError
+from sh_opt.exact import EnumerationTooLarge, evaluate
+from sh_opt.exact.evaluate import _arrangements
+from sh_opt.hunt import found_at, run_hunt
+
+
+def _two_way() -> Instance:
+    """Start 0; mug at 1 (p 0.3, cost 1) or at 2 (p 0.7, cost 2); e12 = 2."""
+    return Instance.from_matrix(
+        [[0, 1, 2], [1, 0, 2], [2, 2, 0]], {"mug": {"1": 0.3, "2": 0.7}}, name="two-way"
+    )
+
+
+@pytest.mark.parametrize(
+    ("policy", "mean", "second"),
+    [
+        # proximity: 1 (found w.p. 0.3), else 1 + 2 = 3
+        ("proximity", 0.3 * 1 + 0.7 * 3, 0.3 * 1 + 0.7 * 9),
+        # probability: 2 (found w.p. 0.7), else 2 + 2 = 4
+        ("probability", 0.7 * 2 + 0.3 * 4, 0.7 * 4 + 0.3 * 16),
+        # prob-prox: 0.7 / 2 = 0.35 beats 0.3 / 1, so as probability
+        ("prob-prox", 0.7 * 2 + 0.3 * 4, 0.7 * 4 + 0.3 * 16),
+    ],
+)
+def test_heuristics_expected_cost_and_std_by_hand(policy, mean, second):
+    """Each heuristic's exact mean and standard deviation on a 3-node instance, by hand."""
+    ev = evaluate(_two_way(), policy)
+    assert ev.method == "exact"
+    assert ev.expected_cost == pytest.approx(mean, rel=1e-12)
+    assert ev.std == pytest.approx(math.sqrt(second - mean**2), rel=1e-9)
+    assert ev.ci95_low == ev.ci95_high == ev.expected_cost
+    assert sum(ev.probabilities) == pytest.approx(1.0)
+
+
+def test_distribution_lists_every_cost_with_its_probability():
+    """Proximity on the two-way instance costs 1 w.p. 0.3 and 3 w.p. 0.7."""
+    ev = evaluate(_two_way(), "proximity")
+    assert ev.values == pytest.approx((1.0, 3.0))
+    assert ev.probabilities == pytest.approx((0.3, 0.7))
+
+
+def test_object_at_start_is_found_for_free_and_ties_go_by_node_order():
+    """A at 0 or 1 (1/2 each), B at 2; all costs 1.
+
+    Seen at the start (free) w.p. 1/2: then only node 2 is left (cost 1). Otherwise nodes 1
+    and 2 tie for proximity and for P(any) = 1, node order picks 1, then 2 (cost 2).
+    """
+    inst = Instance.from_matrix(
+        np.ones((3, 3)) - np.eye(3), {"A": {"0": 0.5, "1": 0.5}, "B": {"2": 1.0}}
+    )
+    ev = evaluate(inst, "proximity")
+    assert ev.expected_cost == pytest.approx(1.5)
+    assert ev.values == pytest.approx((1.0, 2.0))
+    assert ev.probabilities == pytest.approx((0.5, 0.5))
+
+
+def _corridor() -> Instance:
+    """Non-metric map: 0-1 (1), 1-2 (1), 0-2 (3); mug at 1 (0.4) or 2 (0.6)."""
+    return Instance.from_edges(
+        [("0", "1", 1.0), ("1", "2", 1.0), ("0", "2", 3.0)],
+        {"mug": {"1": 0.4, "2": 0.6}},
+        start="0",
+    )
+
+
+def test_walk_observes_nodes_on_the_way_and_direct_does_not():
+    """Probability heads for node 2 through node 1.
+
+    direct: 2 (found w.p. 0.6), else back to 1: 0.6 * 2 + 0.4 * 3 = 2.4.
+    walk: passes node 1 first and sees the mug there w.p. 0.4: 0.4 * 1 + 0.6 * 2 = 1.6.
+    """
+    inst = _corridor()
+    assert not inst.is_metric_map
+    assert evaluate(inst, "probability", "direct").expected_cost == pytest.approx(2.4)
+    assert evaluate(inst, "probability", "walk").expected_cost == pytest.approx(1.6)
+
+
+def _brute_force_mean(inst: Instance, policy: str, movement: str) -> float:
+    """Sum over every arrangement of prior probability x the reference hunt's cost."""
+    pol = policies.get(policy)
+    pol.prepare(inst)
+    total = 0.0
+    for arr in itertools.product(*(range(len(o.placements)) for o in inst.objects)):
+        p = math.prod(o.placements[j].prob for o, j in zip(inst.objects, arr, strict=True))
+        total += p * run_hunt(inst, pol, arr, movement).cost
+    return total
+
+
+def _random_instance(seed: int, n: int = 6, k: int = 3) -> Instance:
+    rng = np.random.default_rng(seed)
+    xy = rng.uniform(0, 100, size=(n, 2))
+    objects = {}
+    for o in range(k):
+        nodes = rng.choice(n, size=int(rng.integers(1, 4)), replace=False)
+        probs = rng.dirichlet(np.ones(len(nodes)))
+        objects[f"o{o}"] = {str(int(v)): float(p) for v, p in zip(nodes, probs, strict=True)}
+    return Instance.from_coords({str(i): tuple(xy[i]) for i in range(n)}, objects)
+
+
+@pytest.mark.parametrize("movement", ["direct", "walk"])
+@pytest.mark.parametrize("policy", ["proximity", "probability", "prob-prox"])
+def test_exact_mean_equals_brute_force_over_arrangements(policy, movement):
+    """The belief recursion equals the arrangement-by-arrangement sum of reference hunts."""
+    for seed in range(3):
+        inst = _random_instance(seed)
+        ev = evaluate(inst, policy, movement)
+        assert ev.expected_cost == pytest.approx(_brute_force_mean(inst, policy, movement))
+
+
+def test_exact_mean_lies_in_the_simulators_confidence_interval():
+    """Monte-Carlo through sh_opt.simulate: its 95% CI contains the exact value."""
+    inst = _random_instance(7, n=7, k=4)
+    for policy in ["proximity", "prob-prox"]:
+        exact = evaluate(inst, policy)
+        mc = evaluate(inst, policy, method="monte-carlo", n_hunts=4000, seed=3)
+        assert mc.method == "monte-carlo" and mc.n_hunts == 4000
+        assert mc.ci95_low <= exact.expected_cost <= mc.ci95_high
+        assert mc.std == pytest.approx(exact.std, rel=0.1)
+
+
+def test_too_many_states_raises_with_the_counts():
+    """The exact recursion stops at max_states and says how big the instance is."""
+    inst = _random_instance(1)
+    with pytest.raises(EnumerationTooLarge, match=r"max_states=2 .*arrangements"):
+        evaluate(inst, "proximity", max_states=2)
+
+
+def test_auto_falls_back_to_monte_carlo_when_too_large():
+    """method='auto' returns a Monte-Carlo estimate when the enumeration is over the limit."""
+    inst = _random_instance(1)
+    ev = evaluate(inst, "proximity", method="auto", max_states=2, n_hunts=200, seed=1)
+    assert ev.method == "monte-carlo"
+    assert evaluate(inst, "proximity", method="auto").method == "exact"
+
+
+def test_unknown_method_and_movement_are_rejected():
+    """Clear ValueErrors for a bad method or movement name."""
+    with pytest.raises(ValueError, match="unknown method 'exakt'"):
+        evaluate(_two_way(), "proximity", method="exakt")
+    with pytest.raises(ValueError, match="unknown movement"):
+        evaluate(_two_way(), "proximity", "fly")
+
+
+class _Bouncer(policies.Policy):
+    """Goes back and forth between nodes 1 and 2 of the corridor forever (not registered)."""
+
+    name = "bouncer"
+
+    def choose(self, belief):
+        return 2 if belief.node == 0 else (1 if belief.node == 2 else 2)
+
+
+def test_a_looping_policy_is_an_error():
+    """A policy that revisits a state without progress raises PolicyError."""
+    inst = Instance.from_matrix(
+        np.ones((4, 4)) - np.eye(4), {"mug": {"3": 1.0}}
+    )
+    with pytest.raises(PolicyError, match="loops"):
+        evaluate(inst, _Bouncer())
+
+
+class _Oracle(policies.Policy):
+    """Clairvoyant test policy: goes straight to the one object's node (not registered)."""
+
+    name = "oracle"
+    clairvoyant = True
+
+    def reveal(self, arrangement):
+        self.node_ = self.instance_.objects[0].placements[arrangement[0]].nodes[0]
+
+    def choose(self, belief):
+        return self.node_
+
+
+def test_clairvoyant_policy_is_averaged_over_arrangements():
+    """The oracle costs e(0, n) for the mug's node n: 0.3 * 1 + 0.7 * 2 = 1.7."""
+    ev = evaluate(_two_way(), _Oracle())
+    assert ev.expected_cost == pytest.approx(1.7)
+    assert ev.n_states == 2
+    assert ev.values == pytest.approx((1.0, 2.0))
+
+
+def test_clairvoyant_limit_on_arrangements():
+    """Too many arrangements for a clairvoyant policy: error with the count."""
+    inst = _random_instance(2, n=6, k=4)
+    with pytest.raises(EnumerationTooLarge, match=f"all {inst.n_arrangements} arrangements"):
+        evaluate(inst, _Oracle(), max_arrangements=1)
+
+
+def test_arrangement_probabilities_sum_to_one():
+    """The enumeration of arrangements is complete."""
+    inst = _random_instance(4)
+    arrs = _arrangements(inst)
+    assert len(arrs) == inst.n_arrangements
+    assert sum(p for _, p in arrs) == pytest.approx(1.0)
+    assert found_at(inst, arrs[0][0], inst.objects[0].placements[0].nodes[0]) & 1
