@@ -95,7 +95,9 @@ def paired_tests(df: pd.DataFrame, level: float = 0.95) -> pd.DataFrame:
     """
     rows = []
     for (inst, mov), g in df.groupby(_GROUP, sort=False):
-        by_policy = {p: h.set_index("hunt").sort_index() for p, h in g.groupby("policy", sort=False)}
+        by_policy = {
+            p: h.set_index("hunt").sort_index() for p, h in g.groupby("policy", sort=False)
+        }
         for a, b in combinations(by_policy, 2):
             ha, hb = by_policy[a], by_policy[b]
             if not ha.index.equals(hb.index):
