@@ -54,8 +54,8 @@ class InstanceError(ShOptError, ValueError):
         return where + self.message
 
     def located(self, *, path: str | None = None, line: int | None = None) -> InstanceError:
-        """Return a copy of this error that also names the file and line."""
-        return InstanceError(
+        """Return a copy of this error (same class) that also names the file and line."""
+        return type(self)(
             self.message,
             field=self.field,
             path=path if path is not None else self.path,

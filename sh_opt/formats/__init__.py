@@ -109,4 +109,4 @@ def write(instance: Instance, path: str | os.PathLike[str], fmt: str | None = No
     atomic_write(path, f.dumps(instance))
 
 
-from . import json_format  # noqa: E402,F401  (registers the formats)
+from . import dat_format, json_format  # noqa: E402,F401  (registers the formats)
