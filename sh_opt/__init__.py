@@ -17,6 +17,7 @@ from .errors import (
 )
 from .exact import EnumerationTooLarge, Evaluation, evaluate
 from .formats import read, write
+from .generate import generate
 from .hunt import MOVEMENTS, HuntRecord, run_hunt
 from .instance import Arrangement, HuntObject, Instance, Placement
 from .session import Session, start
@@ -41,6 +42,7 @@ __all__ = [
     "Session",
     "ShOptError",
     "__version__",
+    "generate",
     "evaluate",
     "policies",
     "read",

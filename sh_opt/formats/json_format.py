@@ -1,24 +1,88 @@
-"""Our JSON format: the plain structure of :meth:`Instance.to_dict`."""
+"""Our JSON format: the plain structure of :meth:`Instance.to_dict`.
+
+Reading checks the text against the JSON Schema shipped in the package
+(``sh_opt/schemas/instance.schema.json``, draft 2020-12) first, so a structural mistake is
+reported with its JSON path and value; then :meth:`Instance.from_dict` checks what needs the
+whole instance (names exist, probabilities sum to 1, nodes are reachable).
+"""
 
 from __future__ import annotations
 
 import json
+from functools import cache
+from importlib import resources
+from typing import Any
 
-from ..errors import FormatError
+from ..errors import FormatError, InstanceError
 from ..instance import Instance
 from . import Format, register_format
 
-__all__ = ["loads", "dumps"]
+__all__ = ["loads", "dumps", "schema", "validate"]
+
+_SHOWN = 60  # characters of an offending value shown in a message
+
+
+@cache
+def schema() -> dict[str, Any]:
+    """The JSON Schema of the instance format, as shipped in the package."""
+    text = resources.files("sh_opt").joinpath("schemas/instance.schema.json").read_text("utf-8")
+    return json.loads(text)
+
+
+@cache
+def _validator() -> Any:
+    from jsonschema import Draft202012Validator
+
+    return Draft202012Validator(schema())
+
+
+def _json_path(parts: Any) -> str:
+    out = "$"
+    for p in parts:
+        out += f"[{p}]" if isinstance(p, int) else f".{p}"
+    return out
+
+
+def validate(data: Any, source: str = "<string>") -> None:
+    """Check a parsed JSON document against the schema.
+
+    Raises
+    ------
+    FormatError
+        Naming the JSON path of the first (most relevant) violation and the value found there.
+    """
+    from jsonschema.exceptions import best_match
+
+    error = best_match(_validator().iter_errors(data))
+    if error is None:
+        return
+    message = f"schema violation: {error.message}"
+    if not isinstance(error.instance, (dict, list)):  # containers are named by the path
+        value = json.dumps(error.instance)
+        message += f" (value {value if len(value) <= _SHOWN else value[:_SHOWN - 3] + '...'})"
+    raise FormatError(message, field=_json_path(error.absolute_path), path=source)
 
 
 def loads(text: str, source: str = "<string>") -> Instance:
-    """Parse JSON text into an instance."""
+    """Parse JSON text into an instance (schema first, then the builder).
+
+    Raises
+    ------
+    FormatError
+        Invalid JSON (with line and column) or a schema violation (with the JSON path).
+    InstanceError
+        Invalid values, naming the field.
+    """
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
         raise FormatError(f"invalid JSON: {exc.msg} (column {exc.colno})", path=source,
                           line=exc.lineno) from None
-    return Instance.from_dict(data)
+    validate(data, source)
+    try:
+        return Instance.from_dict(data)
+    except InstanceError as exc:
+        raise exc.located(path=source) from None
 
 
 def dumps(instance: Instance) -> str:
