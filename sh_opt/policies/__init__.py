@@ -5,7 +5,8 @@
 True
 """
 
-from . import heuristics  # noqa: F401  (registers the heuristics)
+from . import heuristics  # noqa: F401, I001  (registers the heuristics first)
+from . import bounds  # noqa: F401  (registers salesman and offline-optimal)
 from .base import TIE_RTOL, Policy, available, get, register, select
 
 __all__ = ["Policy", "available", "get", "register", "select", "TIE_RTOL"]
