@@ -285,7 +285,8 @@ def outcome_distribution(belief: Belief, node: int) -> list[tuple[float, int]]:
     for k in np.flatnonzero(q > 0):
         qk = float(q[k])
         bit = 1 << int(k)
-        if qk >= 1.0:
+        if qk >= 1.0 or not _has_alive_elsewhere(belief, int(k), node):
+            # certain (also when rounding leaves qk a hair below 1)
             outcomes = [(p, m | bit) for p, m in outcomes]
         else:
             outcomes = [(p * qk, m | bit) for p, m in outcomes] + [
