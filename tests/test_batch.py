@@ -1,0 +1,197 @@
+"""Batch solving: the result schema, the values of solve_many, inputs, failures and the CLI."""
+
+from __future__ import annotations
+
+import json
+import math
+import warnings
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import sh_opt
+from sh_opt import Instance
+from sh_opt.batch import COLUMNS, DTYPES, expand_inputs, read_results, run_batch, solve_many
+from sh_opt.batch.schema import check
+from sh_opt.cli import main
+
+TIMING = ["decision_time_s", "solve_time_s"]
+
+
+def near_far() -> Instance:
+    """Node 1 is near (cost 1) with probability 0.2, node 2 far (cost 10) with 0.8.
+
+    proximity: 1 + 0.8 * 10 = 9; probability: 10 + 0.2 * 10 = 12;
+    offline optimum: 0.2 * 1 + 0.8 * 10 = 8.2.
+    """
+    return Instance.from_matrix(
+        [[0, 1, 10], [1, 0, 10], [10, 10, 0]], {"mug": {"1": 0.2, "2": 0.8}}, name="near-far"
+    )
+
+
+def two_objects() -> Instance:
+    """Two objects on four nodes: small, but with outcomes that branch."""
+    return Instance.from_matrix(
+        [[0, 2, 3, 4], [2, 0, 1, 3], [3, 1, 0, 2], [4, 3, 2, 0]],
+        {"a": {"1": 0.5, "3": 0.5}, "b": {"2": 0.6, "3": 0.4}},
+        name="two-objects",
+    )
+
+
+def write_suite(folder, n=4, start_seed=0):
+    """Paper-rule instances of 4 and 5 nodes as JSON files; returns their paths."""
+    paths = []
+    for i in range(n):
+        inst = sh_opt.generate(4 + i % 2, seed=start_seed + i)
+        path = folder / f"g{i}.json"
+        sh_opt.write(inst, path)
+        paths.append(path)
+    return paths
+
+
+def test_rows_follow_the_schema_in_input_then_policy_order():
+    """One row per instance x policy, with exactly the schema's columns and dtypes."""
+    df = solve_many([near_far(), two_objects()], ["probability", "proximity"])
+    assert tuple(df.columns) == COLUMNS
+    assert {c: str(t) for c, t in df.dtypes.items()} == DTYPES
+    check(df)
+    assert list(zip(df.instance, df.policy, strict=True)) == [
+        ("near-far", "probability"), ("near-far", "proximity"),
+        ("two-objects", "probability"), ("two-objects", "proximity"),
+    ]
+    assert (df.n_nodes.tolist(), df.support_size.tolist()) == ([3, 3, 4, 4], [2, 2, 3, 3])
+
+
+def test_exact_costs_bounds_and_gaps_match_the_hand_computation():
+    """near_far: proximity 9, probability 12, offline optimum 8.2 (see its docstring)."""
+    df = solve_many([near_far()], ["proximity", "probability", "offline-optimal"]).set_index(
+        "policy"
+    )
+    assert (df.method == "exact").all()
+    assert df.expected_cost.to_dict() == pytest.approx(
+        {"proximity": 9.0, "probability": 12.0, "offline-optimal": 8.2}
+    )
+    assert (df.ci95_low == df.expected_cost).all() and (df.ci95_high == df.expected_cost).all()
+    assert df.lower_bound.tolist() == pytest.approx([8.2] * 3)
+    assert df.loc["proximity", "ratio_to_offline"] == pytest.approx(9 / 8.2)
+    assert df.loc["probability", "gap_to_lower_bound"] == pytest.approx(12 / 8.2 - 1)
+    assert df.loc["offline-optimal", "ratio_to_offline"] == pytest.approx(1.0)
+    assert (df.status == "not_solved").all() and df.optimum.isna().all()
+    assert (df[TIMING] >= 0).all().all()
+
+
+def test_monte_carlo_interval_covers_the_exact_value():
+    """With 4000 hunts, each 95% CI contains the exact expected cost (fixed seed)."""
+    inst = two_objects()
+    exact = solve_many([inst], ["proximity", "prob-prox"]).set_index("policy")
+    mc = solve_many([inst], ["proximity", "prob-prox"], method="monte-carlo", hunts=4000,
+                    seed=3).set_index("policy")
+    assert (mc.method == "monte-carlo").all()
+    for p in ("proximity", "prob-prox"):
+        assert mc.loc[p, "ci95_low"] < exact.loc[p, "expected_cost"] < mc.loc[p, "ci95_high"]
+        assert mc.loc[p, "ci95_high"] - mc.loc[p, "ci95_low"] < 0.2
+
+
+def test_monte_carlo_policies_meet_the_same_hunts():
+    """Common random numbers: the offline optimum on the very same hunts bounds every policy,
+    so no Monte-Carlo gap to it is negative; the same seed repeats every number."""
+    paths = [sh_opt.generate(6, seed=s) for s in range(3)]
+    kw = dict(method="monte-carlo", hunts=200, seed=11)
+    a = solve_many(paths, ["proximity", "probability", "prob-prox"], **kw)
+    b = solve_many(paths, ["prob-prox"], **kw)
+    assert (a.gap_to_lower_bound >= -1e-12).all()
+    pd.testing.assert_frame_equal(
+        a[a.policy == "prob-prox"].drop(columns=TIMING).reset_index(drop=True),
+        b.drop(columns=TIMING),
+    )
+    c = solve_many(paths, ["prob-prox"], method="monte-carlo", hunts=200, seed=12)
+    assert not np.allclose(c.expected_cost, b.expected_cost)
+
+
+def test_an_instance_gives_the_same_rows_alone_or_among_others(tmp_path):
+    """The task's stream depends on the base seed and the instance id, not on the run order."""
+    paths = write_suite(tmp_path, 3)
+    kw = dict(method="monte-carlo", hunts=100, seed=5)
+    together = solve_many([str(p) for p in paths[::-1]], ["proximity"], **kw)
+    alone = solve_many(str(paths[1]), ["proximity"], **kw)
+    row = together[together.instance == paths[1].as_posix()].drop(columns=TIMING)
+    pd.testing.assert_frame_equal(row.reset_index(drop=True), alone.drop(columns=TIMING))
+
+
+def test_inputs_are_files_folders_and_globs(tmp_path):
+    """Folders are searched recursively for registered formats; globs expand; a missing path
+    is an error message; a file reached twice counts once."""
+    (tmp_path / "sub").mkdir()
+    paths = write_suite(tmp_path / "sub", 2)
+    (tmp_path / "sub" / "notes.txt").write_text("not an instance")
+    sources, errors = expand_inputs(
+        [tmp_path, str(tmp_path / "sub" / "g*.json"), tmp_path / "nope.json"]
+    )
+    assert [s for s, _ in sources] == [p.as_posix() for p in paths]
+    assert errors == [f"{tmp_path / 'nope.json'}: no such file or folder"]
+
+
+def test_a_bad_file_in_a_folder_is_reported_and_skipped(tmp_path):
+    """The other instances complete; the failure names the file; the rows are the good ones."""
+    paths = write_suite(tmp_path, 2)
+    (tmp_path / "broken.json").write_text('{"nodes": ["a"], "costs": 3}')
+    with pytest.warns(UserWarning, match="broken.json"):
+        df = solve_many(tmp_path, ["proximity"])
+    assert sorted(df.instance) == sorted(p.as_posix() for p in paths)
+    assert len(df.attrs["failures"]) == 1 and "broken.json" in df.attrs["failures"][0]
+
+
+def test_cli_exit_code_is_1_when_an_input_fails(tmp_path, capsys):
+    """``sh-opt solve`` on a folder with a bad file: rows for the rest, exit code 1."""
+    write_suite(tmp_path, 2)
+    (tmp_path / "bad.json").write_bytes(b"\xff\xfe not utf-8")
+    out = tmp_path / "res.csv"
+    code = main(["solve", str(tmp_path), "--policy", "proximity", "--out", str(out),
+                 "--no-progress"])
+    err = capsys.readouterr().err
+    assert code == 1
+    assert "bad.json" in err and "UTF-8" in err
+    assert len(read_results(out)) == 2
+
+
+def test_cli_usage_errors_exit_with_2(tmp_path, capsys):
+    """An unknown policy or an output file of an unknown type is a usage error (code 2)."""
+    write_suite(tmp_path, 1)
+    assert main(["solve", str(tmp_path), "--policy", "nope", "--no-progress"]) == 2
+    assert "unknown policy 'nope'" in capsys.readouterr().err
+    assert main(["solve", str(tmp_path), "--out", str(tmp_path / "r.xlsx"),
+                 "--no-progress"]) == 2
+    assert ".parquet or .csv" in capsys.readouterr().err
+
+
+def test_cli_output_equals_the_library_frame(tmp_path, capsys):
+    """The CLI's parquet file, its --json and solve_many hold the same rows and columns."""
+    paths = write_suite(tmp_path, 2)
+    out = tmp_path / "r.parquet"
+    code = main(["solve", *map(str, paths), "--policy", "proximity", "--policy", "prob-prox",
+                 "--out", str(out), "--json", "--no-progress"])
+    assert code == 0
+    records = json.loads(capsys.readouterr().out)
+    lib = solve_many([str(p) for p in paths], ["proximity", "prob-prox"])
+    cli = read_results(out)
+    pd.testing.assert_frame_equal(cli.drop(columns=TIMING), lib.drop(columns=TIMING))
+    assert [r["expected_cost"] for r in records] == pytest.approx(lib.expected_cost.tolist())
+    assert list(records[0]) == list(COLUMNS)
+
+
+def test_a_policy_failure_gives_a_failed_row_and_is_reported():
+    """method='exact' with a tiny state limit cannot evaluate: status 'failed', NaN cost."""
+    res = run_batch([two_objects()], ["proximity"], method="exact", max_states=1)
+    row = res.frame.iloc[0]
+    assert row.status == "failed" and math.isnan(row.expected_cost)
+    assert any("max_states=1" in m for m in res.failures)
+
+
+def test_auto_falls_back_to_monte_carlo_where_exact_does_not_fit():
+    """With a state limit too small for the exact recursion, auto simulates instead."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        df = solve_many([two_objects()], ["proximity"], max_states=1, hunts=500)
+    assert df.method.tolist() == ["monte-carlo"]
+    assert df.ci95_low[0] < df.expected_cost[0] < df.ci95_high[0]

@@ -1,0 +1,145 @@
+"""The result store: atomic, resumable, refusing mixed settings; and a real kill -9 resume."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import sh_opt
+from sh_opt.batch import ResultStore, SettingsMismatch, read_results, solve_many
+from sh_opt.batch.schema import COLUMNS
+
+TIMING = ["decision_time_s", "solve_time_s"]
+
+
+def row(instance="a", policy="p", seed=0, cost=1.0, status="not_solved"):
+    """A schema row with the given key, cost and status."""
+    base = {c: np.nan for c in COLUMNS}
+    base.update(instance=instance, policy=policy, seed=seed, expected_cost=cost,
+                ci95_low=cost, ci95_high=cost, n_nodes=3, support_size=2, n_objects=1,
+                method="exact", status=status, sh_opt_version="0")
+    return base
+
+
+@pytest.mark.parametrize("suffix", [".csv", ".parquet"])
+def test_rows_survive_close_and_reopen(tmp_path, suffix):
+    """Rows added before close are read back with the schema dtypes; no journal is left."""
+    out = tmp_path / f"r{suffix}"
+    with ResultStore(out, {"hunts": 5}) as store:
+        store.add([row("a", cost=1.5), row("b", cost=np.inf)])
+    assert not (tmp_path / f".r{suffix}.journal").exists()
+    df = read_results(out)
+    assert df.expected_cost.tolist() == [1.5, np.inf]
+    assert df.instance.tolist() == ["a", "b"] and str(df.instance.dtype) == "string"
+    with ResultStore(out, {"hunts": 5}) as again:
+        assert again.done == {("a", "p", 0), ("b", "p", 0)}
+
+
+def test_journal_rows_count_even_if_the_results_file_was_never_rewritten(tmp_path):
+    """After a crash the journal alone restores the finished tasks; a torn line is ignored."""
+    out = tmp_path / "r.csv"
+    store = ResultStore(out, {}, compact_every_s=1e9)
+    store.add([row("a")])
+    store.add([row("b")])
+    journal = store.journal_path
+    store._fh.close()  # simulate a crash: no compaction, no clean-up
+    store._fh = None
+    with open(journal, "a", encoding="utf-8") as fh:
+        fh.write('{"rows": [{"instance": "c", "pol')  # the write the crash interrupted
+    with ResultStore(out, {}) as store2:
+        assert store2.done == {("a", "p", 0), ("b", "p", 0)}
+        assert store2.torn_lines == 1
+    assert read_results(out).instance.tolist() == ["a", "b"]
+
+
+def test_failed_rows_are_kept_but_retried(tmp_path):
+    """A failed row does not count as done, and its retry replaces it (no duplicate)."""
+    out = tmp_path / "r.csv"
+    with ResultStore(out, {}) as store:
+        store.add([row("a", status="failed", cost=np.nan), row("b")])
+    with ResultStore(out, {}) as store:
+        assert store.done == {("b", "p", 0)}
+        store.add([row("a", cost=2.0)])
+    df = read_results(out)
+    assert sorted(zip(df.instance, df.expected_cost, strict=True)) == [("a", 2.0), ("b", 1.0)]
+
+
+def test_a_run_with_other_settings_is_refused(tmp_path):
+    """Resuming with other settings would mix numbers: the store says which setting differs."""
+    out = tmp_path / "r.parquet"
+    with ResultStore(out, {"hunts": 10}) as store:
+        store.add([row()])
+    with pytest.raises(SettingsMismatch, match="hunts: stored 10, now 20"):
+        ResultStore(out, {"hunts": 20})
+    out.unlink()  # no results any more: new settings are fine
+    ResultStore(out, {"hunts": 20}).close()
+
+
+def test_two_runs_cannot_write_the_same_results(tmp_path):
+    """The journal is locked while a run writes."""
+    out = tmp_path / "r.csv"
+    with ResultStore(out, {}), pytest.raises(ValueError, match="another run"):
+        ResultStore(out, {})
+
+
+def _keys_on_disk(out):
+    """Row keys in the results file and the journal, as a crash left them."""
+    keys = []
+    if out.exists():
+        df = read_results(out)
+        keys += list(zip(df.instance, df.policy, strict=True))
+    journal = out.parent / f".{out.name}.journal"
+    if journal.exists():
+        for line in journal.read_text().splitlines():
+            try:
+                keys += [(r["instance"], r["policy"]) for r in json.loads(line)["rows"]]
+            except json.JSONDecodeError:
+                pass
+    return set(keys)
+
+
+def test_a_run_killed_with_sigkill_resumes_without_repeating_or_losing_rows(tmp_path):
+    """Kill ``sh-opt solve`` with SIGKILL mid-run, run the same command again: every row is
+    there exactly once, the finished ones were not recomputed, and the numbers equal those of
+    an uninterrupted run."""
+    suite = tmp_path / "suite"
+    suite.mkdir()
+    for i in range(40):
+        sh_opt.write(sh_opt.generate(7, seed=i), suite / f"i{i:02d}.json")
+    out = tmp_path / "res.csv"
+    cmd = [sys.executable, "-m", "sh_opt", "solve", str(suite), "--policy", "proximity",
+           "--policy", "prob-prox", "--method", "monte-carlo", "--hunts", "3000",
+           "--out", str(out), "--no-progress"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    journal = tmp_path / ".res.csv.journal"
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and proc.poll() is None:
+        if len(_keys_on_disk(out)) >= 6:
+            break
+        time.sleep(0.02)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    finished = _keys_on_disk(out)
+    assert 6 <= len(finished) < 80, "the kill must land mid-run"
+    assert journal.exists()
+
+    again = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    assert again.returncode == 0, again.stderr
+    assert f"{len(finished)} rows were already in" in again.stderr
+    assert f"computed {40 - len(finished) // 2} instance(s)" in again.stderr
+    df = read_results(out)
+    assert len(df) == 80 and not df.duplicated(["instance", "policy", "seed"]).any()
+    assert not journal.exists()
+    fresh = solve_many(suite, ["proximity", "prob-prox"], method="monte-carlo", hunts=3000)
+    pd.testing.assert_frame_equal(
+        df.drop(columns=TIMING).sort_values(["instance", "policy"]).reset_index(drop=True),
+        fresh.drop(columns=TIMING).sort_values(["instance", "policy"]).reset_index(drop=True),
+    )
