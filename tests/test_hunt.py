@@ -1,0 +1,142 @@
+"""The reference hunt loop: free start observation, movement models, refusal of bad policies."""
+
+from __future__ import annotations
+
+import pytest
+from conftest import expected_by_enumeration
+
+from sh_opt import Instance, PolicyError, run_hunt
+from sh_opt.hunt import check_movement, found_at, step
+from sh_opt.policies import Policy, get
+
+
+def prepared(name: str, inst: Instance) -> Policy:
+    pol = get(name)
+    pol.prepare(inst)
+    return pol
+
+
+class Stay(Policy):
+    """Chooses the node it stands on (an invalid move)."""
+
+    name = "test-stay"
+
+    def choose(self, belief):
+        return belief.node
+
+
+class OffMap(Policy):
+    """Chooses a node index that does not exist."""
+
+    name = "test-off-map"
+
+    def choose(self, belief):
+        return self.instance_.n_nodes
+
+
+class PingPong(Policy):
+    """Alternates between the first two nodes forever."""
+
+    name = "test-ping-pong"
+
+    def choose(self, belief):
+        return 1 if belief.node == 0 else 0
+
+
+def test_object_at_the_start_is_found_at_no_cost():
+    """The start is observed for free before the first move."""
+    inst = Instance.from_matrix([[0, 5], [5, 0]], {"mug": {"s": 1.0}}, nodes=["s", "t"], start="s")
+    rec = run_hunt(inst, prepared("prob-prox", inst), (0,))
+    assert (rec.cost, rec.path, rec.visits) == (0.0, (0,), 0)
+
+
+def test_record_holds_path_cost_and_visits(box):
+    """box4, box at c, probability: straight to c (prob 0.5) at cost 4."""
+    rec = run_hunt(box, prepared("probability", box), (2,))
+    assert rec.path == (0, 3)
+    assert rec.cost == 4.0
+    assert rec.visits == 1
+    assert rec.decision_time_s >= 0
+
+
+def test_walk_observes_the_nodes_it_passes(corr):
+    """corridor, ball at b, hat at a, probability heads for b (p 0.9).
+
+    walk: s -> a (hat seen on the way) -> b: cost 2. direct: s -> b (cost 2) sees only b,
+    then back to a for the hat: cost 3.
+    """
+    pol = prepared("probability", corr)
+    walk = run_hunt(corr, pol, (0, 0), "walk")
+    direct = run_hunt(corr, pol, (0, 0), "direct")
+    names = corr.nodes
+    assert [names[n] for n in walk.path] == ["s", "a", "b"] and walk.cost == 2.0
+    assert [names[n] for n in direct.path] == ["s", "b", "a"] and direct.cost == 3.0
+
+
+def test_walk_re_decides_at_every_node(corr):
+    """corridor, ball and hat at c: at a (hat missing) c becomes certain (p 1) and the walk
+    turns back through s: s, a, s, c at cost 1 + 1 + 3 = 5; direct goes s, b, c: 2 + 5 = 7."""
+    pol = prepared("probability", corr)
+    walk = run_hunt(corr, pol, (1, 1), "walk")
+    direct = run_hunt(corr, pol, (1, 1), "direct")
+    assert [corr.nodes[n] for n in walk.path] == ["s", "a", "s", "c"] and walk.cost == 5.0
+    assert [corr.nodes[n] for n in direct.path] == ["s", "b", "c"] and direct.cost == 7.0
+
+
+def test_expected_cost_differs_between_walk_and_direct(corr):
+    """probability on corridor; arrangements (ball, hat): (b,a) .45, (b,c) .45, (c,a) .05,
+    (c,c) .05.
+
+    direct: (b,a) s,b,a = 3; (b,c) s,b,a,c = 2 + 1 + 4 = 7; (c,a) s,b,c,a = 2 + 5 + 4 = 11;
+    (c,c) s,b,c = 7. E = 1.35 + 3.15 + 0.55 + 0.35 = 5.4.
+    walk: (b,a) s,a,b = 2; (c,a) s,a,b,a,s,c = 7; (c,c) s,a,s,c = 5;
+    (b,c) s,a,s,c,s,a,b = 10. E = 0.9 + 0.35 + 0.25 + 4.5 = 6.0.
+    """
+    assert expected_by_enumeration(corr, "probability", "direct") == pytest.approx(5.4)
+    assert expected_by_enumeration(corr, "probability", "walk") == pytest.approx(6.0)
+
+
+def test_walk_and_direct_agree_when_nothing_lies_on_the_way(corr):
+    """proximity on corridor only moves to neighbours or past seen nodes: E = 4.75 for both.
+
+    (b,a) .45: s,a,b = 2; (c,a) .05: s,a,b,c = 7; (b,c) .45: 7; (c,c) .05: 7.
+    """
+    for movement in ("direct", "walk"):
+        assert expected_by_enumeration(corr, "proximity", movement) == pytest.approx(4.75)
+
+
+def test_found_at_sees_multi_node_placements():
+    """A lamp visible from {a, b}: found at a and at b, not at s."""
+    inst = Instance.from_matrix(
+        [[0, 1, 1], [1, 0, 1], [1, 1, 0]],
+        {"lamp": {("a", "b"): 1.0}, "pen": {"b": 1.0}}, nodes=["s", "a", "b"], start="s",
+    )
+    assert [found_at(inst, (0, 0), n) for n in range(3)] == [0b00, 0b01, 0b11]
+
+
+def test_step_follows_the_map_only_when_walking(corr):
+    """From s to b: walk moves to a (next hop), direct jumps to b."""
+    assert step(corr, "walk", 0, 2) == 1
+    assert step(corr, "direct", 0, 2) == 2
+
+
+def test_unknown_movement_is_refused():
+    """The message lists the known models."""
+    with pytest.raises(ValueError, match="unknown movement 'fly'; expected one of direct, walk"):
+        check_movement("fly")
+
+
+@pytest.mark.parametrize(
+    ("policy", "message"),
+    [
+        (Stay, "chose the current node 's'"),
+        (OffMap, "chose 3, not a node index"),
+        (PingPong, "loops"),
+    ],
+)
+def test_bad_policies_are_stopped_with_a_clear_error(tiny_line, policy, message):
+    """A move to the current node, an index off the map and a loop raise PolicyError."""
+    pol = policy()
+    pol.prepare(tiny_line)
+    with pytest.raises(PolicyError, match=message):
+        run_hunt(tiny_line, pol, (1,))

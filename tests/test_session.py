@@ -1,0 +1,114 @@
+"""The stepping session a robot drives: observe, next_node, route_to on an incomplete map."""
+
+from __future__ import annotations
+
+import pytest
+from conftest import all_arrangements
+
+import sh_opt
+from sh_opt import ObservationError, run_hunt
+from sh_opt.hunt import found_at
+from sh_opt.policies import Policy, get
+
+
+def test_first_answer_is_the_start_node(corr):
+    """Before anything is observed the robot is told to look around at the start."""
+    s = sh_opt.start(corr, "prob-prox")
+    assert s.next_node() == "s"
+    assert s.route_to("b") == ["s", "a", "b"]
+
+
+def test_direct_session_names_the_target_and_route_expands_it(corr):
+    """probability, direct: target b (p 0.9), reached along s, a, b; ball there (cost 2);
+    then a (1 away, tie with c on p 0.5 broken by distance), hat there: travelled 3."""
+    s = sh_opt.start(corr, "probability", movement="direct")
+    s.observe("s", [])
+    assert s.next_node() == "b"
+    assert s.route_to("b") == ["s", "a", "b"]
+    s.observe("b", ["ball"])
+    assert s.travelled == 2.0
+    assert s.next_node() == "a"
+    assert s.route_to("a") == ["b", "a"]
+    s.observe("a", ["hat"])
+    assert s.done and s.next_node() is None
+    assert s.travelled == 3.0
+    assert [corr.nodes[n] for n in s.path] == ["s", "b", "a"]
+
+
+def test_walk_session_answers_the_next_node_on_the_way(corr):
+    """probability, walk: heading for b the answer is a; the hat is seen there, then b."""
+    s = sh_opt.start(corr, "probability", movement="walk")
+    s.observe("s", [])
+    assert s.next_node() == "a"
+    s.observe("a", ["hat"])
+    assert s.next_node() == "b"
+    s.observe("b", ["ball"])
+    assert s.done
+    assert s.travelled == 2.0
+
+
+def test_walk_session_turns_back_when_the_belief_changes(corr):
+    """Hat not at a: c is certain (p 1) and the walk turns back to s on its way to c."""
+    s = sh_opt.start(corr, "probability", movement="walk")
+    s.observe("s", [])
+    s.observe("a", [])
+    assert s.next_node() == "s"
+    s.observe("s", [])
+    assert s.next_node() == "c"
+
+
+@pytest.mark.parametrize("movement", ["direct", "walk"])
+@pytest.mark.parametrize("name", ["proximity", "probability", "prob-prox"])
+def test_session_driven_by_a_simulated_robot_matches_run_hunt(corr, name, movement):
+    """Feeding the session what an arrangement shows gives run_hunt's path and cost."""
+    pol = get(name)
+    pol.prepare(corr)
+    for arr, _ in all_arrangements(corr):
+        ref = run_hunt(corr, pol, arr, movement)
+        s = sh_opt.start(corr, name, movement=movement)
+        node = s.next_node()
+        while node is not None:
+            n = corr.node_index[node]
+            seen = found_at(corr, arr, n)
+            s.observe(node, [k for k in range(corr.n_objects) if seen >> k & 1])
+            node = s.next_node()
+        assert tuple(s.path) == ref.path
+        assert s.travelled == pytest.approx(ref.cost, rel=1e-12)
+
+
+def test_session_refuses_an_observation_the_prior_rules_out(corr):
+    """A ball reported at s (prior 0 there) is an ObservationError naming both."""
+    s = sh_opt.start(corr, "proximity")
+    with pytest.raises(ObservationError, match="'ball' reported at node 's'"):
+        s.observe("s", ["ball"])
+
+
+def test_session_refuses_unknown_nodes_and_objects(corr):
+    """Unknown names in observe and route_to raise ObservationError."""
+    s = sh_opt.start(corr, "proximity")
+    with pytest.raises(ObservationError, match="unknown node 'attic'"):
+        s.observe("attic", [])
+    with pytest.raises(ObservationError, match="unknown object 'sock'"):
+        s.observe("s", ["sock"])
+    with pytest.raises(ObservationError, match="unknown node 'attic'"):
+        s.route_to("attic")
+
+
+def test_session_refuses_a_clairvoyant_policy(corr):
+    """A policy that must be told the arrangement cannot drive a real hunt."""
+
+    class Oracle(Policy):
+        name = "test-oracle"
+        clairvoyant = True
+
+        def choose(self, belief):  # pragma: no cover - never called
+            return 0
+
+    with pytest.raises(ObservationError, match="needs the hidden arrangement"):
+        sh_opt.start(corr, Oracle())
+
+
+def test_session_rejects_an_unknown_movement(corr):
+    """The movement model is checked when the session starts."""
+    with pytest.raises(ValueError, match="unknown movement 'teleport'"):
+        sh_opt.start(corr, "proximity", movement="teleport")
