@@ -190,3 +190,10 @@ def test_drives_a_stepping_session():
     s = start(inst, "bayes-open-loop")
     s.observe("0", [])
     assert s.next_node() == "1"
+
+
+def test_brute_force_is_a_reference_policy_left_out_of_all():
+    """'all' means the usable policies; the exponential brute force is listed only on request."""
+    assert "bayes-open-loop" in policies.available()
+    assert "bayes-open-loop-brute" not in policies.available()
+    assert "bayes-open-loop-brute" in policies.available(include_reference=True)

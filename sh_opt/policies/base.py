@@ -39,11 +39,15 @@ class Policy(ABC):
     deterministic
         ``True`` if :meth:`choose` is a function of ``belief.key`` (and, for clairvoyant
         policies, of the arrangement); the simulator and the exact evaluator may then memoise.
+    reference
+        ``True`` for slow reference implementations kept for tests and benchmarks (e.g. the
+        paper's brute-force Bayesian search); :func:`available` leaves them out of ``all``.
     """
 
     name: ClassVar[str] = ""
     clairvoyant: ClassVar[bool] = False
     deterministic: ClassVar[bool] = True
+    reference: ClassVar[bool] = False
 
     instance_: Instance | None = None
 
@@ -93,9 +97,12 @@ def register(cls: type[Policy]) -> type[Policy]:
     return cls
 
 
-def available() -> list[str]:
-    """Names of the registered policies, in registration order."""
-    return list(_REGISTRY)
+def available(*, include_reference: bool = False) -> list[str]:
+    """Names of the registered policies, in registration order (what ``all`` means).
+
+    Reference implementations (``Policy.reference``) are listed only on request.
+    """
+    return [n for n, c in _REGISTRY.items() if include_reference or not c.reference]
 
 
 def get(name: str | Policy, **params: Any) -> Policy:
@@ -109,7 +116,8 @@ def get(name: str | Policy, **params: Any) -> Policy:
     if isinstance(name, Policy):
         return name
     if name not in _REGISTRY:
-        raise KeyError(f"unknown policy {name!r}; known policies: {', '.join(available())}")
+        known = ", ".join(available(include_reference=True))
+        raise KeyError(f"unknown policy {name!r}; known policies: {known}")
     return _REGISTRY[name](**params)
 
 

@@ -232,11 +232,13 @@ class BayesOpenLoopBrute(_OpenLoop):
     """The paper's exhaustive Bayesian search verbatim: permutations x arrangements.
 
     Same choices as ``bayes-open-loop``; exponential in time (``m!`` orders), so at most
-    ``max_nodes`` (default 9) candidate nodes. For tests and benchmarks.
+    ``max_nodes`` (default 8) candidate nodes. For tests and benchmarks; a reference
+    policy, so not part of ``all``.
     """
 
     name = "bayes-open-loop-brute"
-    max_nodes_default = 9
+    reference = True
+    max_nodes_default = 8
 
     @staticmethod
     def _growth(m: int) -> str:
