@@ -143,7 +143,7 @@ def check_problem(
     bad = np.argwhere(np.isnan(sub) | (sub < 0))
     if len(bad):
         a, b = (local[i] for i in bad[0])
-        raise RoutingError(f"cost[{a}, {b}] = {c[a, b]!r} is not a non-negative number")
+        raise RoutingError(f"cost[{a}, {b}] = {float(c[a, b])!r} is not a non-negative number")
     return c, start, tuple(seen)
 
 

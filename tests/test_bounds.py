@@ -1,0 +1,318 @@
+"""The bounding policies (salesman, offline-optimal) and the covering-path DP under them."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import sh_opt
+from sh_opt import Instance, PolicyError, policies, run_hunt
+from sh_opt.routing import (
+    CoveringTooLargeError,
+    PathResult,
+    RoutingError,
+    brute_force_covering_path,
+    covering,
+    covering_path,
+    offline_optimal_cost,
+    offline_optimal_path,
+)
+
+
+def detour() -> Instance:
+    """Four nodes, metric, every triangle strict (so ``walk`` equals ``direct``)::
+
+              s    1    2    3
+        s     0    1    2  2.8
+        1     1    0  1.5    2
+        2     2  1.5    0    1
+        3   2.8    2    1    0
+
+    ``a``: node 1 or node 2 (0.5 each); ``b``: node 3 (1.0). Open paths from ``s`` through
+    {1, 2, 3}: 1-2-3 = 3.5, 1-3-2 = 4, 2-1-3 = 5.5, 2-3-1 = 5, 3-1-2 = 6.3, 3-2-1 = 5.3.
+    """
+    m = [[0, 1, 2, 2.8], [1, 0, 1.5, 2], [2, 1.5, 0, 1], [2.8, 2, 1, 0]]
+    return Instance.from_matrix(
+        m, {"a": {"1": 0.5, "2": 0.5}, "b": {"3": 1.0}}, nodes=["s", "1", "2", "3"], name="detour"
+    )
+
+
+def hub() -> Instance:
+    """Incomplete map: ``s - h`` 1, ``h - x`` 1, ``h - y`` 2, ``x - y`` 2.5; ``a``: x 0.6, y 0.4.
+
+    Closure: s-x 2 and s-y 3 (both through the hub h), x-y 2.5 (the direct edge).
+    """
+    return Instance.from_edges(
+        [("s", "h", 1.0), ("h", "x", 1.0), ("h", "y", 2.0), ("x", "y", 2.5)],
+        {"a": {"x": 0.6, "y": 0.4}},
+        start="s", nodes=["s", "h", "x", "y"], name="hub",
+    )
+
+
+def arrangements(inst: Instance):
+    """Every arrangement with its prior probability."""
+    for arr in itertools.product(*(range(len(o.placements)) for o in inst.objects)):
+        p = math.prod(o.placements[j].prob for o, j in zip(inst.objects, arr, strict=True))
+        yield arr, p
+
+
+def expected_cost(inst: Instance, name: str, movement: str = "direct") -> float:
+    """Exact expectation over the arrangements, each hunt run by ``run_hunt``."""
+    pol = policies.get(name)
+    pol.prepare(inst)
+    return math.fsum(p * run_hunt(inst, pol, arr, movement).cost for arr, p in arrangements(inst))
+
+
+# ---------------------------------------------------------------------- salesman by hand
+@pytest.mark.parametrize("movement", ["direct", "walk"])
+def test_salesman_follows_the_tour_without_skipping_zero_posterior_nodes(movement):
+    """Tour s-1-2-3 (3.5). With ``a`` at 1 the node 2 has posterior 0 after the first visit,
+    but the paper's salesman still goes there: both hunts cost 3.5 (skipping would give 3)."""
+    inst = detour()
+    pol = policies.get("salesman")
+    pol.prepare(inst)
+    assert pol.info()["tour"] == ["s", "1", "2", "3"]
+    assert pol.info()["tour_cost"] == 3.5
+    assert (pol.info()["method"], pol.info()["optimal"]) == ("held-karp", True)
+    rec = run_hunt(inst, pol, (0, 0), movement)
+    assert rec.path == (0, 1, 2, 3) and rec.cost == 3.5
+    assert expected_cost(inst, "salesman", movement) == 3.5
+
+
+def test_salesman_on_an_incomplete_map_by_hand():
+    """Hub map: tour s-x-y (2 + 2.5 = 4.5, against s-y-x = 5.5); E = 0.6*2 + 0.4*4.5 = 3.0.
+    Walking passes the hub h on the way to x, driving directly does not observe it."""
+    inst = hub()
+    assert expected_cost(inst, "salesman", "direct") == pytest.approx(3.0, rel=1e-12)
+    assert expected_cost(inst, "salesman", "walk") == pytest.approx(3.0, rel=1e-12)
+    pol = policies.get("salesman")
+    pol.prepare(inst)
+    assert run_hunt(inst, pol, (1,), "direct").path == (0, 2, 3)
+    assert run_hunt(inst, pol, (1,), "walk").path == (0, 1, 2, 3)
+
+
+def test_salesman_beyond_the_exact_cut_off_says_it_used_ortools():
+    """exact_max_nodes=0 sends even 3 nodes to OR-Tools, which finds the same tour here."""
+    inst = detour()
+    pol = policies.get("salesman", exact_max_nodes=0, time_limit_s=0.05)
+    pol.prepare(inst)
+    info = pol.info()
+    assert (info["method"], info["optimal"]) == ("or-tools", False)
+    assert info["tour"] == ["s", "1", "2", "3"] and info["tour_cost"] == 3.5
+
+
+def test_salesman_tour_leaves_out_the_start_even_with_an_object_there():
+    """An object that may be at the start is seen for free; the tour covers the rest only."""
+    inst = Instance.from_matrix(
+        [[0, 1, 3], [1, 0, 1], [3, 1, 0]], {"a": {"s": 0.5, "2": 0.5}, "b": {"1": 1.0}},
+        nodes=["s", "1", "2"],
+    )
+    pol = policies.get("salesman")
+    pol.prepare(inst)
+    assert pol.info()["tour"] == ["s", "1", "2"]
+    # a at s: found at the start, then b at 1 (cost 1); a at 2: 1 then 2 (cost 2)
+    assert expected_cost(inst, "salesman") == pytest.approx(1.5, rel=1e-12)
+
+
+# ---------------------------------------------------------------------- offline by hand
+@pytest.mark.parametrize("movement", ["direct", "walk"])
+def test_offline_optimal_expected_cost_by_hand(movement):
+    """Detour: a at 1 -> s-1-3 = 3 (s-3-1 = 4.8); a at 2 -> s-2-3 = 3 (s-3-2 = 3.8); E = 3."""
+    inst = detour()
+    assert offline_optimal_path(inst, (0, 0)).order == (0, 1, 3)
+    assert offline_optimal_path(inst, (1, 0)).order == (0, 2, 3)
+    assert expected_cost(inst, "offline-optimal", movement) == 3.0
+
+
+def test_offline_optimal_on_an_incomplete_map_walks_through_the_hub():
+    """Hub map: a at x costs 2, a at y costs 3; E = 0.6*2 + 0.4*3 = 2.4; walking passes h."""
+    inst = hub()
+    assert offline_optimal_cost(inst, (0,)) == 2.0
+    assert offline_optimal_cost(inst, (1,)) == 3.0
+    for movement in ("direct", "walk"):
+        assert expected_cost(inst, "offline-optimal", movement) == pytest.approx(2.4, rel=1e-12)
+    pol = policies.get("offline-optimal")
+    pol.prepare(inst)
+    assert run_hunt(inst, pol, (1,), "direct").path == (0, 3)
+    assert run_hunt(inst, pol, (1,), "walk").path == (0, 1, 3)
+    info = pol.info()
+    assert info["optimal"] is True and info["arrangements_solved"] == 1
+
+
+def test_offline_optimal_uses_the_nearest_node_of_a_multi_node_placement():
+    """Line s=0, 1, 2, 3 at x = 0, 1, 2, 5. ``a`` is visible from {1, 3} or from {3}; ``b``
+    at 2. Arrangement (0, 0): s-1-2 = 2 (1 covers a). Arrangement (1, 0): s-2-3 = 5."""
+    xs = np.array([0.0, 1.0, 2.0, 5.0])
+    inst = Instance.from_matrix(
+        np.abs(xs[:, None] - xs[None, :]),
+        {"a": {("1", "3"): 0.7, "3": 0.3}, "b": {"2": 1.0}},
+    )
+    assert offline_optimal_path(inst, (0, 0)).order == (0, 1, 2)
+    assert offline_optimal_cost(inst, (1, 0)) == 5.0
+    assert offline_optimal_cost(inst, inst.arrangements or (0, 0)) == 2.0
+
+
+def test_offline_optimal_cost_is_zero_when_everything_is_at_the_start():
+    """Objects seen at the start need no travel: the path is the start alone."""
+    inst = Instance.from_matrix([[0, 4], [4, 0]], {"a": {"0": 0.5, "1": 0.5}})
+    r = offline_optimal_path(inst, (0,))
+    assert (r.order, r.cost, r.method, r.optimal) == ((0,), 0.0, "covering-dp", True)
+
+
+# ---------------------------------------------------------------------- DP vs brute force
+@st.composite
+def covering_problems(draw):
+    """A metric closure of a random (asymmetric) matrix, a start and 1-4 random groups."""
+    n = draw(st.integers(1, 6))
+    vals = draw(st.lists(st.floats(0, 50, allow_nan=False), min_size=n * n, max_size=n * n))
+    c = np.array(vals).reshape(n, n)
+    np.fill_diagonal(c, 0.0)
+    for k in range(n):  # Floyd–Warshall (csgraph would read a zero cost as "no edge")
+        c = np.minimum(c, c[:, k, None] + c[None, k, :])
+    groups = draw(
+        st.lists(
+            st.sets(st.integers(0, n - 1), min_size=1, max_size=3), min_size=1, max_size=4
+        )
+    )
+    return c, draw(st.integers(0, n - 1)), groups
+
+
+@settings(max_examples=150, deadline=None)
+@given(covering_problems())
+def test_covering_dp_equals_brute_force_over_node_sequences(problem):
+    """The DP's cost is the least over every sequence of distinct candidate nodes."""
+    c, start, groups = problem
+    dp = covering_path(c, start, groups)
+    bf = brute_force_covering_path(c, start, groups)
+    assert math.isclose(dp.cost, bf.cost, rel_tol=1e-12, abs_tol=1e-9)
+    assert all(set(g) & set(dp.order) for g in groups)
+    assert dp.order[0] == start and dp.optimal
+
+
+@st.composite
+def small_hunts(draw):
+    """Random Euclidean hunts: 2-5 nodes, 1-3 objects, 1-3 single-node placements each."""
+    n = draw(st.integers(2, 5))
+    xy = draw(st.lists(st.tuples(st.integers(0, 20), st.integers(0, 20)), min_size=n,
+                       max_size=n, unique=True))
+    objects = {}
+    for k in range(draw(st.integers(1, 3))):
+        locs = draw(st.lists(st.integers(0, n - 1), min_size=1, max_size=3, unique=True))
+        w = draw(st.lists(st.integers(1, 5), min_size=len(locs), max_size=len(locs)))
+        objects[f"o{k}"] = {str(v): wi / sum(w) for v, wi in zip(locs, w, strict=True)}
+    return Instance.from_coords({str(i): p for i, p in enumerate(xy)}, objects)
+
+
+@settings(max_examples=40, deadline=None)
+@given(small_hunts())
+def test_no_policy_beats_offline_optimal_on_any_arrangement(inst):
+    """Perfect information is a lower bound for every hunt, both movements; and the
+    salesman, which sees every support node eventually, never pays more than its tour."""
+    prepared = {name: policies.get(name) for name in ("salesman", "proximity", "prob-prox")}
+    for pol in prepared.values():
+        pol.prepare(inst)
+    tour = prepared["salesman"].info()["tour_cost"]
+    for arr, _ in arrangements(inst):
+        bound = offline_optimal_cost(inst, arr)
+        for movement in ("direct", "walk"):
+            for pol in prepared.values():
+                assert run_hunt(inst, pol, arr, movement).cost >= bound - 1e-9
+            assert run_hunt(inst, prepared["salesman"], arr, movement).cost <= tour + 1e-9
+
+
+# ---------------------------------------------------------------------- hook and errors
+def test_covering_dp_refuses_above_its_limit_and_names_the_sizes():
+    """2 groups x 2 candidates = 8 states > max_states=4: a clear, typed error."""
+    c = np.ones((3, 3)) - np.eye(3)
+    with pytest.raises(CoveringTooLargeError, match=r"2\^2 x 2 = 8 states"):
+        covering_path(c, 0, [{1}, {2}], max_states=4)
+
+
+def test_registered_fallback_solver_replaces_the_dp_where_it_is_too_big(monkeypatch):
+    """The hook for the TPP MILP: method 'auto' hands an over-limit problem to the fallback."""
+    calls = []
+
+    def fake(cost, start, groups, **options):
+        calls.append((start, groups, options))
+        return PathResult((start, 1, 2), 2.0, "fake", True)
+
+    monkeypatch.setattr(covering, "_SOLVERS", {})
+    covering.register_covering_solver("fake", fake)
+    c = np.ones((3, 3)) - np.eye(3)
+    r = covering_path(c, 0, [{1}, {2}], max_states=4, time_limit_s=3)
+    assert r.method == "fake"
+    assert calls == [(0, (frozenset({1}), frozenset({2})), {"time_limit_s": 3})]
+    assert covering_path(c, 0, [{1}, {2}]).method == "covering-dp"  # within the limit
+    with pytest.raises(CoveringTooLargeError):
+        covering_path(c, 0, [{1}, {2}], method="dp", max_states=4)
+
+
+def test_covering_rejects_empty_groups_and_unknown_methods():
+    """An empty group can never be covered; an unknown method lists the known ones."""
+    c = np.ones((3, 3)) - np.eye(3)
+    with pytest.raises(RoutingError, match="group 1 has no node"):
+        covering_path(c, 0, [{1}, set()])
+    with pytest.raises(ValueError, match="expected one of auto, dp"):
+        covering_path(c, 0, [{1}], method="lkh")
+
+
+@pytest.mark.parametrize(
+    ("arrangement", "message"),
+    [((0,), r"1 placements, expected one per object \(2\)"),
+     ((0, 5), "object 'b': placement index 5 is not in 0..0"),
+     ((0.5, 0), "placement index 0.5 is not an integer")],
+)
+def test_invalid_arrangements_are_rejected(arrangement, message):
+    """Wrong length, out-of-range or non-integer placement indices name the object."""
+    with pytest.raises(RoutingError, match=message):
+        offline_optimal_path(detour(), arrangement)
+
+
+def test_offline_optimal_needs_prepare_and_reveal_before_choose():
+    """Using the clairvoyant bound out of order is an error, not a silent guess."""
+    inst = detour()
+    pol = policies.get("offline-optimal")
+    with pytest.raises(PolicyError, match="not prepared"):
+        pol.reveal((0, 0))
+    pol.prepare(inst)
+    with pytest.raises(PolicyError, match="needs reveal"):
+        pol.choose(sh_opt.Belief.prior(inst))
+    with pytest.raises(PolicyError, match="placement index 3"):
+        pol.reveal((3, 0))
+
+
+def test_offline_optimal_refuses_before_the_hunt_when_the_dp_cannot_fit():
+    """With a tiny table limit and no fallback, prepare() already raises. Worst case on the
+    detour: both objects unseen at the start, one node each -> 2^2 x 2 = 8 states."""
+    pol = policies.get("offline-optimal", method="dp", max_states=4)
+    with pytest.raises(PolicyError, match=r"2\^2 x 2 = 8 states"):
+        pol.prepare(detour())
+
+
+def test_policy_settings_are_checked():
+    """Out-of-range settings raise ValueError naming the setting."""
+    with pytest.raises(ValueError, match="exact_max_nodes=99"):
+        policies.get("salesman", exact_max_nodes=99)
+    with pytest.raises(ValueError, match="time_limit_s=0"):
+        policies.get("salesman", time_limit_s=0)
+    with pytest.raises(ValueError, match="method='milp'"):
+        policies.get("offline-optimal", method="milp")
+    with pytest.raises(PolicyError, match="not prepared"):
+        policies.get("salesman").choose(sh_opt.Belief.prior(detour()))
+
+
+def test_salesman_drives_a_stepping_session_and_offline_optimal_cannot():
+    """The salesman needs no hidden information; the clairvoyant bound is refused."""
+    inst = detour()
+    s = sh_opt.start(inst, "salesman")
+    s.observe("s", [])
+    assert s.next_node() == "1"
+    s.observe("1", ["a"])
+    assert s.next_node() == "2"  # posterior 0 there, but it is the next tour node
+    with pytest.raises(sh_opt.ObservationError, match="needs the hidden arrangement"):
+        sh_opt.start(inst, "offline-optimal")
