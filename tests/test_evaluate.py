@@ -205,3 +205,84 @@ def test_arrangement_probabilities_sum_to_one():
     assert len(arrs) == inst.n_arrangements
     assert sum(p for _, p in arrs) == pytest.approx(1.0)
     assert found_at(inst, arrs[0][0], inst.objects[0].placements[0].nodes[0]) & 1
+
+
+# ---------------------------------------------------------------------- CLI
+def _write(tmp_path, inst: Instance) -> str:
+    from sh_opt import write
+
+    path = tmp_path / "inst.json"
+    write(inst, str(path))
+    return str(path)
+
+
+def test_cli_json_has_the_simulate_keys_with_method_exact(tmp_path, capsys):
+    """`sh-opt evaluate --json`: one object per policy, exact value, collapsed interval."""
+    import json
+
+    from sh_opt.cli import main
+
+    path = _write(tmp_path, _two_way())
+    assert main(["evaluate", path, "--policy", "proximity", "--policy", "probability",
+                 "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert [r["policy"] for r in out] == ["proximity", "probability"]
+    first = out[0]
+    assert first["method"] == "exact" and first["n_hunts"] is None
+    assert first["expected_cost"] == pytest.approx(2.4)
+    assert first["ci95_low"] == first["ci95_high"] == first["expected_cost"]
+    assert first["instance"] == "two-way"
+    assert first["distribution"]["values"] == pytest.approx([1.0, 3.0])
+
+
+def test_cli_table_and_errors(tmp_path, capsys):
+    """The table names every policy; an over-limit enumeration exits 2 with the counts."""
+    from sh_opt.cli import main
+
+    path = _write(tmp_path, _random_instance(3))
+    assert main(["evaluate", path, "--policy", "prob-prox", "--movement", "walk"]) == 0
+    assert "prob-prox" in capsys.readouterr().out
+    assert main(["evaluate", path, "--policy", "prob-prox", "--max-states", "1"]) == 2
+    err = capsys.readouterr().err
+    assert "max_states=1" in err and "arrangements" in err and "Traceback" not in err
+    assert main(["evaluate", path, "--policy", "nope"]) == 2
+    assert "unknown policy 'nope'" in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------------- offline optimum
+def _brute_offline(inst: Instance) -> float:
+    """Expectation over arrangements of the shortest prefix of any node order revealing all."""
+    others = [n for n in range(inst.n_nodes) if n != inst.start]
+    total = 0.0
+    for arr in itertools.product(*(range(len(o.placements)) for o in inst.objects)):
+        p = math.prod(o.placements[j].prob for o, j in zip(inst.objects, arr, strict=True))
+        groups = [set(o.placements[j].nodes) for o, j in zip(inst.objects, arr, strict=True)]
+        best = math.inf
+        for order in itertools.permutations(others):
+            seen, here, cost = {inst.start}, inst.start, 0.0
+            for n in order:
+                if all(g & seen for g in groups):
+                    break
+                cost += inst.cost[here, n]
+                here = n
+                seen.add(n)
+            best = min(best, cost)
+        total += p * best
+    return total
+
+
+def test_offline_optimal_is_the_expectation_over_arrangements_by_hand():
+    """Two-way instance: the oracle pays e(0, 1) = 1 w.p. 0.3 and e(0, 2) = 2 w.p. 0.7."""
+    ev = evaluate(_two_way(), "offline-optimal")
+    assert ev.expected_cost == pytest.approx(0.3 * 1 + 0.7 * 2)
+    assert ev.n_states == 2
+
+
+@pytest.mark.parametrize("seed", [0, 5])
+def test_offline_optimal_equals_brute_force_and_bounds_every_policy(seed):
+    """Perfect information: the brute-force expectation, and below every other policy."""
+    inst = _random_instance(seed, n=5, k=3)
+    ev = evaluate(inst, "offline-optimal")
+    assert ev.expected_cost == pytest.approx(_brute_offline(inst), rel=1e-9)
+    for name in ["proximity", "probability", "prob-prox", "bayes-open-loop"]:
+        assert ev.expected_cost <= evaluate(inst, name).expected_cost * (1 + 1e-9)
