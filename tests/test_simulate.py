@@ -1,0 +1,336 @@
+"""The Monte-Carlo simulator, and the ``simulate`` and ``demo`` commands."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+from conftest import all_arrangements, paper_rule
+
+import sh_opt
+from sh_opt import Instance, PolicyError, run_hunt
+from sh_opt.cli import main
+from sh_opt.policies import Policy, get
+from sh_opt.simulate import (
+    COLUMNS,
+    arrangement_from_id,
+    arrangement_ids,
+    sample_arrangements,
+)
+from sh_opt.stats import summarize
+
+HEURISTICS = ["proximity", "probability", "prob-prox"]
+
+
+def reference_costs(inst, name, arrangements, movement):
+    pol = get(name)
+    pol.prepare(inst)
+    recs = [run_hunt(inst, pol, tuple(a), movement) for a in arrangements]
+    return np.array([r.cost for r in recs]), np.array([r.visits for r in recs])
+
+
+# ---------------------------------------------------------------------- the table
+def test_rows_and_columns_follow_the_documented_layout(four):
+    """One row per hunt and policy, columns in the fixed order, policies in the given order."""
+    df = sh_opt.simulate(four, ["prob-prox", "proximity"], n_hunts=50, seed=1)
+    assert tuple(df.columns) == COLUMNS
+    assert len(df) == 100
+    assert df.policy.tolist() == ["prob-prox"] * 50 + ["proximity"] * 50
+    assert df.hunt.tolist() == list(range(50)) * 2
+    assert set(df.instance) == {"two4"} and set(df.movement) == {"direct"}
+    assert (df.decision_time_s >= 0).all()
+    assert df.attrs["method"] == "monte-carlo"
+
+
+@pytest.mark.parametrize("movement", ["direct", "walk"])
+@pytest.mark.parametrize(
+    "make", [lambda: paper_rule(10, seed=3), lambda: paper_rule(7, n_objects=6, seed=4)],
+    ids=["paper-10", "paper-7x6"],
+)
+def test_costs_equal_the_reference_hunt_loop(make, movement):
+    """Every memoised hunt has exactly run_hunt's cost and number of moves."""
+    inst = make()
+    df = sh_opt.simulate(inst, HEURISTICS, n_hunts=300, seed=7, movement=movement)
+    arr = sample_arrangements(inst, 300, 7)
+    for name in HEURISTICS:
+        rows = df[df.policy == name]
+        cost, visits = reference_costs(inst, name, arr, movement)
+        np.testing.assert_array_equal(rows.cost.to_numpy(), cost)
+        np.testing.assert_array_equal(rows.visits.to_numpy(), visits)
+
+
+def test_walk_and_direct_differ_on_the_incomplete_map(corr):
+    """On the corridor, probability costs 5.4 (direct) and 6.0 (walk) in expectation; the
+    stored rows follow each model (the worst walk hunt costs 10, the worst direct one 11)."""
+    arrs = [a for a, _ in all_arrangements(corr)]
+    direct = sh_opt.simulate(corr, "probability", arrangements=arrs)
+    walk = sh_opt.simulate(corr, "probability", arrangements=arrs, movement="walk")
+    assert direct.cost.tolist() == [3.0, 7.0, 11.0, 7.0]
+    assert walk.cost.tolist() == [2.0, 10.0, 7.0, 5.0]
+
+
+# ---------------------------------------------------------------------- randomness
+def test_same_seed_gives_the_same_rows(lab):
+    """Everything but the measured decision times is reproducible."""
+    a = sh_opt.simulate(lab, HEURISTICS, n_hunts=200, seed=11)
+    b = sh_opt.simulate(lab, HEURISTICS, n_hunts=200, seed=11)
+    cols = [c for c in COLUMNS if c != "decision_time_s"]
+    pd.testing.assert_frame_equal(a[cols], b[cols])
+    c = sh_opt.simulate(lab, HEURISTICS, n_hunts=200, seed=12)
+    assert not np.array_equal(a.arrangement.to_numpy(), c.arrangement.to_numpy())
+
+
+def test_every_policy_meets_the_same_arrangements(lab):
+    """Common random numbers: hunt h has the same arrangement for every policy, and the
+    arrangements do not depend on which policies are run."""
+    df = sh_opt.simulate(lab, HEURISTICS, n_hunts=300, seed=5)
+    per = [df[df.policy == p].arrangement.to_numpy() for p in HEURISTICS]
+    for other in per[1:]:
+        np.testing.assert_array_equal(per[0], other)
+    alone = sh_opt.simulate(lab, ["prob-prox"], n_hunts=300, seed=5)
+    np.testing.assert_array_equal(alone.arrangement.to_numpy(), per[0])
+    np.testing.assert_array_equal(
+        alone.cost.to_numpy(), df[df.policy == "prob-prox"].cost.to_numpy()
+    )
+
+
+def test_sampled_arrangements_follow_the_prior(four):
+    """Frequencies of the 4 arrangements of two4 (0.1, 0.1, 0.4, 0.4) in 40,000 draws lie
+    within 4 standard errors of their probabilities."""
+    arr = sample_arrangements(four, 40_000, 2)
+    ids = arrangement_ids(four, arr)
+    freq = np.bincount(ids, minlength=4) / len(ids)
+    # id = cup + 2 * key: (a,b) 0 -> 0.1, (b,b) 1 -> 0.4, (a,c) 2 -> 0.1, (b,c) 3 -> 0.4
+    p = np.array([0.1, 0.4, 0.1, 0.4])
+    assert np.all(np.abs(freq - p) < 4 * np.sqrt(p * (1 - p) / len(ids)))
+
+
+def test_arrangement_ids_are_mixed_radix_with_object_zero_least_significant(lab):
+    """lab radices (3, 3, 4, 2): (j0, j1, j2, j3) -> j0 + 3 j1 + 9 j2 + 36 j3."""
+    arr = np.array([[0, 0, 0, 0], [2, 0, 0, 0], [0, 1, 0, 0], [1, 2, 3, 1]])
+    assert arrangement_ids(lab, arr).tolist() == [0, 2, 3, 1 + 6 + 27 + 36]
+    assert arrangement_from_id(lab, 70) == (1, 2, 3, 1)
+    assert arrangement_from_id(lab, lab.n_arrangements - 1) == (2, 2, 3, 1)
+    with pytest.raises(ValueError, match="outside 0..71"):
+        arrangement_from_id(lab, 72)
+
+
+def test_huge_arrangement_spaces_get_exact_python_int_ids():
+    """40 objects with 3 placements each: 3**40 > 2**62, ids are exact Python ints."""
+    inst = Instance.from_matrix(
+        [[0, 1, 1, 1], [1, 0, 1, 1], [1, 1, 0, 1], [1, 1, 1, 0]],
+        {f"o{k}": {"a": 0.2, "b": 0.3, "c": 0.5} for k in range(40)},
+        nodes=["s", "a", "b", "c"], start="s",
+    )
+    row = np.full((1, 40), 2)
+    ids = arrangement_ids(inst, row)
+    assert ids[0] == 3**40 - 1
+    assert arrangement_from_id(inst, ids[0]) == (2,) * 40
+
+
+# ---------------------------------------------------------------------- statistics
+def test_mean_lies_in_its_95_percent_interval_around_the_hand_computed_value(box):
+    """box4: proximity 4.2, probability 5.8, prob-prox 4.55 (worked out in
+    test_heuristics); 5,000 hunts put each inside its 95% Student-t interval."""
+    df = sh_opt.simulate(box, HEURISTICS, n_hunts=5000, seed=2024)
+    s = summarize(df).set_index("policy")
+    for name, exact in [("proximity", 4.2), ("probability", 5.8), ("prob-prox", 4.55)]:
+        assert s.loc[name, "ci95_low"] <= exact <= s.loc[name, "ci95_high"]
+        assert s.loc[name, "ci95_high"] - s.loc[name, "ci95_low"] < 0.2
+
+
+def test_interval_covers_the_exact_value_about_95_percent_of_the_time(four):
+    """Over 200 independent seeds of 100 hunts, prob-prox's interval on two4 holds 5.6 in
+    between 88% and 99% of them (binomial 95%: 92-98%)."""
+    arrs = np.array([a for a, _ in all_arrangements(four)])
+    cost_of = dict(zip(arrangement_ids(four, arrs).tolist(),
+                       reference_costs(four, "prob-prox", arrs, "direct")[0], strict=True))
+    hits = 0
+    for seed in range(200):
+        ids = arrangement_ids(four, sample_arrangements(four, 100, seed))
+        lo, hi = _t_interval(np.array([cost_of[i] for i in ids.tolist()]))
+        hits += lo <= 5.6 <= hi
+    assert 176 <= hits <= 198
+
+
+def _t_interval(x):
+    from sh_opt.stats import mean_ci
+
+    _, _, _, lo, hi = mean_ci(x)
+    return lo, hi
+
+
+# ---------------------------------------------------------------------- arrangements given
+def test_stored_arrangements_run_one_hunt_each(lab):
+    """Two stored robot runs: one row each per policy, with run_hunt's costs."""
+    data = lab.to_dict()
+    data["arrangements"] = [
+        {"name": "Exp0", "placement": {"plant": "whiteboard", "bear": "whiteboard",
+                                        "umbrella": "gc_0", "ball": "kitchen"}},
+        {"name": "Exp7", "placement": {"plant": "gc_2", "bear": "whiteboard",
+                                        "umbrella": "gc_3", "ball": "kitchen"}},
+    ]
+    inst = Instance.from_dict(data)
+    df = sh_opt.simulate(inst, HEURISTICS, arrangements="stored", movement="walk")
+    assert len(df) == 6
+    for name in HEURISTICS:
+        cost, _ = reference_costs(inst, name, [a.placement for a in inst.arrangements], "walk")
+        np.testing.assert_array_equal(df[df.policy == name].cost.to_numpy(), cost)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"policies": "proximity"}, "n_hunts is required"),
+        ({"policies": "proximity", "n_hunts": 0}, "positive integer"),
+        ({"policies": ["proximity", "proximity"], "n_hunts": 5}, "listed twice"),
+        ({"policies": "proximity", "n_hunts": 5, "movement": "fly"}, "unknown movement"),
+        ({"policies": "proximity", "arrangements": "stored"}, "no stored arrangements"),
+        ({"policies": "proximity", "arrangements": [(0, 2)]}, "placement 2 of object 'key'"),
+        ({"policies": "proximity", "arrangements": [(0, 0)], "n_hunts": 3}, "n_hunts=3"),
+    ],
+)
+def test_bad_arguments_are_refused(four, kwargs, message):
+    """Each mistake gets a ValueError that says what is wrong."""
+    with pytest.raises(ValueError, match=message):
+        sh_opt.simulate(four, **kwargs)
+
+
+def test_unknown_policy_lists_the_known_ones(four):
+    """A KeyError naming the registered policies."""
+    with pytest.raises(KeyError, match="known policies: proximity"):
+        sh_opt.simulate(four, "nope", n_hunts=3)
+
+
+# ---------------------------------------------------------------------- special policies
+class Cheat(Policy):
+    """Clairvoyant test policy: goes to the first unfound object's true node."""
+
+    name = "test-cheat"
+    clairvoyant = True
+
+    def reveal(self, arrangement):
+        self.arrangement_ = arrangement
+        self.told_ = getattr(self, "told_", 0) + 1
+
+    def choose(self, belief):
+        k = belief.unfound[0]
+        return self.instance_.objects[k].placements[self.arrangement_[k]].nodes[0]
+
+
+class Coin(Policy):
+    """Not deterministic: picks any candidate at random (seeded once)."""
+
+    name = "test-coin"
+    deterministic = False
+
+    def prepare(self, instance):
+        super().prepare(instance)
+        self.rng_ = np.random.default_rng(0)
+
+    def choose(self, belief):
+        return int(self.rng_.choice(belief.candidates))
+
+
+def test_clairvoyant_policies_are_told_each_arrangement_once(lab):
+    """The oracle is revealed each distinct arrangement once and matches run_hunt."""
+    pol = Cheat()
+    df = sh_opt.simulate(lab, pol, n_hunts=400, seed=3)
+    assert pol.told_ == df.arrangement.nunique()
+    arr = sample_arrangements(lab, 400, 3)
+    ref = Cheat()
+    ref.prepare(lab)
+    np.testing.assert_array_equal(
+        df.cost.to_numpy(), [run_hunt(lab, ref, tuple(a)).cost for a in arr]
+    )
+
+
+def test_random_policies_run_through_the_reference_loop(box):
+    """A non-deterministic policy is not memoised: its hunts are run_hunt's, in order."""
+    df = sh_opt.simulate(box, Coin(), n_hunts=50, seed=1)
+    ref = Coin()
+    ref.prepare(box)
+    arr = sample_arrangements(box, 50, 1)
+    np.testing.assert_array_equal(
+        df.cost.to_numpy(), [run_hunt(box, ref, tuple(a)).cost for a in arr]
+    )
+
+
+def test_a_looping_policy_is_stopped(tiny_line):
+    """The memoised loop refuses a policy that keeps moving without progress."""
+
+    class PingPong(Policy):
+        name = "test-ping-pong"
+
+        def choose(self, belief):
+            return 1 if belief.node == 0 else 0
+
+    with pytest.raises(PolicyError, match="loops"):
+        sh_opt.simulate(tiny_line, PingPong(), arrangements=[(1,)])
+
+
+# ---------------------------------------------------------------------- command line
+def test_cli_json_has_one_object_per_policy(tmp_path, lab_file, capsys):
+    """--json: instance, policy, method, n_hunts, expected_cost, ci95_low, ci95_high, ..."""
+    out = tmp_path / "rows.csv"
+    rc = main(["simulate", str(lab_file), "--policy", "prob-prox", "--policy", "proximity",
+               "--hunts", "300", "--seed", "4", "--json", "--out", str(out)])
+    assert rc == 0
+    recs = json.loads(capsys.readouterr().out)
+    assert [r["policy"] for r in recs] == ["prob-prox", "proximity"]
+    df = sh_opt.simulate(sh_opt.read(lab_file), ["prob-prox", "proximity"], 300, 4)
+    s = summarize(df)
+    for r, (_, row) in zip(recs, s.iterrows(), strict=True):
+        assert r["instance"] == "lab" and r["method"] == "monte-carlo" and r["n_hunts"] == 300
+        assert r["expected_cost"] == pytest.approx(row["mean"])
+        assert r["ci95_low"] < r["expected_cost"] < r["ci95_high"]
+        assert r["seed"] == 4 and r["movement"] == "direct"
+    rows = pd.read_csv(out)
+    assert tuple(rows.columns) == COLUMNS and len(rows) == 600
+
+
+def test_cli_all_runs_every_registered_policy(lab_file, capsys):
+    """--policy all: one table row per registered policy, plus the paired comparison."""
+    assert main(["simulate", str(lab_file), "--policy", "all", "--hunts", "50"]) == 0
+    text = capsys.readouterr().out
+    for name in sh_opt.policies.available():
+        assert f"\n{name} " in text
+    assert "paired differences against the best mean" in text
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--policy", "nope"], "unknown policy 'nope'"),
+        (["--movement", "walk", "--arrangements", "stored"], "no stored arrangements"),
+    ],
+)
+def test_cli_errors_are_one_line_and_exit_2(tmp_path, lab_file, capsys, argv, message):
+    """Bad input: exit code 2, the message on stderr, no traceback, no output file."""
+    out = tmp_path / "rows.csv"
+    assert main(["simulate", str(lab_file), *argv, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+    assert not out.exists()
+
+
+def test_demo_prints_every_policy_on_the_lab(lab_file, monkeypatch, capsys):
+    """`sh-opt demo` finds instances/paper/lab.json from the current folder."""
+    monkeypatch.chdir(lab_file.parents[2])
+    assert main(["demo", "--hunts", "200", "--seed", "1"]) == 0
+    text = capsys.readouterr().out
+    assert text.startswith("lab: 8 nodes, 4 objects, start 'fc'")
+    for name in sh_opt.policies.available():
+        assert f"\n{name} " in text
+
+
+def test_demo_json_mean_equals_the_simulator(lab_file, capsys):
+    """The demo's Monte-Carlo column is the simulator's mean on the same seed."""
+    assert main(["demo", "--instance", str(lab_file), "--hunts", "300", "--seed", "9",
+                 "--policy", "prob-prox", "--json"]) == 0
+    rec = json.loads(capsys.readouterr().out)["rows"][0]
+    df = sh_opt.simulate(sh_opt.read(lab_file), "prob-prox", 300, 9)
+    assert rec["policy"] == "prob-prox"
+    assert rec["mc mean"] == pytest.approx(df.cost.mean())
