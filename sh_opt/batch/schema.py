@@ -33,6 +33,7 @@ solve_time_s        float64   wall time to prepare the policy on the instance (f
 status              string    ``"optimal"``: the instance's optimum is proved (gaps are exact);
                               ``"time_limit"``: the solver stopped at its limit, ``optimum`` is
                               NaN and ``lower_bound`` holds its certified bound;
+                              ``"state_limit"``: the same, at the solver's state limit;
                               ``"not_solved"``: the exact solver was not run (``optimal`` not
                               requested); ``"failed"``: the policy failed here (numbers NaN)
 seed                int64     the run's base seed (each task's stream is derived from it and the
@@ -81,7 +82,7 @@ KEY: tuple[str, ...] = ("instance", "policy", "seed")
 """Columns that identify a row (a resumed run skips rows whose key is already stored)."""
 
 METHODS = ("exact", "monte-carlo")
-STATUSES = ("optimal", "time_limit", "not_solved", "failed")
+STATUSES = ("optimal", "time_limit", "state_limit", "not_solved", "failed")
 
 
 def empty_frame() -> pd.DataFrame:

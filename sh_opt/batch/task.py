@@ -193,7 +193,8 @@ class _Run:
 
         t0 = time.perf_counter()
         try:
-            self.solved = solve(self.inst, time_limit=self.s.time_limit)
+            self.solved = solve(self.inst, time_limit=self.s.time_limit,
+                                movement=self.s.movement)
         except Exception as exc:  # the bound is optional; the optimal row reports the failure
             self.errors.append(f"{self.task.instance_id}: exact solve: {_message(exc)}")
         self.solve_time = time.perf_counter() - t0
@@ -203,11 +204,11 @@ class _Run:
         if not self.task.solve or self.solved is None:
             return "not_solved", math.nan, math.nan
         res = self.solved
-        status = str(getattr(res.status, "value", res.status)).lower()
+        status = str(getattr(res.status, "value", res.status)).lower().replace("-", "_")
         lb = float(res.lower_bound)
         if status == "optimal":
             return "optimal", float(res.value), lb
-        return "time_limit", math.nan, lb
+        return (status if status == "state_limit" else "time_limit"), math.nan, lb
 
     def rows(self) -> TaskResult:
         inst, task = self.inst, self.task
