@@ -7,6 +7,7 @@ interface, exact evaluation, the Bayes-optimal policy, a Monte-Carlo simulator a
 """
 
 from . import policies
+from .batch import solve_many
 from .belief import Belief
 from .errors import (
     FormatError,
@@ -49,5 +50,6 @@ __all__ = [
     "write",
     "run_hunt",
     "simulate",
+    "solve_many",
     "start",
 ]
