@@ -109,8 +109,9 @@ def generate(
     places = n_nodes - 1 if exclude_start else n_nodes
     need = n_objects * max_locations if disjoint else max_locations
     if need > places:
-        raise ValueError(f"max_locations={max_locations} x {n_objects if disjoint else 1} "
-                         f"object(s) needs {need} distinct nodes, but only {places} can hold "
+        what = (f"{n_objects} objects x max_locations={max_locations} at disjoint nodes"
+                if disjoint else f"max_locations={max_locations}")
+        raise ValueError(f"{what} needs {need} distinct nodes, but only {places} can hold "
                          f"objects (n_nodes={n_nodes}, exclude_start={exclude_start})")
     if name is not None and not isinstance(name, str):
         raise ValueError(f"name must be a string, got {name!r}")

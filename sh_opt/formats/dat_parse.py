@@ -303,8 +303,8 @@ class _Reader:
                     raise self.fail(no, f"object {name!r}: locations {locs!r} have no "
                                         "probability after them")
                 if not is_number_token(tok[i]):
-                    raise self.fail(no, f"object {name!r}: {tok[i]!r} is neither a node of "
-                                        "[map] nor a probability")
+                    raise self.fail(no, f"object {name!r}: unknown node {tok[i]!r} (not in "
+                                        "[map], and not a probability)")
                 if not locs:
                     raise self.fail(no, f"object {name!r}: probability {tok[i]!r} has no "
                                         "location before it")

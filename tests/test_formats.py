@@ -1,0 +1,199 @@
+"""The format registry's readers and writers: JSON and the paper simulator's ``.dat``."""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from sh_opt import FormatError, Instance, generate, read, write
+from sh_opt.formats import formats
+from sh_opt.formats import json_format as jf
+from sh_opt.formats.dat_format import dumps, dumps_exp, loads
+
+DATA = Path(__file__).parent / "data"
+ABSIM = Path(os.environ.get("SH_OPT_ABSIM_DIR",
+                            Path(__file__).resolve().parents[2] / "shared" / "data" / "absim"))
+ABSIM_DATS = sorted(ABSIM.glob("*.dat")) if ABSIM.is_dir() else []
+needs_absim = pytest.mark.skipif(not ABSIM_DATS, reason=f"paper data not found in {ABSIM}")
+
+
+def test_dat_reader_builds_the_hand_written_world():
+    """tiny.dat: nodes in order of appearance, the '*' start, a/b fractions, a two-node
+    placement, the edge costs and the metric closure through a, and [arr] as one arrangement."""
+    inst = read(DATA / "tiny.dat")
+    assert inst.name == "tiny"
+    assert inst.nodes == ("s", "a", "b", "c")
+    assert inst.start == 0
+    assert inst.cost_kind == "edges"
+    mug, key = inst.objects
+    assert (mug.name, key.name) == ("mug", "key")
+    assert [(p.nodes, p.prob) for p in mug.placements] == [((1,), 0.25), ((2, 3), 0.75)]
+    assert [(p.nodes, p.prob) for p in key.placements] == [((3,), 1.0)]
+    assert inst.cost[0, 2] == 3.5  # s -> a -> b
+    assert inst.cost[2, 3] == 7.5  # b -> a -> s -> c
+    assert inst.route(2, 3) == [2, 1, 0, 3]
+    assert [(a.name, a.placement) for a in inst.arrangements] == [("arr", (1, 0))]
+
+
+def test_exp_variant_reads_like_the_original_variant():
+    """tiny_exp.dat ('!' edges, [start], [obj] ids, [hunt] without 'sock') gives tiny.dat's
+    instance: ids become names and the object not hunted is dropped."""
+    a = read(DATA / "tiny.dat")
+    b = read(DATA / "tiny_exp.dat")
+    assert b.name == "tiny_exp"
+    assert b.replace(name="tiny") == a
+
+
+def test_comments_blank_lines_and_windows_line_ends_are_ignored():
+    """'#' lines, blank lines, indentation and CRLF line ends do not change the instance."""
+    plain = loads("[map]\na* b 2\n[distr]\nm b 1\n")
+    noisy = loads("# head\r\n\r\n  [map]\r\n # c\r\n  a* b 2 \r\n[distr]\r\nm b 1\r\n")
+    assert plain == noisy
+
+
+@needs_absim
+@pytest.mark.parametrize("path", ABSIM_DATS, ids=lambda p: p.name)
+def test_every_paper_file_round_trips_through_both_formats(path, tmp_path):
+    """read -> write -> read gives an equal instance, through .dat (both variants) and JSON."""
+    inst = read(path)
+    for fmt, name in (("dat", "x.dat"), ("dat-exp", "x.dat"), ("json", "x.json")):
+        out = tmp_path / name
+        write(inst, out, fmt)
+        again = read(out)
+        assert again == inst, fmt
+        write(again, out, fmt)
+        assert read(out) == inst
+
+
+@needs_absim
+def test_paper_files_have_the_documented_content():
+    """bwi.dat: 8 nodes, start fc, 4 objects, complete graph (28 edges); exp.dat names its
+    objects through [obj]; exp_incomplete_graph.dat has 16 edges and shortest paths."""
+    bwi = read(ABSIM / "bwi.dat")
+    assert (bwi.n_nodes, bwi.nodes[bwi.start], bwi.n_objects) == (8, "fc", 4)
+    assert len(bwi.edge_list()) == 28
+    exp = read(ABSIM / "exp.dat")
+    assert [o.name for o in exp.objects] == ["ball", "person", "plant", "suitcase"]
+    inc = read(ABSIM / "exp_incomplete_graph.dat")
+    assert len(inc.edge_list()) == 16
+    k, m = inc.node_index["kitchen"], inc.node_index["gc_middle"]
+    assert inc.cost[k, m] == pytest.approx(19.2753 + 9.0939)  # kitchen -> gc_1 -> gc_middle
+
+
+def test_dat_writer_keeps_name_metadata_node_order_and_cost_kind():
+    """What .dat cannot say travels in '#@' directives: a matrix instance whose node order is
+    not the order of first appearance, with metadata and display coordinates, round-trips."""
+    inst = Instance.from_dict({
+        "name": "odd order",
+        "nodes": [{"name": n, "x": float(i), "y": 0.0} for i, n in enumerate("zyx")],
+        "start": "y",
+        "costs": {"type": "matrix", "matrix": [[0, 1, 2], [1, 0, 3], [2, 3, 0]]},
+        "objects": [{"name": "o", "placements": [{"nodes": ["x"], "p": 1.0}]}],
+        "metadata": {"seed": 3, "note": "x"},
+    })
+    text = dumps(inst)
+    assert '#@name "odd order"' in text
+    assert "#@costs matrix" in text
+    assert loads(text) == inst
+    assert loads(dumps_exp(inst)) == inst
+
+
+def test_dat_writer_keeps_euclidean_coordinates():
+    """A generated (Euclidean) instance written to .dat reads back equal, coordinates and all."""
+    inst = generate(6, seed=4)
+    assert loads(dumps(inst)) == inst
+
+
+def test_dat_reader_rejects_edges_that_contradict_the_coordinates():
+    """With '#@costs euclidean', an edge whose cost is not the distance is an error at its line."""
+    text = dumps(generate(3, seed=0)).replace("[map]\n", "[map]\nl1 l2 1.0\n", 1)
+    with pytest.raises(FormatError, match=r"<string>:\d+: edge 'l1' - 'l2' has cost 1.0"):
+        loads(text)
+
+
+def _two_nodes(second: str = "b", matrix=((0, 1), (1, 0)), arrangements: int = 1) -> dict:
+    return {
+        "nodes": ["a", second], "start": "a",
+        "costs": {"type": "matrix", "matrix": [list(r) for r in matrix]},
+        "objects": [{"name": "m", "placements": [{"nodes": [second], "p": 1.0}]}],
+        "arrangements": [{"name": f"a{i}", "placement": {"m": second}}
+                         for i in range(arrangements)],
+    }
+
+
+_ISOLATED = {
+    "nodes": ["a", "b", "c"], "start": "a", "costs": {"type": "edges", "edges": [["a", "b", 1]]},
+    "objects": [{"name": "m", "placements": [{"nodes": ["b"], "p": 1.0}]}],
+}
+
+
+@pytest.mark.parametrize(
+    ("data", "fragment"),
+    [
+        (_two_nodes(arrangements=2), "2 arrangements; the .dat [arr] section holds one"),
+        (_two_nodes("b c"), "node name 'b c' cannot be written"),
+        (_two_nodes("0.5"), "node name '0.5' cannot be written"),
+        (_two_nodes(matrix=((0, 1), (2, 0))),
+         "costs are not symmetric ('a' -> 'b' is 1.0, back is 2.0)"),
+        (_ISOLATED, "node 'c' has no edge"),
+    ],
+    ids=["two-arrangements", "blank-in-name", "numeric-name", "asymmetric", "isolated-node"],
+)
+def test_dat_writer_refuses_what_the_format_cannot_hold(data, fragment):
+    """Several arrangements, blanks or numbers as names, asymmetric costs, isolated nodes."""
+    inst = Instance.from_dict(data)
+    with pytest.raises(FormatError) as err:
+        dumps(inst)
+    assert fragment in str(err.value)
+
+
+def test_registry_lists_json_dat_and_dat_exp():
+    """The three formats are registered; dat-exp is chosen by name only."""
+    fm = formats()
+    assert {"json", "dat", "dat-exp"} <= set(fm)
+    assert fm["dat"].extensions == (".dat",)
+    assert fm["dat-exp"].extensions == ()
+
+
+def test_json_reader_checks_the_schema_before_building():
+    """A misspelt top-level key is a schema violation naming the JSON path."""
+    data = generate(3, seed=0).to_dict()
+    data["arangements"] = []
+    with pytest.raises(FormatError, match=r"^f.json: \$: schema violation: .*'arangements'"):
+        jf.loads(json.dumps(data), "f.json")
+
+
+def test_schema_accepts_every_shipped_instance():
+    """Every JSON file under instances/ validates against the shipped schema."""
+    files = sorted((Path(__file__).parents[1] / "instances").rglob("*.json"))
+    assert len(files) >= 50
+    for f in files:
+        jf.validate(json.loads(f.read_text("utf-8")), str(f))
+
+
+def test_schema_is_a_valid_draft_2020_12_schema():
+    """The shipped schema itself passes the meta-schema and names draft 2020-12."""
+    from jsonschema import Draft202012Validator
+
+    s = jf.schema()
+    assert s["$schema"] == "https://json-schema.org/draft/2020-12/schema"
+    Draft202012Validator.check_schema(s)
+
+
+@settings(max_examples=25, deadline=None)
+@given(n=st.integers(1, 7), k=st.integers(1, 4), lo=st.integers(1, 3), seed=st.integers(0, 10**6))
+def test_generated_instances_round_trip_through_every_format(n, k, lo, seed):
+    """Property: any generated instance survives JSON, .dat and dat-exp unchanged."""
+    lo = min(lo, n)
+    inst = generate(n, k, min_locations=lo, max_locations=min(3, n), seed=seed)
+    assert jf.loads(jf.dumps(inst)) == inst
+    if n > 1:  # a one-node world has no edge to list in .dat
+        assert loads(dumps(inst)) == inst
+        assert loads(dumps_exp(inst)) == inst
+    assert np.array_equal(jf.loads(jf.dumps(inst)).cost, inst.cost)
