@@ -150,17 +150,12 @@ def generate(
 
 
 def _partition(rng: np.random.Generator, count: int, alpha: float) -> list[float]:
-    """A Dirichlet draw whose entries are positive and sum to 1 within the instance tolerance.
+    """A Dirichlet draw with every entry positive (it sums to 1 within a few ulps).
 
-    A draw may underflow to 0 for a small ``alpha``; it is redrawn (rare, and deterministic
-    for a seed). The last entry absorbs the rounding so the sum is 1 to the last bit or two.
+    For a small ``alpha`` an entry may underflow to 0; the draw is then repeated (rare, and
+    deterministic for a seed). For the flat ``alpha = 1`` this is the paper simulator's draw.
     """
     while True:
         p = rng.dirichlet(np.full(count, alpha))
         if np.all(p > 0):
-            break
-    out = [float(v) for v in p[:-1]]
-    last = 1.0 - math.fsum(out)
-    if last <= 0:  # cannot happen for positive draws except by rounding; keep the draw as is
-        return [float(v) for v in p]
-    return out + [last]
+            return [float(v) for v in p]
