@@ -218,8 +218,8 @@ class _Run:
         offline = math.nan
         offline_ev = None
         try:
-            offline_ev, _, _ = self.evaluate_policy(get(OFFLINE))
-            offline = float(offline_ev.expected_cost)
+            offline_ev = self.evaluate_policy(get(OFFLINE))
+            offline = float(offline_ev[0].expected_cost)
         except KeyError:
             pass  # no offline-optimal policy registered: no perfect-information bound
         except Exception as exc:
@@ -253,8 +253,7 @@ class _Run:
 
     def policy_row(self, name: str, offline_ev: Any) -> dict[str, Any]:
         if name == OFFLINE and offline_ev is not None:
-            ev = offline_ev
-            timed_dt, wall = 0.0, float(offline_ev.runtime_s)
+            ev, timed_dt, wall = offline_ev
         elif name == OPTIMAL:
             ev, timed_dt, wall = self.optimal_evaluation()
         else:
