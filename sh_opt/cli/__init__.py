@@ -20,7 +20,9 @@ __all__ = ["main", "COMMANDS", "EXIT_USAGE"]
 EXIT_USAGE = 2
 
 #: Sub-command modules, in the order ``sh-opt --help`` lists them.
-COMMANDS: list[str] = ["simulate", "evaluate", "demo", "solve"]
+COMMANDS: list[str] = [
+    "simulate", "evaluate", "demo", "solve", "validate", "info", "generate", "convert",
+]
 
 
 class _Parser(argparse.ArgumentParser):

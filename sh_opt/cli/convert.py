@@ -1,0 +1,66 @@
+"""``sh-opt convert IN OUT``: convert an instance file between formats.
+
+    sh-opt convert IN OUT [--from FMT] [--to FMT]
+
+Formats come from the extensions unless ``--from`` / ``--to`` name them (``sh-opt convert
+--help`` lists the registered ones). The output is written atomically: on any error nothing
+(not even a partial file) is left at OUT.
+
+Extension point: a reader may return something that is not yet an
+:class:`~sh_opt.Instance` (e.g. a problem of another kind that needs options to become a
+hunt). :data:`CONVERTERS` maps such a type to ``hook(obj, args) -> Instance``, and
+:data:`OPTION_HOOKS` lists functions ``add(parser)`` that add the options those hooks read.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from ..errors import FormatError, InstanceError
+from ..formats import detect, formats, read, write
+from ..instance import Instance
+
+__all__ = ["add_parser", "run", "to_instance", "CONVERTERS", "OPTION_HOOKS"]
+
+#: type of a read result -> ``hook(obj, args) -> Instance``.
+CONVERTERS: dict[type, Callable[[Any, Any], Instance]] = {}
+#: functions ``add(parser)`` adding the options the converters read.
+OPTION_HOOKS: list[Callable[[Any], None]] = []
+
+
+def add_parser(subparsers: Any) -> None:
+    p = subparsers.add_parser("convert", help="convert an instance between formats",
+                              description=__doc__.split("\n\n", 1)[0],
+                              epilog=f"formats: {', '.join(formats())}")
+    p.add_argument("input", metavar="IN", help="input file")
+    p.add_argument("output", metavar="OUT", help="output file")
+    p.add_argument("--from", dest="from_fmt", default=None, metavar="FMT",
+                   help="input format (default: from IN's extension)")
+    p.add_argument("--to", dest="to_fmt", default=None, metavar="FMT",
+                   help="output format (default: from OUT's extension)")
+    for add in OPTION_HOOKS:
+        add(p)
+    p.set_defaults(run=run)
+
+
+def to_instance(obj: Any, args: Any) -> Instance:
+    """The read result as an instance (through :data:`CONVERTERS` if it is not one)."""
+    if isinstance(obj, Instance):
+        return obj
+    for kind, hook in CONVERTERS.items():
+        if isinstance(obj, kind):
+            return hook(obj, args)
+    raise FormatError(f"{args.input}: read a {type(obj).__name__}, which cannot be converted")
+
+
+def run(args: Any) -> int:
+    out_fmt = detect(args.output, args.to_fmt)  # fail on a bad OUT before any work
+    if out_fmt.dumps is None:
+        raise FormatError(f"format {out_fmt.name!r} cannot be written", path=args.output)
+    inst = to_instance(read(args.input, args.from_fmt), args)
+    try:
+        write(inst, args.output, out_fmt.name)
+    except InstanceError as exc:  # what the output format cannot hold
+        raise (exc.located(path=args.output) if exc.path is None else exc) from None
+    return 0

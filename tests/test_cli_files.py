@@ -1,0 +1,161 @@
+"""The file commands of ``sh-opt``: validate, info, generate, convert."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from sh_opt import generate, read
+from sh_opt.cli import main
+from sh_opt.formats.json_format import dumps
+
+DATA = Path(__file__).parent / "data"
+PAPER = Path(__file__).resolve().parents[1] / "instances" / "paper"
+BAD_DAT = "[map]\na* b 2\n[distr]\nm b 0.5 a 0.4\n"
+
+
+def _one_error_line(err: str) -> str:
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert "Traceback" not in err
+    assert lines[0].startswith("sh-opt: error: ")
+    return lines[0]
+
+
+def test_validate_prints_ok_for_each_good_file(capsys):
+    """Exit 0 and one 'OK' line per file, with its size."""
+    files = [str(DATA / "tiny.dat"), str(PAPER / "lab.json")]
+    assert main(["validate", *files]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out == [f"{files[0]}: OK (4 nodes, 2 objects, edges costs)",
+                   f"{files[1]}: OK (8 nodes, 4 objects, matrix costs)"]
+
+
+def test_validate_checks_every_file_and_exits_2_if_any_is_bad(tmp_path, capsys):
+    """A bad file, a missing one and a good one after them: three lines, exit 2; the bad line
+    names file, line, object and value."""
+    bad = tmp_path / "bad.dat"
+    bad.write_text(BAD_DAT)
+    missing = tmp_path / "none.json"
+    good = DATA / "tiny.dat"
+    assert main(["validate", str(bad), str(missing), str(good)]) == 2
+    out = capsys.readouterr().out.splitlines()
+    assert out[0] == f"{bad}:4: object 'm': probabilities sum to 0.9, expected 1"
+    assert out[1] == f"{missing}: No such file or directory"
+    assert out[2].startswith(f"{good}: OK")
+
+
+def test_info_describes_the_incomplete_lab(capsys):
+    """Nodes, start, cost kind, metric or not, priors, support, arrangement counts."""
+    assert main(["info", str(PAPER / "lab_incomplete.json")]) == 0
+    out = capsys.readouterr().out
+    assert "nodes        8: kitchen gc_1 gc_2 gc_middle gc_0 whiteboard gc_3 fc" in out
+    assert "start        fc" in out
+    assert "costs        edges" in out
+    assert "metric map   no" in out
+    assert "  ball         gc_middle 0.5, kitchen 0.5" in out
+    assert "support      7 nodes" in out
+    assert "arrangements 72 possible, 10 stored (Exp0," in out  # 2 * 4 * 3 * 3 = 72
+
+
+def test_info_json_gives_the_same_facts(capsys):
+    """--json prints a JSON object with the priors and counts."""
+    assert main(["info", str(DATA / "tiny.dat"), "--json"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert s["start"] == "s" and s["cost_kind"] == "edges" and s["metric_map"] is False
+    assert s["objects"][0]["prior"] == [{"nodes": ["a"], "p": 0.25},
+                                        {"nodes": ["b", "c"], "p": 0.75}]
+    assert s["support"] == ["a", "b", "c"]
+    assert (s["n_arrangements"], s["stored_arrangements"]) == (2, ["arr"])
+
+
+def test_generate_writes_the_same_bytes_as_the_library(tmp_path, capsys):
+    """--out twice gives identical files, equal to sh_opt.generate; stdout gives the same."""
+    args = ["generate", "--nodes", "6", "--objects", "3", "--seed", "5"]
+    a, b = tmp_path / "a.json", tmp_path / "b.json"
+    assert main([*args, "--out", str(a)]) == 0
+    assert main([*args, "--out", str(b)]) == 0
+    expected = dumps(generate(6, 3, seed=5))
+    assert a.read_text() == b.read_text() == expected
+    capsys.readouterr()
+    assert main(args) == 0
+    assert capsys.readouterr().out == expected
+
+
+def test_generate_passes_every_option(tmp_path):
+    """The options reach generate(): a .dat file with the asked rules."""
+    out = tmp_path / "g.dat"
+    assert main(["generate", "--nodes", "19", "--objects", "6", "--min-locations", "3",
+                 "--max-locations", "3", "--alpha", "2", "--square", "10", "--exclude-start",
+                 "--disjoint", "--seed", "1", "--name", "h", "--out", str(out)]) == 0
+    inst = read(out)
+    assert inst == generate(19, 6, 3, 3, 2.0, 10.0, 1, "h", exclude_start=True, disjoint=True)
+
+
+def test_generate_bad_parameter_exits_2_and_writes_nothing(tmp_path, capsys):
+    """An impossible request: one stderr line, exit 2, no file."""
+    out = tmp_path / "g.json"
+    assert main(["generate", "--nodes", "2", "--seed", "0", "--out", str(out)]) == 2
+    line = _one_error_line(capsys.readouterr().err)
+    assert "max_locations=3 needs 3 distinct nodes, but only 2" in line
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_convert_round_trips_dat_json_dat(tmp_path):
+    """dat -> json -> dat-exp -> json keeps the instance."""
+    j, d, j2 = tmp_path / "t.json", tmp_path / "t.dat", tmp_path / "t2.json"
+    assert main(["convert", str(DATA / "tiny.dat"), str(j)]) == 0
+    assert main(["convert", str(j), str(d), "--to", "dat-exp"]) == 0
+    assert "[obj]" in d.read_text()
+    assert main(["convert", str(d), str(j2), "--from", "dat"]) == 0
+    assert read(j2) == read(j) == read(DATA / "tiny.dat")
+
+
+def test_convert_refusal_leaves_no_file(tmp_path, capsys):
+    """Ten arrangements cannot go to .dat: exit 2, the message names OUT, nothing written."""
+    out = tmp_path / "lab.dat"
+    assert main(["convert", str(PAPER / "lab_incomplete.json"), str(out)]) == 2
+    line = _one_error_line(capsys.readouterr().err)
+    assert f"{out}: instance has 10 arrangements" in line
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_convert_bad_input_keeps_an_existing_output(tmp_path, capsys):
+    """A bad IN: exit 2 with file:line, and an OUT that was there keeps its old content."""
+    bad = tmp_path / "bad.dat"
+    bad.write_text(BAD_DAT)
+    out = tmp_path / "out.json"
+    out.write_text("old")
+    assert main(["convert", str(bad), str(out)]) == 2
+    assert f"{bad}:4: object 'm'" in _one_error_line(capsys.readouterr().err)
+    assert out.read_text() == "old"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.dat", "out.json"]
+
+
+@pytest.mark.parametrize(
+    ("extra", "fragment"),
+    [(["--to", "xml"], "unknown format 'xml'; known formats: dat, dat-exp, json"),
+     ([], "cannot tell the format from the extension")],
+)
+def test_convert_unknown_output_format_fails_before_reading(tmp_path, capsys, extra, fragment):
+    """An unknown --to or extension is reported (with the known ones) and nothing is made."""
+    out = tmp_path / "out.xyz"
+    assert main(["convert", str(tmp_path / "missing.dat"), str(out), *extra]) == 2
+    assert fragment in _one_error_line(capsys.readouterr().err)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_cli_process_exits_2_without_traceback(tmp_path):
+    """The installed entry point, as a user runs it: exit code 2, one stderr line."""
+    bad = tmp_path / "bad.dat"
+    bad.write_bytes(b"[map]\na* b 2\n[distr]\nm b \xff\n")
+    proc = subprocess.run([sys.executable, "-m", "sh_opt", "convert", str(bad),
+                           str(tmp_path / "o.json")], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2
+    line = _one_error_line(proc.stderr)
+    assert f"{bad}:4: byte 0xff at offset" in line
+    assert not (tmp_path / "o.json").exists()
