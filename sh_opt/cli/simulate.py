@@ -5,8 +5,11 @@
 
 Every policy meets the same sampled arrangements (common random numbers). The human output is
 a table (mean cost with its 95% Student-t interval, per policy, then paired t-tests against
-the policy with the lowest mean); ``--json`` prints a JSON array with one object per policy;
-``--out`` also writes the per-hunt rows (CSV, or Parquet for a ``.parquet`` name), atomically.
+the policy with the lowest mean among those that do not see the arrangement); ``--json``
+prints a JSON array with one object per policy; ``--out`` also writes the per-hunt rows (CSV,
+or Parquet for a ``.parquet`` name), atomically. ``--arrangements stored`` runs the
+instance's stored arrangements (e.g. the robot runs) instead, one hunt each; its JSON
+``method`` is then ``"stored-arrangements"``.
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ import pandas as pd
 from .._io import atomic_write
 from ..formats import read
 from ..hunt import MOVEMENTS
+from ..policies import available, get
 from ..simulate import simulate
 from ..stats import paired_tests, summarize
 
@@ -72,8 +76,6 @@ def _positive(text: str) -> int:
 
 def policy_names(requested: Sequence[str] | None) -> list[str]:
     """The ``--policy`` values, with ``all`` (or nothing) meaning every registered policy."""
-    from ..policies import available, get
-
     names: list[str] = []
     for name in requested or ["all"]:
         for n in available() if name == "all" else [name]:
@@ -92,13 +94,18 @@ def _clean(x: Any) -> Any:
 
 
 def summary_records(df: pd.DataFrame, seed: int | None) -> list[dict[str, Any]]:
-    """One JSON-ready dict per policy (NaN becomes ``null``)."""
+    """One JSON-ready dict per policy (NaN becomes ``null``).
+
+    ``method`` is ``"monte-carlo"`` for sampled arrangements and ``"stored-arrangements"``
+    when the hunts ran on given arrangements (then ``seed`` is ``null``).
+    """
+    method = "stored-arrangements" if df.attrs.get("arrangements") == "given" else "monte-carlo"
     out = []
     for row in summarize(df).itertuples(index=False):
         rec = {
             "instance": row.instance,
             "policy": row.policy,
-            "method": "monte-carlo",
+            "method": method,
             "n_hunts": int(row.n_hunts),
             "expected_cost": row.mean,
             "ci95_low": row.ci95_low,
@@ -156,10 +163,13 @@ def human_report(df: pd.DataFrame) -> str:
         }
     )
     inst, mov = s["instance"].iloc[0], s["movement"].iloc[0]
-    text = [f"instance {inst!r}, movement {mov!r}, Monte-Carlo, common random numbers", "",
-            format_table(table)]
-    if len(s) > 1:
-        best = s.loc[s["mean"].idxmin(), "policy"]
+    how = ("the given arrangements, one hunt each" if df.attrs.get("arrangements") == "given"
+           else "Monte-Carlo, common random numbers")
+    text = [f"instance {inst!r}, movement {mov!r}, {how}", "", format_table(table)]
+    # compare against the best policy that does not see the arrangement (bounds are no rivals)
+    fair = s[[not get(p).clairvoyant for p in s["policy"]]]
+    if len(s) > 1 and len(fair):
+        best = fair.loc[fair["mean"].idxmin(), "policy"]
         pt = paired_tests(df)
         pt = pt[(pt.policy_a == best) | (pt.policy_b == best)].copy()
         flip = pt.policy_a != best  # express every difference as other - best
@@ -173,12 +183,18 @@ def human_report(df: pd.DataFrame) -> str:
                 f"minus {best}": (pt.mean_diff * sign + 0.0).to_numpy(),  # no -0
                 "95% CI low": (low + 0.0).to_numpy(),
                 "95% CI high": (high + 0.0).to_numpy(),
-                "p (paired t)": pt.p_value.to_numpy(),
+                "p (paired t)": [_p_text(p) for p in pt.p_value],
             }
         )
         text += ["", f"paired differences against the best mean ({best}):",
                  format_table(comp, "{:.4g}")]
     return "\n".join(text)
+
+
+def _p_text(p: float) -> str:
+    if math.isnan(p):
+        return "-"
+    return "< 1e-300" if p < 1e-300 else f"{p:.3g}"
 
 
 def write_rows(df: pd.DataFrame, path: str) -> None:
