@@ -17,7 +17,9 @@ arrangement; policies that are not deterministic run through :func:`~sh_opt.hunt
 
 ``decision_time_s`` of a memoised hunt is the sum, over the decisions of that hunt, of the time
 the policy took for that decision when it was first made (each decision is timed once and the
-time is reused), i.e. the thinking time the hunt would have needed without memoisation.
+time is reused), i.e. the thinking time the hunt would have needed without memoisation. It
+counts :meth:`Policy.choose` only: ``prepare`` (once per policy) and a clairvoyant policy's
+``reveal`` (once per distinct arrangement, where its route is planned) are not included.
 """
 
 from __future__ import annotations

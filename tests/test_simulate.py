@@ -334,3 +334,27 @@ def test_demo_json_mean_equals_the_simulator(lab_file, capsys):
     df = sh_opt.simulate(sh_opt.read(lab_file), "prob-prox", 300, 9)
     assert rec["policy"] == "prob-prox"
     assert rec["mc mean"] == pytest.approx(df.cost.mean())
+
+
+def test_cli_stored_arrangements_are_labelled_and_compared_fairly(tmp_path, lab, capsys):
+    """--arrangements stored: one hunt per stored run, method "stored-arrangements", no seed;
+    the paired comparison is against the best policy that does not see the arrangement."""
+    data = lab.to_dict()
+    data["arrangements"] = [
+        {"name": f"run{i}", "placement": {"plant": p, "bear": "whiteboard",
+                                          "umbrella": u, "ball": "kitchen"}}
+        for i, (p, u) in enumerate([("whiteboard", "gc_0"), ("gc_2", "gc_3"), ("gc_3", "gc_1")])
+    ]
+    path = tmp_path / "runs.json"
+    sh_opt.write(Instance.from_dict(data), path)
+    argv = ["simulate", str(path), "--arrangements", "stored", "--policy", "prob-prox",
+            "--policy", "offline-optimal"]
+    assert main([*argv, "--json"]) == 0
+    recs = json.loads(capsys.readouterr().out)
+    assert [r["n_hunts"] for r in recs] == [3, 3]
+    assert {r["method"] for r in recs} == {"stored-arrangements"}
+    assert {r["seed"] for r in recs} == {None}
+    assert main(argv) == 0
+    text = capsys.readouterr().out
+    assert "the given arrangements, one hunt each" in text
+    assert "against the best mean (prob-prox)" in text
