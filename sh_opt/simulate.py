@@ -45,6 +45,10 @@ __all__ = [
     "arrangement_from_id",
 ]
 
+MEMO_LIMIT = 1_000_000
+"""Most decisions kept per policy; beyond, the memo starts afresh (bounded memory on large
+instances, where states rarely repeat anyway)."""
+
 COLUMNS = (
     "instance",
     "policy",
@@ -192,7 +196,7 @@ class _Memo:
 
     def forget_decisions(self) -> None:
         """Drop the decisions (a clairvoyant policy was told a new arrangement)."""
-        self.decisions = {}
+        self.decisions.clear()
 
     def decide(self, key: tuple[int, int, int], belief: Belief) -> tuple[int, float, float]:
         t0 = time.perf_counter()
@@ -205,6 +209,8 @@ class _Memo:
             raise PolicyError(f"policy {self.policy.name!r} chose {target!r}, not a node index")
         nxt = step(inst, self.movement, belief.node, int(target))
         out = (nxt, float(inst.cost[belief.node, nxt]), spent)
+        if len(self.decisions) >= MEMO_LIMIT:
+            self.decisions.clear()
         self.decisions[key] = out
         return out
 
