@@ -23,7 +23,8 @@ def _after_start(inst: Instance, arrangement: tuple[int, ...] | None = None) -> 
     return Belief.prior(inst).observe_mask(inst.start, found_at(inst, arr, inst.start))
 
 
-def test_unfinished_probability_depends_on_the_visited_set_by_hand():
+@pytest.mark.parametrize("engine", ["numba", "numpy"])
+def test_unfinished_probability_depends_on_the_visited_set_by_hand(engine):
     """A at 1 or 2 (1/2 each), B at 2, C seen from {1, 2} (0.4) or from 3 (0.6).
 
     Q(S) = 1 - P(A seen) P(B seen) P(C seen) after visiting S.
@@ -35,7 +36,7 @@ def test_unfinished_probability_depends_on_the_visited_set_by_hand():
     b = _after_start(inst)
     cand = b.candidates
     assert cand.tolist() == [1, 2, 3]
-    q = unfinished_probabilities(b, cand)
+    q = unfinished_probabilities(b, cand, engine)
     # bit 0 = node 1, bit 1 = node 2, bit 2 = node 3
     expected = {
         0b000: 1.0,
@@ -129,7 +130,7 @@ def _reachable_beliefs(inst: Instance, depth: int = 2) -> list[Belief]:
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(instances())
 def test_dp_and_brute_force_give_equal_values_and_the_same_node(inst):
-    """On every reachable belief the DP's first-node values equal the paper's brute force."""
+    """On every reachable belief both DP engines' first-node values equal the brute force's."""
     dp, brute = policies.get("bayes-open-loop"), policies.get("bayes-open-loop-brute")
     dp.prepare(inst)
     brute.prepare(inst)
@@ -138,6 +139,7 @@ def test_dp_and_brute_force_give_equal_values_and_the_same_node(inst):
         c2, v2 = brute_force_values(b)
         assert c1.tolist() == c2.tolist()
         np.testing.assert_allclose(v1, v2, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(open_loop_values(b, "numpy")[1], v2, rtol=1e-9, atol=1e-12)
         assert dp.choose(b) == brute.choose(b)
 
 
@@ -197,3 +199,9 @@ def test_brute_force_is_a_reference_policy_left_out_of_all():
     assert "bayes-open-loop" in policies.available()
     assert "bayes-open-loop-brute" not in policies.available()
     assert "bayes-open-loop-brute" in policies.available(include_reference=True)
+
+
+def test_unknown_engine_is_rejected():
+    """engine must be numba or numpy."""
+    with pytest.raises(ValueError, match="engine='cuda' not understood"):
+        policies.get("bayes-open-loop", engine="cuda")

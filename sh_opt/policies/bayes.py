@@ -38,6 +38,7 @@ from ..instance import Instance
 from .base import Policy, register, select
 
 __all__ = [
+    "ENGINES",
     "BayesOpenLoop",
     "BayesOpenLoopBrute",
     "unfinished_probabilities",
@@ -46,8 +47,11 @@ __all__ = [
 ]
 
 
-def _local_masks(belief: Belief, cand: np.ndarray) -> tuple[list[int], list[int], np.ndarray]:
-    """Live placements of the unfound objects: (object column, mask over ``cand``, posterior)."""
+ENGINES = ("numba", "numpy")
+
+
+def _local_masks(belief: Belief, cand: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Live placements of the unfound objects: object column, mask over ``cand``, posterior."""
     t = belief.instance.tables
     post = belief.placement_posterior
     pos = {int(n): i for i, n in enumerate(cand)}
@@ -64,10 +68,17 @@ def _local_masks(belief: Belief, cand: np.ndarray) -> tuple[list[int], list[int]
         col.append(cols[int(t.obj[j])])
         mask.append(local)
         prob.append(post[j])
-    return col, mask, np.asarray(prob, dtype=float)
+    return (np.asarray(col, dtype=np.int64), np.asarray(mask, dtype=np.int64),
+            np.asarray(prob, dtype=float))
 
 
-def unfinished_probabilities(belief: Belief, cand: np.ndarray) -> np.ndarray:
+def _check_engine(engine: str) -> str:
+    if engine not in ENGINES:
+        raise ValueError(f"engine={engine!r} not understood; expected one of {', '.join(ENGINES)}")
+    return engine
+
+
+def unfinished_probabilities(belief: Belief, cand: np.ndarray, engine: str = "numba") -> np.ndarray:
     """``Q[S]``: probability that some object is still unfound after visiting ``S`` too.
 
     Parameters
@@ -76,6 +87,8 @@ def unfinished_probabilities(belief: Belief, cand: np.ndarray) -> np.ndarray:
         The current belief (not done).
     cand
         The candidate nodes (``belief.candidates``); bit ``i`` of ``S`` stands for ``cand[i]``.
+    engine
+        ``"numba"`` (compiled loops) or ``"numpy"`` (vectorised subset sums); same values.
 
     Returns
     -------
@@ -85,20 +98,31 @@ def unfinished_probabilities(belief: Belief, cand: np.ndarray) -> np.ndarray:
     m = len(cand)
     col, mask, prob = _local_masks(belief, cand)
     k = len(belief.unfound)
+    if _check_engine(engine) == "numba":
+        from . import _bayes_kernels
+
+        return _bayes_kernels.unfinished(mask, col, prob, k, m)
     # weight of the placements whose node set is exactly T, then the subset sums over T:
     # F[A, o] = P(object o lies inside A) = P(o not seen after visiting the complement of A)
     f = np.zeros((1 << m, k))
-    np.add.at(f, (np.asarray(mask, dtype=np.int64), np.asarray(col, dtype=np.int64)), prob)
+    np.add.at(f, (mask, col), prob)
     for i in range(m):
         view = f.reshape(-1, 2, 1 << i, k)
         view[:, 1] += view[:, 0]
-    miss = f[::-1]  # row S holds F[C \ S]
+    miss = f[::-1]  # row S holds F[C - S]
     seen_all = np.prod(np.clip(1.0 - miss, 0.0, 1.0), axis=1)
     return np.clip(1.0 - seen_all, 0.0, 1.0)
 
 
-def open_loop_values(belief: Belief) -> tuple[np.ndarray, np.ndarray]:
+def open_loop_values(belief: Belief, engine: str = "numba") -> tuple[np.ndarray, np.ndarray]:
     """Least expected cost of an open-loop order of the candidates, for each first node.
+
+    Parameters
+    ----------
+    belief
+        The current belief (not done).
+    engine
+        ``"numba"`` (compiled, the default) or ``"numpy"`` (vectorised by layers of subsets).
 
     Returns
     -------
@@ -111,10 +135,14 @@ def open_loop_values(belief: Belief) -> tuple[np.ndarray, np.ndarray]:
     m = len(cand)
     cost = belief.instance.cost
     e = np.ascontiguousarray(cost[np.ix_(cand, cand)])
-    first = cost[belief.node, cand]
+    first = np.ascontiguousarray(cost[belief.node, cand])
     if m == 1:
-        return cand, first.copy()
-    q = unfinished_probabilities(belief, cand)
+        return cand, first
+    q = unfinished_probabilities(belief, cand, engine)
+    if engine == "numba":
+        from . import _bayes_kernels
+
+        return cand, _bayes_kernels.first_node_values(q, e, first)
     full = (1 << m) - 1
     g = np.full((1 << m, m), np.inf)
     g[full] = 0.0
@@ -182,7 +210,7 @@ def _compute_cost(cost: np.ndarray, start: int, path: tuple[int, ...], masks: li
 class _OpenLoop(Policy):
     """Shared choice rule of the DP and brute-force versions."""
 
-    max_nodes_default = 18
+    max_nodes_default = 8
 
     def __init__(self, max_nodes: int | None = None) -> None:
         self.max_nodes = max_nodes
@@ -213,18 +241,29 @@ class BayesOpenLoop(_OpenLoop):
               \\sum_t e_{\\pi_{t-1} \\pi_t} \\, Q(\\{\\pi_1, \\dots, \\pi_{t-1}\\})
 
     Ties: relative 1e-9, then shorter travel, then node order. Time ``O(2^m m^2)`` and memory
-    ``O(2^m m)`` for ``m`` candidate nodes, at most ``max_nodes`` (default 18).
+    ``O(2^m m)`` for ``m`` candidate nodes, at most ``max_nodes`` (default 20, a 168 MB table).
+
+    Parameters
+    ----------
+    max_nodes
+        Largest number of candidate nodes accepted (checked in :meth:`prepare`).
+    engine
+        ``"numba"`` (compiled DP, default) or ``"numpy"`` (vectorised DP); same decisions.
     """
 
     name = "bayes-open-loop"
+    max_nodes_default = 20
+
+    def __init__(self, max_nodes: int | None = None, engine: str = "numba") -> None:
+        super().__init__(max_nodes)
+        self.engine = _check_engine(engine)
 
     @staticmethod
     def _growth(m: int) -> str:
         return f"the DP table has 2^{m} x {m} entries"
 
-    @staticmethod
-    def _values(belief: Belief) -> tuple[np.ndarray, np.ndarray]:
-        return open_loop_values(belief)
+    def _values(self, belief: Belief) -> tuple[np.ndarray, np.ndarray]:
+        return open_loop_values(belief, self.engine)
 
 
 @register
