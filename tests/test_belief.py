@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from sh_opt import Belief, Instance, ObservationError
 from sh_opt.belief import outcome_distribution
@@ -162,3 +164,64 @@ def test_found_object_seen_again_off_its_support_is_refused(four):
     with pytest.raises(ObservationError, match="where its probability is 0"):
         b.observe("c", ["cup", "key"])
     assert b.observe("a", ["cup"]).found == 0b01
+
+
+# ---------------------------------------------------------------------- brute force
+def _brute_posterior(inst, observations):
+    """Condition the joint prior on the observations by enumerating every arrangement."""
+    import itertools
+
+    post = [np.zeros(len(o.placements)) for o in inst.objects]
+    p_any = np.zeros(inst.n_nodes)
+    total = 0.0
+    for combo in itertools.product(*(range(len(o.placements)) for o in inst.objects)):
+        pls = [o.placements[j] for o, j in zip(inst.objects, combo, strict=True)]
+        if any(
+            {k for k, pl in enumerate(pls) if node in pl.nodes} != seen
+            for node, seen in observations
+        ):
+            continue
+        w = float(np.prod([pl.prob for pl in pls]))
+        total += w
+        found = set().union(*(s for _, s in observations))
+        for k, j in enumerate(combo):
+            if k not in found:
+                post[k][j] += w
+        for n in range(inst.n_nodes):
+            if any(n in pl.nodes for k, pl in enumerate(pls) if k not in found):
+                p_any[n] += w
+    return [p / total for p in post], p_any / total
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    n_nodes=st.integers(2, 6), n_objects=st.integers(1, 3), seed=st.integers(0, 10**6),
+    steps=st.integers(0, 4), multi=st.booleans(),
+)
+def test_posterior_equals_conditioning_the_joint_prior_by_enumeration(
+    n_nodes, n_objects, seed, steps, multi
+):
+    """Random paper-rule instances (or the multi-node lamp instance) and visit sequences:
+    Belief's posterior and p_any equal the prior over all arrangements conditioned on what
+    was (and was not) seen."""
+    from sh_opt import generate
+    from sh_opt.hunt import found_at
+
+    if multi:
+        inst = lamp_instance()
+        n_nodes = inst.n_nodes
+    else:
+        inst = generate(n_nodes, n_objects, max_locations=min(3, n_nodes), seed=seed)
+    rng = np.random.default_rng(seed)
+    truth = tuple(int(rng.integers(len(o.placements))) for o in inst.objects)
+    b = Belief.prior(inst)
+    obs = []
+    for node in [inst.start, *rng.integers(0, n_nodes, size=steps).tolist()]:
+        mask = found_at(inst, truth, node)
+        seen = {k for k in range(inst.n_objects) if mask >> k & 1}
+        b = b.observe(node, sorted(seen))
+        obs.append((node, seen))
+    post, p_any = _brute_posterior(inst, obs)
+    for k in range(inst.n_objects):
+        np.testing.assert_allclose(b.posterior(k), post[k], atol=1e-12)
+    np.testing.assert_allclose(b.p_any, p_any, atol=1e-12)

@@ -8,6 +8,8 @@ import numpy as np
 import pandas as pd
 import pytest
 from conftest import all_arrangements, paper_rule
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import sh_opt
 from sh_opt import Instance, PolicyError, run_hunt
@@ -358,3 +360,60 @@ def test_cli_stored_arrangements_are_labelled_and_compared_fairly(tmp_path, lab,
     text = capsys.readouterr().out
     assert "the given arrangements, one hunt each" in text
     assert "against the best mean (prob-prox)" in text
+
+
+def random_map(seed: int, n_nodes: int, n_objects: int) -> Instance:
+    """A random connected incomplete map (a random tree plus a few chords, integer lengths)
+    with objects at 1-3 nodes, some placements visible from two nodes."""
+    rng = np.random.default_rng(seed)
+    names = [f"n{i}" for i in range(n_nodes)]
+    edges = {}
+    for i in range(1, n_nodes):
+        edges[(int(rng.integers(i)), i)] = float(rng.integers(1, 10))
+    for _ in range(n_nodes // 2):
+        a, b = sorted(rng.choice(n_nodes, size=2, replace=False).tolist())
+        edges.setdefault((a, b), float(rng.integers(1, 10)))
+    objects = {}
+    for k in range(n_objects):
+        c = int(rng.integers(1, min(3, n_nodes) + 1))
+        nodes = rng.choice(n_nodes, size=c, replace=False).tolist()
+        p = rng.dirichlet(np.ones(c))
+        locs = {}
+        for j, n in enumerate(nodes):
+            other = int(rng.integers(n_nodes))
+            if j == 0 and other not in nodes and rng.random() < 0.3:
+                locs[(names[n], names[other])] = float(p[j])
+            else:
+                locs[names[n]] = float(p[j])
+        objects[f"o{k}"] = locs
+    return Instance.from_edges(
+        [(names[a], names[b], w) for (a, b), w in edges.items()], objects,
+        start="n0", nodes=names,
+    )
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 10**6), n_nodes=st.integers(2, 8), n_objects=st.integers(1, 4),
+       movement=st.sampled_from(["direct", "walk"]))
+def test_memoised_hunts_equal_run_hunt_on_random_maps(seed, n_nodes, n_objects, movement):
+    """Property: on random incomplete maps with multi-node placements, every heuristic's
+    simulated hunts have exactly run_hunt's costs and moves."""
+    inst = random_map(seed, n_nodes, n_objects)
+    df = sh_opt.simulate(inst, HEURISTICS, n_hunts=40, seed=seed, movement=movement)
+    arr = sample_arrangements(inst, 40, seed)
+    for name in HEURISTICS:
+        cost, visits = reference_costs(inst, name, arr, movement)
+        rows = df[df.policy == name]
+        np.testing.assert_array_equal(rows.cost.to_numpy(), cost)
+        np.testing.assert_array_equal(rows.visits.to_numpy(), visits)
+
+
+def test_a_full_memo_starts_afresh_without_changing_results(monkeypatch, lab):
+    """With room for only 3 decisions the memo is cleared over and over; costs are unchanged."""
+    import sys
+
+    simulate_module = sys.modules["sh_opt.simulate"]  # the attribute is the function
+    ref = sh_opt.simulate(lab, "prob-prox", n_hunts=200, seed=6)
+    monkeypatch.setattr(simulate_module, "MEMO_LIMIT", 3)
+    small = sh_opt.simulate(lab, "prob-prox", n_hunts=200, seed=6)
+    np.testing.assert_array_equal(small.cost.to_numpy(), ref.cost.to_numpy())
