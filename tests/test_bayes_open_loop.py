@@ -205,3 +205,14 @@ def test_unknown_engine_is_rejected():
     """engine must be numba or numpy."""
     with pytest.raises(ValueError, match="engine='cuda' not understood"):
         policies.get("bayes-open-loop", engine="cuda")
+
+
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(instances(max_nodes=5))
+def test_permuting_every_unvisited_node_as_the_paper_does_changes_no_value(inst):
+    """Zero-probability nodes never help: the paper's literal search has the same values."""
+    for b in _reachable_beliefs(inst, depth=1):
+        cand, values = open_loop_values(b)
+        nodes, literal = brute_force_values(b, over="unvisited")
+        assert literal.min() == pytest.approx(values.min(), rel=1e-9, abs=1e-12)
+        np.testing.assert_allclose(literal[np.isin(nodes, cand)], values, rtol=1e-9, atol=1e-12)

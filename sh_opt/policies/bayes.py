@@ -160,16 +160,32 @@ def open_loop_values(belief: Belief, engine: str = "numba") -> tuple[np.ndarray,
     return cand, first + g[singles, np.arange(m)]
 
 
-def brute_force_values(belief: Belief) -> tuple[np.ndarray, np.ndarray]:
+def brute_force_values(
+    belief: Belief, over: str = "candidates"
+) -> tuple[np.ndarray, np.ndarray]:
     """The same first-node values as :func:`open_loop_values`, as in the paper's pseudocode.
 
-    Every permutation of the candidate nodes, and for each the expected cost over every
-    arrangement of the unfound objects (weighted by its posterior probability) of following
-    the permutation until the last object is seen. Exponential; for tests and benchmarks.
+    Every permutation of the nodes, and for each the expected cost over every arrangement of
+    the unfound objects (weighted by its posterior probability) of following the permutation
+    until the last object is seen. Exponential; for tests and benchmarks.
+
+    Parameters
+    ----------
+    belief
+        The current belief (not done).
+    over
+        ``"candidates"`` (default): permute the nodes with positive posterior, as the DP does;
+        ``"unvisited"``: permute every unvisited node, as the paper's pseudocode does (the
+        least value is the same, by the triangle inequality; values of the candidates too).
     """
     inst = belief.instance
     t = inst.tables
-    cand = [int(n) for n in belief.candidates]
+    if over == "candidates":
+        cand = [int(n) for n in belief.candidates]
+    elif over == "unvisited":
+        cand = [n for n in range(inst.n_nodes) if not belief.is_visited(n) and n != belief.node]
+    else:
+        raise ValueError(f"over={over!r} not understood; expected 'candidates' or 'unvisited'")
     cost = inst.cost
     per_object = []
     for k in belief.unfound:
