@@ -91,7 +91,8 @@ def _edges(inst: Instance) -> list[tuple[int, int, float]]:
     if not np.array_equal(d, d.T):
         i, j = map(int, np.argwhere(d != d.T)[0])
         raise FormatError(f"costs are not symmetric ({inst.nodes[i]!r} -> {inst.nodes[j]!r} is "
-                          f"{float(d[i, j])!r}, back is {float(d[j, i])!r}); .dat edges are two-way")
+                          f"{float(d[i, j])!r}, back is {float(d[j, i])!r}); .dat edges are "
+                          "two-way")
     n = inst.n_nodes
     edges = [(i, j, float(d[i, j])) for i in range(n) for j in range(i + 1, n)
              if np.isfinite(d[i, j])]
