@@ -23,8 +23,9 @@ lower_bound         float64   best lower bound on the Bayes-optimal expected cos
                               Monte-Carlo it is the offline optimum's sample mean on the same
                               hunts, an estimate of the bound
 optimum             float64   the Bayes-optimal expected cost where the solver proved it, else NaN
-gap_to_optimum      float64   ``expected_cost / optimum - 1`` (NaN without an optimum)
-gap_to_lower_bound  float64   ``expected_cost / lower_bound - 1``
+gap_to_optimum      float64   ``expected_cost / optimum - 1`` (NaN without an optimum; a gap
+                              within a relative 1e-9, rounding noise, is stored as 0)
+gap_to_lower_bound  float64   ``expected_cost / lower_bound - 1`` (likewise)
 ratio_to_offline    float64   ``expected_cost`` over the expected offline optimum (the paper's
                               ratio; 1 for ``offline-optimal``)
 decision_time_s     float64   mean wall time of one decision of the policy, in seconds

@@ -130,7 +130,9 @@ class _Timed(Policy):
 
     def prepare(self, instance: Instance) -> None:
         super().prepare(instance)
-        self.inner_.prepare(instance)
+        # a policy already prepared for this instance (the solver's `optimal`) is not redone
+        if getattr(self.inner_, "instance_", None) is not instance:
+            self.inner_.prepare(instance)
 
     def reveal(self, arrangement: tuple[int, ...]) -> None:
         self.inner_.reveal(arrangement)
@@ -156,6 +158,12 @@ def _ratio(a: float, b: float) -> float:
     if b == 0:
         return 1.0 if a == 0 else math.inf
     return a / b
+
+
+def _gap(cost: float, reference: float) -> float:
+    """``cost / reference - 1``; within a relative 1e-9 (rounding noise) it is exactly 0."""
+    g = _ratio(cost, reference) - 1
+    return 0.0 if abs(g) <= 1e-9 else g
 
 
 def _message(exc: BaseException) -> str:
@@ -189,7 +197,7 @@ class _Run:
         return ev, timed.mean_decision_s, time.perf_counter() - t0
 
     def solve(self) -> None:
-        from ..exact import solve
+        from ..exact.solve import solve
 
         t0 = time.perf_counter()
         try:
@@ -244,8 +252,8 @@ class _Run:
                 row = _failed_row(name, self.s.method)
             cost = row["expected_cost"]
             row.update(
-                gap_to_optimum=_ratio(cost, optimum) - 1,
-                gap_to_lower_bound=_ratio(cost, lower) - 1,
+                gap_to_optimum=_gap(cost, optimum),
+                gap_to_lower_bound=_gap(cost, lower),
                 ratio_to_offline=_ratio(cost, offline),
             )
             out.append({**base, **row})
