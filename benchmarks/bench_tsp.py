@@ -77,39 +77,35 @@ def mst_bound(c: np.ndarray) -> float:
     return float(minimum_spanning_tree(c).sum())
 
 
-def bench_ortools(sizes: list[int], limits: list[float], ref_limit: float, repeats: int,
-                  exact_max: int) -> None:
-    print("### OR-Tools open path (guided local search under a time limit)\n")
-    print("| nodes | time limit | wall time | cost / best known | cost / MST bound | "
-          "best known is |")
-    print("|---:|---:|---:|---:|---:|:--|")
+def bench_ortools(sizes: list[int], settings: list[tuple[str, dict]], ref_limit: float,
+                  repeats: int, exact_max: int) -> None:
+    print("### OR-Tools open path (guided local search)\n")
+    print("| nodes | stop | wall time | cost / best known | cost / MST bound | best known is |")
+    print("|---:|:--|---:|---:|---:|:--|")
     for n in sizes:
-        runs: dict[float, list[tuple[float, float]]] = {lim: [] for lim in limits}
+        runs: dict[str, list[tuple[float, float, float]]] = {lab: [] for lab, _ in settings}
         best_kind = (
             "optimum (Held–Karp)" if n - 1 <= exact_max
             else f"best of all runs ({ref_limit:g} s ref.)"
         )
-        ratios: dict[float, list[tuple[float, float]]] = {lim: [] for lim in limits}
         for r in range(repeats):
             c = points(n, seed=7000 + 10 * n + r)
-            costs = {}
-            for lim in limits:
-                t, res = timed(ortools_path, c, 0, range(1, n), time_limit_s=lim)
-                runs[lim].append((t, res.cost))
-                costs[lim] = res.cost
+            got = {}
+            for label, kw in settings:
+                got[label] = timed(ortools_path, c, 0, range(1, n), **kw)
             if n - 1 <= exact_max:
                 best = held_karp_path(c, 0, range(1, n)).cost
             else:
-                best = min(min(costs.values()),
-                           ortools_path(c, 0, range(1, n), time_limit_s=ref_limit).cost)
+                ref = ortools_path(c, 0, range(1, n), time_limit_s=ref_limit).cost
+                best = min(ref, *(res.cost for _, res in got.values()))
             lb = mst_bound(c)
-            for lim in limits:
-                ratios[lim].append((costs[lim] / best, costs[lim] / lb))
-        for lim in limits:
-            wall = statistics.median(t for t, _ in runs[lim])
-            q = statistics.median(a for a, _ in ratios[lim])
-            g = statistics.median(b for _, b in ratios[lim])
-            print(f"| {n} | {lim:g} s | {fmt_s(wall)} | {q:.4f} | {g:.3f} | {best_kind} |")
+            for label, (t, res) in got.items():
+                runs[label].append((t, res.cost / best, res.cost / lb))
+        for label, _ in settings:
+            wall = statistics.median(t for t, _, _ in runs[label])
+            q = statistics.median(a for _, a, _ in runs[label])
+            g = statistics.median(b for _, _, b in runs[label])
+            print(f"| {n} | {label} | {fmt_s(wall)} | {q:.4f} | {g:.3f} | {best_kind} |")
     print()
 
 
@@ -146,12 +142,15 @@ def main() -> None:
     if args.quick:
         rep = args.repeats or 3
         bench_held_karp([4, 6, 8, 10, 12], brute_max=7, repeats=rep)
-        bench_ortools([20], [0.1], ref_limit=0.5, repeats=rep, exact_max=19)
+        bench_ortools([20], [("0.1 s", {"time_limit_s": 0.1})], ref_limit=0.5, repeats=rep,
+                      exact_max=19)
         bench_covering([2, 4, 8], brute_max=6, repeats=rep)
         return
     rep = args.repeats or 5
     bench_held_karp([4, 6, 8, 9, 10, 12, 14, 15, 16, 17, 18, 19, 20], brute_max=9, repeats=rep)
-    bench_ortools([20, 50, 100], [0.1, 1.0, 3.0], ref_limit=10.0, repeats=3, exact_max=19)
+    settings = [(f"{t:g} s", {"time_limit_s": t}) for t in (0.1, 1.0, 3.0)]
+    settings.append(("200 solutions", {"time_limit_s": 60.0, "solution_limit": 200}))
+    bench_ortools([20, 50, 100], settings, ref_limit=10.0, repeats=3, exact_max=19)
     bench_covering([2, 3, 4, 6, 8, 10, 12, 14, 16], brute_max=8, repeats=rep)
 
 

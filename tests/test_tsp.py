@@ -137,6 +137,15 @@ def test_the_zig_zag_check_fails_when_costs_are_truncated_to_integers():
     assert r.cost > 0.009 + 1e-6
 
 
+def test_ortools_with_a_solution_limit_gives_the_same_path_every_time():
+    """Stopping after a number of solutions (not a time) makes the search reproducible."""
+    xy = np.random.default_rng(3).random((30, 2))
+    c = np.sqrt(((xy[:, None, :] - xy[None, :, :]) ** 2).sum(-1))
+    runs = {ortools_path(c, 0, range(1, 30), time_limit_s=30, solution_limit=40).order
+            for _ in range(2)}
+    assert len(runs) == 1
+
+
 def test_integer_costs_map_the_largest_arc_to_the_scale_target():
     """The largest arc becomes 10**9; a cost 1e-6 of it becomes 1000, not 0."""
     sub = np.array([[0.0, 2e-6], [2.0, 0.0]])

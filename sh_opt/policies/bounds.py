@@ -71,11 +71,19 @@ class Salesman(Policy):
         ones go to OR-Tools. At most :data:`sh_opt.routing.HELD_KARP_LIMIT`.
     time_limit_s
         OR-Tools time limit in seconds.
+    solution_limit
+        OR-Tools solution limit; set it (e.g. 200) for a tour that does not depend on the
+        machine's speed (see :func:`sh_opt.routing.ortools_path`).
     """
 
     name = "salesman"
 
-    def __init__(self, exact_max_nodes: int = EXACT_MAX_NODES, time_limit_s: float = 1.0):
+    def __init__(
+        self,
+        exact_max_nodes: int = EXACT_MAX_NODES,
+        time_limit_s: float = 1.0,
+        solution_limit: int | None = None,
+    ):
         if not 0 <= exact_max_nodes <= HELD_KARP_LIMIT:
             raise ValueError(
                 f"exact_max_nodes={exact_max_nodes!r} not understood; expected 0.."
@@ -83,8 +91,11 @@ class Salesman(Policy):
             )
         if not time_limit_s > 0:
             raise ValueError(f"time_limit_s={time_limit_s!r} not understood; expected > 0")
+        if solution_limit is not None and not solution_limit >= 1:
+            raise ValueError(f"solution_limit={solution_limit!r} not understood; expected >= 1")
         self.exact_max_nodes = exact_max_nodes
         self.time_limit_s = time_limit_s
+        self.solution_limit = solution_limit
 
     def prepare(self, instance: Instance) -> None:
         super().prepare(instance)
@@ -96,6 +107,7 @@ class Salesman(Policy):
                 nodes,
                 exact_max_nodes=self.exact_max_nodes,
                 time_limit_s=self.time_limit_s,
+                solution_limit=self.solution_limit,
             )
         except RoutingError as err:
             raise PolicyError(f"policy 'salesman' on {instance.name!r}: {err}") from err

@@ -62,6 +62,7 @@ def ortools_path(
     *,
     time_limit_s: float = 1.0,
     scale: float | None = None,
+    solution_limit: int | None = None,
 ) -> PathResult:
     """A short open path from ``start`` through ``nodes`` by OR-Tools (not proven optimal).
 
@@ -78,6 +79,11 @@ def ortools_path(
     scale
         Factor applied to the costs before rounding to integers; by default
         :func:`cost_scale` (the largest arc becomes :data:`SCALE_TARGET`).
+    solution_limit
+        Also stop after this many solutions. The search is then reproducible (the same
+        path on any machine) as long as the time limit is not reached first; with the time
+        limit alone the path depends on the machine's speed and load. About 200 solutions
+        per second at 50-100 nodes on the development machine.
 
     Returns
     -------
@@ -89,6 +95,8 @@ def ortools_path(
         raise ValueError(f"time_limit_s={time_limit_s!r} < 0 not understood; expected > 0")
     from ortools.constraint_solver import pywrapcp, routing_enums_pb2
 
+    if solution_limit is not None and not solution_limit >= 1:
+        raise ValueError(f"solution_limit={solution_limit!r} not understood; expected >= 1")
     t0 = time.perf_counter()
     c, start, nodes = check_problem(cost, start, nodes)
     local = [start, *nodes]
@@ -111,6 +119,8 @@ def ortools_path(
         routing_enums_pb2.LocalSearchMetaheuristic.GUIDED_LOCAL_SEARCH
     )
     params.time_limit.FromMilliseconds(max(1, round(time_limit_s * 1000)))
+    if solution_limit is not None:
+        params.solution_limit = int(solution_limit)
     solution = routing.SolveWithParameters(params)
     if solution is None:
         raise RoutingError(f"OR-Tools found no path from node {start} through {list(nodes)}")

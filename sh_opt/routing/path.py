@@ -255,6 +255,7 @@ def open_path(
     method: str = "auto",
     exact_max_nodes: int = EXACT_MAX_NODES,
     time_limit_s: float = 1.0,
+    solution_limit: int | None = None,
 ) -> PathResult:
     """Shortest open path from ``start`` through ``nodes``: exact where fast, OR-Tools beyond.
 
@@ -269,6 +270,8 @@ def open_path(
         Largest node count solved exactly under ``"auto"``.
     time_limit_s
         OR-Tools time limit in seconds.
+    solution_limit
+        OR-Tools solution limit (``None``: none), for reproducible paths.
 
     Returns
     -------
@@ -284,4 +287,6 @@ def open_path(
         return held_karp_path(c, start, nodes)
     from .ortools_path import ortools_path  # OR-Tools stays at the edge
 
-    return ortools_path(c, start, nodes, time_limit_s=time_limit_s)
+    return ortools_path(
+        c, start, nodes, time_limit_s=time_limit_s, solution_limit=solution_limit
+    )
