@@ -20,6 +20,7 @@ from . import Format, register_format
 __all__ = ["loads", "dumps", "schema", "validate"]
 
 _SHOWN = 60  # characters of an offending value shown in a message
+_LINE = 96  # a JSON value this short is written on one line
 
 
 @cache
@@ -86,8 +87,31 @@ def loads(text: str, source: str = "<string>") -> Instance:
 
 
 def dumps(instance: Instance) -> str:
-    """Serialise an instance (floats are written with ``repr``, so they round-trip exactly)."""
-    return json.dumps(instance.to_dict(), indent=1) + "\n"
+    """Serialise an instance (floats are written with ``repr``, so they round-trip exactly).
+
+    The layout is for people: one node, edge, matrix row or placement per line.
+    """
+    return _layout(instance.to_dict(), 0) + "\n"
+
+
+def _layout(value: Any, depth: int, used: int = 0) -> str:
+    """JSON text where a value that fits the line (or a list of scalars) stays on one line;
+    ``used`` is the width already taken on the line by the indent and the key."""
+    flat = json.dumps(value)
+    is_row = isinstance(value, list) and not any(isinstance(v, (list, dict)) for v in value)
+    if depth > 0 and (used + len(flat) + 1 <= _LINE or is_row):
+        return flat
+    pad = " " * (depth + 1)
+    if isinstance(value, dict):
+        items = []
+        for k, v in value.items():
+            head = f"{pad}{json.dumps(k)}: "
+            items.append(head + _layout(v, depth + 1, len(head)))
+        return "{\n" + ",\n".join(items) + "\n" + " " * depth + "}" if items else "{}"
+    if isinstance(value, list):
+        items = [pad + _layout(v, depth + 1, len(pad)) for v in value]
+        return "[\n" + ",\n".join(items) + "\n" + " " * depth + "]" if items else "[]"
+    return flat
 
 
 register_format(Format("json", (".json",), loads, dumps))
