@@ -142,6 +142,7 @@ def test_offline_optimal_on_an_incomplete_map_walks_through_the_hub():
     assert run_hunt(inst, pol, (1,), "walk").path == (0, 1, 3)
     info = pol.info()
     assert info["optimal"] is True and info["arrangements_solved"] == 1
+    assert info["method"] == "covering-dp"
 
 
 def test_offline_optimal_uses_the_nearest_node_of_a_multi_node_placement():

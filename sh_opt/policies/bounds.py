@@ -209,7 +209,7 @@ class OfflineOptimal(Policy):
         if not paths:
             return {}
         return {
-            "method": sorted({p.method for p in paths}),
+            "method": "+".join(sorted({p.method for p in paths})),
             "optimal": all(p.optimal for p in paths),
             "arrangements_solved": len(paths),
             "mean_path_cost": float(np.mean([p.cost for p in paths])),
