@@ -10,8 +10,12 @@ import json
 from typing import Any
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from sh_opt import FormatError, InstanceError, read
+from sh_opt.formats.dat_format import loads
+from sh_opt.formats.json_format import loads as json_loads
 
 OK_MAP = "[map]\na* b 2\n"
 
@@ -217,3 +221,47 @@ def test_table_covers_both_formats_and_every_listed_kind():
                  "unreachable", "unknown-node", "duplicate-object", "no-placement", "non-utf8"):
         assert f"dat-{kind}" in ids or any(i.startswith(f"dat-{kind}") for i in ids), kind
         assert any(i.startswith(f"json-{kind}") for i in ids), kind
+
+
+# ---------------------------------------------------------------------- fuzzing
+_TOKENS = ["a", "a*", "b", "b*", "c", "m", "k", "i0", "1", "0.5", "1/2", "3/2", "-1", "nan",
+           "!", "[map]", "[distr]", "[arr]", "[start]", "[obj]", "[hunt]", "[x]", "#", "#@name",
+           '#@name "n"', "#@costs", "#@nodes", "#@coords", "#@metadata {}", "2", "inf"]
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.lists(st.sampled_from(_TOKENS), max_size=6), max_size=10))
+def test_any_dat_text_gives_an_instance_or_an_instance_error(lines):
+    """Property: the .dat reader never fails with anything but InstanceError (no IndexError,
+    KeyError ...), and every error names the source."""
+    text = "\n".join(" ".join(tok) for tok in lines)
+    try:
+        loads(text, "fuzz.dat")
+    except InstanceError as exc:
+        assert str(exc).startswith("fuzz.dat")
+
+
+_JSON = st.recursive(
+    st.none() | st.booleans() | st.integers(-2, 3) | st.floats(allow_nan=True)
+    | st.sampled_from(["a", "b", "matrix", "edges", "euclidean", "1/2", ""]),
+    lambda inner: st.lists(inner, max_size=4)
+    | st.dictionaries(st.sampled_from(["nodes", "start", "costs", "objects", "type", "matrix",
+                                       "edges", "name", "placements", "p", "x", "y",
+                                       "arrangements", "placement"]), inner, max_size=5),
+    max_leaves=25,
+)
+
+
+@settings(max_examples=300, deadline=None)
+@given(_JSON)
+def test_any_json_value_gives_an_instance_or_an_instance_error(value):
+    """Property: the JSON reader (schema, then builder) only ever raises InstanceError."""
+    try:
+        json_loads(json.dumps(value), "fuzz.json")
+    except InstanceError as exc:
+        assert str(exc).startswith("fuzz.json")
+
+
+def test_a_near_valid_json_instance_reaches_the_builder():
+    """Sanity check of the fuzz strategy's target: the base document is valid."""
+    assert json_loads(js(), "ok.json").n_nodes == 2

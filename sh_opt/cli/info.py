@@ -47,12 +47,18 @@ def summary(inst: Instance) -> dict[str, Any]:
     }
 
 
+def _names(names: list[str], shown: int = 20) -> str:
+    if len(names) <= shown:
+        return " ".join(names)
+    return " ".join(names[:shown]) + f" ... ({len(names) - shown} more)"
+
+
 def format_summary(s: dict[str, Any]) -> str:
-    """Human-readable text of :func:`summary`."""
+    """Human-readable text of :func:`summary` (long node lists are cut after 20 names)."""
     metric = "yes (walk = direct)" if s["metric_map"] else "no (walk may pass through nodes)"
     lines = [
         f"instance     {s['name']!r}",
-        f"nodes        {len(s['nodes'])}: {' '.join(s['nodes'])}",
+        f"nodes        {len(s['nodes'])}: {_names(s['nodes'])}",
         f"start        {s['start']}",
         f"costs        {s['cost_kind']}",
         f"metric map   {metric}",
@@ -61,7 +67,7 @@ def format_summary(s: dict[str, Any]) -> str:
     for o in s["objects"]:
         prior = ", ".join(f"{'+'.join(p['nodes'])} {p['p']:.4g}" for p in o["prior"])
         lines.append(f"  {o['name']:<12} {prior}")
-    lines.append(f"support      {len(s['support'])} nodes: {' '.join(s['support'])}")
+    lines.append(f"support      {len(s['support'])} nodes: {_names(s['support'])}")
     stored = s["stored_arrangements"]
     lines.append(f"arrangements {s['n_arrangements']} possible, {len(stored)} stored"
                  + (f" ({', '.join(stored)})" if stored else ""))
