@@ -74,6 +74,15 @@ class Salesman(Policy):
     solution_limit
         OR-Tools solution limit; set it (e.g. 200) for a tour that does not depend on the
         machine's speed (see :func:`sh_opt.routing.ortools_path`).
+
+    Examples
+    --------
+    >>> from sh_opt import Instance, policies
+    >>> inst = Instance.from_matrix([[0, 1, 2], [1, 0, 1], [2, 1, 0]], {"mug": {"1": .5, "2": .5}})
+    >>> pol = policies.get("salesman")
+    >>> pol.prepare(inst)
+    >>> pol.info()["tour"], pol.info()["method"], pol.info()["optimal"]
+    (['0', '1', '2'], 'held-karp', True)
     """
 
     name = "salesman"

@@ -277,5 +277,13 @@ def offline_optimal_path(
 def offline_optimal_cost(
     instance: Instance, arrangement: Arrangement | Sequence[int], **kwargs: Any
 ) -> float:
-    """Travel cost of :func:`offline_optimal_path` (the perfect-information hunt cost)."""
+    """Travel cost of :func:`offline_optimal_path` (the perfect-information hunt cost).
+
+    Examples
+    --------
+    >>> from sh_opt import Instance
+    >>> inst = Instance.from_matrix([[0, 1, 2], [1, 0, 1], [2, 1, 0]], {"mug": {"1": .5, "2": .5}})
+    >>> offline_optimal_cost(inst, (1,))  # the mug is at node 2
+    2.0
+    """
     return offline_optimal_path(instance, arrangement, **kwargs).cost
