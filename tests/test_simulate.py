@@ -417,3 +417,9 @@ def test_a_full_memo_starts_afresh_without_changing_results(monkeypatch, lab):
     monkeypatch.setattr(simulate_module, "MEMO_LIMIT", 3)
     small = sh_opt.simulate(lab, "prob-prox", n_hunts=200, seed=6)
     np.testing.assert_array_equal(small.cost.to_numpy(), ref.cost.to_numpy())
+
+
+def test_all_means_every_registered_policy_in_registry_order(four):
+    """simulate(..., "all") runs sh_opt.policies.available(), in that order."""
+    df = sh_opt.simulate(four, "all", n_hunts=5, seed=0)
+    assert df.policy.unique().tolist() == sh_opt.policies.available()
