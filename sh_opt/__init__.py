@@ -16,7 +16,7 @@ from .errors import (
     PolicyError,
     ShOptError,
 )
-from .exact import EnumerationTooLarge, Evaluation, evaluate
+from .exact import EnumerationTooLarge, Evaluation, SolveResult, SolveStatus, evaluate, solve
 from .formats import read, write
 from .generate import generate
 from .hunt import MOVEMENTS, HuntRecord, run_hunt
@@ -45,6 +45,9 @@ __all__ = [
     "__version__",
     "generate",
     "evaluate",
+    "solve",
+    "SolveResult",
+    "SolveStatus",
     "policies",
     "read",
     "write",

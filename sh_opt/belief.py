@@ -27,7 +27,7 @@ import numpy as np
 from .errors import ObservationError
 from .instance import Instance
 
-__all__ = ["Belief", "outcome_distribution"]
+__all__ = ["Belief", "mask_posterior", "outcome_distribution"]
 
 
 class Belief:
@@ -293,3 +293,45 @@ def outcome_distribution(belief: Belief, node: int) -> list[tuple[float, int]]:
                 (p * (1 - qk), m) for p, m in outcomes
             ]
     return outcomes
+
+
+# ---------------------------------------------------------------------- compiled-kernel form
+def mask_posterior(
+    pl_obj: np.ndarray,
+    pl_prob: np.ndarray,
+    pl_mask: np.ndarray,
+    visited: int,
+    found: int,
+    mass: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """Bayes' rule on bitmasks, for compiled kernels (the exact solver, :mod:`sh_opt.exact`).
+
+    The same rule as :attr:`Belief.placement_posterior`, written in the subset of Python that
+    ``numba.njit`` compiles (the solver compiles it; this module does not import numba).
+
+    Parameters
+    ----------
+    pl_obj, pl_prob, pl_mask : numpy.ndarray
+        Object index, prior probability and node bitmask (``int64``) of every placement.
+    visited : int
+        Bitmask of the observed nodes (same bit numbering as ``pl_mask``).
+    found : int
+        Bitmask of the found objects.
+    mass : numpy.ndarray
+        Scratch, one float per object (overwritten).
+    out : numpy.ndarray
+        Receives the posterior of every placement: 0 for eliminated placements and for every
+        placement of a found object.
+    """
+    mass[:] = 0.0
+    for j in range(len(pl_obj)):
+        k = pl_obj[j]
+        if (found >> k) & 1 or (pl_mask[j] & visited) != 0:
+            out[j] = 0.0
+        else:
+            out[j] = pl_prob[j]
+            mass[k] += pl_prob[j]
+    for j in range(len(pl_obj)):
+        if out[j] > 0.0:
+            out[j] = out[j] / mass[pl_obj[j]]

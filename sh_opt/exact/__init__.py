@@ -7,5 +7,9 @@
 """
 
 from .evaluate import METHODS, EnumerationTooLarge, Evaluation, evaluate
+from .solve import SolveResult, SolveStatus, solve
 
-__all__ = ["Evaluation", "EnumerationTooLarge", "METHODS", "evaluate"]
+__all__ = [
+    "Evaluation", "EnumerationTooLarge", "METHODS",
+    "SolveResult", "SolveStatus", "evaluate", "solve",
+]

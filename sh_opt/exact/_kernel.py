@@ -1,0 +1,350 @@
+"""Compiled core of the Bayes-optimal solver: memo table, budgeted search, policy evaluation.
+
+States are ``(cur, V, F)``: the robot's node, the bitmask of visited nodes and the bitmask of
+found objects, in the solver's node numbering (support nodes and the start). The memo key is
+the *canonical* state ``(cur, F, V & U(F))`` where ``U(F)`` is the union of the supports of the
+unfound objects: visited nodes outside it no longer change any posterior.
+
+The search is a depth-first branch-and-bound over the AND-OR tree (decisions, then observation
+outcomes) with a budget ``beta``: :func:`search` returns ``(value, True)`` with the exact optimal
+expected remaining cost if it is below ``beta``, else ``(lb, False)`` with a certified lower
+bound ``lb`` (``lb >= beta`` unless the search was stopped by its expansion budget). Memo
+entries are either exact values with their optimal action or lower bounds. See
+``formulations/optimal.md``.
+
+Data are passed as tuples of arrays:
+
+``pb`` (problem)
+    ``dims`` (n_obj, n_nodes, full mask), ``cost``, ``pl_obj``, ``pl_prob``, ``pl_mask``,
+    ``obj_support``, ``node_ptr``, ``node_pl``, ``pl_dist``, ``pair_path``, ``obj_first``,
+    ``obj_count``;
+``tb`` (a hash table)
+    ``keys`` (-1 = empty), ``vals``, ``exact`` (int8), ``acts`` (int64);
+``sc`` (scratch, one slice per recursion depth)
+    ``post``, ``n_act``, ``a_node``, ``a_cost``, ``a_q``, ``a_nout``, ``o_p``, ``o_f``,
+    ``o_lb``, ``o_ex``, ``order``, and flat buffers ``hit``, ``nhit``, ``nlive``, ``mass``,
+    ``hpost``, ``sort_buf``, ``cdf``;
+``ctr`` (int64 counters)
+    see the ``C_*`` constants.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from ..belief import mask_posterior as _mask_posterior_py
+from .bounds import state_bound
+
+mask_posterior = njit(cache=True)(_mask_posterior_py)
+
+C_ENTRIES, C_EXPANDED, C_MAX_EXPAND, C_ABORT, C_FULL, C_MAX_LOAD = range(6)
+N_COUNTERS = 6
+_EMPTY = -1
+_HASH = np.uint64(0x9E3779B97F4A7C15)
+#: ``False`` as a global, not a literal: a literal argument in a recursive call makes numba
+#: compile a second specialisation, and cached mutual recursion crashes on loading.
+_NO = np.bool_(False)
+
+
+@njit(cache=True)
+def canonical_key(cur, visited, found, pb):  # pragma: no cover
+    """The memo key of a state (see the module docstring)."""
+    dims, obj_support = pb[0], pb[5]
+    n_obj, n_nodes = dims[0], dims[1]
+    union = np.int64(0)
+    for k in range(n_obj):
+        if not (found >> k) & 1:
+            union |= obj_support[k]
+    return ((found * n_nodes + cur) << n_nodes) | (visited & union)
+
+
+@njit(cache=True)
+def _slot(keys, key):  # pragma: no cover
+    mask = np.int64(len(keys) - 1)
+    x = np.uint64(key)
+    x ^= x >> np.uint64(31)
+    x *= _HASH
+    x ^= x >> np.uint64(29)
+    i = np.int64(x & np.uint64(mask))
+    while keys[i] != key and keys[i] != _EMPTY:
+        i = (i + 1) & mask
+    return i
+
+
+@njit(cache=True)
+def _store(tb, ctr, key, value, exact, act):  # pragma: no cover
+    keys, vals, flags, acts = tb
+    i = _slot(keys, key)
+    if keys[i] == _EMPTY:
+        if ctr[C_ENTRIES] >= ctr[C_MAX_LOAD]:
+            ctr[C_FULL] = 1
+            return
+        keys[i] = key
+        ctr[C_ENTRIES] += 1
+    elif flags[i] == 1 or (exact == 0 and vals[i] >= value):
+        return
+    vals[i] = value
+    flags[i] = exact
+    acts[i] = act
+
+
+@njit(cache=True)
+def grow(tb, new_cap):  # pragma: no cover
+    """A copy of a hash table with capacity ``new_cap`` (a power of two)."""
+    keys, vals, flags, acts = tb
+    nk = np.full(new_cap, _EMPTY, dtype=np.int64)
+    nv = np.zeros(new_cap)
+    nf = np.zeros(new_cap, dtype=np.int8)
+    na = np.full(new_cap, -1, dtype=np.int64)
+    for i in range(len(keys)):
+        if keys[i] != _EMPTY:
+            j = _slot(nk, keys[i])
+            nk[j] = keys[i]
+            nv[j] = vals[i]
+            nf[j] = flags[i]
+            na[j] = acts[i]
+    return nk, nv, nf, na
+
+
+@njit(cache=True)
+def _child_bound(m, visited, found, pb, tb, sc, ctr):  # pragma: no cover
+    """Lower bound (and exactness) of the state after observing ``m`` with ``found``."""
+    dims = pb[0]
+    if found == dims[2]:
+        return 0.0, True
+    keys, vals, flags = tb[0], tb[1], tb[2]
+    key = canonical_key(m, visited, found, pb)
+    i = _slot(keys, key)
+    if keys[i] == key:
+        return vals[i], flags[i] == 1
+    hpost, mass, sort_buf, cdf = sc[15], sc[14], sc[16], sc[17]
+    mask_posterior(pb[2], pb[3], pb[4], visited, found, mass, hpost)
+    h = state_bound(m, hpost, pb[2], pb[8], pb[9], pb[10], pb[11], found, dims[0], sort_buf, cdf)
+    _store(tb, ctr, key, h, 0, -1)
+    return h, False
+
+
+@njit(cache=True)
+def _build_action(d, a, cur, m, visited, found, pb, tb, sc, ctr):  # pragma: no cover
+    """Fill slot ``a`` of depth ``d`` with the move to ``m``: outcomes, child bounds, Q bound."""
+    dims, cost, pl_obj, node_ptr, node_pl = pb[0], pb[1], pb[2], pb[6], pb[7]
+    post = sc[0][d]
+    a_node, a_cost, a_q, a_nout = sc[2][d], sc[3][d], sc[4][d], sc[5][d]
+    o_p, o_f, o_lb, o_ex = sc[6][d, a], sc[7][d, a], sc[8][d, a], sc[9][d, a]
+    hit, nhit, nlive = sc[11], sc[12], sc[13]
+    n_obj = dims[0]
+    hit[:] = 0.0
+    nhit[:] = 0
+    for r in range(node_ptr[m], node_ptr[m + 1]):
+        j = node_pl[r]
+        if post[j] > 0.0:
+            hit[pl_obj[j]] += post[j]
+            nhit[pl_obj[j]] += 1
+    o_p[0] = 1.0
+    o_f[0] = found
+    n = 1
+    for k in range(n_obj):
+        if nhit[k] == 0:
+            continue
+        bit = np.int64(1) << k
+        if nhit[k] == nlive[k]:  # every live placement of k contains m: certainly seen
+            for i in range(n):
+                o_f[i] |= bit
+        else:
+            q = hit[k]
+            for i in range(n):
+                o_p[n + i] = o_p[i] * q
+                o_f[n + i] = o_f[i] | bit
+                o_p[i] = o_p[i] * (1.0 - q)
+            n *= 2
+    v2 = visited | (np.int64(1) << m)
+    c = cost[cur, m]
+    total = c
+    for i in range(n):
+        lb, ex = _child_bound(m, v2, o_f[i], pb, tb, sc, ctr)
+        o_lb[i] = lb
+        o_ex[i] = 1 if ex else 0
+        total += o_p[i] * lb
+    a_node[a] = m
+    a_cost[a] = c
+    a_q[a] = total
+    a_nout[a] = n
+
+
+@njit(cache=True)
+def prepare_state(d, visited, found, pb, sc):  # pragma: no cover
+    """Posterior of the state into depth ``d``, live-placement counts; return the candidates."""
+    pl_obj, pl_mask = pb[2], pb[4]
+    post, nlive = sc[0][d], sc[13]
+    mask_posterior(pl_obj, pb[3], pl_mask, visited, found, sc[14], post)
+    nlive[:] = 0
+    cand = np.int64(0)
+    for j in range(len(post)):
+        if post[j] > 0.0:
+            cand |= pl_mask[j]
+            nlive[pl_obj[j]] += 1
+    return cand
+
+
+@njit(cache=True)
+def build_actions(d, cur, visited, found, pb, tb, sc, ctr):  # pragma: no cover
+    """Fill every candidate move of the state at depth ``d``; return their number."""
+    dims = pb[0]
+    order, a_q = sc[10][d], sc[4][d]
+    cand = prepare_state(d, visited, found, pb, sc)
+    na = 0
+    for m in range(dims[1]):
+        if (cand >> m) & 1:
+            _build_action(d, na, cur, m, visited, found, pb, tb, sc, ctr)
+            # insertion sort by the Q bound; equal bounds keep node order
+            i = na
+            while i > 0 and a_q[order[i - 1]] > a_q[na]:
+                order[i] = order[i - 1]
+                i -= 1
+            order[i] = na
+            na += 1
+    sc[1][d] = na
+    return na
+
+
+@njit(cache=True)
+def search(cur, visited, found, beta, d, observe, pb, tb, sc, ctr):  # pragma: no cover
+    """Optimal expected remaining cost of a state if below ``beta`` (see the module docstring).
+
+    With ``observe`` the node is a chance node: observe ``cur`` at no cost, then go on (the
+    free look at the start node); nothing is stored for it. One self-recursive function,
+    because numba cannot cache mutually recursive ones.
+    """
+    dims = pb[0]
+    key = np.int64(-1)
+    lb0 = 0.0
+    if observe:
+        prepare_state(d, visited, found, pb, sc)
+        _build_action(d, 0, cur, cur, visited, found, pb, tb, sc, ctr)
+        sc[10][d][0] = 0
+        na = 1
+    else:
+        if found == dims[2]:
+            return 0.0, True
+        keys, vals, flags = tb[0], tb[1], tb[2]
+        key = canonical_key(cur, visited, found, pb)
+        i = _slot(keys, key)
+        lb0 = -1.0
+        if keys[i] == key:
+            if flags[i] == 1:
+                return vals[i], True
+            lb0 = vals[i]
+            if lb0 >= beta:
+                return lb0, False
+        ctr[C_EXPANDED] += 1
+        if ctr[C_EXPANDED] >= ctr[C_MAX_EXPAND]:
+            ctr[C_ABORT] = 1
+        if lb0 < 0.0:
+            mask_posterior(pb[2], pb[3], pb[4], visited, found, sc[14], sc[0][d])
+            lb0 = state_bound(
+                cur, sc[0][d], pb[2], pb[8], pb[9], pb[10], pb[11], found, dims[0], sc[16], sc[17]
+            )
+            if lb0 >= beta:
+                _store(tb, ctr, key, lb0, 0, -1)
+                return lb0, False
+        na = build_actions(d, cur, visited, found, pb, tb, sc, ctr)
+    a_node, a_cost, a_q, a_nout, order = sc[2][d], sc[3][d], sc[4][d], sc[5][d], sc[10][d]
+    o_p, o_f, o_lb, o_ex = sc[6], sc[7], sc[8], sc[9]
+    best = np.inf
+    best_a = -1
+    for r in range(na):
+        a = order[r]
+        bound = min(beta, best)
+        if a_q[a] >= bound or ctr[C_ABORT] or ctr[C_FULL]:
+            break
+        # the move: outcomes in turn, each under the budget left by the others' bounds
+        m = a_node[a]
+        v2 = visited | (np.int64(1) << m)
+        acc = a_q[a]
+        ok = True
+        for i in range(a_nout[a]):
+            if o_ex[d, a, i]:
+                continue
+            if ctr[C_ABORT] or ctr[C_FULL]:
+                ok = False
+                break
+            p = o_p[d, a, i]
+            rest = acc - p * o_lb[d, a, i]
+            value, ex = search(m, v2, o_f[d, a, i], (bound - rest) / p, d + 1, _NO,
+                               pb, tb, sc, ctr)
+            if value > o_lb[d, a, i]:
+                o_lb[d, a, i] = value
+            acc = rest + p * o_lb[d, a, i]
+            if not ex:
+                ok = False
+                break
+            o_ex[d, a, i] = 1
+        if ok:
+            acc = a_cost[a]
+            for i in range(a_nout[a]):
+                acc += o_p[d, a, i] * o_lb[d, a, i]
+            a_q[a] = acc
+            if acc < best:
+                best = acc
+                best_a = a
+        elif acc > a_q[a]:
+            a_q[a] = acc
+    complete = not (ctr[C_ABORT] or ctr[C_FULL])  # else unsettled moves may remain
+    if complete and best < beta:
+        if not observe:
+            _store(tb, ctr, key, best, 1, a_node[best_a])
+        return best, True
+    lb = np.inf
+    for a in range(na):
+        lb = min(lb, a_q[a])
+    lb = max(lb, lb0)
+    if not observe:
+        _store(tb, ctr, key, lb, 0, -1)
+    return lb, False
+
+
+@njit(cache=True)
+def policy_value(  # pragma: no cover
+    cur, visited, found, d, observe, pb, memo, ev, sc, ctr, frozen
+):
+    """Exact expected remaining cost of the *hybrid* policy; records its moves in ``ev``.
+
+    The hybrid policy takes the memo's optimal move where the memo holds an exact value and
+    otherwise the move with the least Q bound (one-step look-ahead on the lower bound).
+    ``observe`` as in :func:`search`; ``ctr`` are the counters of ``ev``; ``frozen`` are
+    counters with no room, so that the memo gets no new entries.
+    """
+    dims = pb[0]
+    key = np.int64(-1)
+    if observe:
+        prepare_state(d, visited, found, pb, sc)
+        _build_action(d, 0, cur, cur, visited, found, pb, memo, sc, frozen)
+        a = 0
+    else:
+        if found == dims[2]:
+            return 0.0
+        key = canonical_key(cur, visited, found, pb)
+        ek = ev[0]
+        i = _slot(ek, key)
+        if ek[i] == key:
+            return ev[1][i]
+        if ctr[C_FULL]:
+            return np.nan
+        na = build_actions(d, cur, visited, found, pb, memo, sc, frozen)
+        a = sc[10][d][0]
+        j = _slot(memo[0], key)
+        if memo[0][j] == key and memo[2][j] == 1:
+            for b in range(na):
+                if sc[2][d][b] == memo[3][j]:
+                    a = b
+    m = sc[2][d][a]
+    v2 = visited | (np.int64(1) << m)
+    value = sc[3][d][a]
+    for i in range(sc[5][d][a]):
+        value += sc[6][d, a, i] * policy_value(
+            m, v2, sc[7][d, a, i], d + 1, _NO, pb, memo, ev, sc, ctr, frozen
+        )
+    if not observe:
+        _store(ev, ctr, key, value, 1, m)
+    return value

@@ -1,0 +1,389 @@
+"""The closed-loop Bayes-optimal policy: ``sh_opt.solve``.
+
+The optimal expected remaining cost of a state (robot at ``c``, visited set ``V``, found set
+``F``) satisfies
+
+.. math::
+
+    V^*(c, V, F) = \\min_{m \\in C(V, F)} \\Big[ e_{c m}
+        + \\sum_{S} P(S \\mid m) \\, V^*(m, V \\cup \\{m\\}, F \\cup S) \\Big],
+    \\qquad V^*(\\cdot, \\cdot, \\text{all}) = 0,
+
+where ``C`` are the nodes with positive posterior probability of showing an unfound object and
+``S`` runs over the sets of objects that may be seen at ``m``. :func:`solve` computes it by a
+memoised, budgeted depth-first branch-and-bound (:mod:`sh_opt.exact._kernel`, compiled with
+numba) with the admissible bounds of :mod:`sh_opt.exact.bounds`, and returns the policy with
+certified bounds. Movement model: ``direct`` (``walk`` only where it coincides, on metric
+maps). See ``formulations/optimal.md``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from enum import StrEnum
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ..errors import PolicyError
+from ..hunt import check_movement
+from ..instance import Instance
+
+if TYPE_CHECKING:
+    from ..policies.optimal import OptimalPolicy
+
+
+def _kernel():
+    """The compiled kernel, imported on first use (numba stays out of ``import sh_opt``)."""
+    from . import _kernel
+
+    return _kernel
+
+__all__ = ["solve", "SolveResult", "SolveStatus"]
+
+#: Relative tolerance of the consistency checks between bounds and values.
+_RTOL = 1e-9
+_FIRST_CHUNK = 1 << 14
+_MAX_OUTCOME_BITS = 12
+
+
+class SolveStatus(StrEnum):
+    """How good a :class:`SolveResult` is."""
+
+    OPTIMAL = "optimal"
+    TIME_LIMIT = "time-limit"
+    STATE_LIMIT = "state-limit"
+
+
+@dataclass(frozen=True)
+class SolveResult:
+    """The Bayes-optimal policy of an instance, or the best policy found within the limits.
+
+    Attributes
+    ----------
+    policy : OptimalPolicy
+        The returned policy (registry name ``"optimal"``), ready to drive hunts or sessions.
+    value : float
+        Exact expected travel cost of ``policy`` (the upper bound).
+    lower_bound : float
+        Certified lower bound on the optimal expected cost (equal to ``value`` if optimal).
+    status : SolveStatus
+        ``OPTIMAL``, or the limit that stopped the search.
+    states_expanded : int
+        Search-state expansions (re-expansions after a budget stop included).
+    states_stored : int
+        Entries of the memo table at the end.
+    peak_memory_bytes : int
+        Largest total size of the solver's arrays (memo and policy tables, scratch, data).
+    runtime_s : float
+        Wall time.
+    incumbent : float
+        Exact value of the one-step look-ahead policy used as the initial upper bound.
+    """
+
+    policy: OptimalPolicy
+    value: float
+    lower_bound: float
+    status: SolveStatus
+    states_expanded: int
+    states_stored: int
+    peak_memory_bytes: int
+    runtime_s: float
+    incumbent: float
+
+    def __post_init__(self) -> None:
+        if self.runtime_s < 0:
+            raise ValueError(f"runtime_s = {self.runtime_s} < 0 not understood.")
+        if not (math.isfinite(self.value) and math.isfinite(self.lower_bound)):
+            raise ValueError(
+                f"value {self.value} and lower bound {self.lower_bound} must be finite"
+            )
+        if self.lower_bound > self.value * (1 + _RTOL) + 1e-12:
+            raise ValueError(f"lower bound {self.lower_bound} exceeds the value {self.value}")
+        if self.status is SolveStatus.OPTIMAL and self.gap > 1e-7:
+            raise ValueError(f"status optimal with a gap of {self.gap}")
+        if self.states_expanded < 0 or self.states_stored < 0 or self.peak_memory_bytes < 0:
+            raise ValueError("counts must be non-negative")
+
+    @property
+    def gap(self) -> float:
+        """Relative optimality gap ``(value - lower_bound) / value`` (0 if the value is 0)."""
+        return 0.0 if self.value <= 0 else max(0.0, (self.value - self.lower_bound) / self.value)
+
+    def summary(self) -> str:
+        """One line: status, value, bound, gap, states, run time."""
+        return (
+            f"{self.status.value}: value {self.value:.6g}, lower bound {self.lower_bound:.6g}, "
+            f"gap {100 * self.gap:.3g}%, {self.states_expanded} states expanded, "
+            f"{self.runtime_s:.3g} s"
+        )
+
+
+class Problem:
+    """The instance in the solver's numbering: the support nodes and the start (and ``extra``).
+
+    Parameters
+    ----------
+    instance : Instance
+        The instance.
+    extra : int or None
+        A further node the robot may stand on (an off-support node reached by a deviation).
+    """
+
+    def __init__(self, instance: Instance, extra: int | None = None) -> None:
+        self.instance = instance
+        keep = set(instance.support) | {instance.start}
+        if extra is not None:
+            keep.add(extra)
+        self.nodes = np.array(sorted(keep), dtype=np.int64)
+        self.local = {int(g): i for i, g in enumerate(self.nodes)}
+        n, k = len(self.nodes), instance.n_objects
+        if k + n + max(1, (n - 1).bit_length()) > 62:
+            raise PolicyError(
+                f"instance {instance.name!r} is too large for the exact solver: {n} nodes and "
+                f"{k} objects need more than 62 bits of state"
+            )
+        pl_nodes = [
+            tuple(self.local[g] for g in p.nodes) for o in instance.objects for p in o.placements
+        ]
+        t = instance.tables
+        pl_mask = np.array([sum(1 << i for i in ns) for ns in pl_nodes], dtype=np.int64)
+        obj_support = np.zeros(k, dtype=np.int64)
+        for j, o in enumerate(t.obj):
+            obj_support[o] |= pl_mask[j]
+        per_node = [[j for j, ns in enumerate(pl_nodes) if i in ns] for i in range(n)]
+        seen_at = max(len({int(t.obj[j]) for j in js}) for js in per_node)
+        if seen_at > _MAX_OUTCOME_BITS:
+            raise PolicyError(f"{seen_at} objects may be seen at one node; at most "
+                              f"{_MAX_OUTCOME_BITS} are supported by the exact solver")
+        from .bounds import placement_tables
+
+        cost = np.ascontiguousarray(instance.cost[np.ix_(self.nodes, self.nodes)])
+        pl_dist, pair_path = placement_tables(cost, pl_nodes)
+        self.pb = (
+            np.array([k, n, (1 << k) - 1], dtype=np.int64),
+            cost,
+            t.obj.astype(np.int64),
+            t.prob.astype(np.float64),
+            pl_mask,
+            obj_support,
+            np.cumsum([0] + [len(js) for js in per_node]).astype(np.int64),
+            np.array([j for js in per_node for j in js], dtype=np.int64),
+            pl_dist,
+            pair_path,
+            t.first.astype(np.int64),
+            np.array([len(o.placements) for o in instance.objects], dtype=np.int64),
+        )
+        depth, n_out, n_pl = n + 2, 1 << seen_at, len(pl_nodes)
+        self.sc = (
+            np.zeros((depth, n_pl)),
+            np.zeros(depth, dtype=np.int64),
+            np.zeros((depth, n), dtype=np.int64),
+            np.zeros((depth, n)),
+            np.zeros((depth, n)),
+            np.zeros((depth, n), dtype=np.int64),
+            np.zeros((depth, n, n_out)),
+            np.zeros((depth, n, n_out), dtype=np.int64),
+            np.zeros((depth, n, n_out)),
+            np.zeros((depth, n, n_out), dtype=np.int8),
+            np.zeros((depth, n), dtype=np.int64),
+            np.zeros(k),
+            np.zeros(k, dtype=np.int64),
+            np.zeros(k, dtype=np.int64),
+            np.zeros(k),
+            np.zeros(n_pl),
+            np.zeros(n_pl, dtype=np.int64),
+            np.zeros(k),
+        )
+        self.nbytes = sum(a.nbytes for a in self.pb + self.sc)
+
+    def state(self, node: int, visited: int, found: int) -> tuple[int, int, int]:
+        """A belief's ``(node, visited, found)`` in the solver's numbering."""
+        v = 0
+        for i, g in enumerate(self.nodes.tolist()):
+            if visited >> g & 1:
+                v |= 1 << i
+        return self.local[node], v, found
+
+    def key(self, cur: int, visited: int, found: int) -> int:
+        """The canonical memo key (same as :func:`sh_opt.exact._kernel.canonical_key`)."""
+        n = int(self.pb[0][1])
+        union = 0
+        for k, mask in enumerate(self.pb[5].tolist()):
+            if not found >> k & 1:
+                union |= mask
+        return ((found * n + cur) << n) | (visited & union)
+
+
+class _Table:
+    """A memo table (hash arrays) with its counters."""
+
+    def __init__(self, cap: int = 1 << 12) -> None:
+        self.kernel = K = _kernel()
+        self.arrays = (
+            np.full(cap, -1, dtype=np.int64),
+            np.zeros(cap),
+            np.zeros(cap, dtype=np.int8),
+            np.full(cap, -1, dtype=np.int64),
+        )
+        self.ctr = np.zeros(K.N_COUNTERS, dtype=np.int64)
+        self._set_load()
+
+    def _set_load(self) -> None:
+        K = self.kernel
+        self.ctr[K.C_MAX_LOAD] = int(len(self.arrays[0]) * 0.7)
+        self.ctr[K.C_FULL] = 0
+
+    def grow(self) -> None:
+        self.arrays = self.kernel.grow(self.arrays, 2 * len(self.arrays[0]))
+        self._set_load()
+
+    @property
+    def nbytes(self) -> int:
+        return sum(a.nbytes for a in self.arrays)
+
+    def actions(self) -> dict[int, int]:
+        keys, _, _, acts = self.arrays
+        sel = keys != -1
+        return dict(zip(keys[sel].tolist(), acts[sel].tolist(), strict=True))
+
+
+def _policy_value(prob: Problem, memo: _Table, root: tuple[int, int, int, bool]) -> tuple:
+    """Exact value and table of the hybrid policy (memo actions, else look-ahead)."""
+    K = _kernel()
+    ev = _Table()
+    frozen = np.zeros(K.N_COUNTERS, dtype=np.int64)  # no room: the memo gets no new entries
+    while True:
+        cur, visited, found, observe = root
+        value = K.policy_value(cur, visited, found, 0 if observe else 1, observe, prob.pb,
+                               memo.arrays, ev.arrays, prob.sc, ev.ctr, frozen)
+        if not ev.ctr[K.C_FULL]:
+            return float(value), ev
+        ev.grow()
+
+
+def solve(
+    instance: Instance,
+    time_limit: float | None = None,
+    *,
+    max_states: int | None = None,
+    movement: str = "direct",
+) -> SolveResult:
+    """The Bayes-optimal policy of an instance, with certified bounds.
+
+    Parameters
+    ----------
+    instance : Instance
+        The instance.
+    time_limit : float or None
+        Wall-time limit in seconds (``None``: none). On reaching it, the best policy found is
+        returned with status ``TIME_LIMIT``.
+    max_states : int or None
+        Limit on the state expansions (machine-independent; status ``STATE_LIMIT``).
+    movement : str
+        ``"direct"``; ``"walk"`` only on instances where it equals ``direct``.
+
+    Returns
+    -------
+    SolveResult
+        ``value`` is the exact expected cost of ``policy``; ``lower_bound`` is certified.
+
+    Raises
+    ------
+    ValueError
+        For a negative limit, an unknown movement, or ``walk`` on a map where it differs.
+
+    Examples
+    --------
+    >>> import sh_opt
+    >>> inst = sh_opt.Instance.from_matrix(
+    ...     [[0, 1, 2], [1, 0, 1], [2, 1, 0]], {"mug": {"1": 0.5, "2": 0.5}})
+    >>> res = sh_opt.solve(inst)
+    >>> res.status.value, res.value
+    ('optimal', 1.5)
+    """
+    if check_movement(movement) == "walk" and not instance.is_metric_map:
+        raise ValueError(
+            f"the optimal solver supports the 'walk' movement only on metric maps, where it "
+            f"equals 'direct'; instance {instance.name!r} has shortest paths through other nodes"
+        )
+    for name, lim in (("time_limit", time_limit), ("max_states", max_states)):
+        if lim is not None and lim < 0:
+            raise ValueError(f"{name} = {lim} < 0 not understood.")
+    t0 = time.perf_counter()
+    prob = Problem(instance)
+    result = _solve(prob, (prob.local[instance.start], 0, 0, True), time_limit, max_states, t0)
+    from ..policies.optimal import OptimalPolicy
+
+    policy = OptimalPolicy(time_limit=time_limit, max_states=max_states)
+    policy._adopt(instance, prob, result["actions"])
+    res = SolveResult(policy=policy, runtime_s=time.perf_counter() - t0,
+                      **{k: v for k, v in result.items() if k != "actions"})
+    policy.result_ = res
+    return res
+
+
+def _solve(prob: Problem, root: tuple, time_limit, max_states, t0: float) -> dict:
+    """The search loop: budgeted runs from the root until settled or out of budget."""
+    K = _kernel()
+    memo = _Table()
+    incumbent, greedy = _policy_value(prob, memo, root)
+    peak = prob.nbytes + memo.nbytes + greedy.nbytes
+    beta = incumbent * (1 + 1e-9) + 1e-12  # the optimum lies below: the search settles it
+    target, bisect = beta, time_limit is not None or max_states is not None
+    lower, status, chunk, rate = 0.0, None, _FIRST_CHUNK, None
+    cur, visited, found, observe = root
+    while status is None:
+        ctr = memo.ctr
+        allowed = chunk
+        if max_states is not None:
+            allowed = min(allowed, max_states - int(ctr[K.C_EXPANDED]))
+        if time_limit is not None:
+            left = time_limit - (time.perf_counter() - t0)
+            allowed = min(allowed, 0 if left <= 0 else int(rate * left) + 1 if rate else allowed)
+        ctr[K.C_MAX_EXPAND] = ctr[K.C_EXPANDED] + max(allowed, 0)
+        ctr[K.C_ABORT] = 0
+        t1, e1 = time.perf_counter(), int(ctr[K.C_EXPANDED])
+        value, exact = K.search(cur, visited, found, target, 0 if observe else 1, observe,
+                                prob.pb, memo.arrays, prob.sc, ctr)
+        peak = max(peak, prob.nbytes + memo.nbytes + greedy.nbytes)
+        if ctr[K.C_FULL]:
+            memo.grow()
+            continue
+        rate = (int(ctr[K.C_EXPANDED]) - e1) / max(time.perf_counter() - t1, 1e-6)
+        if exact:  # the optimum (it is below the target)
+            lower, status = value, SolveStatus.OPTIMAL
+            break
+        lower = max(lower, value)  # a fail-high (>= target) or, if stopped, a weaker bound
+        if lower >= incumbent * (1 - 1e-9):  # the incumbent is proven optimal
+            status = SolveStatus.OPTIMAL
+        elif ctr[K.C_ABORT]:
+            chunk *= 2
+            if max_states is not None and ctr[K.C_EXPANDED] >= max_states:
+                status = SolveStatus.STATE_LIMIT
+            elif time_limit is not None and time.perf_counter() - t0 >= time_limit:
+                status = SolveStatus.TIME_LIMIT
+        if bisect:  # anytime bounds: settle "optimum < target?" half-way up the gap
+            target = lower + 0.5 * (beta - lower)
+    value, table = _policy_value(prob, memo, root)
+    peak = max(peak, prob.nbytes + memo.nbytes + greedy.nbytes + table.nbytes)
+    if incumbent < value:
+        value, table = incumbent, greedy
+    if lower > value * (1 + _RTOL) + 1e-12 or (
+        status is SolveStatus.OPTIMAL and abs(value - lower) > 1e-7 * max(1.0, value)
+    ):
+        raise RuntimeError(f"solver inconsistency: policy value {value}, lower bound {lower}")
+    if status is SolveStatus.OPTIMAL:
+        lower = value
+    return dict(
+        value=value,
+        lower_bound=min(lower, value),
+        status=status,
+        states_expanded=int(memo.ctr[K.C_EXPANDED]),
+        states_stored=int(memo.ctr[K.C_ENTRIES]),
+        peak_memory_bytes=int(peak),
+        incumbent=incumbent,
+        actions=table.actions(),
+    )
