@@ -94,13 +94,39 @@ def dumps(instance: Instance) -> str:
     return _layout(instance.to_dict(), 0) + "\n"
 
 
+def _short(value: Any, budget: int) -> str | None:
+    """``json.dumps(value)`` if it has at most ``budget`` characters, else ``None`` (found
+    without serialising more than ``budget`` characters)."""
+    if isinstance(value, (list, dict)):
+        parts, total = [], 2
+        pairs = value.items() if isinstance(value, dict) else ((None, v) for v in value)
+        for k, v in pairs:
+            head = "" if k is None else json.dumps(k) + ": "
+            part = _short(v, budget - total - len(head))
+            if part is None:
+                return None
+            parts.append(head + part)
+            total += len(head) + len(part) + 2
+            if total - 2 > budget:
+                return None
+        inner = ", ".join(parts)
+        text = ("{" + inner + "}") if isinstance(value, dict) else ("[" + inner + "]")
+    else:
+        text = json.dumps(value)
+    return text if len(text) <= budget else None
+
+
 def _layout(value: Any, depth: int, used: int = 0) -> str:
     """JSON text where a value that fits the line (or a list of scalars) stays on one line;
     ``used`` is the width already taken on the line by the indent and the key."""
-    flat = json.dumps(value)
-    is_row = isinstance(value, list) and not any(isinstance(v, (list, dict)) for v in value)
-    if depth > 0 and (used + len(flat) + 1 <= _LINE or is_row):
-        return flat
+    if not isinstance(value, (list, dict)):
+        return json.dumps(value)
+    if depth > 0:
+        if isinstance(value, list) and not any(isinstance(v, (list, dict)) for v in value):
+            return json.dumps(value)  # a row: one line, however long
+        flat = _short(value, _LINE - used - 1)
+        if flat is not None:
+            return flat
     pad = " " * (depth + 1)
     if isinstance(value, dict):
         items = []
@@ -111,7 +137,7 @@ def _layout(value: Any, depth: int, used: int = 0) -> str:
     if isinstance(value, list):
         items = [pad + _layout(v, depth + 1, len(pad)) for v in value]
         return "[\n" + ",\n".join(items) + "\n" + " " * depth + "]" if items else "[]"
-    return flat
+    raise TypeError(f"not JSON: {type(value).__name__}")  # pragma: no cover
 
 
 register_format(Format("json", (".json",), loads, dumps))
