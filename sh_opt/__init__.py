@@ -6,7 +6,7 @@ there. sh_opt gives the instance model, the belief state, the paper's policies b
 interface, exact evaluation, the Bayes-optimal policy, a Monte-Carlo simulator and batch tools.
 """
 
-from . import policies
+from . import policies, tpp  # tpp: TPPLIB tools; registers the covering-path MILP
 from .batch import solve_many
 from .belief import Belief
 from .errors import (
@@ -49,6 +49,7 @@ __all__ = [
     "SolveResult",
     "SolveStatus",
     "policies",
+    "tpp",
     "read",
     "write",
     "run_hunt",

@@ -227,8 +227,9 @@ def test_no_policy_beats_offline_optimal_on_any_arrangement(inst):
 
 
 # ---------------------------------------------------------------------- hook and errors
-def test_covering_dp_refuses_above_its_limit_and_names_the_sizes():
+def test_covering_dp_refuses_above_its_limit_and_names_the_sizes(monkeypatch):
     """2 groups x 2 candidates = 8 states > max_states=4: a clear, typed error."""
+    monkeypatch.setattr(covering, "_SOLVERS", {})  # no fallback (sh_opt.tpp registers one)
     c = np.ones((3, 3)) - np.eye(3)
     with pytest.raises(CoveringTooLargeError, match=r"2\^2 x 2 = 8 states"):
         covering_path(c, 0, [{1}, {2}], max_states=4)

@@ -64,3 +64,11 @@ def run(args: Any) -> int:
     except InstanceError as exc:  # what the output format cannot hold
         raise (exc.located(path=args.output) if exc.path is None else exc) from None
     return 0
+
+
+# the .tpp converter (options rule/beta/markets/products/seed live in sh_opt/cli/tpp.py)
+from ..tpp import TPPInstance  # noqa: E402
+from .tpp import convert_options, convert_tpp  # noqa: E402
+
+CONVERTERS[TPPInstance] = convert_tpp
+OPTION_HOOKS.append(convert_options)

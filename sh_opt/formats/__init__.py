@@ -11,6 +11,7 @@ import os
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from .._io import atomic_write
 from ..errors import FormatError, InstanceError
@@ -31,13 +32,15 @@ class Format:
         File extensions (with the dot) that select this format.
     loads
         ``loads(text, source) -> Instance``; ``source`` names the file in error messages.
+        (A format of another problem kind may return its own object: ``.tpp`` gives a
+        :class:`sh_opt.tpp.TPPInstance`, which :func:`sh_opt.tpp.to_hunt` converts.)
     dumps
         ``dumps(instance) -> str``, or ``None`` for a read-only format.
     """
 
     name: str
     extensions: tuple[str, ...]
-    loads: Callable[[str, str], Instance]
+    loads: Callable[[str, str], Any]
     dumps: Callable[[Instance], str] | None = None
 
 
@@ -84,7 +87,7 @@ def decode(data: bytes, source: str) -> str:
         ) from None
 
 
-def read(path: str | os.PathLike[str], fmt: str | None = None) -> Instance:
+def read(path: str | os.PathLike[str], fmt: str | None = None) -> Instance | Any:
     """Read an instance file.
 
     Raises
@@ -109,4 +112,4 @@ def write(instance: Instance, path: str | os.PathLike[str], fmt: str | None = No
     atomic_write(path, f.dumps(instance))
 
 
-from . import dat_format, json_format  # noqa: E402,F401  (registers the formats)
+from . import dat_format, json_format, tpplib_format  # noqa: E402,F401  (registers the formats)

@@ -1,0 +1,109 @@
+"""``sh-opt tpp``: traveling purchaser problems (TPPLIB files).
+
+    sh-opt tpp solve X.tpp [X2.tpp ...] [--time-limit S] [--open] [--distance RULE] [--json]
+    sh-opt tpp info X.tpp [--json]
+
+``solve`` runs the exact branch-and-cut (:func:`sh_opt.tpp.solve`) and prints one table row
+per file (or, with ``--json``, one JSON object per file: instance, objective, lower_bound,
+gap, status, routing_cost, purchase_cost, tour (0-based), tour_ids (TPPLIB ids),
+solve_time_s, ...). ``info`` summarises a file. The TPP options of ``sh-opt convert`` (rule,
+beta, markets, products, seed) are defined here too (:func:`convert_options`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from typing import Any
+
+from ..instance import Instance
+from ..tpp import DISTANCE_RULES, RULES, TPPInstance, read_tpp, solve, to_hunt
+
+__all__ = ["add_parser", "run", "convert_options", "convert_tpp"]
+
+
+def add_parser(subparsers: Any) -> None:
+    p = subparsers.add_parser("tpp", help="solve or inspect TPPLIB traveling purchaser files",
+                              description=__doc__.split("\n\n", 1)[0])
+    sub = p.add_subparsers(dest="tpp_command", required=True)
+    s = sub.add_parser("solve", help="solve .tpp files exactly (branch-and-cut on HiGHS)")
+    s.add_argument("files", nargs="+", metavar="X.tpp")
+    s.add_argument("--time-limit", type=float, default=None, metavar="S",
+                   help="seconds per file; then the best tour and a certified lower bound")
+    s.add_argument("--open", action="store_true",
+                   help="open path from the depot (scavenger hunt) instead of a closed tour")
+    s.add_argument("--distance", choices=DISTANCE_RULES, default="floor",
+                   help="distance rule (default floor: the published TPPLIB optima)")
+    s.add_argument("--json", action="store_true", help="one JSON object per file")
+    s.set_defaults(run=run)
+    i = sub.add_parser("info", help="summarise .tpp files")
+    i.add_argument("files", nargs="+", metavar="X.tpp")
+    i.add_argument("--distance", choices=DISTANCE_RULES, default="floor")
+    i.add_argument("--json", action="store_true")
+    i.set_defaults(run=run)
+
+
+def _info(tpp: TPPInstance) -> dict[str, Any]:
+    import numpy as np
+
+    d = tpp.dist
+    n = tpp.n_nodes
+    viol = sum(
+        1 for a in range(n) for b in range(a + 1, n) if np.any(d[a] + d[:, b] < d[a, b] - 1e-9)
+    )
+    return {
+        "instance": tpp.name,
+        "nodes": n,
+        "products": tpp.n_products,
+        "offers": int((tpp.quantity > 0).sum()),
+        "capacitated": tpp.capacitated,
+        "total_demand": int(tpp.demand.sum()),
+        "distance": tpp.distance,
+        "triangle_violations": viol,
+        "pairs": n * (n - 1) // 2,
+    }
+
+
+def run(args: argparse.Namespace) -> int:
+    for path in args.files:
+        tpp = read_tpp(path, distance=args.distance)
+        if args.tpp_command == "info":
+            row = _info(tpp)
+            if args.json:
+                print(json.dumps(row), flush=True)
+            else:
+                print(" ".join(f"{k}={v}" for k, v in row.items()), flush=True)
+            continue
+        res = solve(tpp, open_path=args.open, time_limit=args.time_limit)
+        if args.json:
+            print(json.dumps(res.to_dict()), flush=True)
+        else:
+            print(f"{res.instance:28s} objective={res.objective:g} lower_bound="
+                  f"{res.lower_bound:g} gap={res.gap:.4%} status={res.status.value} "
+                  f"routing={res.routing_cost:g} purchase={res.purchase_cost:g} "
+                  f"visits={len(res.tour)} time={res.solve_time_s:.2f}s", flush=True)
+    return 0
+
+
+# ---------------------------------------------------------------------- sh-opt convert hook
+def convert_options(parser: argparse.ArgumentParser) -> None:
+    """Add the ``.tpp`` conversion options to ``sh-opt convert``."""
+    g = parser.add_argument_group("TPPLIB input (.tpp)")
+    g.add_argument("--rule", choices=RULES, default="softmax",
+                   help="market probabilities (default softmax)")
+    g.add_argument("--beta", type=float, default=1.0, help="softmax inverse temperature")
+    g.add_argument("--markets", type=int, default=3, metavar="S",
+                   help="keep the S cheapest markets of each product (0 = all; default 3)")
+    g.add_argument("--products", type=int, default=None, metavar="K",
+                   help="keep a seeded sample of K products")
+    g.add_argument("--seed", type=int, default=0, help="seed of the sample and Dirichlet draws")
+    g.add_argument("--distance", choices=DISTANCE_RULES, default="floor",
+                   help="distance rule of the costs (default floor)")
+
+
+def convert_tpp(tpp: TPPInstance, args: argparse.Namespace) -> Instance:
+    """``sh-opt convert`` hook: a read TPP file -> hunt with the command's options."""
+    if args.distance != tpp.distance:
+        tpp = tpp.with_distance(args.distance)
+    return to_hunt(tpp, args.rule, beta=args.beta, markets=args.markets or None,
+                   products=args.products, seed=args.seed)

@@ -1,0 +1,225 @@
+"""The traveling purchaser problem (TPP) instance, as TPPLIB defines it.
+
+A TPP instance has a depot and markets with planar coordinates, products with a demand, and
+offers ``(price, quantity)`` of markets for products. A solution is a closed tour from the depot
+(or, for the scavenger hunt, an open path from the start) through a set of markets that can
+together supply every demand; its cost is the routing cost plus the purchase cost, where at
+each visited market one buys ``min(offer, remaining demand)``, cheapest first.
+
+This is not a hunt :class:`~sh_opt.Instance`: :func:`sh_opt.tpp.to_hunt` converts one.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Any
+
+import numpy as np
+
+from ..errors import InstanceError
+
+__all__ = ["TPPInstance", "DISTANCE_RULES", "distance_matrix"]
+
+#: Distance rules: ``floor`` (TPPLIB's published optima), ``nint`` (TSPLIB EUC_2D), ``euclidean``.
+DISTANCE_RULES = ("floor", "nint", "euclidean")
+
+
+def distance_matrix(coords: np.ndarray, rule: str = "floor") -> np.ndarray:
+    """Pairwise planar distances under a rounding rule.
+
+    Parameters
+    ----------
+    coords : numpy.ndarray
+        ``(n, 2)`` coordinates.
+    rule : str
+        ``"floor"`` = ``floor(sqrt(dx^2 + dy^2))`` (the rule behind TPPLIB's published optima;
+        it breaks the triangle inequality by up to 1), ``"nint"`` = TSPLIB's ``EUC_2D``
+        (``floor(d + 0.5)``), ``"euclidean"`` = the exact real distance.
+
+    Returns
+    -------
+    numpy.ndarray
+        Symmetric ``(n, n)`` float matrix with a zero diagonal.
+    """
+    if rule not in DISTANCE_RULES:
+        raise InstanceError(
+            f"unknown distance rule {rule!r}; expected one of {', '.join(DISTANCE_RULES)}",
+            field="distance",
+        )
+    xy = np.asarray(coords, dtype=float)
+    diff = xy[:, None, :] - xy[None, :, :]
+    d = np.sqrt((diff**2).sum(-1))
+    if rule == "floor":
+        d = np.floor(d)
+    elif rule == "nint":
+        d = np.floor(d + 0.5)
+    return d
+
+
+@dataclass(frozen=True, eq=False)
+class TPPInstance:
+    """An immutable, validated TPP instance.
+
+    Attributes
+    ----------
+    name : str
+        Instance name (the file stem when read from a file).
+    coords : numpy.ndarray
+        ``(n, 2)`` coordinates of the depot and the markets (node ``i`` = file node ``i + 1``).
+    depot : int
+        Index of the depot (0 in TPPLIB files).
+    price : numpy.ndarray
+        ``(n, K)`` unit price of product ``k`` at node ``i`` (``inf`` where not offered).
+    quantity : numpy.ndarray
+        ``(n, K)`` integer quantity offered (0 where not offered).
+    demand : numpy.ndarray
+        ``(K,)`` integer demand of every product.
+    distance : str
+        The distance rule, one of :data:`DISTANCE_RULES`.
+    metadata : dict
+        Provenance (source file, header fields).
+    """
+
+    name: str
+    coords: np.ndarray
+    depot: int
+    price: np.ndarray
+    quantity: np.ndarray
+    demand: np.ndarray
+    distance: str = "floor"
+    metadata: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        n, k = self.price.shape
+        if self.coords.shape != (n, 2):
+            raise InstanceError(f"coords have shape {self.coords.shape}, expected ({n}, 2)")
+        if self.quantity.shape != (n, k) or self.demand.shape != (k,):
+            raise InstanceError("price, quantity and demand shapes disagree")
+        if not 0 <= self.depot < n:
+            raise InstanceError(f"depot index {self.depot} is not a node", field="depot")
+        if self.distance not in DISTANCE_RULES:
+            distance_matrix(self.coords[:1], self.distance)  # raises the standard message
+        offered = self.quantity > 0
+        if offered[self.depot].any():
+            raise InstanceError("the depot must not offer products", field="offers")
+        if np.any(self.demand < 0):
+            raise InstanceError("negative demand", field="demand")
+        for p in range(k):
+            supply = int(self.quantity[:, p].sum())
+            if supply < self.demand[p]:
+                raise InstanceError(
+                    f"product {p + 1}: demand {int(self.demand[p])} exceeds the total "
+                    f"supply {supply}",
+                    field="demand",
+                )
+        for a in (self.coords, self.price, self.quantity, self.demand):
+            a.setflags(write=False)
+
+    # ------------------------------------------------------------------ derived data
+    @property
+    def n_nodes(self) -> int:
+        """Number of nodes, depot included (TPPLIB's ``DIMENSION``)."""
+        return int(self.price.shape[0])
+
+    @property
+    def n_products(self) -> int:
+        """Number of products ``K``."""
+        return int(self.price.shape[1])
+
+    @cached_property
+    def dist(self) -> np.ndarray:
+        """The raw distance matrix under :attr:`distance` (not a metric under ``floor``)."""
+        d = distance_matrix(self.coords, self.distance)
+        d.setflags(write=False)
+        return d
+
+    @cached_property
+    def capacitated(self) -> bool:
+        """Whether some market cannot cover a product's whole demand alone (Class 4)."""
+        offered = self.quantity > 0
+        return bool(np.any(offered & (self.quantity < self.demand[None, :])))
+
+    def markets_of(self, product: int) -> np.ndarray:
+        """Indices of the nodes that offer ``product``."""
+        return np.flatnonzero(self.quantity[:, product] > 0)
+
+    def offers(self) -> list[tuple[int, int, float, int]]:
+        """All offers as ``(node, product, price, quantity)``, sorted by node then product."""
+        rows, cols = np.nonzero(self.quantity > 0)
+        return [
+            (int(i), int(p), float(self.price[i, p]), int(self.quantity[i, p]))
+            for i, p in zip(rows, cols, strict=True)
+        ]
+
+    def purchase_cost(self, visited: list[int] | set[int] | tuple[int, ...]) -> float:
+        """Cheapest cost of buying every demand at the ``visited`` nodes.
+
+        Buys ``min(offer, remaining demand)`` at the cheapest visited markets first (the
+        greedy rule is optimal for one product with bounded offers).
+
+        Raises
+        ------
+        InstanceError
+            If the visited markets cannot supply some demand.
+        """
+        idx = np.array(sorted(set(visited)), dtype=int)
+        total = 0.0
+        for p in range(self.n_products):
+            need = int(self.demand[p])
+            if need == 0:
+                continue
+            q = self.quantity[idx, p] if idx.size else np.zeros(0, dtype=int)
+            pr = self.price[idx, p] if idx.size else np.zeros(0)
+            for j in np.argsort(pr, kind="stable"):
+                if need == 0:
+                    break
+                take = min(int(q[j]), need)
+                if take > 0:
+                    total += take * float(pr[j])
+                    need -= take
+            if need > 0:
+                raise InstanceError(
+                    f"product {p + 1}: the visited markets leave {need} of demand "
+                    f"{int(self.demand[p])} unbought",
+                    field="tour",
+                )
+        return total
+
+    def tour_cost(self, tour: list[int] | tuple[int, ...], *, closed: bool = True) -> float:
+        """Routing cost of a node sequence under the raw distances :attr:`dist`."""
+        if len(tour) < 2:
+            return 0.0
+        legs = list(zip(tour[:-1], tour[1:], strict=True))
+        if closed:
+            legs.append((tour[-1], tour[0]))
+        return float(sum(self.dist[a, b] for a, b in legs))
+
+    def with_distance(self, rule: str) -> TPPInstance:
+        """The same instance under another distance rule."""
+        return TPPInstance(
+            self.name, self.coords.copy(), self.depot, self.price.copy(),
+            self.quantity.copy(), self.demand.copy(), rule, dict(self.metadata),
+        )
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, TPPInstance):
+            return NotImplemented
+        return (
+            self.name == other.name
+            and self.depot == other.depot
+            and self.distance == other.distance
+            and np.array_equal(self.coords, other.coords)
+            and np.array_equal(self.price, other.price)
+            and np.array_equal(self.quantity, other.quantity)
+            and np.array_equal(self.demand, other.demand)
+        )
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def __repr__(self) -> str:
+        kind = "capacitated" if self.capacitated else "uncapacitated"
+        return (
+            f"TPPInstance(name={self.name!r}, nodes={self.n_nodes}, "
+            f"products={self.n_products}, {kind}, distance={self.distance!r})"
+        )

@@ -1,0 +1,280 @@
+"""Reader for TPPLIB ``.tpp`` files (Laporte, Riera-Ledesma and Salazar-Gonzalez).
+
+The layout is TSPLIB's with two more sections::
+
+    NAME : ...                      header lines ``KEY : value`` (value may be empty)
+    DIMENSION : 50                  depot + markets
+    EDGE_WEIGHT_TYPE : EUC_2D
+    NODE_COORD_SECTION :            DIMENSION lines ``id x y``
+    DEMAND_SECTION :                a count line K, then K lines ``product demand``
+    OFFER_SECTION :                 DIMENSION lines ``market n (product price quantity) x n``
+    EOF
+
+Node 1 is the depot; its offer line is ``1 0``. Reading is two steps: :func:`parse` turns the
+text into a plain dict (checking every line), :func:`build` makes the :class:`TPPInstance`.
+Every error names the file, the line and the offending value.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import FormatError, InstanceError
+from .model import DISTANCE_RULES, TPPInstance
+
+__all__ = ["read_tpp", "loads", "parse", "build"]
+
+_SECTIONS = ("NODE_COORD_SECTION", "DEMAND_SECTION", "OFFER_SECTION")
+_KNOWN_KEYS = ("NAME", "TYPE", "COMMENT", "DIMENSION", "EDGE_WEIGHT_TYPE", "DISPLAY_DATA_TYPE")
+
+
+class _Lines:
+    """The non-blank lines of a file as ``(line number, tokens)``, with located errors."""
+
+    def __init__(self, text: str, source: str) -> None:
+        self.source = source
+        self.rows = [
+            (no, line.split()) for no, line in enumerate(text.splitlines(), 1) if line.strip()
+        ]
+        self.pos = 0
+
+    def peek(self) -> tuple[int, list[str]] | None:
+        return self.rows[self.pos] if self.pos < len(self.rows) else None
+
+    def next(self, what: str) -> tuple[int, list[str]]:
+        row = self.peek()
+        if row is None:
+            raise FormatError(f"file ends early: expected {what}", path=self.source)
+        self.pos += 1
+        return row
+
+    def error(self, line: int, message: str) -> FormatError:
+        return FormatError(message, path=self.source, line=line)
+
+
+def _section_name(tokens: list[str]) -> str | None:
+    head = tokens[0].rstrip(":")
+    if head in _SECTIONS and (len(tokens) == 1 or tokens[1:] == [":"] or tokens[0].endswith(":")):
+        return head
+    return None
+
+
+def _int(lines: _Lines, line: int, tok: str, what: str, lo: int | None = None) -> int:
+    try:
+        v = int(tok)
+    except ValueError:
+        raise lines.error(line, f"{what} must be an integer, got {tok!r}") from None
+    if lo is not None and v < lo:
+        raise lines.error(line, f"{what} must be >= {lo}, got {v}")
+    return v
+
+
+def _num(lines: _Lines, line: int, tok: str, what: str) -> float:
+    try:
+        v = float(tok)
+    except ValueError:
+        raise lines.error(line, f"{what} must be a number, got {tok!r}") from None
+    if not math.isfinite(v):
+        raise lines.error(line, f"{what} must be finite, got {tok!r}")
+    return v
+
+
+def _header(lines: _Lines) -> dict[str, str]:
+    header: dict[str, str] = {}
+    while (row := lines.peek()) is not None and _section_name(row[1]) is None:
+        no, toks = lines.next("a header line")
+        text = " ".join(toks)
+        if text == "EOF":
+            raise lines.error(no, "EOF before any section")
+        key, sep, value = text.partition(":")
+        key = key.strip().upper()
+        if not sep or not key or " " in key:
+            raise lines.error(
+                no, f"expected a header line 'KEY : value' or a section, got {text!r}"
+            )
+        if key in header:
+            raise lines.error(no, f"header key {key} given twice")
+        header[key] = value.strip()
+    return header
+
+
+def _coords(lines: _Lines, n: int) -> list[list[float]]:
+    xy: list[list[float] | None] = [None] * n
+    for _ in range(n):
+        no, toks = lines.next(f"{n} lines 'id x y' in NODE_COORD_SECTION")
+        if _section_name(toks) or toks == ["EOF"]:
+            raise lines.error(no, f"NODE_COORD_SECTION has fewer than DIMENSION = {n} lines")
+        if len(toks) != 3:
+            raise lines.error(
+                no, f"expected 'id x y' (3 values), got {len(toks)}: {' '.join(toks)!r}"
+            )
+        i = _int(lines, no, toks[0], "node id", 1)
+        if i > n:
+            raise lines.error(no, f"node id {i} exceeds DIMENSION = {n}")
+        if xy[i - 1] is not None:
+            raise lines.error(no, f"node {i} is given twice")
+        xy[i - 1] = [
+            _num(lines, no, toks[1], f"node {i} x"),
+            _num(lines, no, toks[2], f"node {i} y"),
+        ]
+    return xy  # type: ignore[return-value]
+
+
+def _demands(lines: _Lines) -> list[int]:
+    no, toks = lines.next("the product count of DEMAND_SECTION")
+    if len(toks) != 1:
+        raise lines.error(no, f"expected the number of products, got {' '.join(toks)!r}")
+    k = _int(lines, no, toks[0], "number of products", 1)
+    demand: list[int | None] = [None] * k
+    for _ in range(k):
+        no, toks = lines.next(f"{k} lines 'product demand' in DEMAND_SECTION")
+        if _section_name(toks) or toks == ["EOF"]:
+            raise lines.error(no, f"DEMAND_SECTION has fewer than the announced {k} lines")
+        if len(toks) != 2:
+            raise lines.error(no, f"expected 'product demand' (2 values), got {' '.join(toks)!r}")
+        p = _int(lines, no, toks[0], "product id", 1)
+        if p > k:
+            raise lines.error(no, f"product id {p} exceeds the product count {k}")
+        if demand[p - 1] is not None:
+            raise lines.error(no, f"product {p} is given twice")
+        demand[p - 1] = _int(lines, no, toks[1], f"demand of product {p}", 0)
+    return demand  # type: ignore[return-value]
+
+
+def _offers(lines: _Lines, n: int, k: int) -> list[list[list[float]]]:
+    offers: list[list[list[float]] | None] = [None] * n
+    for _ in range(n):
+        no, toks = lines.next(f"{n} lines in OFFER_SECTION")
+        if _section_name(toks) or toks == ["EOF"]:
+            raise lines.error(no, f"OFFER_SECTION has fewer than DIMENSION = {n} lines")
+        if len(toks) < 2:
+            raise lines.error(no, f"expected 'market count offers...', got {' '.join(toks)!r}")
+        i = _int(lines, no, toks[0], "market id", 1)
+        if i > n:
+            raise lines.error(no, f"market id {i} exceeds DIMENSION = {n}")
+        if offers[i - 1] is not None:
+            raise lines.error(no, f"market {i} is given twice")
+        m = _int(lines, no, toks[1], f"offer count of market {i}", 0)
+        if len(toks) != 2 + 3 * m:
+            raise lines.error(
+                no, f"market {i} announces {m} offers, so {2 + 3 * m} values are expected, "
+                f"got {len(toks)}"
+            )
+        if i == 1 and m != 0:
+            raise lines.error(
+                no, f"node 1 is the depot and must offer nothing ('1 0'), got {m} offers"
+            )
+        row: list[list[float]] = []
+        seen: set[int] = set()
+        for j in range(m):
+            p_tok, price_tok, q_tok = toks[2 + 3 * j : 5 + 3 * j]
+            p = _int(lines, no, p_tok, f"market {i} product id", 1)
+            if p > k:
+                raise lines.error(no, f"market {i}: product id {p} exceeds the product count {k}")
+            if p in seen:
+                raise lines.error(no, f"market {i} offers product {p} twice")
+            seen.add(p)
+            price = _num(lines, no, price_tok, f"market {i} price of product {p}")
+            if price < 0:
+                raise lines.error(no, f"market {i}: price of product {p} is negative: {price_tok}")
+            q = _int(lines, no, q_tok, f"market {i} quantity of product {p}", 1)
+            row.append([p, price, q])
+        offers[i - 1] = row
+    return offers  # type: ignore[return-value]
+
+
+def parse(text: str, source: str = "<string>") -> dict[str, Any]:
+    """Parse TPPLIB text into a plain dict (``header``, ``coords``, ``demand``, ``offers``).
+
+    Raises
+    ------
+    FormatError
+        With the file, the line and the offending value.
+    """
+    lines = _Lines(text, source)
+    header = _header(lines)
+    if "DIMENSION" not in header:
+        raise FormatError("the header has no DIMENSION", path=source)
+    dim_line = next(no for no, t in lines.rows if t[0].rstrip(":").upper() == "DIMENSION")
+    n = _int(lines, dim_line, header["DIMENSION"], "DIMENSION", 2)
+    if header.get("TYPE", "TPP") not in ("TPP", ""):
+        raise FormatError(f"TYPE is {header['TYPE']!r}, expected 'TPP'", path=source)
+    ewt = header.get("EDGE_WEIGHT_TYPE", "EUC_2D")
+    if ewt not in ("EUC_2D", ""):
+        raise FormatError(
+            f"EDGE_WEIGHT_TYPE {ewt!r} is not supported; expected EUC_2D", path=source
+        )
+    data: dict[str, Any] = {"header": header}
+    while lines.peek() is not None:
+        no, toks = lines.next("a section")
+        if toks == ["EOF"]:
+            break
+        name = _section_name(toks)
+        if name is None:
+            raise lines.error(no, f"expected a section or EOF, got {' '.join(toks)!r}")
+        if name in data:
+            raise lines.error(no, f"{name} appears twice")
+        if name == "NODE_COORD_SECTION":
+            data[name] = _coords(lines, n)
+        elif name == "DEMAND_SECTION":
+            data[name] = _demands(lines)
+        else:
+            if "DEMAND_SECTION" not in data:
+                raise lines.error(no, "OFFER_SECTION must come after DEMAND_SECTION")
+            data[name] = _offers(lines, n, len(data["DEMAND_SECTION"]))
+    for name in _SECTIONS:
+        if name not in data:
+            raise FormatError(f"the file has no {name}", path=source)
+    return {
+        "name": header.get("NAME", ""),
+        "header": header,
+        "coords": data["NODE_COORD_SECTION"],
+        "demand": data["DEMAND_SECTION"],
+        "offers": data["OFFER_SECTION"],
+    }
+
+
+def build(
+    data: dict[str, Any], *, distance: str = "floor", source: str | None = None
+) -> TPPInstance:
+    """Build a :class:`TPPInstance` from the output of :func:`parse`."""
+    if distance not in DISTANCE_RULES:
+        raise InstanceError(
+            f"unknown distance rule {distance!r}; expected one of {', '.join(DISTANCE_RULES)}",
+            field="distance",
+        )
+    coords = np.array(data["coords"], dtype=float)
+    n, k = len(coords), len(data["demand"])
+    price = np.full((n, k), np.inf)
+    quantity = np.zeros((n, k), dtype=np.int64)
+    for i, row in enumerate(data["offers"]):
+        for p, pr, q in row:
+            price[i, int(p) - 1] = pr
+            quantity[i, int(p) - 1] = q
+    name = data.get("name") or (Path(source).name.removesuffix(".tpp") if source else "")
+    meta = {"source": source, "header": dict(data["header"])}
+    try:
+        return TPPInstance(
+            name, coords, 0, price, quantity, np.array(data["demand"], dtype=np.int64),
+            distance, meta,
+        )
+    except InstanceError as exc:
+        raise exc.located(path=source) from None
+
+
+def loads(text: str, source: str = "<string>", *, distance: str = "floor") -> TPPInstance:
+    """Parse and build a TPPLIB text."""
+    return build(parse(text, source), distance=distance, source=source)
+
+
+def read_tpp(path: str | os.PathLike[str], *, distance: str = "floor") -> TPPInstance:
+    """Read a ``.tpp`` file (strict UTF-8), with truncated Euclidean distances by default."""
+    from ..formats import decode
+
+    source = str(path)
+    return loads(decode(Path(path).read_bytes(), source), source, distance=distance)
