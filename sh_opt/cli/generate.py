@@ -1,4 +1,4 @@
-"""``sh-opt generate``: a random instance by the paper's rules (see :func:`sh_opt.generate`).
+"""``sh-opt generate``: a random instance by the paper's rules (as sh_opt.generate).
 
     sh-opt generate --nodes N [--objects K] [--min-locations A] [--max-locations B]
                     [--alpha X] [--square M] [--exclude-start] [--disjoint]
@@ -21,7 +21,7 @@ __all__ = ["add_parser", "run"]
 
 def add_parser(subparsers: Any) -> None:
     p = subparsers.add_parser("generate", help="generate a random instance",
-                              description=__doc__.split("\n\n", 1)[0])
+                              description=__doc__.split("\n\n", 1)[0].replace("``", ""))
     p.add_argument("--nodes", type=int, required=True, metavar="N", help="number of nodes")
     p.add_argument("--objects", type=int, default=4, metavar="K", help="objects (default 4)")
     p.add_argument("--min-locations", type=int, default=1, metavar="A",

@@ -18,7 +18,7 @@ __all__ = ["add_parser", "run", "summary", "format_summary"]
 
 def add_parser(subparsers: Any) -> None:
     p = subparsers.add_parser("info", help="describe an instance",
-                              description=__doc__.split("\n\n", 1)[0])
+                              description=__doc__.split("\n\n", 1)[0].replace("``", ""))
     p.add_argument("path", metavar="PATH", help="instance file")
     p.add_argument("--format", dest="fmt", default=None, metavar="FMT",
                    help="input format (default: from the extension)")

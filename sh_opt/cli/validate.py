@@ -18,7 +18,7 @@ __all__ = ["add_parser", "run", "check"]
 
 def add_parser(subparsers: Any) -> None:
     p = subparsers.add_parser("validate", help="check instance files",
-                              description=__doc__.split("\n\n", 1)[0])
+                              description=__doc__.split("\n\n", 1)[0].replace("``", ""))
     p.add_argument("paths", nargs="+", metavar="PATH", help="instance files")
     p.add_argument("--format", dest="fmt", default=None, metavar="FMT",
                    help="read every file in this format (default: from the extension)")
