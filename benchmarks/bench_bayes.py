@@ -87,7 +87,10 @@ def _row(name: str, insts: list, values: dict[str, list[float]]) -> dict:
            "support": f"{min(len(i.support) for i in insts)}-{max(len(i.support) for i in insts)}"}
     for key, xs in values.items():
         row[key + " med"] = statistics.median(xs)
-        row[key + " max"] = max(xs)
+        if key == "speed-up":
+            row[key + " min"] = min(xs)  # the worst instance is what a target is about
+        else:
+            row[key + " max"] = max(xs)
     return row
 
 
