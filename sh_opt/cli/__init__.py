@@ -21,7 +21,8 @@ EXIT_USAGE = 2
 
 #: Sub-command modules, in the order ``sh-opt --help`` lists them.
 COMMANDS: list[str] = [
-    "simulate", "evaluate", "demo", "solve", "validate", "info", "generate", "convert", "tpp",
+    "simulate", "evaluate", "demo", "solve", "experiment", "validate", "info", "generate",
+    "convert", "tpp",
 ]
 
 

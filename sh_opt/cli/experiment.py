@@ -1,0 +1,55 @@
+"""``sh-opt experiment paper-sizes | paper-envs | robot-lab --out DIR [--quick]``.
+
+Runs one of the paper's studies (:mod:`sh_opt.experiments`) and writes its result rows,
+tables, PNG figures and ``summary.md`` into DIR; prints the summary. Exit codes as for
+``solve``: 0 ok, 1 some instance or policy failed, 2 usage error, 130 interrupted (run the
+same command again to resume).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+__all__ = ["add_parser", "run"]
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    """Register ``experiment``."""
+    from ..experiments import EXPERIMENTS
+
+    p = subparsers.add_parser(
+        "experiment",
+        help="reproduce the paper's studies (tables, figures, summary)",
+        description="Reproduce one of the paper's studies with its parameters (--quick: small "
+        "ones for CI); writes results.parquet, tables/*.csv, figures/*.png and summary.md.",
+    )
+    p.add_argument("name", choices=sorted(EXPERIMENTS), help="the experiment")
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    p.add_argument("--quick", action="store_true", help="small parameters (CI)")
+    p.add_argument("--method", choices=("auto", "monte-carlo"), default="auto",
+                   help="exact expected costs where they fit (default), or the paper's "
+                   "simulated hunts")
+    p.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
+    p.add_argument("--jobs", type=int, default=1, help="parallel workers (default 1)")
+    p.add_argument("--executor", choices=("local", "dask"), default="local")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``experiment``; returns the exit code."""
+    from ..experiments import run as run_experiment
+
+    result = run_experiment(
+        args.name, args.out, quick=args.quick, method=args.method, seed=args.seed,
+        jobs=args.jobs, executor=args.executor, scheduler=args.scheduler,
+        progress=not args.no_progress,
+    )
+    print(result.summary.read_text(encoding="utf-8"))
+    print(f"wrote {result.summary}, {len(result.tables)} tables, {len(result.figures)} "
+          f"figures in {result.wall_time_s:.1f} s")
+    for msg in result.failures:
+        print(f"sh-opt experiment: failed: {msg}", file=sys.stderr)
+    return 1 if result.failures else 0

@@ -1,0 +1,123 @@
+"""``paper-envs``: the paper's ten 8-node environments, ratio to the offline optimum.
+
+The paper: 10 random 8-node environments, 100 hunts in each; per algorithm the ratio of its
+average travel distance to that of the offline optimum, with 95% CIs; paired two-sample
+t-tests (DQN against Prob-Prox, p = 0.006; DQN+Map against Bayesian, p > 0.05). sh_opt has no
+DQN, so the comparison is among the other algorithms (and the Bayes-optimal policy, which the
+paper did not have): the ratios, their CIs over the ten environments, and paired tests.
+"""
+
+from __future__ import annotations
+
+from pathlib import PurePosixPath
+
+import pandas as pd
+
+from .. import analysis
+from ..formats import write
+from ..generate import generate
+from ._common import (
+    ExperimentResult,
+    RunOptions,
+    Timer,
+    fmt,
+    fmt_p,
+    markdown_table,
+    out_dir,
+    paper_policies,
+    write_table,
+    write_text,
+)
+from ._findings import BAYES, OPT, PP, PROB, PROX, pair
+from .paper_sizes import instance_seed
+
+__all__ = ["run", "PARAMS", "QUICK_PARAMS"]
+
+PARAMS = {"n_nodes": 8, "environments": 10, "hunts": 100}
+QUICK_PARAMS = {"n_nodes": 8, "environments": 3, "hunts": 30}
+
+
+def run(out, options: RunOptions | None = None) -> ExperimentResult:
+    """Run the study and write ``results.parquet``, ``tables/``, ``figures/ratio_to_offline.png``
+    and ``summary.md`` under ``out``."""
+    from ..batch.runner import run_batch
+
+    options = options or RunOptions()
+    timer = Timer()
+    out = out_dir(out)
+    params = QUICK_PARAMS if options.quick else PARAMS
+    policies = paper_policies()
+    folder = out / "instances"
+    folder.mkdir(exist_ok=True)
+    paths = []
+    for e in range(params["environments"]):
+        path = folder / f"env-{e:02d}.json"
+        seed = instance_seed(options.seed, params["n_nodes"], 1_000_000 + e)
+        write(generate(params["n_nodes"], seed=seed, name=path.stem), path)
+        paths.append(path)
+    batch = run_batch(
+        paths, policies, method=options.method, hunts=params["hunts"], seed=options.seed,
+        jobs=options.jobs, executor=options.executor, scheduler=options.scheduler,
+        out=out / "results.parquet", progress=options.progress,
+    )
+    df = batch.frame
+    per_env = df.pivot(index="instance", columns="policy", values="ratio_to_offline")
+    per_env = per_env[[p for p in policies if p in per_env.columns]]
+    per_env.index = pd.Index([PurePosixPath(i).stem for i in per_env.index], name="environment")
+    ratio = analysis.gap_table(df.assign(family="all"), "ratio_to_offline", by="family")
+    ratio = ratio.droplevel("family")
+    tests = analysis.paired_tests(df, value="ratio_to_offline")
+    tables = {"ratio_per_environment": per_env, "ratio_to_offline": ratio, "paired_tests": tests}
+    for name, table in tables.items():
+        write_table(table, out, name)
+    (out / "figures").mkdir(exist_ok=True)
+    fig = out / "figures" / "ratio_to_offline.png"
+    analysis.save(analysis.plot_ratio_to_offline(df, policies=policies), fig)
+    text = _summary(df, tables, params, policies, options, timer.elapsed, batch.failures)
+    summary = write_text(out / "summary.md", text)
+    return ExperimentResult("paper-envs", out, summary, tables, [fig], batch.failures,
+                            timer.elapsed)
+
+
+def _summary(df, tables, params, policies, options, wall, failures) -> str:
+    ratio, tests = tables["ratio_to_offline"], tables["paired_tests"]
+    heur = [p for p in (PP, PROX, PROB) if p in ratio.index]
+    best = min(heur, key=lambda p: ratio.loc[p, "mean"]) if heur else None
+    lines = [
+        "# paper-envs: ten 8-node environments, ratio to the offline optimum",
+        "",
+        f"{params['environments']} environments of {params['n_nodes']} nodes (paper rules), "
+        f"method `{options.method}` (rows: {', '.join(sorted(set(df['method'])))}; Monte-Carlo "
+        f"would use {params['hunts']} hunts each), seed {options.seed}; {wall:.1f} s.",
+        "",
+        "## Ratio of the expected travel distance to the offline optimum (95% CI over the "
+        "environments)",
+        "",
+        markdown_table(ratio[["n", "mean", "ci95_low", "ci95_high", "max"]]),
+        "",
+        "## Per environment",
+        "",
+        markdown_table(tables["ratio_per_environment"]),
+        "",
+        "## The paper's findings beside ours",
+        "",
+        "The paper's DQN and DQN+Map are not part of sh_opt, so its statements about them "
+        "(DQN beats every heuristic; DQN vs Prob-Prox p = 0.006; DQN+Map vs Bayesian "
+        "p > 0.05) cannot be re-run here. What they rest on:",
+        "",
+    ]
+    if best is not None:
+        lines.append(f"- *Prob-Prox is the next best heuristic*: our best heuristic is `{best}` "
+                     f"(mean ratio {fmt(ratio.loc[best, 'mean'])}).")
+    for a, b in ((BAYES, PP), (OPT, BAYES), (PP, PROX), (PROX, PROB)):
+        if a in ratio.index and b in ratio.index:
+            d, p = pair(tests.assign(group="all"), "all", a, b)
+            sig = "significant" if p == p and p < 0.05 else "not significant"
+            lines.append(f"- `{a}` vs `{b}`: mean ratio difference {fmt(d)}, paired t-test "
+                         f"p = {fmt_p(p)} ({sig} at 5%).")
+    lines += ["", "Figure: `figures/ratio_to_offline.png`. All paired tests: "
+              "`tables/paired_tests.csv`."]
+    if failures:
+        lines += ["", f"**{len(failures)} failure(s)**:", ""] + [f"- {m}" for m in failures[:20]]
+    return "\n".join(lines) + "\n"
+
