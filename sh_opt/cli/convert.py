@@ -31,7 +31,7 @@ OPTION_HOOKS: list[Callable[[Any], None]] = []
 
 def add_parser(subparsers: Any) -> None:
     p = subparsers.add_parser("convert", help="convert an instance between formats",
-                              description=__doc__.split("\n\n", 1)[0],
+                              description=__doc__.split("\n\n", 1)[0].replace("``", ""),
                               epilog=f"formats: {', '.join(formats())}")
     p.add_argument("input", metavar="IN", help="input file")
     p.add_argument("output", metavar="OUT", help="output file")
