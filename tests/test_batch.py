@@ -195,3 +195,45 @@ def test_auto_falls_back_to_monte_carlo_where_exact_does_not_fit():
         df = solve_many([two_objects()], ["proximity"], max_states=1, hunts=500)
     assert df.method.tolist() == ["monte-carlo"]
     assert df.ci95_low[0] < df.expected_cost[0] < df.ci95_high[0]
+
+
+def test_optimal_fills_the_optimum_bound_and_gaps_of_every_row():
+    """near_far has two orders; the optimum is proximity's 9 (< probability's 12), above the
+    offline optimum 8.2, so the best bound is 9 and probability's gap is 12 / 9 - 1."""
+    df = solve_many([near_far()], ["optimal", "proximity", "probability", "offline-optimal"])
+    df = df.set_index("policy")
+    assert (df.status == "optimal").all()
+    assert df.optimum.tolist() == pytest.approx([9.0] * 4)
+    assert df.lower_bound.tolist() == pytest.approx([9.0] * 4)
+    assert df.loc["optimal", "expected_cost"] == pytest.approx(9.0)
+    assert df.loc["optimal", "gap_to_optimum"] == 0 and df.loc["proximity", "gap_to_optimum"] == 0
+    assert df.loc["probability", "gap_to_optimum"] == pytest.approx(1 / 3)
+    assert df.loc["offline-optimal", "gap_to_optimum"] == pytest.approx(8.2 / 9 - 1)
+    assert df.loc["optimal", "solve_time_s"] > 0
+
+
+def test_optimal_value_equals_the_solver_and_bounds_every_policy():
+    """On paper-rule instances the optimal row is sh_opt.solve's value, no policy is below it,
+    and the offline optimum is below it."""
+    insts = [sh_opt.generate(7, seed=s) for s in range(3)]
+    df = solve_many(insts, ["optimal", "bayes-open-loop", "prob-prox", "offline-optimal"])
+    for inst in insts:
+        rows = df[df.instance == inst.name].set_index("policy")
+        value = sh_opt.solve(inst).value
+        assert rows.loc["optimal", "expected_cost"] == pytest.approx(value, rel=1e-9)
+        others = rows.drop(index=["optimal", "offline-optimal"])
+        assert (others.expected_cost >= value * (1 - 1e-9)).all()
+        assert rows.loc["offline-optimal", "expected_cost"] <= value * (1 + 1e-9)
+
+
+def test_a_solver_stopped_by_its_time_limit_reports_a_certified_bound():
+    """18 support nodes with a 10 ms limit: status time_limit, no optimum, and the lower bound
+    is at least the offline optimum and at most every policy's cost."""
+    inst = sh_opt.generate(19, n_objects=6, min_locations=3, max_locations=3, disjoint=True,
+                           seed=1)
+    df = solve_many([inst], ["optimal", "prob-prox", "offline-optimal"], time_limit=0.01)
+    df = df.set_index("policy")
+    assert (df.status == "time_limit").all() and df.optimum.isna().all()
+    assert df.lower_bound.iloc[0] >= df.loc["offline-optimal", "expected_cost"] * (1 - 1e-12)
+    assert df.loc["prob-prox", "gap_to_lower_bound"] >= 0
+    assert df.loc["optimal", "expected_cost"] >= df.lower_bound.iloc[0] * (1 - 1e-9)

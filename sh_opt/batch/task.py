@@ -160,6 +160,19 @@ def _ratio(a: float, b: float) -> float:
     return a / b
 
 
+_WARM = False
+
+
+def _warm_up(solve: Any) -> None:
+    """Solve a 3-node instance once per process, untimed: the solver's compiled kernels are
+    built on first use, and that one-off cost must not be counted as the first task's time."""
+    global _WARM
+    if not _WARM:
+        solve(Instance.from_matrix([[0, 1, 2], [1, 0, 1], [2, 1, 0]],
+                                   {"a": {"1": 0.5, "2": 0.5}, "b": {"2": 1.0}}))
+        _WARM = True
+
+
 def _gap(cost: float, reference: float) -> float:
     """``cost / reference - 1``; within a relative 1e-9 (rounding noise) it is exactly 0."""
     g = _ratio(cost, reference) - 1
@@ -199,6 +212,7 @@ class _Run:
     def solve(self) -> None:
         from ..exact.solve import solve
 
+        _warm_up(solve)
         t0 = time.perf_counter()
         try:
             self.solved = solve(self.inst, time_limit=self.s.time_limit,
