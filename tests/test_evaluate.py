@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from sh_opt import Instance, policies
+from sh_opt import Instance, policies, read
 from sh_opt.errors import PolicyError
 from sh_opt.exact import EnumerationTooLarge, evaluate
 from sh_opt.exact.evaluate import _arrangements
@@ -286,3 +286,23 @@ def test_offline_optimal_equals_brute_force_and_bounds_every_policy(seed):
     assert ev.expected_cost == pytest.approx(_brute_offline(inst), rel=1e-9)
     for name in ["proximity", "probability", "prob-prox", "bayes-open-loop"]:
         assert ev.expected_cost <= evaluate(inst, name).expected_cost * (1 + 1e-9)
+
+
+def test_demo_table_has_the_exact_columns(capsys):
+    """`sh-opt demo` joins the exact mean and std to the Monte-Carlo columns."""
+    import json
+
+    from sh_opt.cli import main
+
+    assert main(["demo", "--policy", "proximity", "--hunts", "200", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)["rows"]
+    assert rows[0]["policy"] == "proximity"
+    lab = evaluate(read(_lab_path()), "proximity")
+    assert rows[0]["exact mean"] == pytest.approx(lab.expected_cost)
+    assert rows[0]["exact std"] == pytest.approx(lab.std)
+
+
+def _lab_path() -> str:
+    from sh_opt.cli.demo import find_lab
+
+    return str(find_lab())

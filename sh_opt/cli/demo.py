@@ -26,6 +26,7 @@ from ..formats import read
 from ..instance import Instance
 from ..simulate import simulate
 from ..stats import summarize
+from .evaluate import exact_columns
 from .simulate import _clean, add_common_options, format_table, policy_names
 
 __all__ = ["add_parser", "run", "COLUMN_BUILDERS", "monte_carlo_columns", "find_lab"]
@@ -52,7 +53,7 @@ def monte_carlo_columns(
 
 
 #: The builders whose columns make up the demo table, left to right.
-COLUMN_BUILDERS: list[ColumnBuilder] = [monte_carlo_columns]
+COLUMN_BUILDERS: list[ColumnBuilder] = [monte_carlo_columns, exact_columns]
 
 
 def find_lab(path: str | None = None) -> Path:

@@ -23,7 +23,7 @@ from ..exact.evaluate import MAX_STATES, METHODS, Evaluation, evaluate
 from ..formats import read
 from .simulate import _clean, _positive, add_common_options, format_table, policy_names
 
-__all__ = ["add_parser", "run", "records", "human_report"]
+__all__ = ["add_parser", "run", "records", "human_report", "exact_columns"]
 
 
 def add_parser(subparsers: Any) -> None:
@@ -90,3 +90,22 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(human_report(evaluations))
     return 0
+
+
+def exact_columns(instance: Any, policies: list[str], args: argparse.Namespace) -> pd.DataFrame:
+    """Demo-table builder (``sh-opt demo``): exact expected cost and std per policy.
+
+    A policy whose exact evaluation does not fit (too many states) shows ``NaN``.
+    """
+    from ..errors import PolicyError
+    from ..exact.evaluate import EnumerationTooLarge
+
+    mean, std = {}, {}
+    for name in policies:
+        try:
+            ev = evaluate(instance, name, args.movement)
+        except (EnumerationTooLarge, PolicyError):
+            mean[name] = std[name] = float("nan")
+            continue
+        mean[name], std[name] = ev.expected_cost, ev.std
+    return pd.DataFrame({"exact mean": pd.Series(mean), "exact std": pd.Series(std)})
