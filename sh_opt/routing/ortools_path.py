@@ -82,8 +82,8 @@ def ortools_path(
     solution_limit
         Also stop after this many solutions. The search is then reproducible (the same
         path on any machine) as long as the time limit is not reached first; with the time
-        limit alone the path depends on the machine's speed and load. About 200 solutions
-        per second at 50-100 nodes on the development machine.
+        limit alone the path depends on the machine's speed and load. 200 solutions took
+        0.18 s at 20 nodes, 1.1 s at 50 and 4.0 s at 100 (``benchmarks/bench_tsp.py``).
 
     Returns
     -------

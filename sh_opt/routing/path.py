@@ -51,8 +51,8 @@ EXACT_MAX_NODES = 18
 """Default largest node set (start excluded) solved exactly by :func:`open_path`.
 
 The rule: exact while Held–Karp is faster than OR-Tools' default 1 s time limit. Measured with
-``benchmarks/bench_tsp.py`` on the 2-core development machine (under load from other jobs):
-0.12 s at 16 nodes, 0.47 s at 18, 1.1 s at 19, 1.7 s at 20.
+``benchmarks/bench_tsp.py`` on the 2-core development machine (two runs, under varying load
+from other jobs): 0.12 s at 16 nodes, 0.29-0.47 s at 18, 0.52-1.1 s at 19, 1.6-1.7 s at 20.
 """
 
 HELD_KARP_LIMIT = 22
