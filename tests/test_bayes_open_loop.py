@@ -127,7 +127,7 @@ def _reachable_beliefs(inst: Instance, depth: int = 2) -> list[Belief]:
     return out
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(instances())
 def test_dp_and_brute_force_give_equal_values_and_the_same_node(inst):
     """On every reachable belief both DP engines' first-node values equal the brute force's."""
