@@ -306,3 +306,15 @@ def _lab_path() -> str:
     from sh_opt.cli.demo import find_lab
 
     return str(find_lab())
+
+
+def test_distribution_can_be_skipped_without_changing_the_moments():
+    """distribution=False: same mean and std, no values."""
+    inst = _random_instance(6)
+    full = evaluate(inst, "prob-prox", "walk")
+    lean = evaluate(inst, "prob-prox", "walk", distribution=False)
+    assert lean.values is None and lean.probabilities is None
+    assert lean.expected_cost == full.expected_cost and lean.std == full.std
+    assert sum(v * p for v, p in zip(full.values, full.probabilities, strict=True)) == (
+        pytest.approx(full.expected_cost)
+    )

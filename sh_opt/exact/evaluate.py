@@ -131,6 +131,7 @@ def evaluate(
     max_arrangements: int = MAX_ARRANGEMENTS,
     n_hunts: int = 10_000,
     seed: int | None = 0,
+    distribution: bool = True,
 ) -> Evaluation:
     """Expected travel cost of a policy on an instance.
 
@@ -153,6 +154,9 @@ def evaluate(
         Limit on the arrangements enumerated for a clairvoyant policy.
     n_hunts, seed
         Monte-Carlo settings.
+    distribution
+        Keep the whole cost distribution (exact method); ``False`` saves time and memory on
+        large trees (``values`` and ``probabilities`` are then ``None``).
 
     Returns
     -------
@@ -180,7 +184,7 @@ def evaluate(
     if method == "monte-carlo":
         return _monte_carlo(instance, pol, movement, n_hunts, seed)
     try:
-        return _exact(instance, pol, movement, max_states, max_arrangements)
+        return _exact(instance, pol, movement, max_states, max_arrangements, distribution)
     except EnumerationTooLarge:
         if method == "auto":
             return _monte_carlo(instance, pol, movement, n_hunts, seed)
@@ -193,7 +197,8 @@ def evaluate(
 
 # ---------------------------------------------------------------------- exact
 def _exact(
-    instance: Instance, policy: Policy, movement: str, max_states: int, max_arrangements: int
+    instance: Instance, policy: Policy, movement: str, max_states: int, max_arrangements: int,
+    distribution: bool,
 ) -> Evaluation:
     t0 = time.perf_counter()
     if policy.clairvoyant:
@@ -205,7 +210,7 @@ def _exact(
                 "whose choice is a function of the belief state; use method='monte-carlo'"
             )
         policy.prepare(instance)
-        tree = _Tree(instance, policy, movement, max_states)
+        tree = _Tree(instance, policy, movement, max_states, distribution)
         prior = Belief.prior(instance)
         moments, dist = _mixture(
             0.0, [(p, tree.value(prior.observe_mask(instance.start, m)))
@@ -213,7 +218,7 @@ def _exact(
         )
         n = len(tree.memo)
     mean, second = moments
-    values, probs = _merge(dist) if dist is not None else (None, None)
+    values, probs = _merge(dist) if dist is not None and distribution else (None, None)
     return Evaluation(
         instance=instance.name,
         policy=policy.name,
@@ -251,22 +256,26 @@ def _mixture(cost: float, children: list[tuple[float, _Value]]) -> _Value:
 
 
 _DONE: _Value = ((0.0, 0.0), {0.0: 1.0})
+_DONE_NO_DIST: _Value = ((0.0, 0.0), None)
 
 
 class _Tree:
     """Memoised recursion over the belief states a deterministic policy reaches."""
 
-    def __init__(self, instance: Instance, policy: Policy, movement: str, max_states: int):
+    def __init__(
+        self, instance: Instance, policy: Policy, movement: str, max_states: int, dist: bool
+    ) -> None:
         self.instance = instance
         self.policy = policy
         self.movement = movement
         self.max_states = max_states
+        self.done = _DONE if dist else _DONE_NO_DIST
         self.memo: dict[tuple[int, int, int], _Value] = {}
         self.active: set[tuple[int, int, int]] = set()
 
     def value(self, belief: Belief) -> _Value:
         if belief.done:
-            return _DONE
+            return self.done
         key = belief.key
         hit = self.memo.get(key)
         if hit is not None:
