@@ -102,12 +102,21 @@ def paper_sizes_findings(df, tables, sizes, sweep_s: float) -> list[str]:
                      "verdict ": verdict(exp_off, p2),
                      "bayes vs prob-prox p": fmt_p(p3), "paper  ": exp_bp or "-",
                      "verdict  ": verdict(exp_bp, p3)})
+    effect = []
+    for n in sizes:
+        m = _means(df, n)
+        if all(p in m for p in (OFF, BAYES, PP)):
+            effect.append(f"{n}: bayes {100 * (m[BAYES] / m[OFF] - 1):.1f}% and prob-prox "
+                          f"{100 * (m[PP] / m[OFF] - 1):.1f}% above offline")
     lines += ['3. *"No statistically significant differences between Offline Optimal, '
               'Exhaustive Bayesian and Probability-Proximity for environments smaller than 5 '
               'nodes; for larger than 5, significant between Offline Optimal and both; for '
               'larger than 6, significant between Exhaustive Bayesian and '
               'Probability-Proximity."*', "", markdown_table(pd.DataFrame(rows), index=False),
-              ""]
+              "", "Our tests pair the policies on each trial's exact expected cost, so only the "
+              "variation between trials is left as noise; the paper's two-sample tests over "
+              "sampled hunts carry the hunt-to-hunt variation too, and detect less. The "
+              "effects themselves, by size (mean distances): " + "; ".join(effect) + ".", ""]
 
     # 5. run time
     dt = tables["decision_time_by_size"]
