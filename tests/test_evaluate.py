@@ -318,3 +318,19 @@ def test_distribution_can_be_skipped_without_changing_the_moments():
     assert sum(v * p for v, p in zip(full.values, full.probabilities, strict=True)) == (
         pytest.approx(full.expected_cost)
     )
+
+
+def test_std_has_no_cancellation_when_every_hunt_costs_the_same():
+    """A at 1 (0.3) or 2 (0.7), B at 2: proximity always walks 0 -> 1 -> 2 (cost 2e6 + 1).
+
+    The tree branches at node 1 but every leaf costs the same, so the std is 0; the naive
+    E[C^2] - E[C]^2 would leave rounding noise of order 1e-2 here.
+    """
+    big = 1e6 + 0.1
+    inst = Instance.from_matrix(
+        [[0, big, big + 0.5], [big, 0, big], [big + 0.5, big, 0]],
+        {"A": {"1": 0.3, "2": 0.7}, "B": {"2": 1.0}},
+    )
+    ev = evaluate(inst, "proximity")
+    assert ev.expected_cost == pytest.approx(2 * big)
+    assert ev.std < 1e-6

@@ -9,7 +9,8 @@ remaining cost ``R(b)`` satisfies
 .. math::
 
     E[R(b)] = c_b + \\sum_{(p, m)} p \\, E[R(b \\oplus m)], \\qquad
-    E[R(b)^2] = c_b^2 + 2 c_b \\sum p \\, E[R(b \\oplus m)] + \\sum p \\, E[R(b \\oplus m)^2],
+    \\mathrm{Var}[R(b)] = \\sum p \\, \\big(\\mathrm{Var}[R(b \\oplus m)]
+        + (E[R(b \\oplus m)] - \\bar\\mu)^2\\big), \\quad \\bar\\mu = \\sum p \\, E[R(b \\oplus m)],
 
 with ``R = 0`` once every object is found. States are memoised on
 :attr:`~sh_opt.belief.Belief.key`, which determines the belief. A clairvoyant policy (the
@@ -217,7 +218,7 @@ def _exact(
                   for p, m in outcome_distribution(prior, instance.start)]
         )
         n = len(tree.memo)
-    mean, second = moments
+    mean, var = moments
     values, probs = _merge(dist) if dist is not None and distribution else (None, None)
     return Evaluation(
         instance=instance.name,
@@ -225,7 +226,7 @@ def _exact(
         movement=movement,
         method="exact",
         expected_cost=mean,
-        std=math.sqrt(max(second - mean * mean, 0.0)),
+        std=math.sqrt(max(var, 0.0)),
         values=values,
         probabilities=probs,
         n_states=n,
@@ -240,9 +241,12 @@ _Value = tuple[tuple[float, float], dict[float, float] | None]
 
 
 def _mixture(cost: float, children: list[tuple[float, _Value]]) -> _Value:
-    """Moments (and distribution) of ``cost + R``, where ``R`` is the children's mixture."""
+    """Mean, variance (and distribution) of ``cost + R``, ``R`` the children's mixture.
+
+    The variance by the law of total variance (no cancellation of large second moments).
+    """
     m1 = sum(p * v[0][0] for p, v in children)
-    m2 = sum(p * v[0][1] for p, v in children)
+    var = sum(p * (v[0][1] + (v[0][0] - m1) ** 2) for p, v in children)
     dists = [v[1] for _, v in children]
     dist: dict[float, float] | None = None
     if all(d is not None for d in dists):
@@ -252,7 +256,7 @@ def _mixture(cost: float, children: list[tuple[float, _Value]]) -> _Value:
                 dist[cost + x] = dist.get(cost + x, 0.0) + p * q
         if len(dist) > MAX_SUPPORT:
             dist = None
-    return (cost + m1, cost * cost + 2 * cost * m1 + m2), dist
+    return (cost + m1, var), dist
 
 
 _DONE: _Value = ((0.0, 0.0), {0.0: 1.0})
@@ -327,17 +331,16 @@ def _over_arrangements(
             "max_arrangements or use method='monte-carlo'"
         )
     policy.prepare(instance)
-    m1 = m2 = 0.0
+    weighted = [(p, run_hunt(instance, policy, arr, movement).cost)
+                for arr, p in _arrangements(instance)]
+    mean = sum(p * c for p, c in weighted)
+    var = sum(p * (c - mean) ** 2 for p, c in weighted)
     dist: dict[float, float] | None = {}
-    for arr, p in _arrangements(instance):
-        c = run_hunt(instance, policy, arr, movement).cost
-        m1 += p * c
-        m2 += p * c * c
-        if dist is not None:
-            dist[c] = dist.get(c, 0.0) + p
-            if len(dist) > MAX_SUPPORT:
-                dist = None
-    return (m1, m2), dist, n
+    for p, c in weighted:
+        dist[c] = dist.get(c, 0.0) + p
+    if len(dist) > MAX_SUPPORT:
+        dist = None
+    return (mean, var), dist, n
 
 
 def _merge(dist: dict[float, float]) -> tuple[tuple[float, ...], tuple[float, ...]]:
