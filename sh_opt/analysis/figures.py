@@ -82,8 +82,8 @@ def _by_size(df, value, names, ax, positive=False):
             pts.append(_point(v))
         means = np.array([m for m, _, _ in pts])
         err = np.array([[lo for _, lo, _ in pts], [hi for _, _, hi in pts]])
-        if positive:  # keep the bars above zero on a log axis
-            err[0] = np.minimum(err[0], means * 0.999)
+        if positive:  # a lower bar reaching zero cannot be drawn on a log axis: left out
+            err[0] = np.where(means - err[0] > 0, err[0], 0.0)
         ok = np.isfinite(means)
         if ok.any():
             ax.errorbar(np.array(sizes)[ok], means[ok], yerr=err[:, ok], marker="o", capsize=3,
@@ -114,7 +114,8 @@ def plot_time_vs_size(
 ):
     """Lines on a log scale: each policy's mean run time (``value``, seconds) against size.
 
-    Zero times (nothing to decide) cannot be drawn on a log axis and are left out.
+    Zero times (nothing to decide) cannot be drawn on a log axis and are left out, and so is
+    a lower error bar whose confidence limit is not positive.
 
     Returns
     -------

@@ -128,17 +128,32 @@ def run(out, options: RunOptions | None = None) -> ExperimentResult:
     }
     for name, table in tables.items():
         write_table(table, out, name)
-    figures = []
-    (out / "figures").mkdir(exist_ok=True)
-    for name, plot in (("distance_vs_size", analysis.plot_cost_vs_size),
-                       ("runtime_vs_size", analysis.plot_time_vs_size)):
-        ax = plot(df, policies=policies)
-        analysis.save(ax, out / "figures" / f"{name}.png")
-        figures.append(out / "figures" / f"{name}.png")
+    figures = _figures(df, policies, tables["exhaustive_scaling"], out / "figures")
     text = _summary(df, tables, params, policies, options, sweep_s, batch.failures)
     summary = write_text(out / "summary.md", text)
     return ExperimentResult("paper-sizes", out, summary, tables, figures, batch.failures,
                             timer.elapsed)
+
+
+def _figures(df, policies, scaling: pd.DataFrame, folder: Path) -> list[Path]:
+    """Distance and decision time against size (with the exhaustive search's first-decision
+    times overlaid), and the per-instance wall time of each policy."""
+    folder.mkdir(exist_ok=True)
+    paths = [folder / f"{n}.png" for n in ("distance_vs_size", "runtime_vs_size",
+                                            "solve_time_vs_size")]
+    analysis.save(analysis.plot_cost_vs_size(df, policies=policies), paths[0])
+    ax = analysis.plot_time_vs_size(df, policies=policies)
+    if len(scaling):
+        ax.plot(scaling.index, scaling["brute_force_s"], "k--", marker="s",
+                label="exhaustive, literal (first decision, full support)")
+        ax.plot(scaling.index, scaling["held_karp_s"], "k:", marker="^",
+                label="exhaustive, Held-Karp (same instances)")
+        ax.legend(fontsize="x-small", loc="upper left")
+    analysis.save(ax, paths[1])
+    ax = analysis.plot_time_vs_size(df, policies=policies, value="solve_time_s")
+    ax.set_title("Wall time per instance (prepare, solve, evaluate exactly)")
+    analysis.save(ax, paths[2])
+    return paths
 
 
 def _summary(df, tables, params, policies, options, sweep_s, failures) -> str:
@@ -172,8 +187,9 @@ def _summary(df, tables, params, policies, options, sweep_s, failures) -> str:
         markdown_table(tables["exhaustive_scaling"]),
         "",
         "Figures: `figures/distance_vs_size.png`, `figures/runtime_vs_size.png` (decision time, "
-        "log scale). Tables: `tables/*.csv`. Rows: `results.parquet` (schema of "
-        "`sh_opt.batch.schema`).",
+        "log scale, with the exhaustive search's first decisions), "
+        "`figures/solve_time_vs_size.png`. Tables: `tables/*.csv`. Rows: `results.parquet` "
+        "(schema of `sh_opt.batch.schema`).",
     ]
     if failures:
         lines += ["", f"**{len(failures)} failure(s)**:", ""]
