@@ -118,9 +118,9 @@ def _child_bound(m, visited, found, pb, tb, sc, ctr):  # pragma: no cover
     i = _slot(keys, key)
     if keys[i] == key:
         return vals[i], flags[i] == 1
-    hpost, mass, sort_buf, cdf = sc[15], sc[14], sc[16], sc[17]
-    mask_posterior(pb[2], pb[3], pb[4], visited, found, mass, hpost)
-    h = state_bound(m, hpost, pb[2], pb[8], pb[9], pb[10], pb[11], found, dims[0], sort_buf, cdf)
+    hpost = sc[15]
+    mask_posterior(pb[2], pb[3], pb[4], visited, found, sc[14], hpost)
+    h = state_bound(m, hpost, found, pb, sc)
     _store(tb, ctr, key, h, 0, -1)
     return h, False
 
@@ -242,9 +242,7 @@ def search(cur, visited, found, beta, d, observe, pb, tb, sc, ctr):  # pragma: n
             ctr[C_ABORT] = 1
         if lb0 < 0.0:
             mask_posterior(pb[2], pb[3], pb[4], visited, found, sc[14], sc[0][d])
-            lb0 = state_bound(
-                cur, sc[0][d], pb[2], pb[8], pb[9], pb[10], pb[11], found, dims[0], sc[16], sc[17]
-            )
+            lb0 = state_bound(cur, sc[0][d], found, pb, sc)
             if lb0 >= beta:
                 _store(tb, ctr, key, lb0, 0, -1)
                 return lb0, False

@@ -24,7 +24,11 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["placement_tables", "distance_bound", "pair_bound", "state_bound"]
+__all__ = [
+    "placement_tables", "distance_bound", "pair_bound", "transversal_radix", "held_karp_paths",
+    "offline_bound",
+    "state_bound",
+]
 
 
 def placement_tables(
@@ -140,10 +144,137 @@ def pair_bound(cur, post, obj_first, obj_count, pair_path, found, n_obj):  # pra
 
 
 @njit(cache=True)
-def state_bound(  # pragma: no cover
-    cur, post, pl_obj, pl_dist, pair_path, obj_first, obj_count, found, n_obj, order, cdf
+def state_bound(cur, post, found, pb, sc):  # pragma: no cover
+    """The best of the bounds for a state (``pb``, ``sc`` as in :mod:`sh_opt.exact._kernel`).
+
+    The perfect-information bound (:func:`offline_bound`); it dominates the other two when
+    it covers every unfound object. Otherwise the largest of the three.
+    """
+    dims, obj_first, obj_count = pb[0], pb[10], pb[11]
+    n_obj = dims[0]
+    h, covered = offline_bound(cur, post, found, pb[1], pb[12], pb[13], obj_first, obj_count,
+                               pb[14], dims[3], sc[18], sc[19], sc[20], sc[21])
+    if covered:
+        return h
+    h1 = distance_bound(cur, post, pb[2], pb[8], found, n_obj, sc[16], sc[17])
+    h2 = pair_bound(cur, post, obj_first, obj_count, pb[9], found, n_obj)
+    return max(h, h1, h2)
+
+
+def transversal_radix(obj_count: np.ndarray, obj_single: np.ndarray, max_entries: int):
+    """Mixed-radix layout of the Held–Karp table over *transversals*.
+
+    A transversal picks at most one placement for each of the single-node-placement objects it
+    covers; object ``o`` contributes the digit ``0`` (absent) or ``1 + `` its placement index.
+    Objects are covered in order while the table stays within ``max_entries`` floats; the
+    others (and every multi-node-placement object) get radix 1, i.e. are left out of the bound.
+
+    Returns
+    -------
+    stride : numpy.ndarray
+        ``int64`` stride of each object's digit (0 if the object is left out).
+    size : int
+        Number of transversals.
+    """
+    stride = np.zeros(len(obj_count), dtype=np.int64)
+    size = 1
+    for k, (c, single) in enumerate(zip(obj_count, obj_single, strict=True)):
+        if single and size * (c + 1) * len(obj_count) <= max_entries:
+            stride[k] = size
+            size *= int(c) + 1
+    return stride, size
+
+
+@njit(cache=True)
+def held_karp_paths(cost, stride, size, obj_first, obj_count, pl_node):  # pragma: no cover
+    """Shortest open paths through transversals: ``H[t, f]`` starts at object ``f``'s node.
+
+    ``H[t, f]`` is the least cost of a path that starts at the node of ``f``'s placement in
+    transversal ``t`` and visits the nodes of all its placements (Held–Karp DP over the
+    transversals, see :func:`transversal_radix`); ``inf`` where ``f`` is not in ``t``.
+    """
+    n_obj = len(stride)
+    h = np.full((size, n_obj), np.inf)
+    digit = np.zeros(n_obj, dtype=np.int64)
+    for t in range(1, size):
+        for k in range(n_obj):  # decode the digits
+            digit[k] = (t // stride[k]) % (obj_count[k] + 1) if stride[k] > 0 else 0
+        for f in range(n_obj):
+            if digit[f] == 0:
+                continue
+            rest = t - stride[f] * digit[f]
+            if rest == 0:
+                h[t, f] = 0.0
+                continue
+            a = pl_node[obj_first[f] + digit[f] - 1]
+            best = np.inf
+            for g in range(n_obj):
+                if g != f and digit[g] > 0:
+                    v = cost[a, pl_node[obj_first[g] + digit[g] - 1]] + h[rest, g]
+                    if v < best:
+                        best = v
+            h[t, f] = best
+    return h
+
+
+@njit(cache=True)
+def offline_bound(  # pragma: no cover
+    cur, post, found, cost, hk, stride, obj_first, obj_count, pl_node, cap, lst, cnt, idx, pos
 ):
-    """The larger of :func:`distance_bound` and :func:`pair_bound`."""
-    h = distance_bound(cur, post, pl_obj, pl_dist, found, n_obj, order, cdf)
-    h2 = pair_bound(cur, post, obj_first, obj_count, pair_path, found, n_obj)
-    return h if h >= h2 else h2
+    """Expected perfect-information cost of the covered objects still unfound.
+
+    :math:`E[\\min_f (e_{c f} + H[t, f])]` over the joint posterior of the transversal ``t``
+    of true placements of the unfound objects covered by the table (objects are independent,
+    so the joint posterior is the product). Objects are taken in order while the joint has at
+    most ``cap`` outcomes; the rest are left out (a bound on fewer objects is still a bound).
+    Returns ``(bound, every unfound object included)``. ``lst``, ``cnt``, ``idx``, ``pos`` are
+    scratch.
+    """
+    no = 0
+    n_arr = 1
+    complete = True
+    for k in range(len(obj_first)):
+        if (found >> k) & 1:
+            continue
+        c = 0
+        for j in range(obj_first[k], obj_first[k] + obj_count[k]):
+            if post[j] > 0.0:
+                c += 1
+        if stride[k] == 0 or n_arr * c > cap:
+            complete = False
+            continue
+        c = 0
+        for j in range(obj_first[k], obj_first[k] + obj_count[k]):
+            if post[j] > 0.0:
+                lst[no, c] = j
+                c += 1
+        cnt[no] = c
+        idx[no] = k
+        n_arr *= c
+        no += 1
+    if no == 0:
+        return 0.0, complete
+    pos[:no] = 0  # odometer over the placements of the included objects
+    total = 0.0
+    for _ in range(n_arr):
+        t = 0
+        p = 1.0
+        for r in range(no):
+            j = lst[r, pos[r]]
+            p *= post[j]
+            k = idx[r]
+            t += stride[k] * (j - obj_first[k] + 1)
+        best = np.inf
+        for r in range(no):
+            v = cost[cur, pl_node[lst[r, pos[r]]]] + hk[t, idx[r]]
+            if v < best:
+                best = v
+        total += p * best
+        r = 0
+        while r < no:
+            pos[r] += 1
+            if pos[r] < cnt[r]:
+                break
+            pos[r] = 0
+            r += 1
+    return total, complete

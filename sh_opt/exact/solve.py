@@ -47,6 +47,11 @@ __all__ = ["solve", "SolveResult", "SolveStatus"]
 _RTOL = 1e-9
 _FIRST_CHUNK = 1 << 14
 _MAX_OUTCOME_BITS = 12
+#: The perfect-information bound: its Held-Karp table over transversals has at most this many
+#: floats (8 objects x 3 placements: 4**8 x 8), and it enumerates at most this many
+#: arrangements per state.
+_HELD_KARP_MAX_ENTRIES = 1 << 22
+_OFFLINE_MAX_ARRANGEMENTS = 1024
 
 
 class SolveStatus(StrEnum):
@@ -134,10 +139,10 @@ class Problem:
 
     def __init__(self, instance: Instance, extra: int | None = None) -> None:
         self.instance = instance
-        keep = set(instance.support) | {instance.start}
-        if extra is not None:
-            keep.add(extra)
-        self.nodes = np.array(sorted(keep), dtype=np.int64)
+        support = sorted(instance.support)
+        others = [g for g in dict.fromkeys((instance.start, extra)) if g is not None]
+        self.nodes = np.array(support + [g for g in others if g not in support], dtype=np.int64)
+        self.n_support = len(support)
         self.local = {int(g): i for i, g in enumerate(self.nodes)}
         n, k = len(self.nodes), instance.n_objects
         if k + n + max(1, (n - 1).bit_length()) > 62:
@@ -158,12 +163,21 @@ class Problem:
         if seen_at > _MAX_OUTCOME_BITS:
             raise PolicyError(f"{seen_at} objects may be seen at one node; at most "
                               f"{_MAX_OUTCOME_BITS} are supported by the exact solver")
-        from .bounds import placement_tables
+        from .bounds import held_karp_paths, placement_tables, transversal_radix
 
         cost = np.ascontiguousarray(instance.cost[np.ix_(self.nodes, self.nodes)])
         pl_dist, pair_path = placement_tables(cost, pl_nodes)
+        obj_single = np.array(
+            [all(len(p.nodes) == 1 for p in o.placements) for o in instance.objects],
+            dtype=np.int64,
+        )
+        obj_first = t.first.astype(np.int64)
+        obj_count = np.array([len(o.placements) for o in instance.objects], dtype=np.int64)
+        pl_node = np.array([ns[0] if len(ns) == 1 else -1 for ns in pl_nodes], dtype=np.int64)
+        stride, size = transversal_radix(obj_count, obj_single, _HELD_KARP_MAX_ENTRIES)
+        hk = held_karp_paths(cost, stride, size, obj_first, obj_count, pl_node)
         self.pb = (
-            np.array([k, n, (1 << k) - 1], dtype=np.int64),
+            np.array([k, n, (1 << k) - 1, _OFFLINE_MAX_ARRANGEMENTS], dtype=np.int64),
             cost,
             t.obj.astype(np.int64),
             t.prob.astype(np.float64),
@@ -173,8 +187,11 @@ class Problem:
             np.array([j for js in per_node for j in js], dtype=np.int64),
             pl_dist,
             pair_path,
-            t.first.astype(np.int64),
-            np.array([len(o.placements) for o in instance.objects], dtype=np.int64),
+            obj_first,
+            obj_count,
+            hk,
+            stride,
+            pl_node,
         )
         depth, n_out, n_pl = n + 2, 1 << seen_at, len(pl_nodes)
         self.sc = (
@@ -196,6 +213,10 @@ class Problem:
             np.zeros(n_pl),
             np.zeros(n_pl, dtype=np.int64),
             np.zeros(k),
+            np.zeros((k, max(len(o.placements) for o in instance.objects)), dtype=np.int64),
+            np.zeros(k, dtype=np.int64),
+            np.zeros(k, dtype=np.int64),
+            np.zeros(k, dtype=np.int64),
         )
         self.nbytes = sum(a.nbytes for a in self.pb + self.sc)
 

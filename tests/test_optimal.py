@@ -1,0 +1,357 @@
+"""The Bayes-optimal policy (``sh_opt.solve``, policy ``optimal``) against independent checks.
+
+The independent references here use only :class:`~sh_opt.belief.Belief` (the one place of
+Bayes' rule): a brute-force optimum by full enumeration of the decision tree (no memo), an
+exact evaluation of the returned policy through belief states, and the exact expected offline
+optimum by enumeration of arrangements and visiting orders.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import sh_opt
+from sh_opt import Instance, PolicyError, SolveStatus, solve
+from sh_opt.belief import Belief, mask_posterior, outcome_distribution
+from sh_opt.exact.solve import Problem, SolveResult
+
+LINE3 = [[0, 1, 2], [1, 0, 1], [2, 1, 0]]
+
+
+# ---------------------------------------------------------------------- references
+def _after_start(inst: Instance) -> list[tuple[float, Belief]]:
+    b0 = Belief.prior(inst)
+    return [(p, b0.observe_mask(inst.start, f)) for p, f in outcome_distribution(b0, inst.start)]
+
+
+def brute_force_value(inst: Instance, belief: Belief) -> float:
+    """Optimal expected remaining cost by full enumeration of the decision tree (no memo)."""
+    if belief.done:
+        return 0.0
+    return min(
+        inst.cost[belief.node, m]
+        + sum(p * brute_force_value(inst, belief.observe_mask(int(m), f))
+              for p, f in outcome_distribution(belief, int(m)))
+        for m in belief.candidates
+    )
+
+
+def brute_force_optimum(inst: Instance) -> float:
+    """The optimum from the start (the start is observed first, for free)."""
+    return sum(p * brute_force_value(inst, b) for p, b in _after_start(inst))
+
+
+def policy_value(inst: Instance, policy, belief: Belief) -> float:
+    """Exact expected remaining cost of ``policy`` from ``belief``, through Belief states."""
+    if belief.done:
+        return 0.0
+    m = policy.choose(belief)
+    assert belief.p_any[m] > 0, "the policy moved to a node with nothing to find"
+    return inst.cost[belief.node, m] + sum(
+        p * policy_value(inst, policy, belief.observe_mask(m, f))
+        for p, f in outcome_distribution(belief, m)
+    )
+
+
+def expected_offline(inst: Instance) -> float:
+    """E over arrangements of the shortest path from the start that sees every object."""
+    total = 0.0
+    for arr in itertools.product(*(range(len(o.placements)) for o in inst.objects)):
+        prob = math.prod(o.placements[j].prob for o, j in zip(inst.objects, arr, strict=True))
+        sets = [set(o.placements[j].nodes) for o, j in zip(inst.objects, arr, strict=True)]
+        best = math.inf
+        for order in itertools.permutations(range(len(sets))):
+            for nodes in itertools.product(*(sorted(sets[k]) for k in order)):
+                here, cost, seen = inst.start, 0.0, set()
+                for k, n in zip(order, nodes, strict=True):
+                    if inst.start in sets[k] or k in seen:
+                        continue
+                    cost += inst.cost[here, n]
+                    here = n
+                    seen |= {q for q in range(len(sets)) if n in sets[q]}
+                best = min(best, cost)
+        total += prob * best
+    return total
+
+
+@st.composite
+def tiny_instances(draw, max_nodes: int = 5, max_objects: int = 3) -> Instance:
+    """Random small instances: non-metric costs, multi-node and overlapping placements."""
+    n = draw(st.integers(2, max_nodes))
+    upper = draw(st.lists(st.integers(1, 9), min_size=n * n, max_size=n * n))
+    m = np.array(upper, dtype=float).reshape(n, n)
+    m = np.triu(m, 1)
+    m = m + m.T
+    objects = []
+    for k in range(draw(st.integers(1, max_objects))):
+        sets = draw(st.lists(
+            st.frozensets(st.integers(0, n - 1), min_size=1, max_size=2),
+            min_size=1, max_size=3, unique=True,
+        ))
+        weights = draw(st.lists(st.integers(1, 5), min_size=len(sets), max_size=len(sets)))
+        objects.append({
+            "name": f"o{k}",
+            "placements": [
+                {"nodes": [str(i) for i in sorted(s)], "p": w / sum(weights)}
+                for s, w in zip(sets, weights, strict=True)
+            ],
+        })
+    return Instance.from_dict({
+        "nodes": [str(i) for i in range(n)], "start": str(draw(st.integers(0, n - 1))),
+        "costs": {"type": "matrix", "matrix": m.tolist()}, "objects": objects,
+    })
+
+
+PROPERTY = settings(max_examples=60, deadline=None,
+                    suppress_health_check=[HealthCheck.too_slow])
+
+
+# ---------------------------------------------------------------------- hand-computed values
+def test_solve_line_of_three_nodes_by_hand():
+    """Mug at 1 or 2 (1/2 each) on a line 0-1-2: look at 1 first, 1 + 1/2 = 1.5."""
+    inst = Instance.from_matrix(LINE3, {"mug": {"1": 0.5, "2": 0.5}})
+    res = solve(inst)
+    assert res.status is SolveStatus.OPTIMAL
+    assert res.value == pytest.approx(1.5, rel=1e-12)
+    assert res.lower_bound == pytest.approx(1.5, rel=1e-12)
+    assert res.gap == 0.0
+    assert res.policy.choose(_after_start(inst)[0][1]) == 1
+
+
+def test_solve_goes_far_first_when_the_far_node_is_likely():
+    """Mug at 1 w.p. 0.1, at 2 w.p. 0.9 (costs 0-1: 1, 0-2: 1.5, 1-2: 1): 2 first costs
+    1.5 + 0.1 = 1.6, 1 first costs 1 + 0.9 = 1.9."""
+    inst = Instance.from_matrix([[0, 1, 1.5], [1, 0, 1], [1.5, 1, 0]],
+                                {"mug": {"1": 0.1, "2": 0.9}})
+    res = solve(inst)
+    assert res.value == pytest.approx(1.6, rel=1e-12)
+    assert res.policy.choose(_after_start(inst)[0][1]) == 2
+
+
+def test_object_at_the_start_costs_nothing():
+    """An object certainly at the start is found by the free first look: value 0."""
+    inst = Instance.from_matrix(LINE3, {"mug": {"0": 1.0}})
+    res = solve(inst)
+    assert res.value == 0.0 and res.status is SolveStatus.OPTIMAL
+
+
+def test_two_objects_by_hand():
+    """Cup at 1 for sure, mug at 1 or 2 (1/2 each) on the line: 1, then 1 more if the mug is
+    not at 1: 1.5; adapting matters nowhere here, so the offline optimum is 1.5 as well."""
+    inst = Instance.from_matrix(LINE3, {"cup": {"1": 1.0}, "mug": {"1": 0.5, "2": 0.5}})
+    assert solve(inst).value == pytest.approx(1.5, rel=1e-12)
+    assert expected_offline(inst) == pytest.approx(1.5)
+
+
+# ---------------------------------------------------------------------- cross-checks
+@PROPERTY
+@given(tiny_instances())
+def test_solve_equals_brute_force_enumeration_of_the_decision_tree(inst):
+    """The solver's optimum equals the optimum of the full decision tree."""
+    res = solve(inst)
+    assert res.status is SolveStatus.OPTIMAL
+    assert res.value == pytest.approx(brute_force_optimum(inst), rel=1e-9, abs=1e-12)
+
+
+@PROPERTY
+@given(tiny_instances())
+def test_returned_policy_has_the_reported_value_through_beliefs(inst):
+    """The policy's exact value, evaluated independently through Belief states, is value."""
+    res = solve(inst)
+    ev = sum(p * policy_value(inst, res.policy, b) for p, b in _after_start(inst))
+    assert ev == pytest.approx(res.value, rel=1e-9, abs=1e-12)
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(tiny_instances(max_nodes=4, max_objects=3))
+def test_optimal_between_offline_optimum_and_every_policy(inst):
+    """offline optimum <= optimal <= every registered policy's exact value."""
+    value = solve(inst).value
+    assert expected_offline(inst) <= value * (1 + 1e-9) + 1e-12
+    assert sh_opt.evaluate(inst, "offline-optimal").expected_cost <= value * (1 + 1e-9) + 1e-12
+    for name in sh_opt.policies.available():
+        pol = sh_opt.policies.get(name)
+        if pol.clairvoyant or name == "optimal":
+            continue
+        assert value <= sh_opt.evaluate(inst, name).expected_cost * (1 + 1e-9) + 1e-12, name
+
+
+@PROPERTY
+@given(tiny_instances(), st.integers(0, 10_000))
+def test_off_tree_beliefs_are_solved_again(inst, seed):
+    """From a belief the optimal policy never reaches (a random walk), the policy's move
+    is optimal: its value from there equals the brute-force optimum from there."""
+    rng = np.random.default_rng(seed)
+    belief = _after_start(inst)[0][1]
+    for _ in range(rng.integers(0, 3)):
+        if belief.done:
+            break
+        m = int(rng.choice(belief.candidates))
+        outs = outcome_distribution(belief, m)
+        belief = belief.observe_mask(m, outs[int(rng.integers(len(outs)))][1])
+    if belief.done:
+        return
+    pol = solve(inst).policy
+    assert policy_value(inst, pol, belief) == pytest.approx(
+        brute_force_value(inst, belief), rel=1e-9, abs=1e-12)
+
+
+def test_paper_rule_instances_match_a_memoised_belief_dp():
+    """Generated 7-node paper-rule instances: the solver equals a plain memoised DP."""
+    for seed in range(3):
+        inst = sh_opt.generate(7, n_objects=3, seed=seed)
+        memo: dict = {}
+
+        def value(b: Belief, memo=memo, inst=inst) -> float:
+            if b.done:
+                return 0.0
+            if b.key not in memo:
+                memo[b.key] = min(
+                    inst.cost[b.node, m] + sum(p * value(b.observe_mask(int(m), f))
+                                               for p, f in outcome_distribution(b, int(m)))
+                    for m in b.candidates)
+            return memo[b.key]
+
+        ref = sum(p * value(b) for p, b in _after_start(inst))
+        assert solve(inst).value == pytest.approx(ref, rel=1e-9)
+
+
+# ---------------------------------------------------------------------- bounds
+@PROPERTY
+@given(tiny_instances(), st.integers(0, 10_000))
+def test_state_bounds_never_exceed_the_optimum(inst, seed):
+    """Every lower bound of a state is at most the brute-force optimum from that state."""
+    from sh_opt.exact.bounds import distance_bound, pair_bound, state_bound
+
+    rng = np.random.default_rng(seed)
+    prob = Problem(inst)
+    pb, sc = prob.pb, prob.sc
+    belief = _after_start(inst)[int(rng.integers(len(_after_start(inst))))][1]
+    while not belief.done:
+        cur, visited, found = prob.state(belief.node, belief.visited, belief.found)
+        post = np.zeros(len(pb[2]))
+        mask_posterior(pb[2], pb[3], pb[4], visited, found, np.zeros(inst.n_objects), post)
+        opt = brute_force_value(inst, belief)
+        for h in (
+            state_bound(cur, post, found, pb, sc),
+            distance_bound(cur, post, pb[2], pb[8], found, inst.n_objects, sc[16], sc[17]),
+            pair_bound(cur, post, pb[10], pb[11], pb[9], found, inst.n_objects),
+        ):
+            assert h <= opt * (1 + 1e-9) + 1e-12
+        m = int(rng.choice(belief.candidates))
+        outs = outcome_distribution(belief, m)
+        belief = belief.observe_mask(m, outs[int(rng.integers(len(outs)))][1])
+
+
+@PROPERTY
+@given(tiny_instances(), st.integers(0, 10_000))
+def test_mask_posterior_is_the_belief_posterior(inst, seed):
+    """The bitmask form of Bayes' rule gives Belief.placement_posterior."""
+    rng = np.random.default_rng(seed)
+    prob = Problem(inst)
+    belief = _after_start(inst)[0][1]
+    while not belief.done:
+        _, visited, found = prob.state(belief.node, belief.visited, belief.found)
+        post = np.zeros(len(prob.pb[2]))
+        mask_posterior(prob.pb[2], prob.pb[3], prob.pb[4], visited, found,
+                       np.zeros(inst.n_objects), post)
+        np.testing.assert_allclose(post, belief.placement_posterior, rtol=1e-12, atol=1e-15)
+        m = int(rng.choice(belief.candidates))
+        outs = outcome_distribution(belief, m)
+        belief = belief.observe_mask(m, outs[int(rng.integers(len(outs)))][1])
+
+
+# ---------------------------------------------------------------------- limits
+def _medium() -> Instance:
+    return sh_opt.generate(13, n_objects=4, min_locations=2, max_locations=3, seed=3,
+                           exclude_start=True, disjoint=True)
+
+
+@pytest.mark.parametrize("max_states", [0, 1, 5, 40])
+def test_state_budget_gives_certified_bounds(max_states):
+    """A tiny expansion budget stops the search: status STATE_LIMIT, lower <= optimum <=
+    value, and value is the exact value of the returned policy."""
+    inst = _medium()
+    opt = solve(inst).value
+    res = solve(inst, max_states=max_states)
+    assert res.status is SolveStatus.STATE_LIMIT
+    assert res.lower_bound <= opt * (1 + 1e-9)
+    assert opt <= res.value * (1 + 1e-9)
+    assert res.gap > 0
+    ev = sum(p * policy_value(inst, res.policy, b) for p, b in _after_start(inst))
+    assert ev == pytest.approx(res.value, rel=1e-9)
+
+
+def test_zero_time_limit_returns_the_incumbent_with_a_bound():
+    """time_limit=0 expands nothing beyond the first state; the bounds are still certified."""
+    inst = _medium()
+    opt = solve(inst).value
+    res = solve(inst, time_limit=0)
+    assert res.status is SolveStatus.TIME_LIMIT
+    assert 0 < res.lower_bound <= opt * (1 + 1e-9) <= res.value * (1 + 1e-9)
+    assert res.value <= res.incumbent * (1 + 1e-12)
+
+
+def test_enough_budget_reaches_the_optimum():
+    """With a budget above the expansions it needs, a limited solve is optimal."""
+    inst = _medium()
+    full = solve(inst)
+    res = solve(inst, max_states=10 * full.states_expanded + 10, time_limit=600)
+    assert res.status is SolveStatus.OPTIMAL
+    assert res.value == pytest.approx(full.value, rel=1e-9)
+
+
+# ---------------------------------------------------------------------- the policy
+def test_optimal_policy_drives_a_session_and_hunts():
+    """Through the registry: a stepping session and run_hunt finish every arrangement, and
+    the exact evaluation of the registered policy equals solve().value."""
+    inst = sh_opt.generate(8, n_objects=3, seed=5)
+    res = solve(inst)
+    assert sh_opt.evaluate(inst, "optimal").expected_cost == pytest.approx(res.value, rel=1e-9)
+    s = sh_opt.start(inst, res.policy)
+    arrangement = tuple(0 for _ in inst.objects)
+    while not s.done:
+        node = s.next_node()
+        i = inst.node_index[node]
+        seen = [o.name for o, j in zip(inst.objects, arrangement, strict=True)
+                if i in o.placements[j].nodes]
+        s.observe(node, seen)
+    rec = sh_opt.run_hunt(inst, res.policy, arrangement)
+    assert rec.cost == pytest.approx(s.travelled)
+
+
+def test_walk_is_refused_where_it_differs_from_direct():
+    """On a map with shortest paths through other nodes, solve(movement='walk') refuses."""
+    inst = Instance.from_edges([("a", "b", 1), ("b", "c", 1)], {"mug": {"c": 1.0}}, start="a")
+    with pytest.raises(ValueError, match="walk"):
+        solve(inst, movement="walk")
+    metric = Instance.from_matrix(LINE3, {"mug": {"1": 0.5, "2": 0.5}})
+    assert solve(metric, movement="walk").value == pytest.approx(1.5)
+
+
+def test_walk_hunts_on_a_map_still_finish():
+    """Under 'walk' on an incomplete map the policy re-solves at off-support nodes."""
+    inst = Instance.from_edges([("a", "b", 1), ("b", "c", 1), ("b", "d", 2)],
+                               {"mug": {"c": 0.5, "d": 0.5}}, start="a")
+    ev = sh_opt.evaluate(inst, "optimal", movement="walk")
+    assert ev.expected_cost == pytest.approx(2 + 0.5 * 3)  # a-b-c, then c-b-d
+
+
+def test_bad_limits_and_results_are_refused():
+    """Negative limits and inconsistent results raise errors naming the value."""
+    inst = Instance.from_matrix(LINE3, {"mug": {"1": 0.5, "2": 0.5}})
+    with pytest.raises(ValueError, match="time_limit"):
+        solve(inst, time_limit=-1)
+    res = solve(inst)
+    with pytest.raises(ValueError, match="runtime_s"):
+        SolveResult(**{**res.__dict__, "runtime_s": -1.0})
+    with pytest.raises(ValueError, match="exceeds"):
+        SolveResult(**{**res.__dict__, "lower_bound": 2.0})
+    with pytest.raises(PolicyError, match="prepared"):
+        res.policy.choose(Belief.prior(Instance.from_matrix(LINE3, {"mug": {"2": 1.0}})))
