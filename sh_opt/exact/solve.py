@@ -51,7 +51,7 @@ _MAX_OUTCOME_BITS = 12
 #: floats (8 objects x 3 placements: 4**8 x 8), and it enumerates at most this many
 #: arrangements per state.
 _HELD_KARP_MAX_ENTRIES = 1 << 22
-_OFFLINE_MAX_ARRANGEMENTS = 1024
+_OFFLINE_MAX_ARRANGEMENTS = 8192
 
 
 class SolveStatus(StrEnum):
@@ -350,7 +350,11 @@ def _solve(prob: Problem, root: tuple, time_limit, max_states, t0: float) -> dic
     """The search loop: budgeted runs from the root until settled or out of budget."""
     K = _kernel()
     memo = _Table()
+    t_eval = time.perf_counter()
     incumbent, greedy = _policy_value(prob, memo, root)
+    # keep time for the final evaluation of the returned policy (a few times the incumbent's)
+    reserve = 3 * (time.perf_counter() - t_eval)
+    deadline = None if time_limit is None else max(0.0, time_limit - reserve)
     peak = prob.nbytes + memo.nbytes + greedy.nbytes
     beta = incumbent * (1 + 1e-9) + 1e-12  # the optimum lies below: the search settles it
     target, bisect = beta, time_limit is not None or max_states is not None
@@ -361,8 +365,8 @@ def _solve(prob: Problem, root: tuple, time_limit, max_states, t0: float) -> dic
         allowed = chunk
         if max_states is not None:
             allowed = min(allowed, max_states - int(ctr[K.C_EXPANDED]))
-        if time_limit is not None:
-            left = time_limit - (time.perf_counter() - t0)
+        if deadline is not None:
+            left = deadline - (time.perf_counter() - t0)
             allowed = min(allowed, 0 if left <= 0 else int(rate * left) + 1 if rate else allowed)
         ctr[K.C_MAX_EXPAND] = ctr[K.C_EXPANDED] + max(allowed, 0)
         ctr[K.C_ABORT] = 0
@@ -384,7 +388,7 @@ def _solve(prob: Problem, root: tuple, time_limit, max_states, t0: float) -> dic
             chunk *= 2
             if max_states is not None and ctr[K.C_EXPANDED] >= max_states:
                 status = SolveStatus.STATE_LIMIT
-            elif time_limit is not None and time.perf_counter() - t0 >= time_limit:
+            elif deadline is not None and time.perf_counter() - t0 >= deadline:
                 status = SolveStatus.TIME_LIMIT
         if bisect:  # anytime bounds: settle "optimum < target?" half-way up the gap
             target = lower + 0.5 * (beta - lower)
