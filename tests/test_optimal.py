@@ -355,3 +355,29 @@ def test_bad_limits_and_results_are_refused():
         SolveResult(**{**res.__dict__, "lower_bound": 2.0})
     with pytest.raises(PolicyError, match="prepared"):
         res.policy.choose(Belief.prior(Instance.from_matrix(LINE3, {"mug": {"2": 1.0}})))
+
+
+# ---------------------------------------------------------------------- CLI
+def test_cli_optimize_prints_json_with_bounds(tmp_path, capsys):
+    """`sh-opt optimize PATH --json` prints the status, the value and the certified bound."""
+    import json
+
+    from sh_opt.cli import main
+
+    path = tmp_path / "line.json"
+    sh_opt.write(Instance.from_matrix(LINE3, {"mug": {"1": 0.5, "2": 0.5}}, name="line"), path)
+    assert main(["optimize", str(path), "--json"]) == 0
+    rec = json.loads(capsys.readouterr().out)
+    assert rec["status"] == "optimal" and rec["method"] == "exact"
+    assert rec["expected_cost"] == pytest.approx(1.5) and rec["lower_bound"] == pytest.approx(1.5)
+
+
+def test_cli_optimize_refuses_walk_on_a_map(tmp_path, capsys):
+    """`--movement walk` on an incomplete map: one error line, exit code 2."""
+    from sh_opt.cli import main
+
+    path = tmp_path / "map.json"
+    inst = Instance.from_edges([("a", "b", 1), ("b", "c", 1)], {"mug": {"c": 1.0}}, start="a")
+    sh_opt.write(inst, path)
+    assert main(["optimize", str(path), "--movement", "walk"]) == 2
+    assert "walk" in capsys.readouterr().err
