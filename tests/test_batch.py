@@ -237,3 +237,13 @@ def test_a_solver_stopped_by_its_time_limit_reports_a_certified_bound():
     assert df.lower_bound.iloc[0] >= df.loc["offline-optimal", "expected_cost"] * (1 - 1e-12)
     assert df.loc["prob-prox", "gap_to_lower_bound"] >= 0
     assert df.loc["optimal", "expected_cost"] >= df.lower_bound.iloc[0] * (1 - 1e-9)
+
+
+def test_cli_progress_bar_with_eta_goes_to_stderr(tmp_path, capsys):
+    """Without --no-progress a tqdm bar (count, rate, remaining time) is drawn on stderr and
+    stdout holds only the table."""
+    write_suite(tmp_path, 2)
+    assert main(["solve", str(tmp_path), "--policy", "proximity"]) == 0
+    captured = capsys.readouterr()
+    assert "2/2" in captured.err and "<" in captured.err  # elapsed<remaining
+    assert "2/2" not in captured.out and "proximity" in captured.out

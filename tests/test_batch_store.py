@@ -143,3 +143,43 @@ def test_a_run_killed_with_sigkill_resumes_without_repeating_or_losing_rows(tmp_
         df.drop(columns=TIMING).sort_values(["instance", "policy"]).reset_index(drop=True),
         fresh.drop(columns=TIMING).sort_values(["instance", "policy"]).reset_index(drop=True),
     )
+
+
+def test_runs_with_other_seeds_add_rows_to_the_same_file(tmp_path):
+    """The seed is part of the row key: a second seed adds its rows, the first seed's stay."""
+    inst = sh_opt.generate(5, seed=3)
+    out = tmp_path / "r.csv"
+    kw = dict(method="monte-carlo", hunts=50, out=out)
+    a = solve_many([inst], ["proximity"], seed=1, **kw)
+    b = solve_many([inst], ["proximity"], seed=2, **kw)
+    df = read_results(out)
+    assert sorted(df.seed.tolist()) == [1, 2]
+    assert a.seed.tolist() == [1] and b.seed.tolist() == [2]
+    assert df.set_index("seed").expected_cost.to_dict() == {
+        1: a.expected_cost[0], 2: b.expected_cost[0]}
+
+
+def test_ctrl_c_stores_what_finished_and_exits_130(tmp_path):
+    """SIGINT (Ctrl-C) mid-run: exit code 130, the finished rows are compacted into the
+    results file (no journal left), and the same command completes the rest."""
+    suite = tmp_path / "suite"
+    suite.mkdir()
+    for i in range(40):
+        sh_opt.write(sh_opt.generate(7, seed=i), suite / f"i{i:02d}.json")
+    out = tmp_path / "res.parquet"
+    cmd = [sys.executable, "-m", "sh_opt", "solve", str(suite), "--policy", "prob-prox",
+           "--method", "monte-carlo", "--hunts", "3000", "--out", str(out), "--no-progress"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and proc.poll() is None and len(_keys_on_disk(out)) < 4:
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "interrupted" in err
+    done = len(read_results(out))
+    assert 4 <= done < 40
+    assert not (tmp_path / ".res.parquet.journal").exists()
+    again = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    assert again.returncode == 0 and f"{done} rows were already in" in again.stderr
+    assert len(read_results(out)) == 40

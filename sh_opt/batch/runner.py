@@ -169,7 +169,9 @@ def run_batch(
     order = [(iid, p, seed) for iid, _ in sources for p in names]
     store = None
     if out is not None:
-        store = ResultStore(out, {**settings.to_dict(), "solve": OPTIMAL in names})
+        # the seed is part of each row's key, so runs with other seeds may share the file
+        stored = {k: v for k, v in settings.to_dict().items() if k != "seed"}
+        store = ResultStore(out, {**stored, "solve": OPTIMAL in names})
     try:
         done = store.done if store is not None else frozenset()
         tasks = []

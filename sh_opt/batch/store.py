@@ -232,13 +232,15 @@ class ResultStore:
         plain = [{c: _plain(r[c]) for c in schema.COLUMNS} for r in rows]
         if not plain:
             return
+        # memory first: an interrupt (Ctrl-C) anywhere below still leaves the rows to the
+        # compaction that close() runs, which never drops a row the journal holds
+        for row in plain:
+            self._rows[_key(row)] = row
+        self._dirty = True
         self._fh.seek(0, os.SEEK_END)
         self._fh.write(json.dumps({"rows": plain}) + "\n")
         self._fh.flush()
         os.fsync(self._fh.fileno())
-        for row in plain:
-            self._rows[_key(row)] = row
-        self._dirty = True
         if time.monotonic() - self._last_compact >= self.compact_every_s:
             self.compact()
 
