@@ -298,6 +298,17 @@ def test_zero_time_limit_returns_the_incumbent_with_a_bound():
     assert res.value <= res.incumbent * (1 + 1e-12)
 
 
+def test_memory_limit_gives_certified_bounds():
+    """A memo table that may not grow: status MEMORY_LIMIT, lower <= optimum <= value."""
+    inst = sh_opt.generate(16, n_objects=5, min_locations=3, max_locations=3, seed=0,
+                           exclude_start=True, disjoint=True)
+    res = solve(inst, max_memory_bytes=0)
+    assert res.status is SolveStatus.MEMORY_LIMIT
+    assert res.lower_bound <= res.value
+    ev = sum(p * policy_value(inst, res.policy, b) for p, b in _after_start(inst))
+    assert ev == pytest.approx(res.value, rel=1e-9)
+
+
 def test_enough_budget_reaches_the_optimum():
     """With a budget above the expansions it needs, a limited solve is optimal."""
     inst = _medium()

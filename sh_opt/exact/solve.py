@@ -46,6 +46,8 @@ __all__ = ["solve", "SolveResult", "SolveStatus"]
 #: Relative tolerance of the consistency checks between bounds and values.
 _RTOL = 1e-9
 _FIRST_CHUNK = 1 << 14
+#: Default limit on the memo table (bytes).
+MAX_MEMORY_BYTES = 2 << 30
 _MAX_OUTCOME_BITS = 12
 #: The perfect-information bound: its Held-Karp table over transversals has at most this many
 #: floats (8 objects x 3 placements: 4**8 x 8), and it enumerates at most this many
@@ -60,6 +62,7 @@ class SolveStatus(StrEnum):
     OPTIMAL = "optimal"
     TIME_LIMIT = "time-limit"
     STATE_LIMIT = "state-limit"
+    MEMORY_LIMIT = "memory-limit"
 
 
 @dataclass(frozen=True)
@@ -290,6 +293,7 @@ def solve(
     time_limit: float | None = None,
     *,
     max_states: int | None = None,
+    max_memory_bytes: int | None = MAX_MEMORY_BYTES,
     movement: str = "direct",
 ) -> SolveResult:
     """The Bayes-optimal policy of an instance, with certified bounds.
@@ -303,6 +307,8 @@ def solve(
         returned with status ``TIME_LIMIT``.
     max_states : int or None
         Limit on the state expansions (machine-independent; status ``STATE_LIMIT``).
+    max_memory_bytes : int or None
+        The memo table is not grown beyond this size (status ``MEMORY_LIMIT``).
     movement : str
         ``"direct"``; ``"walk"`` only on instances where it equals ``direct``.
 
@@ -330,12 +336,14 @@ def solve(
             f"the optimal solver supports the 'walk' movement only on metric maps, where it "
             f"equals 'direct'; instance {instance.name!r} has shortest paths through other nodes"
         )
-    for name, lim in (("time_limit", time_limit), ("max_states", max_states)):
+    for name, lim in (("time_limit", time_limit), ("max_states", max_states),
+                      ("max_memory_bytes", max_memory_bytes)):
         if lim is not None and lim < 0:
             raise ValueError(f"{name} = {lim} < 0 not understood.")
     t0 = time.perf_counter()
     prob = Problem(instance)
-    result = _solve(prob, (prob.local[instance.start], 0, 0, True), time_limit, max_states, t0)
+    result = _solve(prob, (prob.local[instance.start], 0, 0, True), time_limit, max_states, t0,
+                    max_memory_bytes)
     from ..policies.optimal import OptimalPolicy
 
     policy = OptimalPolicy(time_limit=time_limit, max_states=max_states)
@@ -346,7 +354,10 @@ def solve(
     return res
 
 
-def _solve(prob: Problem, root: tuple, time_limit, max_states, t0: float) -> dict:
+def _solve(
+    prob: Problem, root: tuple, time_limit, max_states, t0: float,
+    max_memory_bytes: int | None = MAX_MEMORY_BYTES,
+) -> dict:
     """The search loop: budgeted runs from the root until settled or out of budget."""
     K = _kernel()
     memo = _Table()
@@ -375,8 +386,12 @@ def _solve(prob: Problem, root: tuple, time_limit, max_states, t0: float) -> dic
                                 prob.pb, memo.arrays, prob.sc, ctr)
         peak = max(peak, prob.nbytes + memo.nbytes + greedy.nbytes)
         if ctr[K.C_FULL]:
-            memo.grow()
-            continue
+            if max_memory_bytes is None or 3 * memo.nbytes <= max_memory_bytes:
+                memo.grow()  # (old and new table coexist while growing)
+                continue
+            lower = max(lower, value)  # stopped by the full table: still a lower bound
+            status = SolveStatus.MEMORY_LIMIT
+            break
         rate = (int(ctr[K.C_EXPANDED]) - e1) / max(time.perf_counter() - t1, 1e-6)
         if exact:  # the optimum (it is below the target)
             lower, status = value, SolveStatus.OPTIMAL
