@@ -101,9 +101,9 @@ def _median(rows: list[dict], key: str) -> float:
 
 def table(results: list[dict]) -> str:
     """The Markdown table of medians."""
-    head = ("| family | support | n | solved | median time (s) | max time (s) | median states |"
-            " max gap | baseline median (s) | baseline states | speed-up | peak RSS (MB) |"
-            " solver arrays (MB) |")
+    head = ("| family | median support | n | solved | median time (s) | max time (s) |"
+            " median states | max gap | baseline median (s) | baseline states | speed-up |"
+            " peak RSS (MB) | solver arrays (MB) |")
     lines = [head, "|" + "---|" * 13]
     for r in results:
         rows = r["rows"]
@@ -112,7 +112,8 @@ def table(results: list[dict]) -> str:
         speed = base / _median([x for x in rows if "base_s" in x], "time_s") if base == base \
             else float("nan")
         lines.append(
-            f"| {r['family']} | {rows[0]['support']} | {len(rows)} | {solved}/{len(rows)} | "
+            f"| {r['family']} | {_median(rows, 'support'):.0f} | {len(rows)} | "
+            f"{solved}/{len(rows)} | "
             f"{_median(rows, 'time_s'):.4f} | {max(x['time_s'] for x in rows):.3f} | "
             f"{_median(rows, 'states'):.0f} | {100 * max(x['gap'] for x in rows):.2f}% | "
             f"{base:.3f} | {_median(rows, 'base_states'):.0f} | {speed:.0f}x | "
