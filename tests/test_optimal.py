@@ -19,7 +19,8 @@ from hypothesis import strategies as st
 import sh_opt
 from sh_opt import Instance, PolicyError, SolveStatus, solve
 from sh_opt.belief import Belief, mask_posterior, outcome_distribution
-from sh_opt.exact.solve import Problem, SolveResult
+from sh_opt.exact._problem import Problem
+from sh_opt.exact.solve import SolveResult
 
 LINE3 = [[0, 1, 2], [1, 0, 1], [2, 1, 0]]
 

@@ -89,7 +89,7 @@ class OptimalPolicy(Policy):
         if node in problem.local:
             return problem, actions
         if node not in self.tables_:
-            from ..exact.solve import Problem
+            from ..exact._problem import Problem
 
             self.tables_[node] = (Problem(self.instance_, extra=node), {})
         return self.tables_[node]
