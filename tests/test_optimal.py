@@ -83,12 +83,15 @@ def expected_offline(inst: Instance) -> float:
 
 @st.composite
 def tiny_instances(draw, max_nodes: int = 5, max_objects: int = 3) -> Instance:
-    """Random small instances: non-metric costs, multi-node and overlapping placements."""
+    """Random small instances: non-metric and asymmetric costs, multi-node and overlapping
+    placements, any start."""
     n = draw(st.integers(2, max_nodes))
     upper = draw(st.lists(st.integers(1, 9), min_size=n * n, max_size=n * n))
     m = np.array(upper, dtype=float).reshape(n, n)
-    m = np.triu(m, 1)
-    m = m + m.T
+    if draw(st.booleans()):  # symmetric; else a directed (asymmetric) matrix
+        m = np.triu(m, 1)
+        m = m + m.T
+    np.fill_diagonal(m, 0.0)
     objects = []
     for k in range(draw(st.integers(1, max_objects))):
         sets = draw(st.lists(
