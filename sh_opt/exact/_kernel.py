@@ -34,7 +34,7 @@ import numpy as np
 from numba import njit
 
 from ..belief import mask_posterior as _mask_posterior_py
-from .bounds import state_bound
+from .bounds import single_object_value, state_bound
 
 mask_posterior = njit(cache=True)(_mask_posterior_py)
 
@@ -120,6 +120,10 @@ def _child_bound(m, visited, found, pb, tb, sc, ctr):  # pragma: no cover
         return vals[i], flags[i] == 1
     hpost = sc[15]
     mask_posterior(pb[2], pb[3], pb[4], visited, found, sc[14], hpost)
+    exact, first = single_object_value(m, hpost, found, pb, sc[22], sc[23])
+    if exact >= 0.0:
+        _store(tb, ctr, key, exact, 1, first)
+        return exact, True
     h = state_bound(m, hpost, found, pb, sc)
     _store(tb, ctr, key, h, 0, -1)
     return h, False
@@ -242,6 +246,10 @@ def search(cur, visited, found, beta, d, observe, pb, tb, sc, ctr):  # pragma: n
             ctr[C_ABORT] = 1
         if lb0 < 0.0:
             mask_posterior(pb[2], pb[3], pb[4], visited, found, sc[14], sc[0][d])
+            exact, first = single_object_value(cur, sc[0][d], found, pb, sc[22], sc[23])
+            if exact >= 0.0:  # one object left: the best fixed order is optimal
+                _store(tb, ctr, key, exact, 1, first)
+                return exact, True
             lb0 = state_bound(cur, sc[0][d], found, pb, sc)
             if lb0 >= beta:
                 _store(tb, ctr, key, lb0, 0, -1)

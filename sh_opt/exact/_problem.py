@@ -121,6 +121,8 @@ class Problem:
             np.zeros(k, dtype=np.int64),
             np.zeros(k, dtype=np.int64),
             np.zeros(k, dtype=np.int64),
+            np.zeros(4, dtype=np.int64),
+            np.zeros(8, dtype=np.int64),
         )
         self.nbytes = sum(a.nbytes for a in self.pb + self.sc)
 

@@ -26,8 +26,7 @@ from numba import njit
 
 __all__ = [
     "placement_tables", "distance_bound", "pair_bound", "transversal_radix", "held_karp_paths",
-    "offline_bound",
-    "state_bound",
+    "offline_bound", "single_object_value", "state_bound",
 ]
 
 
@@ -147,11 +146,15 @@ def pair_bound(cur, post, obj_first, obj_count, pair_path, found, n_obj):  # pra
 def state_bound(cur, post, found, pb, sc):  # pragma: no cover
     """The best of the bounds for a state (``pb``, ``sc`` as in :mod:`sh_opt.exact._kernel`).
 
-    The perfect-information bound (:func:`offline_bound`); it dominates the other two when
-    it covers every unfound object. Otherwise the largest of the three.
+    The exact value when one object is left (:func:`single_object_value`). Else the
+    perfect-information bound (:func:`offline_bound`); it dominates the other two when it
+    covers every unfound object. Otherwise the largest of the three.
     """
     dims, obj_first, obj_count = pb[0], pb[10], pb[11]
     n_obj = dims[0]
+    value, _ = single_object_value(cur, post, found, pb, sc[22], sc[23])
+    if value >= 0.0:
+        return value
     h, covered = offline_bound(cur, post, found, pb[1], pb[12], pb[13], obj_first, obj_count,
                                pb[14], dims[3], sc[18], sc[19], sc[20], sc[21])
     if covered:
@@ -278,3 +281,59 @@ def offline_bound(  # pragma: no cover
             pos[r] = 0
             r += 1
     return total, complete
+
+
+@njit(cache=True)
+def single_object_value(cur, post, found, pb, order, best_order):  # pragma: no cover
+    """Exact optimum when one object is left with at most 4 live single-node placements.
+
+    With one object left, what the robot learns is only "not here", so the optimal policy is a
+    fixed order of the live nodes: the least
+    :math:`\\sum_i e_{n_{i-1} n_i} (1 - \\sum_{k<i} p_k)` over the orders (at most 24).
+
+    Returns
+    -------
+    (float, int)
+        The value and the first node of a best order, or ``(-1.0, -1)`` if not applicable.
+        ``order`` and ``best_order`` are scratch (at least 4 ints).
+    """
+    dims, cost, obj_first, obj_count, pl_node = pb[0], pb[1], pb[10], pb[11], pb[14]
+    k = -1
+    for o in range(dims[0]):
+        if not (found >> o) & 1:
+            if k >= 0:
+                return -1.0, -1
+            k = o
+    c = 0
+    for j in range(obj_first[k], obj_first[k] + obj_count[k]):
+        if post[j] > 0.0:
+            if pl_node[j] < 0 or c == 4:
+                return -1.0, -1
+            order[c] = j
+            c += 1
+    best = np.inf
+    n_codes = c**c
+    for code in range(n_codes):  # every tuple; keep the permutations
+        used = 0
+        x = code
+        ok = True
+        for i in range(c):
+            d = x % c
+            x //= c
+            if (used >> d) & 1:
+                ok = False
+                break
+            used |= 1 << d
+            best_order[4 + i] = d
+        if not ok:
+            continue
+        here, left, total = cur, 1.0, 0.0
+        for i in range(c):
+            j = order[best_order[4 + i]]
+            total += left * cost[here, pl_node[j]]
+            left -= post[j]
+            here = pl_node[j]
+        if total < best:
+            best = total
+            best_order[0] = pl_node[order[best_order[4]]]
+    return best, best_order[0]
