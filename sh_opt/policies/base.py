@@ -41,7 +41,8 @@ class Policy(ABC):
         policies, of the arrangement); the simulator and the exact evaluator may then memoise.
     reference
         ``True`` for slow reference implementations kept for tests and benchmarks (e.g. the
-        paper's brute-force Bayesian search); :func:`available` leaves them out of ``all``.
+        paper's brute-force Bayesian search) and for policies whose ``prepare`` is expensive
+        (``dqn`` trains a network); :func:`available` leaves them out of ``all``.
     """
 
     name: ClassVar[str] = ""
