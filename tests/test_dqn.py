@@ -181,3 +181,20 @@ def test_common_policy_checks(tiny_name, instance):
     common.test_policy_is_deterministic_under_a_seed(tiny_name, inst)
     common.test_no_policy_beats_the_clairvoyant_optimum(tiny_name, inst)
     common.test_policy_reports_its_settings(tiny_name)
+
+
+def test_prepare_again_on_the_same_instance_keeps_the_network():
+    """A second prepare with the same instance and settings keeps the result; a changed
+    setting or another instance trains again."""
+    inst = line3()
+    pol = get("dqn", **TINY)
+    pol.prepare(inst)
+    first = pol.result_
+    pol.prepare(inst)
+    assert pol.result_ is first
+    pol.seed = 1
+    pol.prepare(inst)
+    assert pol.result_ is not first
+    second = pol.result_
+    pol.prepare(box4())
+    assert pol.result_ is not second and pol.instance_.name == "box4"

@@ -110,6 +110,10 @@ class DQN(Policy):
     def prepare(self, instance: Instance) -> None:
         """Train the Q-network on ``instance`` (the whole training budget).
 
+        Training is deterministic per seed, so a second call on the same instance object with
+        unchanged settings keeps the trained network (``sh_opt.evaluate`` and
+        ``sh_opt.simulate`` call ``prepare`` again on the policy object they are given).
+
         Raises
         ------
         PolicyError
@@ -122,9 +126,12 @@ class DQN(Policy):
 
         import_torch()  # fail before any work, with the install hint
         params = self.get_params()
-        use_map = params.pop("use_map")
-        self.env_ = HuntEnv(instance, use_map=bool(use_map))
-        self.result_ = train(self.env_, **params)
+        if self.instance_ is instance and getattr(self, "settings_", None) == params:
+            return  # trained on this very instance already; training again gives the same net
+        settings = dict(params)
+        env = HuntEnv(instance, use_map=bool(params.pop("use_map")))
+        result = train(env, **params)
+        self.env_, self.result_, self.settings_ = env, result, settings
         super().prepare(instance)
 
     def choose(self, belief: Belief) -> int:
