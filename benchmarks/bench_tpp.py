@@ -1,11 +1,11 @@
 """Benchmark: the TPP branch-and-cut on the shared TPPLIB files against the published optima.
 
     .venv/bin/python benchmarks/bench_tpp.py [--dir /work/shared/tpplib] [--time-limit 60]
-        [--time-limit-100 600] [--connectivity flow cuts] [--repeat 1] [--only PATTERN]
+        [--time-limit-100 600] [--connectivity auto flow cuts] [--repeat 1] [--only REGEX]
 
 Prints one Markdown row per (file, connectivity): instance, published OPT (Baseline_*.csv),
 our objective, lower bound, status, median wall time over ``--repeat`` runs. ``flow`` and
-``cuts`` are the two connectivity modes of :func:`sh_opt.tpp.solve` (the baseline of the
+``cuts``, ``auto`` are the connectivity modes of :func:`sh_opt.tpp.solve` (the baseline of the
 choice is measured in the same run).
 """
 
@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import re
 import statistics
 import sys
 from pathlib import Path
@@ -37,9 +38,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--dir", default="/work/shared/tpplib")
     ap.add_argument("--time-limit", type=float, default=60.0, help="seconds, 50-node files")
     ap.add_argument("--time-limit-100", type=float, default=600.0, help="seconds, larger files")
-    ap.add_argument("--connectivity", nargs="+", default=["flow"], choices=["flow", "cuts"])
+    ap.add_argument("--connectivity", nargs="+", default=["auto"], choices=["auto", "flow", "cuts"])
     ap.add_argument("--repeat", type=int, default=1)
-    ap.add_argument("--only", default="", help="substring filter on file names")
+    ap.add_argument("--only", default="", help="regular expression on file names")
     args = ap.parse_args(argv)
     folder = Path(args.dir)
     opt = published(folder)
@@ -48,7 +49,7 @@ def main(argv: list[str] | None = None) -> int:
           "connectivity | time (s) |")
     print("|---|---|---|---|---|---|---|---|---|")
     for path in files:
-        if args.only not in path.name:
+        if not re.search(args.only, path.name):
             continue
         tpp = read_tpp(path)
         limit = args.time_limit if tpp.n_nodes <= 50 else args.time_limit_100

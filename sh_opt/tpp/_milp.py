@@ -265,17 +265,19 @@ class _Model:
 
 
 def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None,
-                 integral=False, connectivity="flow", max_root_rounds=200) -> RawResult:
+                 integral=False, connectivity="auto", max_root_rounds=200) -> RawResult:
     """Solve one TPP given as arrays (see :func:`sh_opt.tpp.solve` for the meaning).
 
     ``connectivity``: ``"flow"`` adds single-commodity flow rows before branching, so that
     every integer point is one tour and one MILP solve suffices; ``"cuts"`` relies on the
-    subtour cuts alone and re-solves the MILP after cutting off each integer subtour point.
-    Both are exact; ``benchmarks/bench_tpp.py`` measures them (flow is the default because
-    it was faster there).
+    subtour cuts alone and re-solves the MILP after cutting off each integer subtour point;
+    ``"auto"`` starts as ``cuts`` and adds the flow rows after the first subtour point (at
+    most two solves). All are exact; ``benchmarks/bench_tpp.py`` measures them.
     """
-    if connectivity not in ("flow", "cuts"):
-        raise ValueError(f"connectivity={connectivity!r} not understood; expected flow or cuts")
+    if connectivity not in ("auto", "flow", "cuts"):
+        raise ValueError(
+            f"connectivity={connectivity!r} not understood; expected auto, flow or cuts"
+        )
     t0 = time.perf_counter()
     deadline = t0 + (time_limit if time_limit is not None else math.inf)
     if not np.any(demand > 0):
@@ -292,12 +294,17 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
             return
         route = improve_route([root] + [v for v in visited if v != root], m.d, closed)
         rc = route_length(route, m.d, closed)
-        if best is None or rc + got[0] < best[0] - 1e-9:
-            best = (rc + got[0], route, rc, got[0])
-            col = m.start_vector(route, got[1])
+        route, rc, pc, z = _drop_nodes(m, route, rc, got[0], got[1], closed)
+        if best is None or rc + pc < best[0] - 1e-9:
+            best = (rc + pc, route, rc, pc, z)
+
+    def push_start():
+        if best is not None:
+            col = m.start_vector(best[1], best[4])
             h.setSolution(len(col), np.arange(len(col), dtype=np.int32), col)
 
     consider([v for v in range(m.n_real)])  # every market: feasible by construction
+    y_lp = None
     lb, stall, last = -math.inf, 0, -math.inf
     for _ in range(max_root_rounds):  # root LP cut loop
         if time.perf_counter() > deadline:
@@ -307,13 +314,23 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
         obj = h.getInfo().objective_function_value
         lb = max(lb, obj)
         x, y, _ = m.split(col)
+        y_lp = y
         if m.separate(x, y, integral=False) == 0:
             break
         stall = stall + 1 if obj < last + 1e-7 * max(1.0, abs(obj)) else 0
         last = obj
         if stall >= 8:
             break
-    _log(f"root: lb={lb:.3f} cuts={m.n_cuts} t={time.perf_counter() - t0:.2f}")
+    _log(f"root: lb={lb:.3f} cuts={m.n_cuts} t={time.perf_counter() - t0:.2f} "
+         f"incumbent={best[0] if best else None}")
+    if y_lp is not None:  # LP rounding: nodes by decreasing y until the demand is met
+        ranked = sorted(range(m.n_real), key=lambda v: (-y_lp[v], v))
+        chosen: list[int] = []
+        for v in ranked:
+            chosen.append(v)
+            if y_lp[v] < 0.5 - 1e-9 and m.purchase(chosen) is not None:
+                break
+        consider(chosen)
     ints = np.concatenate([np.arange(m.ne), m.yoff + np.arange(m.n)]).astype(np.int32)
     h.changeColsIntegrality(len(ints), ints, np.ones(len(ints), np.uint8))
     if connectivity == "flow":
@@ -326,6 +343,7 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
         if remaining <= 0:
             break
         h.setOptionValue("time_limit", float(min(remaining, 1e7)))
+        push_start()
         h.run()
         iterations += 1
         info = h.getInfo()
@@ -350,7 +368,7 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
             rc = route_length(route, m.d, closed)
             pc = float(sum(m.price[i, k] * col[m.zoff + t] for t, (i, k) in enumerate(m.offers)))
             if best is None or rc + pc < best[0] - 1e-9:
-                best = (rc + pc, route, rc, pc)
+                best = (rc + pc, route, rc, pc, np.asarray(col[m.zoff : m.zoff + len(m.offers)]))
             if ms == highspy.HighsModelStatus.kOptimal:
                 status = "OPTIMAL"
                 break
@@ -358,10 +376,12 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
                 break
         else:
             consider(visited)
+            if connectivity == "auto" and m.foff is None:
+                m.add_flow()  # a subtour point: close the loop in one more solve
     if best is None:
         return RawResult([], math.nan, math.nan, lb, status, time.perf_counter() - t0,
                          iterations, m.n_cuts)
-    total, route, rc, pc = best
+    total, route, rc, pc, _ = best
     if integral:  # integer data: the objective is an integer, so is the best bound
         total, rc, pc = float(round(total)), float(round(rc)), float(round(pc))
         lb = math.ceil(lb - 1e-6) if math.isfinite(lb) else lb
@@ -369,6 +389,23 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
             lb = total
     return RawResult(route, rc, pc, float(min(lb, total)), status,
                      time.perf_counter() - t0, iterations, m.n_cuts)
+
+
+def _drop_nodes(m: _Model, route, rc, pc, z, closed):
+    """Greedy improvement: remove a visited node (shortcut) while the total cost decreases."""
+    improved = True
+    while improved and len(route) > 2:
+        improved = False
+        for pos in range(len(route) - 1, 0, -1):
+            trial = route[:pos] + route[pos + 1 :]
+            got = m.purchase(trial)
+            if got is None:
+                continue
+            trc = route_length(trial, m.d, closed)
+            if trc + got[0] < rc + pc - 1e-9:
+                route, rc, pc, z, improved = trial, trc, got[0], got[1], True
+                break
+    return route, rc, pc, z
 
 
 _quiet = False

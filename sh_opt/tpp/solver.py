@@ -119,7 +119,7 @@ def solve(
     *,
     open_path: bool = False,
     time_limit: float | None = None,
-    connectivity: str = "flow",
+    connectivity: str = "auto",
 ) -> TPPResult:
     """Solve a TPP to proven optimality (or to a time limit, with a certified lower bound).
 
@@ -136,9 +136,10 @@ def solve(
         Seconds; on expiry the best tour found is returned with status ``TIME_LIMIT`` and
         the best proven lower bound.
     connectivity : str
-        ``"flow"`` (default): subtour cuts at the root, then single-commodity flow rows so
-        one MILP solve gives a tour; ``"cuts"``: subtour cuts only, the MILP re-solved after
-        each integer point with a subtour. Both exact (see ``formulations/tpp.md``).
+        ``"flow"``: subtour cuts at the root, then single-commodity flow rows so one MILP
+        solve gives a tour; ``"cuts"``: subtour cuts only, the MILP re-solved after each
+        integer point with a subtour; ``"auto"`` (default): ``cuts`` first, flow rows added
+        after the first subtour point. All exact (see ``formulations/tpp.md``).
 
     Returns
     -------
