@@ -164,5 +164,8 @@ def make_executor(
             raise ValueError("--scheduler needs --executor dask")
         return LocalExecutor(jobs)
     if kind == "dask":
-        return DaskExecutor(scheduler, jobs=jobs, processes=processes)
+        try:
+            return DaskExecutor(scheduler, jobs=jobs, processes=processes)
+        except ImportError as exc:  # a usage problem of this environment, not a crash
+            raise ValueError(str(exc)) from exc
     raise ValueError(f"unknown executor {kind!r}; expected one of {', '.join(EXECUTORS)}")

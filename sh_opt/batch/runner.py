@@ -24,7 +24,7 @@ from ..policies.base import Policy, available, get
 from . import schema
 from .executors import make_executor
 from .store import ResultStore
-from .task import OPTIMAL, Settings, Task, run_task
+from .task import MAX_STATES, OPTIMAL, Settings, Task, run_task
 
 __all__ = ["BatchResult", "run_batch", "solve_many", "expand_inputs", "policy_names"]
 
@@ -146,7 +146,7 @@ def run_batch(
     seed: int = 0,
     movement: str = "direct",
     time_limit: float | None = 60.0,
-    max_states: int = 1_000_000,
+    max_states: int = MAX_STATES,
     jobs: int = 1,
     executor: str = "local",
     scheduler: str | None = None,
@@ -228,7 +228,7 @@ def solve_many(
     seed: int = 0,
     movement: str = "direct",
     time_limit: float | None = 60.0,
-    max_states: int = 1_000_000,
+    max_states: int = MAX_STATES,
     jobs: int = 1,
     executor: str = "local",
     scheduler: str | None = None,

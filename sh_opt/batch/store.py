@@ -23,7 +23,6 @@ crash hit during its write) is ignored; its task simply runs again. Rows with st
 
 from __future__ import annotations
 
-import fcntl
 import io
 import json
 import math
@@ -34,6 +33,11 @@ from pathlib import Path
 from typing import Any
 
 import pandas as pd
+
+try:  # POSIX: an exclusive lock on the journal; elsewhere runs are not locked
+    import fcntl
+except ImportError:  # pragma: no cover - Windows
+    fcntl = None
 
 from .._io import atomic_write
 from . import schema
@@ -142,7 +146,8 @@ class ResultStore:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._fh = open(self.journal_path, "a+", encoding="utf-8")  # noqa: SIM115
         try:
-            fcntl.flock(self._fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+            if fcntl is not None:
+                fcntl.flock(self._fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             self._fh.close()
             self._fh = None

@@ -31,11 +31,17 @@ from ..errors import ShOptError
 from ..instance import Instance
 from ..policies.base import Policy, get
 
-__all__ = ["Settings", "Task", "TaskResult", "run_task", "task_seed", "OFFLINE", "OPTIMAL"]
+__all__ = ["Settings", "Task", "TaskResult", "run_task", "task_seed", "OFFLINE", "OPTIMAL",
+           "MAX_STATES"]
 
 OFFLINE = "offline-optimal"
 OPTIMAL = "optimal"
 METHODS = ("exact", "monte-carlo", "auto")
+
+MAX_STATES = 100_000
+"""Default belief-state limit of one exact evaluation in a batch. The paper-rule and 6-8 x 3
+instances need at most ~15,000 states; an instance far beyond (TPP-converted hunts of 50 nodes)
+costs about 10 s per policy to find out, then ``auto`` simulates instead."""
 
 
 @dataclass(frozen=True)
@@ -63,7 +69,7 @@ class Settings:
     seed: int = 0
     movement: str = "direct"
     time_limit: float | None = 60.0
-    max_states: int = 1_000_000
+    max_states: int = MAX_STATES
 
     def __post_init__(self) -> None:
         from ..hunt import check_movement

@@ -20,6 +20,7 @@ EXIT_FAILED = 1
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     """Register ``solve``."""
+    from ..batch.task import MAX_STATES
     p = subparsers.add_parser(
         "solve",
         help="evaluate policies on many instance files (resumable, parallel)",
@@ -44,8 +45,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address")
     p.add_argument("--time-limit", type=float, default=60.0, metavar="S",
                    help="exact solver time limit per instance in seconds (default 60)")
-    p.add_argument("--max-states", type=int, default=1_000_000,
-                   help="belief-state limit of one exact evaluation")
+    p.add_argument("--max-states", type=int, default=MAX_STATES,
+                   help="belief-state limit of one exact evaluation (default %(default)s; "
+                   "beyond it, auto simulates)")
     p.add_argument("--json", action="store_true", help="print the rows as a JSON array")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.set_defaults(run=run)
