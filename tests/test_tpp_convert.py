@@ -132,3 +132,13 @@ def test_convert_command_applies_the_tpp_options(tmp_path, capsys):
     assert main(["convert", str(DATA / "bad_offer_tokens.tpp"), str(tmp_path / "x.json")]) == 2
     assert "bad_offer_tokens.tpp:19:" in capsys.readouterr().err
     assert not (tmp_path / "x.json").exists()
+
+
+@pytest.mark.skipif(not SHARED.is_dir(), reason="shared TPPLIB files not present")
+def test_shipped_suite_rebuilds_from_its_metadata():
+    """Every instances/tpplib/*.json equals the conversion its metadata describes."""
+    suite = sorted((Path(__file__).parent.parent / "instances" / "tpplib").glob("*.json"))
+    assert len(suite) >= 20
+    for path in suite:
+        hunt = sh_opt.read(path)
+        assert rebuild(hunt) == hunt, path.name

@@ -11,6 +11,7 @@
 
 from .convert import RULES, market_probabilities, rebuild, to_hunt
 from .covering import CoveringResult, covering_path
+from .generate import random_tpp
 from .model import DISTANCE_RULES, TPPInstance, distance_matrix
 from .reader import read_tpp
 from .solver import SolveStatus, TPPResult, solve
@@ -26,6 +27,7 @@ __all__ = [
     "distance_matrix",
     "market_probabilities",
     "read_tpp",
+    "random_tpp",
     "rebuild",
     "solve",
     "to_hunt",

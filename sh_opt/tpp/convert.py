@@ -156,8 +156,9 @@ def to_hunt(
     }
     source = tpp.metadata.get("source")
     data = {
-        "name": name or f"{tpp.name}.{rule}" + (f".s{markets}" if markets else "")
-        + (f".k{products}" if products else ""),
+        "name": name or f"{tpp.name}.{rule}"
+        + (f".b{beta:g}" if rule == "softmax" and beta != 1 else "")
+        + (f".s{markets}" if markets else "") + (f".k{products}" if products else ""),
         "nodes": [{"name": nodes[i], "x": float(x), "y": float(y)}
                   for i, (x, y) in enumerate(tpp.coords)],
         "start": nodes[tpp.depot],

@@ -63,6 +63,7 @@ def covering_path(
     *,
     open: bool = True,  # noqa: A002 - the name the brief and the routing hook use
     time_limit: float | None = None,
+    connectivity: str = "cuts",
 ) -> CoveringResult:
     """Shortest route from ``start`` visiting at least one node of every group.
 
@@ -78,6 +79,9 @@ def covering_path(
         Open path (the hunt; default) or closed tour back to the start.
     time_limit : float, optional
         Seconds; on expiry the best route is returned with a certified lower bound.
+    connectivity : str
+        As in :func:`sh_opt.tpp.solve`; default ``"cuts"``, which was about twice as fast
+        as ``"flow"`` / ``"auto"`` on covering paths (``benchmarks/bench_tpp_hunts.py``).
 
     Raises
     ------
@@ -116,7 +120,7 @@ def covering_path(
     price = np.where(q > 0, 0.0, np.inf)
     integral = bool(np.all(sub == np.round(sub)))
     raw = solve_arrays(sub, 0, price, q, np.ones(len(todo), dtype=np.int64), open_path=open,
-                       time_limit=time_limit, integral=integral)
+                       time_limit=time_limit, integral=integral, connectivity=connectivity)
     order = tuple(nodes[i] for i in raw.route)
     legs = zip(order[:-1], order[1:], strict=True)
     cost = math.fsum(c[a, b] for a, b in legs) + (c[order[-1], start] if not open else 0.0)
