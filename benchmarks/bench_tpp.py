@@ -6,7 +6,7 @@
 Prints one Markdown row per (file, connectivity): instance, published OPT (Baseline_*.csv),
 our objective, lower bound, status, median wall time over ``--repeat`` runs. ``flow`` and
 ``cuts``, ``auto`` are the connectivity modes of :func:`sh_opt.tpp.solve` (the baseline of the
-choice is measured in the same run).
+choice is measured in the same run); ``--cpsat`` adds OR-Tools CP-SAT on the same file.
 """
 
 from __future__ import annotations
@@ -33,6 +33,48 @@ def published(folder: Path) -> dict[str, int]:
     return out
 
 
+def cpsat_baseline(tpp, time_limit: float) -> tuple[float, float, str, float]:
+    """The alternative we measured against: OR-Tools CP-SAT, ``AddCircuit`` with optional
+    markets (self-loop literals), integer purchases; one worker like HiGHS. Returns
+    (objective, bound, status, seconds)."""
+    from ortools.sat.python import cp_model
+
+    n, k = tpp.n_nodes, tpp.n_products
+    d = tpp.dist.astype(int)
+    m = cp_model.CpModel()
+    arcs, visit, obj = [], {}, []
+    for i in range(n):
+        if i != tpp.depot:
+            visit[i] = m.NewBoolVar(f"y{i}")
+            arcs.append((i, i, visit[i].Not()))
+        for j in range(n):
+            if i != j:
+                lit = m.NewBoolVar(f"x{i}_{j}")
+                arcs.append((i, j, lit))
+                obj.append(int(d[i, j]) * lit)
+    m.AddCircuit(arcs)
+    for p in range(k):
+        need = int(tpp.demand[p])
+        if need == 0:
+            continue
+        buys = []
+        for i in tpp.markets_of(p):
+            i = int(i)
+            z = m.NewIntVar(0, int(min(tpp.quantity[i, p], need)), f"z{i}_{p}")
+            m.Add(z <= int(min(tpp.quantity[i, p], need)) * visit[i])
+            buys.append(z)
+            obj.append(int(tpp.price[i, p]) * z)
+        m.Add(sum(buys) == need)
+    m.Minimize(sum(obj))
+    solver = cp_model.CpSolver()
+    solver.parameters.max_time_in_seconds = time_limit
+    solver.parameters.num_workers = 1
+    status = solver.Solve(m)
+    name = {cp_model.OPTIMAL: "optimal", cp_model.FEASIBLE: "time-limit"}.get(status, "none")
+    value = solver.ObjectiveValue() if name != "none" else float("nan")
+    return value, solver.BestObjectiveBound(), name, solver.WallTime()
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--dir", default="/work/shared/tpplib")
@@ -40,6 +82,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--time-limit-100", type=float, default=600.0, help="seconds, larger files")
     ap.add_argument("--connectivity", nargs="+", default=["auto"], choices=["auto", "flow", "cuts"])
     ap.add_argument("--repeat", type=int, default=1)
+    ap.add_argument("--cpsat", action="store_true",
+                    help="also run the CP-SAT baseline (same time limit, one worker)")
     ap.add_argument("--only", default="", help="regular expression on file names")
     args = ap.parse_args(argv)
     folder = Path(args.dir)
@@ -62,6 +106,11 @@ def main(argv: list[str] | None = None) -> int:
             print(f"| {tpp.name} | {tpp.n_nodes} | {tpp.n_products} | {opt.get(tpp.name, '?')} "
                   f"| {res.objective:g} | {res.lower_bound:g} | {res.status.value} | {mode} "
                   f"| {statistics.median(times):.1f} |", flush=True)
+        if args.cpsat:
+            value, bound, status, secs = cpsat_baseline(tpp, limit)
+            print(f"| {tpp.name} | {tpp.n_nodes} | {tpp.n_products} | {opt.get(tpp.name, '?')} "
+                  f"| {value:g} | {bound:g} | {status} | CP-SAT baseline | {secs:.1f} |",
+                  flush=True)
     return 0
 
 

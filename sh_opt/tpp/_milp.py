@@ -7,7 +7,8 @@ An open path is a closed tour through a dummy node joined to every node at cost 
 to the root is forced. Subtour cuts ``x(delta(S)) >= 2 y_i`` (``root not in S``, ``i in S``)
 are separated lazily: on LP points at the root (connected components, then exact min cuts),
 and on every integer point of the MILP, which is re-solved until its optimum is one tour.
-See ``formulations/tpp.md``.
+See ``formulations/tpp.md``. Set ``SH_OPT_TPP_DEBUG=1`` to log the bounds of each phase on
+stderr.
 """
 
 from __future__ import annotations
@@ -67,10 +68,6 @@ class _Model:
         h.setOptionValue("output_flag", False)
         h.setOptionValue("random_seed", 0)
         h.setOptionValue("threads", 1)
-        for opt in os.environ.get("SH_OPT_TPP_OPTS", "").split(","):
-            if opt:
-                key, val = opt.split("=")
-                h.setOptionValue(key, val if val in ("on", "off", "choose") else float(val))
         cost = np.concatenate([dd[iu, ju], np.zeros(self.n),
                                [price[i, k] for i, k in self.offers]])
         lb = np.zeros(len(cost))
