@@ -312,20 +312,21 @@ def search(cur, visited, found, beta, d, observe, pb, tb, sc, ctr):  # pragma: n
 
 @njit(cache=True)
 def policy_value(  # pragma: no cover
-    cur, visited, found, d, observe, pb, memo, ev, sc, ctr, frozen
+    cur, visited, found, d, observe, pb, memo, bt, ev, sc, ctr, frozen
 ):
     """Exact expected remaining cost of the *hybrid* policy; records its moves in ``ev``.
 
     The hybrid policy takes the memo's optimal move where the memo holds an exact value and
     otherwise the move with the least Q bound (one-step look-ahead on the lower bound).
-    ``observe`` as in :func:`search`; ``ctr`` are the counters of ``ev``; ``frozen`` are
-    counters with no room, so that the memo gets no new entries.
+    The look-ahead reads its child bounds from the table ``bt`` (the memo, or an empty table
+    for the bounds alone). ``observe`` as in :func:`search`; ``ctr`` are the counters of
+    ``ev``; ``frozen`` are counters with no room, so that ``bt`` gets no new entries.
     """
     dims = pb[0]
     key = np.int64(-1)
     if observe:
         prepare_state(d, visited, found, pb, sc)
-        _build_action(d, 0, cur, cur, visited, found, pb, memo, sc, frozen)
+        _build_action(d, 0, cur, cur, visited, found, pb, bt, sc, frozen)
         a = 0
     else:
         if found == dims[2]:
@@ -337,7 +338,7 @@ def policy_value(  # pragma: no cover
             return ev[1][i]
         if ctr[C_FULL]:
             return np.nan
-        na = build_actions(d, cur, visited, found, pb, memo, sc, frozen)
+        na = build_actions(d, cur, visited, found, pb, bt, sc, frozen)
         a = sc[10][d][0]
         j = _slot(memo[0], key)
         if memo[0][j] == key and memo[2][j] == 1:
@@ -349,7 +350,7 @@ def policy_value(  # pragma: no cover
     value = sc[3][d][a]
     for i in range(sc[5][d][a]):
         value += sc[6][d, a, i] * policy_value(
-            m, v2, sc[7][d, a, i], d + 1, _NO, pb, memo, ev, sc, ctr, frozen
+            m, v2, sc[7][d, a, i], d + 1, _NO, pb, memo, bt, ev, sc, ctr, frozen
         )
     if not observe:
         _store(ev, ctr, key, value, 1, m)

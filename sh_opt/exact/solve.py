@@ -117,15 +117,19 @@ class SolveResult:
         )
 
 
-def _policy_value(prob: Problem, memo: _Table, root: tuple[int, int, int, bool]) -> tuple:
-    """Exact value and table of the hybrid policy (memo actions, else look-ahead)."""
+def _policy_value(
+    prob: Problem, memo: _Table, root: tuple[int, int, int, bool], bounds: _Table | None = None
+) -> tuple[float, _Table]:
+    """Exact value and table of the hybrid policy: the memo's optimal moves, else the
+    look-ahead on the child bounds of ``bounds`` (default: the memo's)."""
     K = _kernel()
+    bounds = memo if bounds is None else bounds
     ev = _Table()
     frozen = np.zeros(K.N_COUNTERS, dtype=np.int64)  # no room: the memo gets no new entries
     while True:
         cur, visited, found, observe = root
         value = K.policy_value(cur, visited, found, 0 if observe else 1, observe, prob.pb,
-                               memo.arrays, ev.arrays, prob.sc, ev.ctr, frozen)
+                               memo.arrays, bounds.arrays, ev.arrays, prob.sc, ev.ctr, frozen)
         if not ev.ctr[K.C_FULL]:
             return float(value), ev
         ev.grow()
@@ -252,8 +256,12 @@ def _solve(
             target = lower + 0.5 * (beta - lower)
     value, table = _policy_value(prob, memo, root)
     peak = max(peak, prob.nbytes + memo.nbytes + greedy.nbytes + table.nbytes)
-    if incumbent < value:
-        value, table = incumbent, greedy
+    candidates = [(value, table), (incumbent, greedy)]
+    if status is not SolveStatus.OPTIMAL:
+        # the memo's optimal moves, else the incumbent's own rule: never worse than it
+        candidates.append(_policy_value(prob, memo, root, bounds=_Table()))
+    peak = max(peak, prob.nbytes + memo.nbytes + sum(t.nbytes for _, t in candidates))
+    value, table = min(candidates, key=lambda c: c[0])
     if lower > value * (1 + _RTOL) + 1e-12 or (
         status is SolveStatus.OPTIMAL and abs(value - lower) > 1e-7 * max(1.0, value)
     ):
