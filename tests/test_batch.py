@@ -247,3 +247,19 @@ def test_cli_progress_bar_with_eta_goes_to_stderr(tmp_path, capsys):
     captured = capsys.readouterr()
     assert "2/2" in captured.err and "<" in captured.err  # elapsed<remaining
     assert "2/2" not in captured.out and "proximity" in captured.out
+
+
+def test_policy_objects_keep_their_settings_and_a_resume_checks_them(tmp_path):
+    """A policy object runs with its own settings (bayes-open-loop limited to 2 candidate
+    nodes fails on 3), and a results file made with other settings is refused."""
+    from sh_opt.policies.bayes import BayesOpenLoop
+
+    out = tmp_path / "r.csv"
+    res = run_batch([two_objects()], [BayesOpenLoop(max_nodes=2), "proximity"], out=out)
+    assert res.frame.policy.tolist() == ["bayes-open-loop", "proximity"]
+    assert res.frame.status.tolist() == ["failed", "not_solved"]
+    assert any("exceed max_nodes=2" in m for m in res.failures)
+    ok = run_batch([two_objects()], [BayesOpenLoop(max_nodes=3)])
+    assert ok.frame.status.tolist() == ["not_solved"]
+    with pytest.raises(ValueError, match="other settings"):
+        run_batch([two_objects()], [BayesOpenLoop(max_nodes=3), "proximity"], out=out)

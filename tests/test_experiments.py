@@ -117,3 +117,21 @@ def test_cli_experiment_prints_the_summary_and_rejects_unknown_names(tmp_path, c
         main(["experiment", "nope", "--out", str(tmp_path)])
     assert exc.value.code == 2
     assert sorted(EXPERIMENTS) == ["paper-envs", "paper-sizes", "robot-lab"]
+
+
+def test_paper_envs_with_dqn_trains_both_variants_per_environment(tmp_path, monkeypatch):
+    """--dqn adds the paper's DQN (dqn-nomap) and DQN+Map (dqn) rows, each trained on its
+    environment, and the summary sets them against the paper's three DQN statements."""
+    pytest.importorskip("torch")
+    from sh_opt.experiments import paper_envs
+
+    monkeypatch.setitem(paper_envs.QUICK_PARAMS, "environments", 1)
+    monkeypatch.setitem(paper_envs.QUICK_PARAMS, "dqn",
+                        {"epochs": 1, "steps_per_epoch": 100, "test_episodes": 5})
+    res = run("paper-envs", tmp_path, quick=True, dqn=True)
+    df = load(tmp_path / "results.parquet")
+    assert {"dqn", "dqn-nomap"} <= set(df.policy)
+    dqn = df[df.policy.isin(["dqn", "dqn-nomap"])]
+    assert (dqn.method == "exact").all() and (dqn.ratio_to_offline >= 1 - 1e-9).all()
+    text = res.summary.read_text()
+    assert "p = 0.006" in text and "DQN+Map performs as well as Bayesian" in text

@@ -6,7 +6,14 @@
 """
 
 from .executors import EXECUTORS, DaskExecutor, Executor, LocalExecutor, make_executor
-from .runner import BatchResult, expand_inputs, policy_names, run_batch, solve_many
+from .runner import (
+    BatchResult,
+    expand_inputs,
+    policy_names,
+    policy_specs,
+    run_batch,
+    solve_many,
+)
 from .schema import COLUMNS, DTYPES, KEY
 from .store import ResultStore, SettingsMismatch, read_results
 from .task import Settings, Task, TaskResult, run_task, task_seed
@@ -28,6 +35,7 @@ __all__ = [
     "expand_inputs",
     "make_executor",
     "policy_names",
+    "policy_specs",
     "read_results",
     "run_batch",
     "run_task",

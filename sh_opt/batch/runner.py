@@ -26,7 +26,9 @@ from .executors import make_executor
 from .store import ResultStore
 from .task import MAX_STATES, OPTIMAL, Settings, Task, run_task
 
-__all__ = ["BatchResult", "run_batch", "solve_many", "expand_inputs", "policy_names"]
+__all__ = [
+    "BatchResult", "run_batch", "solve_many", "expand_inputs", "policy_names", "policy_specs",
+]
 
 Source = tuple[str, "str | Instance"]
 
@@ -114,32 +116,40 @@ def expand_inputs(
     return list(sources.items()), errors
 
 
-def policy_names(policies: str | Policy | Iterable[str | Policy]) -> list[str]:
-    """Registry names of the policies (``"all"`` = every registered one), checked, in order.
+def policy_specs(policies: str | Policy | Iterable[str | Policy]) -> list[str | Policy]:
+    """The policies of a run, checked, in order: registry names (``"all"`` = every registered
+    one) stay names; policy objects (settings other than the defaults, e.g. a DQN training
+    budget) stay objects and are prepared afresh on each instance.
 
     Raises
     ------
     KeyError
         For an unknown name (the message lists the known ones).
     ValueError
-        If no policy is given.
+        If no policy is given, or two policies have the same name.
     """
     if isinstance(policies, (str, Policy)):
         policies = [policies]
-    names: list[str] = []
+    specs: dict[str, str | Policy] = {}
     for p in policies:
-        for name in available() if p == "all" else [p.name if isinstance(p, Policy) else p]:
-            get(name)  # unknown names fail here, before any work
-            if name not in names:
-                names.append(name)
-    if not names:
+        for spec in available() if p == "all" else [p]:
+            name = spec.name if isinstance(spec, Policy) else get(spec).name
+            if name in specs and (isinstance(spec, Policy) or isinstance(specs[name], Policy)):
+                raise ValueError(f"policy {name!r} is given twice")
+            specs.setdefault(name, spec)
+    if not specs:
         raise ValueError("no policy given")
-    return names
+    return list(specs.values())
+
+
+def policy_names(policies: str | Policy | Iterable[str | Policy]) -> list[str]:
+    """Registry names of :func:`policy_specs`."""
+    return [p.name if isinstance(p, Policy) else p for p in policy_specs(policies)]
 
 
 def run_batch(
     inputs: Iterable[str | os.PathLike[str] | Instance],
-    policies: str | Iterable[str],
+    policies: str | Policy | Iterable[str | Policy],
     *,
     method: str = "auto",
     hunts: int = 1000,
@@ -162,7 +172,8 @@ def run_batch(
     """
     settings = Settings(method=method, hunts=hunts, seed=seed, movement=movement,
                         time_limit=time_limit, max_states=max_states)
-    names = policy_names(policies)
+    specs = policy_specs(policies)
+    names = [p.name if isinstance(p, Policy) else p for p in specs]
     sources, failures = expand_inputs(inputs)
     if not sources and not failures:
         raise ValueError("no instance given")
@@ -171,12 +182,16 @@ def run_batch(
     if out is not None:
         # the seed is part of each row's key, so runs with other seeds may share the file
         stored = {k: v for k, v in settings.to_dict().items() if k != "seed"}
+        custom = {p.name: repr(p) for p in specs if isinstance(p, Policy)}
+        if custom:  # policy objects: their settings decide the numbers too
+            stored["policies"] = custom
         store = ResultStore(out, {**stored, "solve": OPTIMAL in names})
     try:
         done = store.done if store is not None else frozenset()
         tasks = []
         for iid, src in sources:
-            todo = tuple(p for p in names if (iid, p, seed) not in done)
+            todo = tuple(s for n, s in zip(names, specs, strict=True)
+                         if (iid, n, seed) not in done)
             if todo:
                 tasks.append(Task(iid, src, todo, OPTIMAL in names, settings))
         n_resumed = len(order) - sum(len(t.policies) for t in tasks)
@@ -221,7 +236,7 @@ def _progress(total: int, enabled: bool, resumed: int):
 
 def solve_many(
     paths_or_instances: Iterable[str | os.PathLike[str] | Instance] | str | Instance,
-    policies: str | Iterable[str] = "all",
+    policies: str | Policy | Iterable[str | Policy] = "all",
     *,
     method: str = "auto",
     hunts: int = 1000,
@@ -243,7 +258,8 @@ def solve_many(
         Instance files, folders (searched recursively), globs, or :class:`~sh_opt.Instance`
         objects.
     policies
-        Registry names, or ``"all"``. Asking for ``"optimal"`` also runs the exact solver,
+        Registry names, ``"all"`` (every registered policy but the reference ones), or policy
+        objects with their own settings. Asking for ``"optimal"`` also runs the exact solver,
         which fills ``optimum`` and ``gap_to_optimum`` for every policy.
     method
         ``"auto"`` (exact where the enumeration fits, else Monte-Carlo), ``"exact"`` or

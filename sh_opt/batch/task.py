@@ -96,7 +96,7 @@ class Task:
 
     instance_id: str
     source: str | Instance
-    policies: tuple[str, ...]
+    policies: tuple[str | Policy, ...]
     solve: bool
     settings: Settings
 
@@ -263,9 +263,10 @@ class _Run:
             "seed": self.s.seed,
         }
         out = []
-        for name in task.policies:
+        for spec in task.policies:
+            name = spec.name if isinstance(spec, Policy) else spec
             try:
-                row = self.policy_row(name, offline_ev)
+                row = self.policy_row(spec, offline_ev)
                 row["status"] = status
             except Exception as exc:
                 self.errors.append(f"{task.instance_id}: policy {name!r}: {_message(exc)}")
@@ -279,13 +280,14 @@ class _Run:
             out.append({**base, **row})
         return TaskResult(task.instance_id, _versioned(out), self.errors)
 
-    def policy_row(self, name: str, offline_ev: Any) -> dict[str, Any]:
-        if name == OFFLINE and offline_ev is not None:
+    def policy_row(self, spec: str | Policy, offline_ev: Any) -> dict[str, Any]:
+        name = spec.name if isinstance(spec, Policy) else spec
+        if name == OFFLINE and offline_ev is not None and not isinstance(spec, Policy):
             ev, timed_dt, wall = offline_ev
-        elif name == OPTIMAL:
+        elif name == OPTIMAL and not isinstance(spec, Policy):
             ev, timed_dt, wall = self.optimal_evaluation()
         else:
-            ev, timed_dt, wall = self.evaluate_policy(get(name))
+            ev, timed_dt, wall = self.evaluate_policy(get(spec))
         return {
             "policy": name,
             "method": ev.method,

@@ -34,6 +34,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--jobs", type=int, default=1, help="parallel workers (default 1)")
     p.add_argument("--executor", choices=("local", "dask"), default="local")
     p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address")
+    p.add_argument("--dqn", action="store_true",
+                   help="paper-envs: also train the paper's DQN and DQN+Map on each environment "
+                   "(extra sh_opt[dqn]; minutes per network with the paper's budget)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.set_defaults(run=run)
 
@@ -45,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
     result = run_experiment(
         args.name, args.out, quick=args.quick, method=args.method, seed=args.seed,
         jobs=args.jobs, executor=args.executor, scheduler=args.scheduler,
-        progress=not args.no_progress,
+        progress=not args.no_progress, dqn=args.dqn,
     )
     print(result.summary.read_text(encoding="utf-8"))
     print(f"wrote {result.summary}, {len(result.tables)} tables, {len(result.figures)} "

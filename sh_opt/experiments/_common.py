@@ -65,6 +65,10 @@ class RunOptions:
         Base seed of the instance generator and of the simulations.
     progress
         Progress bars on stderr.
+    dqn
+        ``paper-envs`` only: also train and evaluate the paper's two DQN variants on each
+        environment (``dqn`` = DQN+Map, ``dqn-nomap`` = DQN; needs the ``sh_opt[dqn]`` extra).
+        With the paper's training budget this takes minutes per network; ``quick`` shrinks it.
     """
 
     quick: bool = False
@@ -74,6 +78,7 @@ class RunOptions:
     method: str = "auto"
     seed: int = 0
     progress: bool = False
+    dqn: bool = False
 
 
 @dataclass

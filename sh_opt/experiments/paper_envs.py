@@ -33,8 +33,21 @@ from .paper_sizes import instance_seed
 
 __all__ = ["run", "PARAMS", "QUICK_PARAMS"]
 
-PARAMS = {"n_nodes": 8, "environments": 10, "hunts": 100}
-QUICK_PARAMS = {"n_nodes": 8, "environments": 3, "hunts": 30}
+PARAMS = {"n_nodes": 8, "environments": 10, "hunts": 100, "dqn": {}}
+QUICK_PARAMS = {"n_nodes": 8, "environments": 3, "hunts": 30,
+                "dqn": {"epochs": 2, "steps_per_epoch": 300, "test_episodes": 10}}
+DQNS = ("dqn", "dqn-nomap")  # the paper's DQN+Map and DQN
+
+
+def _dqn_policies(budget: dict) -> list:
+    """The two DQN variants with the given training budget (empty: the paper's)."""
+    from ..policies.base import available, get
+
+    known = set(available(include_reference=True))
+    missing = [d for d in DQNS if d not in known]
+    if missing:
+        raise ValueError(f"the DQN policies {missing} are not registered in this installation")
+    return [get(name, **budget) for name in DQNS]
 
 
 def run(out, options: RunOptions | None = None) -> ExperimentResult:
@@ -46,7 +59,9 @@ def run(out, options: RunOptions | None = None) -> ExperimentResult:
     timer = Timer()
     out = out_dir(out)
     params = QUICK_PARAMS if options.quick else PARAMS
-    policies = paper_policies()
+    policies: list = paper_policies()
+    if options.dqn:
+        policies += _dqn_policies(params["dqn"])
     folder = out / "instances"
     folder.mkdir(exist_ok=True)
     paths = []
@@ -61,6 +76,7 @@ def run(out, options: RunOptions | None = None) -> ExperimentResult:
         out=out / "results.parquet", progress=options.progress,
     )
     df = batch.frame
+    policies = [p if isinstance(p, str) else p.name for p in policies]
     per_env = df.pivot(index="instance", columns="policy", values="ratio_to_offline")
     per_env = per_env[[p for p in policies if p in per_env.columns]]
     per_env.index = pd.Index([PurePosixPath(i).stem for i in per_env.index], name="environment")
@@ -101,11 +117,9 @@ def _summary(df, tables, params, policies, options, wall, failures) -> str:
         "",
         "## The paper's findings beside ours",
         "",
-        "The paper's DQN and DQN+Map are not part of sh_opt, so its statements about them "
-        "(DQN beats every heuristic; DQN vs Prob-Prox p = 0.006; DQN+Map vs Bayesian "
-        "p > 0.05) cannot be re-run here. What they rest on:",
-        "",
     ]
+    lines += _dqn_findings(ratio, tests, heur, options)
+    lines += ["What the paper's comparison rests on:", ""]
     if best is not None:
         lines.append(f"- *Prob-Prox is the next best heuristic*: our best heuristic is `{best}` "
                      f"(mean ratio {fmt(ratio.loc[best, 'mean'])}).")
@@ -121,3 +135,34 @@ def _summary(df, tables, params, policies, options, wall, failures) -> str:
         lines += ["", f"**{len(failures)} failure(s)**:", ""] + [f"- {m}" for m in failures[:20]]
     return "\n".join(lines) + "\n"
 
+
+
+def _dqn_findings(ratio, tests, heur, options) -> list[str]:
+    """The paper's three DQN statements against our trained networks (or why there are none)."""
+    if not options.dqn:
+        return ["The DQN variants were not trained in this run (`--dqn` trains them: `dqn` = "
+                "the paper's DQN+Map, `dqn-nomap` = DQN), so the paper's statements about them "
+                "(DQN beats every heuristic; DQN vs Prob-Prox p = 0.006; DQN+Map vs Bayesian "
+                "p > 0.05) are not re-run here.", ""]
+    t = tests.assign(group="all")
+    out = []
+    nomap, withmap = "dqn-nomap", "dqn"
+    if nomap in ratio.index and heur:
+        beats = all(ratio.loc[nomap, "mean"] < ratio.loc[h, "mean"] for h in heur)
+        out.append(f'- *"the DQN algorithm can outperform all other heuristics, even without '
+                   f'knowing the edge costs"*: `dqn-nomap` mean ratio '
+                   f"{fmt(ratio.loc[nomap, 'mean'])} vs heuristics "
+                   + ", ".join(f"{h} {fmt(ratio.loc[h, 'mean'])}" for h in heur)
+                   + f": {'agrees' if beats else 'differs'}.")
+        d, p = pair(t, "all", nomap, PP)
+        out.append(f'- *"the difference between DQN and the next best heuristic, Prob-Prox, is '
+                   f'statistically significant with p = 0.006"*: ours p = {fmt_p(p)} (mean '
+                   f"ratio difference {fmt(d)}).")
+    if withmap in ratio.index and BAYES in ratio.index:
+        d, p = pair(t, "all", withmap, BAYES)
+        same = not (p == p and p < 0.05)
+        out.append(f'- *"DQN+Map performs as well as Bayesian search, with no statistical '
+                   f'difference (p > 0.05)"*: `dqn` vs `bayes-open-loop` p = {fmt_p(p)} (mean '
+                   f"ratio difference {fmt(d)}): {'agrees' if same else 'differs'}.")
+    budget = "quick (tiny) training budget" if options.quick else "the paper's training budget"
+    return out + ["", f"DQN trained per environment with {budget}.", ""]
