@@ -122,7 +122,8 @@ def _summary(df, tables, params, policies, options, wall, failures) -> str:
     lines += ["What the paper's comparison rests on:", ""]
     if best is not None:
         lines.append(f"- *Prob-Prox is the next best heuristic*: our best heuristic is `{best}` "
-                     f"(mean ratio {fmt(ratio.loc[best, 'mean'])}).")
+                     f"(mean ratio {fmt(ratio.loc[best, 'mean'])}): "
+                     f"{'agrees' if best == PP else 'differs'}.")
     for a, b in ((BAYES, PP), (OPT, BAYES), (PP, PROX), (PROX, PROB)):
         if a in ratio.index and b in ratio.index:
             d, p = pair(tests.assign(group="all"), "all", a, b)
