@@ -26,7 +26,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         help="evaluate policies on many instance files (resumable, parallel)",
         description=(
             "Evaluate every policy on every instance: exact expected cost where the "
-            "enumeration fits (else Monte-Carlo with a 95%% CI), lower bound, optimum, gaps, "
+            "enumeration fits (else Monte-Carlo with a 95% CI), lower bound, optimum, gaps, "
             "times. Results are written as they finish; rerun the same command to resume. "
             "Exit codes: 0 ok, 1 some inputs or policies failed, 2 usage error."
         ),
