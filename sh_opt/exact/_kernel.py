@@ -125,7 +125,8 @@ def _child_bound(m, visited, found, pb, tb, sc, ctr):  # pragma: no cover
         _store(tb, ctr, key, exact, 1, first)
         return exact, True
     h = state_bound(m, hpost, found, pb, sc)
-    _store(tb, ctr, key, h, 0, -1)
+    if dims[4]:  # keep the bound: it is looked up again from other parents
+        _store(tb, ctr, key, h, 0, -1)
     return h, False
 
 

@@ -21,6 +21,8 @@ _MAX_OUTCOME_BITS = 12
 #: arrangements per state.
 _HELD_KARP_MAX_ENTRIES = 1 << 22
 _OFFLINE_MAX_ARRANGEMENTS = 8192
+#: Store the bounds of children that are not expanded (faster, about 3x the memo entries).
+_STORE_CHILD_BOUNDS = 1
 
 
 def _kernel():
@@ -81,7 +83,8 @@ class Problem:
         stride, size = transversal_radix(obj_count, obj_single, _HELD_KARP_MAX_ENTRIES)
         hk = held_karp_paths(cost, stride, size, obj_first, obj_count, pl_node)
         self.pb = (
-            np.array([k, n, (1 << k) - 1, _OFFLINE_MAX_ARRANGEMENTS], dtype=np.int64),
+            np.array([k, n, (1 << k) - 1, _OFFLINE_MAX_ARRANGEMENTS, _STORE_CHILD_BOUNDS],
+                     dtype=np.int64),
             cost,
             t.obj.astype(np.int64),
             t.prob.astype(np.float64),
