@@ -17,7 +17,8 @@ Usage::
 
     .venv/bin/python benchmarks/bench_optimal.py            # all families, 60 s limits
     .venv/bin/python benchmarks/bench_optimal.py --quick    # fewer instances
-    .venv/bin/python benchmarks/bench_optimal.py --family k8x3 --time-limit 600 --seeds 1
+    .venv/bin/python benchmarks/bench_optimal.py --family k8x3 --time-limit 600 --seeds 1 \
+        --max-memory-gb 4
 """
 
 from __future__ import annotations
@@ -69,7 +70,8 @@ def memoised_dp(inst: sh_opt.Instance) -> tuple[float, int]:
     return total, len(memo)
 
 
-def run_family(name: str, seeds: int, base_seeds: int, time_limit: float | None) -> dict:
+def run_family(name: str, seeds: int, base_seeds: int, time_limit: float | None,
+               max_memory_bytes: int = 2 << 30) -> dict:
     """Solve ``seeds`` instances of a family (and the baseline on the first ``base_seeds``)."""
     kwargs = FAMILIES[name][0]
     t0 = time.perf_counter()
@@ -78,7 +80,7 @@ def run_family(name: str, seeds: int, base_seeds: int, time_limit: float | None)
     rows = []
     for seed in range(seeds):
         inst = sh_opt.generate(seed=seed, **kwargs)
-        res = sh_opt.solve(inst, time_limit=time_limit)
+        res = sh_opt.solve(inst, time_limit=time_limit, max_memory_bytes=max_memory_bytes)
         row = dict(seed=seed, support=len(inst.support), status=res.status.value,
                    value=res.value, lower=res.lower_bound, gap=res.gap,
                    time_s=res.runtime_s, states=res.states_expanded,
@@ -130,6 +132,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--baseline-seeds", type=int)
     ap.add_argument("--time-limit", type=float, help="override the families' time limits")
     ap.add_argument("--quick", action="store_true", help="a third of the instances")
+    ap.add_argument("--max-memory-gb", type=float, default=2.0,
+                    help="memo table limit passed to solve (default 2)")
     ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     names = args.family or list(FAMILIES)
@@ -139,13 +143,15 @@ def main(argv: list[str] | None = None) -> int:
         seeds = args.seeds or (max(1, seeds // 3) if args.quick else seeds)
         base = min(seeds, base if args.baseline_seeds is None else args.baseline_seeds)
         limit = args.time_limit if args.time_limit is not None else limit
-        print(json.dumps(run_family(name, seeds, base, limit)))
+        mem = int(args.max_memory_gb * 2**30)
+        print(json.dumps(run_family(name, seeds, base, limit, mem)))
         return 0
     results = []
     for name in names:
         cmd = [sys.executable, __file__, "--child", "--family", name]
         for flag, val in (("--seeds", args.seeds), ("--baseline-seeds", args.baseline_seeds),
-                          ("--time-limit", args.time_limit)):
+                          ("--time-limit", args.time_limit),
+                          ("--max-memory-gb", args.max_memory_gb)):
             if val is not None:
                 cmd += [flag, str(val)]
         if args.quick:
