@@ -103,8 +103,9 @@ def _summary(df, tables, params, policies, options, wall, failures) -> str:
         "# paper-envs: ten 8-node environments, ratio to the offline optimum",
         "",
         f"{params['environments']} environments of {params['n_nodes']} nodes (paper rules), "
-        f"method `{options.method}` (rows: {', '.join(sorted(set(df['method'])))}; Monte-Carlo "
-        f"would use {params['hunts']} hunts each), seed {options.seed}; {wall:.1f} s.",
+        f"method `{options.method}` (rows: {', '.join(sorted(set(df['method'])))}; a "
+        f"Monte-Carlo row is the mean of {params['hunts']} hunts), seed {options.seed}; "
+        f"{wall:.1f} s.",
         "",
         "## Ratio of the expected travel distance to the offline optimum (95% CI over the "
         "environments)",

@@ -164,7 +164,7 @@ def _summary(df, tables, params, policies, options, sweep_s, failures) -> str:
         "",
         f"Sizes {sizes[0]}..{sizes[-1]}, {params['trials']} trials per size (paper-rule "
         f"instances, `sh_opt.generate`), method `{options.method}` (rows computed: {methods}; "
-        f"Monte-Carlo would use {params['hunts']} hunts per trial), seed {options.seed}, "
+        f"a Monte-Carlo row is the mean of {params['hunts']} hunts), seed {options.seed}, "
         f"policies: {', '.join(policies)}. {len(df)} rows; the batch took {sweep_s:.1f} s "
         f"with {options.jobs} job(s){' (quick)' if options.quick else ''}.",
         "",
