@@ -1,0 +1,51 @@
+"""``sh-opt tpp solve`` / ``sh-opt tpp info``: output keys, values and errors."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from sh_opt.cli import main
+
+DATA = Path(__file__).parent / "data" / "tpp"
+
+
+def test_solve_json_has_the_documented_keys_and_the_optimum(capsys):
+    """--json prints one object per file with objective, bound, status, costs, tour, time."""
+    assert main(["tpp", "solve", "--json", str(DATA / "tiny.tpp"), str(DATA / "tiny_cap.tpp")]) == 0
+    rows = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    assert [r["instance"] for r in rows] == ["tiny", "tiny_cap"]
+    for key in ("instance", "objective", "lower_bound", "status", "routing_cost",
+                "purchase_cost", "tour", "solve_time_s", "gap", "tour_ids"):
+        assert key in rows[0]
+    assert rows[0]["objective"] == 17 and rows[0]["status"] == "optimal"
+    assert rows[0]["tour"] == [0, 2] and rows[0]["tour_ids"] == [1, 3]
+    assert rows[1]["objective"] == 20 and rows[1]["lower_bound"] == 20
+
+
+def test_solve_open_path_and_text_table(capsys):
+    """--open solves the scavenger-hunt variant: tiny costs 11 (depot -> market 3)."""
+    assert main(["tpp", "solve", "--open", str(DATA / "tiny.tpp")]) == 0
+    out = capsys.readouterr().out
+    assert "objective=11 " in out and "status=optimal" in out
+
+
+def test_info_counts_triangle_violations(capsys):
+    """tiny.tpp under floor has no triangle violation; the summary lists nodes and products."""
+    assert main(["tpp", "info", "--json", str(DATA / "tiny.tpp")]) == 0
+    row = json.loads(capsys.readouterr().out)
+    assert row["nodes"] == 4 and row["products"] == 2 and row["triangle_violations"] == 0
+    assert row["capacitated"] is False and row["offers"] == 4
+
+
+def test_malformed_file_is_one_error_line_and_exit_2(capsys):
+    """A bad file prints 'sh-opt: error: FILE:LINE: message' and exits with 2."""
+    assert main(["tpp", "solve", str(DATA / "bad_offer_product.tpp")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("sh-opt: error: ") and "bad_offer_product.tpp:19:" in err
+
+
+def test_bad_time_limit_is_a_usage_error(capsys):
+    """--time-limit 0 is rejected with the value named."""
+    assert main(["tpp", "solve", "--time-limit", "0", str(DATA / "tiny.tpp")]) == 2
+    assert "time_limit=0.0 not understood" in capsys.readouterr().err
