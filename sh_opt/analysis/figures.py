@@ -63,9 +63,10 @@ def plot_ratio_to_offline(df: pd.DataFrame, ax=None, policies: Sequence[str] | N
     ax.axhline(1.0, color="black", linewidth=0.8, linestyle="--")
     ax.set_xticks(range(len(names)), names, rotation=30, ha="right")
     ax.set_ylabel("expected cost / offline optimum")
-    finite = [m for m in means if np.isfinite(m)]
-    if finite:
-        ax.set_ylim(min(0.95, min(finite) - 0.02), max(finite) * 1.05 + 0.02)
+    tops = [m + h for m, _, h in pts if np.isfinite(m)]
+    if tops:  # the bars start near 1: show them and their whole error bars
+        lows = [m - lo for m, lo, _ in pts if np.isfinite(m)]
+        ax.set_ylim(min(0.95, min(lows) - 0.02), max(tops) * 1.03 + 0.01)
     ax.set_title("Ratio to the offline optimum (95% CI)")
     return ax
 
