@@ -102,8 +102,15 @@ def convert_options(parser: argparse.ArgumentParser) -> None:
 
 
 def convert_tpp(tpp: TPPInstance, args: argparse.Namespace) -> Instance:
-    """``sh-opt convert`` hook: a read TPP file -> hunt with the command's options."""
-    if args.distance != tpp.distance:
-        tpp = tpp.with_distance(args.distance)
-    return to_hunt(tpp, args.rule, beta=args.beta, markets=args.markets or None,
-                   products=args.products, seed=args.seed)
+    """``sh-opt convert`` hook: a read TPP file -> hunt with the command's options.
+
+    Options missing from ``args`` take the defaults of :func:`sh_opt.tpp.to_hunt`, so other
+    commands can call ``convert.to_instance(obj, args)`` for the default conversion.
+    """
+    distance = getattr(args, "distance", tpp.distance)
+    if distance != tpp.distance:
+        tpp = tpp.with_distance(distance)
+    markets = getattr(args, "markets", 3)
+    return to_hunt(tpp, getattr(args, "rule", "softmax"), beta=getattr(args, "beta", 1.0),
+                   markets=markets or None, products=getattr(args, "products", None),
+                   seed=getattr(args, "seed", 0) or 0)
