@@ -51,8 +51,8 @@ def make_hunt(n: int, k: int) -> sh_opt.Instance:
 
 
 def lower_bound(hunt, arrangements, time_limit):
-    """Per-arrangement covering optimum: (bounds, costs, times, all optimal, dp times)."""
-    lbs, costs, times, dp_times, optimal = [], [], [], [], True
+    """Per-arrangement covering optimum: (bounds, costs, times, # at time limit, dp times)."""
+    lbs, costs, times, dp_times, n_limit = [], [], [], [], 0
     for arr in arrangements:
         groups = arrangement_groups(hunt, tuple(int(j) for j in arr))
         t0 = time.perf_counter()
@@ -60,14 +60,14 @@ def lower_bound(hunt, arrangements, time_limit):
         times.append(time.perf_counter() - t0)
         lbs.append(res.lower_bound)
         costs.append(res.cost)
-        optimal &= res.optimal
+        n_limit += not res.optimal
         k = sum(hunt.start not in g for g in groups)
         if covering_states(k, len(set().union(*groups))) <= 1 << 22:
             t0 = time.perf_counter()
             dp = dp_covering_path(hunt.cost, hunt.start, groups, method="dp")
             dp_times.append(time.perf_counter() - t0)
             assert abs(dp.cost - res.cost) < 1e-6 or not res.optimal, (dp.cost, res.cost)
-    return np.array(lbs), np.array(costs), times, optimal, dp_times
+    return np.array(lbs), np.array(costs), times, n_limit, dp_times
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -86,7 +86,7 @@ def main(argv: list[str] | None = None) -> int:
         n, k = (int(v) for v in size.split("x"))
         hunt = make_hunt(n, k)
         arrs = sample_arrangements(hunt, args.hunts, args.seed)
-        lbs, costs, times, optimal, dp_times = lower_bound(hunt, arrs, args.lb_time_limit)
+        lbs, costs, times, n_limit, dp_times = lower_bound(hunt, arrs, args.lb_time_limit)
         lb = float(lbs.mean())
         for name in POLICIES:
             pol = get(name)
@@ -98,16 +98,17 @@ def main(argv: list[str] | None = None) -> int:
             lat = 1e3 * float(df.decision_time_s.sum()) / max(1, int(df.visits.sum()))
             print(f"| {n} x {hunt.n_objects} | {len(hunt.support)} | {name} | {mean:.1f} | "
                   f"{(mean - lb) / lb:.1%} | {lat:.3f} | {prep:.2f} |", flush=True)
-        lb_rows.append((n, hunt.n_objects, lb, float(costs.mean()), optimal,
+        lb_rows.append((n, hunt.n_objects, lb, float(costs.mean()), n_limit,
                         statistics.median(times), max(times),
                         statistics.median(dp_times) if dp_times else None, len(dp_times)))
     print()
     print("| nodes x objects | LB (mean offline optimum) | exact | LB time per arrangement: "
           "median (s) | max (s) | covering DP median (s) [arrangements] |")
     print("|---|---|---|---|---|---|")
-    for n, k, lb, cost, optimal, med, mx, dp, ndp in lb_rows:
+    for n, k, lb, cost, n_limit, med, mx, dp, ndp in lb_rows:
         dp_txt = f"{dp:.3f} [{ndp}]" if dp is not None else "too big"
-        exact = "yes" if optimal else f"no (mean route {cost:.1f})"
+        exact = "yes" if not n_limit else (
+            f"certified: {n_limit}/{args.hunts} at the time limit, mean route {cost:.1f}")
         print(f"| {n} x {k} | {lb:.1f} | {exact} | {med:.2f} | {mx:.2f} | {dp_txt} |")
     return 0
 
