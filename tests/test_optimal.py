@@ -396,3 +396,15 @@ def test_cli_optimize_refuses_walk_on_a_map(tmp_path, capsys):
     sh_opt.write(inst, path)
     assert main(["optimize", str(path), "--movement", "walk"]) == 2
     assert "walk" in capsys.readouterr().err
+
+
+def test_registry_policy_with_a_budget_is_still_exact_about_itself():
+    """get('optimal', max_states=3) solves within the budget when prepared; the exact
+    evaluation of that policy is the value its solve reported, and its settings round-trip."""
+    inst = _medium()
+    pol = sh_opt.policies.get("optimal", max_states=3)
+    assert pol.get_params() == {"time_limit": None, "max_states": 3}
+    value = sh_opt.evaluate(inst, pol).expected_cost
+    assert pol.info()["status"] == "state-limit"
+    assert value == pytest.approx(pol.info()["value"], rel=1e-9)
+    assert value >= solve(inst).value * (1 - 1e-9)
