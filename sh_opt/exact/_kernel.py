@@ -14,16 +14,18 @@ entries are either exact values with their optimal action or lower bounds. See
 
 Data are passed as tuples of arrays:
 
-``pb`` (problem)
-    ``dims`` (n_obj, n_nodes, full mask), ``cost``, ``pl_obj``, ``pl_prob``, ``pl_mask``,
-    ``obj_support``, ``node_ptr``, ``node_pl``, ``pl_dist``, ``pair_path``, ``obj_first``,
-    ``obj_count``;
+``pb`` (problem, built by :class:`sh_opt.exact._problem.Problem`)
+    ``dims`` (n_obj, n_nodes, full mask, arrangement cap of the offline bound, store child
+    bounds), ``cost``, ``pl_obj``, ``pl_prob``, ``pl_mask``, ``obj_support``, ``node_ptr``,
+    ``node_pl``, ``pl_dist``, ``pair_path``, ``obj_first``, ``obj_count``, ``hk`` (Held–Karp
+    table), ``stride`` (its mixed radix), ``pl_node`` (node of a single-node placement);
 ``tb`` (a hash table)
     ``keys`` (-1 = empty), ``vals``, ``exact`` (int8), ``acts`` (int64);
 ``sc`` (scratch, one slice per recursion depth)
     ``post``, ``n_act``, ``a_node``, ``a_cost``, ``a_q``, ``a_nout``, ``o_p``, ``o_f``,
     ``o_lb``, ``o_ex``, ``order``, and flat buffers ``hit``, ``nhit``, ``nlive``, ``mass``,
-    ``hpost``, ``sort_buf``, ``cdf``;
+    ``hpost``, ``sort_buf``, ``cdf``, ``lst``, ``cnt``, ``idx``, ``pos`` (offline bound),
+    ``order``, ``best_order`` (one-object case);
 ``ctr`` (int64 counters)
     see the ``C_*`` constants.
 """
