@@ -80,8 +80,8 @@ def covering_path(
     time_limit : float, optional
         Seconds; on expiry the best route is returned with a certified lower bound.
     connectivity : str
-        As in :func:`sh_opt.tpp.solve`; default ``"cuts"``, which was about twice as fast
-        as ``"flow"`` / ``"auto"`` on covering paths (``benchmarks/bench_tpp_hunts.py``).
+        As in :func:`sh_opt.tpp.solve`; default ``"cuts"`` (7.9 s against 15-17 s for
+        ``"flow"`` on a 100-node TSP path, see ``formulations/tpp.md``).
 
     Raises
     ------
