@@ -40,6 +40,8 @@ __all__ = ["solve", "SolveResult", "SolveStatus"]
 #: Relative tolerance of the consistency checks between bounds and values.
 _RTOL = 1e-9
 _FIRST_CHUNK = 1 << 14
+#: With a limit, each run asks "is the optimum below lower + _BISECT * (upper - lower)?"
+_BISECT = 0.25
 #: Default limit on the memo table (bytes).
 MAX_MEMORY_BYTES = 2 << 30
 
@@ -253,7 +255,7 @@ def _solve(
             elif deadline is not None and time.perf_counter() - t0 >= deadline:
                 status = SolveStatus.TIME_LIMIT
         if bisect:  # anytime bounds: settle "optimum < target?" half-way up the gap
-            target = lower + 0.5 * (beta - lower)
+            target = lower + _BISECT * (beta - lower)
     value, table = _policy_value(prob, memo, root)
     peak = max(peak, prob.nbytes + memo.nbytes + greedy.nbytes + table.nbytes)
     candidates = [(value, table), (incumbent, greedy)]
