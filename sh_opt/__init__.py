@@ -17,7 +17,7 @@ from .errors import (
     ShOptError,
 )
 from .exact import EnumerationTooLarge, Evaluation, SolveResult, SolveStatus, evaluate, solve
-from .formats import read, write
+from .formats import read, read_instance, write
 from .generate import generate
 from .hunt import MOVEMENTS, HuntRecord, run_hunt
 from .instance import Arrangement, HuntObject, Instance, Placement
@@ -51,6 +51,7 @@ __all__ = [
     "policies",
     "tpp",
     "read",
+    "read_instance",
     "write",
     "run_hunt",
     "simulate",

@@ -334,10 +334,10 @@ def run_task(task: Task) -> TaskResult:
     if isinstance(source, Instance):
         instance = source
     else:
-        from ..formats import read
+        from ..formats import read_instance
 
         try:
-            instance = read(source)
+            instance = read_instance(source)
         except (ShOptError, OSError, ValueError) as exc:
             msg = str(exc) if str(source) in str(exc) else f"{source}: {exc}"
             return TaskResult(task.instance_id, input_error=msg)

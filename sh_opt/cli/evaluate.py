@@ -20,7 +20,7 @@ from typing import Any
 import pandas as pd
 
 from ..exact.evaluate import MAX_STATES, METHODS, Evaluation, evaluate
-from ..formats import read
+from ..formats import read_instance
 from .simulate import _clean, _positive, add_common_options, format_table, policy_names
 
 __all__ = ["add_parser", "run", "records", "human_report", "exact_columns"]
@@ -72,7 +72,7 @@ def human_report(evaluations: list[Evaluation]) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    instance = read(args.path)
+    instance = read_instance(args.path)
     evaluations = [
         evaluate(
             instance,

@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 from typing import Any
 
-from ..formats import read
+from ..formats import read_instance
 from ..instance import Instance
 
 __all__ = ["add_parser", "run", "summary", "format_summary"]
@@ -75,6 +75,6 @@ def format_summary(s: dict[str, Any]) -> str:
 
 
 def run(args: Any) -> int:
-    s = summary(read(args.path, args.fmt))
+    s = summary(read_instance(args.path, args.fmt))
     print(json.dumps(s, indent=1) if args.json else format_summary(s))
     return 0

@@ -14,7 +14,7 @@ import json
 from typing import Any
 
 from ..exact.solve import SolveResult, solve
-from ..formats import read
+from ..formats import read_instance
 
 __all__ = ["add_parser", "run", "record"]
 
@@ -69,7 +69,7 @@ def record(instance_name: str, res: SolveResult, movement: str) -> dict[str, Any
 
 
 def run(args: argparse.Namespace) -> int:
-    instance = read(args.path)
+    instance = read_instance(args.path)
     res = solve(instance, args.time_limit, max_states=args.max_states, movement=args.movement)
     rec = record(instance.name, res, args.movement)
     if args.json:

@@ -24,7 +24,7 @@ from typing import Any
 import pandas as pd
 
 from .._io import atomic_write
-from ..formats import read
+from ..formats import read_instance
 from ..hunt import MOVEMENTS
 from ..policies import available, get
 from ..simulate import simulate
@@ -210,7 +210,7 @@ def write_rows(df: pd.DataFrame, path: str) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    instance = read(args.path)
+    instance = read_instance(args.path)
     df = simulate(
         instance,
         policy_names(args.policy),

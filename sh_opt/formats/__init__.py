@@ -17,7 +17,9 @@ from .._io import atomic_write
 from ..errors import FormatError, InstanceError
 from ..instance import Instance
 
-__all__ = ["Format", "register_format", "formats", "read", "write", "detect", "decode"]
+__all__ = [
+    "Format", "register_format", "formats", "read", "read_instance", "write", "detect", "decode",
+]
 
 
 @dataclass(frozen=True)
@@ -36,12 +38,16 @@ class Format:
         :class:`sh_opt.tpp.TPPInstance`, which :func:`sh_opt.tpp.to_hunt` converts.)
     dumps
         ``dumps(instance) -> str``, or ``None`` for a read-only format.
+    to_hunt
+        For a format of another problem kind: ``to_hunt(obj) -> Instance``, the documented
+        default conversion used by :func:`read_instance` (``None`` for hunt formats).
     """
 
     name: str
     extensions: tuple[str, ...]
     loads: Callable[[str, str], Any]
     dumps: Callable[[Instance], str] | None = None
+    to_hunt: Callable[[Any], Instance] | None = None
 
 
 _FORMATS: dict[str, Format] = {}
@@ -102,6 +108,25 @@ def read(path: str | os.PathLike[str], fmt: str | None = None) -> Instance | Any
         return f.loads(text, source)
     except InstanceError as exc:
         raise exc.located(path=source) if exc.path is None else exc from None
+
+
+def read_instance(path: str | os.PathLike[str], fmt: str | None = None) -> Instance:
+    """Read a file as a hunt :class:`~sh_opt.Instance`.
+
+    Hunt formats are read as they are; a file of another problem kind (a TPPLIB ``.tpp``) is
+    converted by its format's documented default conversion (for ``.tpp``:
+    :func:`sh_opt.tpp.to_hunt` with its defaults). Every command that needs a hunt uses this.
+    """
+    f = detect(path, fmt)
+    obj = read(path, f.name)
+    if isinstance(obj, Instance):
+        return obj
+    if f.to_hunt is None:
+        raise FormatError(f"a {f.name!r} file is not a scavenger hunt", path=str(path))
+    try:
+        return f.to_hunt(obj)
+    except InstanceError as exc:
+        raise exc.located(path=str(path)) if exc.path is None else exc from None
 
 
 def write(instance: Instance, path: str | os.PathLike[str], fmt: str | None = None) -> None:

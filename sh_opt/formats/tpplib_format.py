@@ -2,7 +2,9 @@
 
 A ``.tpp`` file is a traveling purchaser problem, not a hunt: :func:`sh_opt.read` returns a
 :class:`sh_opt.tpp.TPPInstance` (truncated Euclidean distances, as behind TPPLIB's published
-optima). Turn it into a hunt with :func:`sh_opt.tpp.to_hunt` or ``sh-opt convert X.tpp
+optima). :func:`sh_opt.formats.read_instance` (used by every command that needs a hunt)
+converts it with the default rule of :func:`sh_opt.tpp.to_hunt`. Turn it into a hunt with
+:func:`sh_opt.tpp.to_hunt` or ``sh-opt convert X.tpp
 out.json``; solve it with :func:`sh_opt.tpp.solve` or ``sh-opt tpp solve X.tpp``.
 """
 
@@ -21,4 +23,10 @@ def _loads(text: str, source: str) -> Any:
     return loads(text, source)
 
 
-TPPLIB = register_format(Format("tpplib", (".tpp",), _loads, None))
+def _to_hunt(tpp: Any) -> Any:
+    from ..tpp.convert import to_hunt
+
+    return to_hunt(tpp)
+
+
+TPPLIB = register_format(Format("tpplib", (".tpp",), _loads, None, _to_hunt))
