@@ -318,3 +318,22 @@ def test_salesman_drives_a_stepping_session_and_offline_optimal_cannot():
     assert s.next_node() == "2"  # posterior 0 there, but it is the next tour node
     with pytest.raises(sh_opt.ObservationError, match="needs the hidden arrangement"):
         sh_opt.start(inst, "offline-optimal")
+
+
+def test_salesman_beyond_held_karp_gives_the_same_tour_every_time():
+    """Above the exact cut-off the default OR-Tools stop is a solution count, not wall time,
+    so two prepares give the same tour (results do not depend on the machine's speed)."""
+    rng = np.random.default_rng(7)
+    n = 24
+    xy = rng.random((n, 2)) * 1000
+    coords = {str(i): (float(x), float(y)) for i, (x, y) in enumerate(xy)}
+    objects = {f"o{k}": {str(1 + 3 * k + j): 1 / 3 for j in range(3)} for k in range(7)}
+    inst = Instance.from_coords(coords, objects)
+    tours = []
+    for _ in range(2):
+        pol = policies.get("salesman")
+        pol.prepare(inst)
+        assert pol.info()["method"] == "or-tools"
+        tours.append(pol.info()["tour"])
+    assert tours[0] == tours[1]
+    assert len(tours[0]) == len(inst.support) + 1
