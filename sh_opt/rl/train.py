@@ -135,21 +135,24 @@ def _check(name: str, value, lo: float, integer: bool) -> None:
 def train(
     env: HuntEnv,
     *,
-    hidden: tuple[int, ...] = (16, 16),
-    epochs: int = 40,
-    steps_per_epoch: int = 2000,
-    batch_size: int = 64,
-    buffer_size: int = 20000,
-    lr: float = 0.05,
-    gamma: float = 0.95,
-    eps_start: float = 1.0,
-    eps_decay: float = 0.1,
-    eps_final: float = 0.02,
-    test_episodes: int = 200,
-    target_update: int = 100,
-    seed: int = 0,
+    hidden: tuple[int, ...],
+    epochs: int,
+    steps_per_epoch: int,
+    batch_size: int,
+    buffer_size: int,
+    lr: float,
+    gamma: float,
+    eps_start: float,
+    eps_decay: float,
+    eps_final: float,
+    test_episodes: int,
+    target_update: int,
+    seed: int,
 ) -> TrainResult:
-    """Train a Q-network on ``env`` (the defaults are the paper's; see the module docstring).
+    """Train a Q-network on ``env``.
+
+    Every setting is required here: the paper's values are the defaults of
+    :class:`sh_opt.policies.dqn.DQN`, the one place they are written down.
 
     ``target_update`` is the number of gradient steps between copies into the target network
     (0: no target network). ``seed`` fixes everything: the initial weights, the episodes'
