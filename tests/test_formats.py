@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 import numpy as np
@@ -17,8 +16,8 @@ from sh_opt.formats import json_format as jf
 from sh_opt.formats.dat_format import dumps, dumps_exp, loads
 
 DATA = Path(__file__).parent / "data"
-ABSIM = Path(os.environ.get("SH_OPT_ABSIM_DIR",
-                            Path(__file__).resolve().parents[2] / "shared" / "data" / "absim"))
+from _paths import ABSIM  # noqa: E402
+
 ABSIM_DATS = sorted(ABSIM.glob("*.dat")) if ABSIM.is_dir() else []
 needs_absim = pytest.mark.skipif(not ABSIM_DATS, reason=f"paper data not found in {ABSIM}")
 

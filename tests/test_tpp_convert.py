@@ -14,7 +14,7 @@ from sh_opt.cli import main
 from sh_opt.tpp import market_probabilities, read_tpp, rebuild, to_hunt
 
 DATA = Path(__file__).parent / "data" / "tpp"
-SHARED = Path("/work/shared/tpplib")
+from _paths import TPPLIB as SHARED  # noqa: E402
 
 
 def _probs(hunt, obj):

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _paths import TPPLIB
 
 from sh_opt.policies import get
 from sh_opt.routing import brute_force_covering_path, covering_fallback
@@ -112,7 +113,7 @@ def test_offline_optimal_policy_falls_back_to_the_milp_on_a_large_hunt():
     from sh_opt.hunt import run_hunt
 
     assert covering_fallback() == "tpp-milp"
-    path = Path("/work/shared/tpplib/EEuclideo.50.50.1.tpp")
+    path = TPPLIB / "EEuclideo.50.50.1.tpp"
     if not path.exists():
         pytest.skip("shared TPPLIB files not present")
     hunt = to_hunt(read_tpp(path), products=30, seed=1)

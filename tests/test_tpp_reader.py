@@ -13,7 +13,7 @@ from sh_opt.errors import FormatError, InstanceError
 from sh_opt.tpp import TPPInstance, distance_matrix, read_tpp
 
 DATA = Path(__file__).parent / "data" / "tpp"
-SHARED = Path("/work/shared/tpplib")
+from _paths import TPPLIB as SHARED  # noqa: E402
 
 
 def test_tiny_file_is_read_into_arrays():

@@ -12,7 +12,7 @@ import pytest
 from sh_opt.tpp import SolveStatus, TPPInstance, read_tpp, solve
 
 DATA = Path(__file__).parent / "data" / "tpp"
-SHARED = Path("/work/shared/tpplib")
+from _paths import TPPLIB as SHARED  # noqa: E402
 
 
 @pytest.mark.parametrize(
