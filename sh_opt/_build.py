@@ -1,0 +1,351 @@
+"""Building an instance from its plain structure: parsing, validation, metric closure.
+
+Private to :mod:`sh_opt.instance`; every check names the field and the offending value.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+from scipy.sparse.csgraph import shortest_path
+
+from .errors import InstanceError
+from .placements import Arrangement, HuntObject, Placement, readonly
+
+PROB_TOL = 1e-9
+"""Tolerance on the sum of an object's probabilities."""
+
+COST_KINDS = ("matrix", "euclidean", "edges")
+
+#: A shortest path through other nodes replaces the direct edge only if it is shorter by more
+#: than this relative amount; otherwise floating-point noise (collinear points) would make the
+#: ``walk`` model pass through nodes it should not.
+PATH_RTOL = 1e-9
+
+
+def fields_from_dict(data: Mapping[str, Any]) -> dict[str, Any]:
+    """The validated fields of an :class:`~sh_opt.Instance` from the JSON structure."""
+    if not isinstance(data, Mapping):
+        raise InstanceError(f"expected an object at the top level, got {type(data).__name__}")
+    raw_nodes = data.get("nodes")
+    if not raw_nodes:
+        raise InstanceError("the instance has no nodes", field="nodes")
+    names: list[str] = []
+    coords: list[tuple[float, float]] = []
+    for i, node in enumerate(raw_nodes):
+        if isinstance(node, Mapping):
+            nm = node.get("name")
+            if "x" in node or "y" in node:
+                coords.append(
+                    (
+                        _coord(node.get("x"), f"nodes[{i}].x"),
+                        _coord(node.get("y"), f"nodes[{i}].y"),
+                    )
+                )
+        else:
+            nm = node
+        if not isinstance(nm, str) or not nm:
+            raise InstanceError(
+                f"node name {nm!r} is not a non-empty string", field=f"nodes[{i}]"
+            )
+        names.append(nm)
+    index = index_names(names)
+    costs = data.get("costs")
+    if not isinstance(costs, Mapping):
+        raise InstanceError("missing or invalid 'costs' object", field="costs")
+    kind = costs.get("type")
+    if kind == "matrix":
+        direct = _matrix(costs.get("matrix"), len(names))
+        xy = None
+    elif kind == "euclidean":
+        if len(coords) != len(names):
+            raise InstanceError(
+                "euclidean costs need 'x' and 'y' on every node", field="nodes"
+            )
+        xy = np.array(coords, dtype=float)
+        direct = _euclidean(xy)
+    elif kind == "edges":
+        direct = _edges(costs.get("edges"), index)
+        xy = None
+    else:
+        raise InstanceError(
+            f"unknown cost type {kind!r}; expected one of {', '.join(COST_KINDS)}",
+            field="costs.type",
+        )
+    if xy is None and coords and len(coords) == len(names):
+        xy = np.array(coords, dtype=float)  # display coordinates only
+    start = data.get("start")
+    if start is None:
+        raise InstanceError("no start node given", field="start")
+    if start not in index:
+        raise InstanceError(f"start node {start!r} is not a node", field="start")
+    objects = _objects(data.get("objects"), index)
+    arrangements = _arrangements(data.get("arrangements", ()), objects, index)
+    return dict(
+        name=str(data.get("name", "")),
+        nodes=tuple(names),
+        start=index[start],
+        objects=objects,
+        cost_kind=kind,
+        direct=direct,
+        coords=xy,
+        arrangements=arrangements,
+        metadata=dict(data.get("metadata", {}) or {}),
+    )
+
+
+def metric_closure(direct: np.ndarray, kind: str) -> tuple[np.ndarray, np.ndarray]:
+    """Shortest-path costs and the predecessor matrix (``pred[a, b]``: node before ``b``)."""
+    n = len(direct)
+    if kind == "euclidean":
+        pred = np.tile(np.arange(n), (n, 1)).T.copy()
+        return readonly(direct.copy()), readonly(pred)
+    graph = np.where(np.isfinite(direct), direct, 0.0)
+    # zero-cost edges must survive as edges: csgraph treats 0 as "no edge" in dense input
+    zero_edge = np.isfinite(direct) & (direct == 0)
+    np.fill_diagonal(zero_edge, False)
+    graph[zero_edge] = np.finfo(float).tiny
+    # Floyd-Warshall is ~2.5x faster than Dijkstra on dense graphs (1.0 s vs 2.7 s at n=1000)
+    dense = np.isfinite(direct).sum() > n * n / 4
+    dist, pred = shortest_path(
+        graph, method="FW" if dense else "D", directed=True, return_predecessors=True
+    )
+    dist[zero_edge] = 0.0
+    keep = np.isfinite(direct) & (direct <= dist * (1 + PATH_RTOL) + 1e-300)
+    dist = np.where(keep, direct, dist)
+    rows = np.broadcast_to(np.arange(n)[:, None], (n, n))
+    pred = np.where(keep, rows, pred)
+    np.fill_diagonal(dist, 0.0)
+    np.fill_diagonal(pred, -9999)
+    return readonly(dist), readonly(pred)
+
+
+def _as_prob(value: Any, where: str) -> float:
+    """Convert a number or an ``"a/b"`` fraction into a probability in (0, 1]."""
+    if isinstance(value, str):
+        text = value.strip()
+        try:
+            if "/" in text:
+                num, den = text.split("/")
+                p = float(num) / float(den)
+            else:
+                p = float(text)
+        except (ValueError, ZeroDivisionError):
+            raise InstanceError(f"probability {value!r} is not a number", field=where) from None
+    elif isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise InstanceError(f"probability {value!r} is not a number", field=where)
+    else:
+        p = float(value)
+    if not (0.0 < p <= 1.0):  # also rejects NaN
+        raise InstanceError(f"probability {value!r} is outside (0, 1]", field=where)
+    return p
+
+
+def _check_cost(value: Any, where: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise InstanceError(f"cost {value!r} is not a number", field=where)
+    c = float(value)
+    if math.isnan(c) or math.isinf(c):
+        raise InstanceError(f"cost {value!r} is not finite", field=where)
+    if c < 0:
+        raise InstanceError(f"cost {value!r} is negative", field=where)
+    return c
+
+
+def _coord(value: Any, where: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise InstanceError(f"coordinate {value!r} is not a number", field=where)
+    if not math.isfinite(value):
+        raise InstanceError(f"coordinate {value!r} is not finite", field=where)
+    return float(value)
+
+
+def index_names(names: Sequence[str]) -> dict[str, int]:
+    index: dict[str, int] = {}
+    for i, nm in enumerate(names):
+        if nm in index:
+            raise InstanceError(f"duplicate node name {nm!r}", field=f"nodes[{i}]")
+        index[nm] = i
+    return index
+
+
+def _matrix(raw: Any, n: int) -> np.ndarray:
+    if not isinstance(raw, Sequence) or len(raw) != n:
+        got = len(raw) if isinstance(raw, Sequence) else type(raw).__name__
+        raise InstanceError(f"expected {n} rows, got {got}", field="costs.matrix")
+    for i, row in enumerate(raw):
+        if not isinstance(row, Sequence) or isinstance(row, str) or len(row) != n:
+            got = len(row) if isinstance(row, Sequence) else type(row).__name__
+            raise InstanceError(f"expected {n} entries, got {got}", field=f"costs.matrix[{i}]")
+    try:  # fast path: a numeric array with valid entries; the loop below only names the culprit
+        m = np.array(raw, dtype=float)
+        ok = (
+            m.shape == (n, n)
+            and all(not isinstance(v, bool) for row in raw for v in row[:1])
+            and bool(np.all(np.isfinite(m)))
+            and bool(np.all(m >= 0))
+            and not np.any(np.diagonal(m))
+            and _numeric_rows(raw)
+        )
+    except (TypeError, ValueError):
+        ok = False
+    if ok:
+        return m
+    m = np.empty((n, n))
+    for i, row in enumerate(raw):
+        for j, v in enumerate(row):
+            m[i, j] = _check_cost(v, f"costs.matrix[{i}][{j}]")
+        if m[i, i] != 0:
+            raise InstanceError(
+                f"cost from a node to itself must be 0, got {row[i]!r}",
+                field=f"costs.matrix[{i}][{i}]",
+            )
+    return m
+
+
+def _numeric_rows(raw: Sequence[Sequence[Any]]) -> bool:
+    """Whether every entry is an int or float (not a bool or a numeric string)."""
+    if isinstance(raw, np.ndarray):
+        return raw.dtype.kind in "iuf"
+    numeric = (int, float, np.integer, np.floating)
+    for row in raw:
+        if isinstance(row, np.ndarray):
+            if row.dtype.kind not in "iuf":
+                return False
+        elif not all(type(v) is not bool and isinstance(v, numeric) for v in row):
+            return False
+    return True
+
+
+def _euclidean(xy: np.ndarray) -> np.ndarray:
+    diff = xy[:, None, :] - xy[None, :, :]
+    return np.sqrt((diff**2).sum(-1))
+
+
+def _edges(raw: Any, index: Mapping[str, int]) -> np.ndarray:
+    if not isinstance(raw, Sequence) or isinstance(raw, str):
+        raise InstanceError("expected a list of [a, b, cost] edges", field="costs.edges")
+    n = len(index)
+    m = np.full((n, n), np.inf)
+    np.fill_diagonal(m, 0.0)
+    for e, edge in enumerate(raw):
+        where = f"costs.edges[{e}]"
+        if not isinstance(edge, Sequence) or isinstance(edge, str) or len(edge) != 3:
+            raise InstanceError(f"expected [a, b, cost], got {edge!r}", field=where)
+        a, b, c = edge
+        for end in (a, b):
+            if end not in index:
+                raise InstanceError(f"unknown node {end!r}", field=where)
+        if a == b:
+            raise InstanceError(f"edge from node {a!r} to itself", field=where)
+        c = _check_cost(c, where)
+        i, j = index[a], index[b]
+        if np.isfinite(m[i, j]):
+            raise InstanceError(f"repeated edge {a!r} - {b!r}", field=where)
+        m[i, j] = m[j, i] = c
+    return m
+
+
+def _objects(raw: Any, index: Mapping[str, int]) -> tuple[HuntObject, ...]:
+    if not raw:
+        raise InstanceError("the instance has no objects", field="objects")
+    out: list[HuntObject] = []
+    seen: set[str] = set()
+    for k, o in enumerate(raw):
+        where = f"objects[{k}]"
+        if not isinstance(o, Mapping):
+            raise InstanceError(f"expected an object, got {o!r}", field=where)
+        name = o.get("name")
+        if not isinstance(name, str) or not name:
+            raise InstanceError(f"object name {name!r} is not a non-empty string", field=where)
+        where = f"object {name!r}"
+        if name in seen:
+            raise InstanceError(f"duplicate object name {name!r}", field=f"objects[{k}]")
+        seen.add(name)
+        pls = o.get("placements")
+        if not pls:
+            raise InstanceError("has no placement", field=where)
+        placements: list[Placement] = []
+        seen_sets: set[tuple[int, ...]] = set()
+        for j, pl in enumerate(pls):
+            pw = f"{where} placement {j}"
+            if not isinstance(pl, Mapping):
+                raise InstanceError(f"expected {{'nodes': [...], 'p': ...}}, got {pl!r}", field=pw)
+            nodes = pl.get("nodes")
+            if isinstance(nodes, str):
+                nodes = [nodes]
+            if not nodes:
+                raise InstanceError("placement has no node", field=pw)
+            idx = []
+            for nm in nodes:
+                if nm not in index:
+                    raise InstanceError(f"unknown node {nm!r}", field=pw)
+                idx.append(index[nm])
+            key = tuple(sorted(set(idx)))
+            if len(key) != len(idx):
+                raise InstanceError(f"node listed twice in {list(nodes)!r}", field=pw)
+            if key in seen_sets:
+                names = [n for n in nodes]
+                raise InstanceError(f"repeated placement {names!r}", field=pw)
+            seen_sets.add(key)
+            placements.append(Placement(nodes=key, prob=_as_prob(pl.get("p"), pw)))
+        total = math.fsum(p.prob for p in placements)
+        if abs(total - 1.0) > PROB_TOL:
+            raise InstanceError(f"probabilities sum to {total!r}, expected 1", field=where)
+        out.append(HuntObject(name=name, placements=tuple(placements)))
+    return tuple(out)
+
+
+def _arrangements(
+    raw: Any, objects: Sequence[HuntObject], index: Mapping[str, int]
+) -> tuple[Arrangement, ...]:
+    out: list[Arrangement] = []
+    names = {o.name: k for k, o in enumerate(objects)}
+    for a, arr in enumerate(raw or ()):
+        where = f"arrangements[{a}]"
+        if not isinstance(arr, Mapping) or not isinstance(arr.get("placement"), Mapping):
+            raise InstanceError("expected {'name': ..., 'placement': {object: node}}", field=where)
+        name = str(arr.get("name", a))
+        chosen = [-1] * len(objects)
+        for obj_name, nodes in arr["placement"].items():
+            if obj_name not in names:
+                raise InstanceError(f"unknown object {obj_name!r}", field=f"{where} {name!r}")
+            k = names[obj_name]
+            nodes = [nodes] if isinstance(nodes, str) else list(nodes)
+            for nm in nodes:
+                if nm not in index:
+                    raise InstanceError(f"unknown node {nm!r}", field=f"{where} {name!r}")
+            want = {index[nm] for nm in nodes}
+            match = [
+                j for j, p in enumerate(objects[k].placements)
+                if set(p.nodes) == want
+                or (len(want) == 1 and want <= set(p.nodes))
+            ]
+            if len(match) != 1:
+                why = "no" if not match else "more than one"
+                raise InstanceError(
+                    f"{why} placement of object {obj_name!r} matches {nodes!r}",
+                    field=f"{where} {name!r}",
+                )
+            chosen[k] = match[0]
+        missing = [objects[k].name for k, c in enumerate(chosen) if c < 0]
+        if missing:
+            raise InstanceError(f"no placement given for {missing!r}", field=f"{where} {name!r}")
+        out.append(Arrangement(name=name, placement=tuple(chosen)))
+    return tuple(out)
+
+
+def objects_dict(objects: Mapping[str, Mapping[Any, float]]) -> list[dict[str, Any]]:
+    return [
+        {
+            "name": name,
+            "placements": [
+                {"nodes": [loc] if isinstance(loc, str) else list(loc), "p": p}
+                for loc, p in dist.items()
+            ],
+        }
+        for name, dist in objects.items()
+    ]
