@@ -241,7 +241,7 @@ def _edges(raw: Any, index: Mapping[str, int]) -> np.ndarray:
                 raise InstanceError(f"unknown node {end!r}", field=where)
         if a == b:
             raise InstanceError(f"edge from node {a!r} to itself", field=where)
-        c = _check_cost(c, where)
+        c = _check_cost(c, f"{where} ({a!r} - {b!r})")
         i, j = index[a], index[b]
         if np.isfinite(m[i, j]):
             raise InstanceError(f"repeated edge {a!r} - {b!r}", field=where)

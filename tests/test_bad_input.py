@@ -60,7 +60,7 @@ CASES = [
      ["object 'm' placement 0", "probability '1/0' is not a number"]),
     # ------------------------------------------------------------------ .dat: costs
     ("dat-cost-negative", ".dat", "[map]\na* b -2\n[distr]\nm b 1\n", InstanceError, 2,
-     ["costs.edges[0]", "cost -2.0 is negative"]),
+     ["costs.edges[0] ('a' - 'b')", "cost -2.0 is negative"]),
     ("dat-cost-nan", ".dat", "[map]\na* b 1\nb c nan\n[distr]\nm b 1\n", InstanceError, 3,
      ["costs.edges[1]", "cost nan is not finite"]),
     ("dat-cost-inf", ".dat", "[map]\na* b inf\n[distr]\nm b 1\n", InstanceError, 2,
