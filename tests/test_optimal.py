@@ -341,11 +341,11 @@ def test_optimal_policy_drives_a_session_and_hunts():
     assert rec.cost == pytest.approx(s.travelled)
 
 
-def test_walk_is_refused_where_it_differs_from_direct():
-    """On a map with shortest paths through other nodes, solve(movement='walk') refuses."""
+def test_walk_gives_the_direct_optimum_on_a_map():
+    """On a map with shortest paths through other nodes, solve(movement='walk') gives the
+    direct optimum, which is also the walk optimum (tests/test_walk_optimum.py)."""
     inst = Instance.from_edges([("a", "b", 1), ("b", "c", 1)], {"mug": {"c": 1.0}}, start="a")
-    with pytest.raises(ValueError, match="walk"):
-        solve(inst, movement="walk")
+    assert solve(inst, movement="walk").value == pytest.approx(2.0)
     metric = Instance.from_matrix(LINE3, {"mug": {"1": 0.5, "2": 0.5}})
     assert solve(metric, movement="walk").value == pytest.approx(1.5)
 
@@ -387,15 +387,19 @@ def test_cli_optimize_prints_json_with_bounds(tmp_path, capsys):
     assert rec["expected_cost"] == pytest.approx(1.5) and rec["lower_bound"] == pytest.approx(1.5)
 
 
-def test_cli_optimize_refuses_walk_on_a_map(tmp_path, capsys):
-    """`--movement walk` on an incomplete map: one error line, exit code 2."""
+def test_cli_optimize_under_walk_on_a_map(tmp_path, capsys):
+    """`--movement walk` on an incomplete map gives the optimum (a - b - c: cost 2)."""
+    import json
+
     from sh_opt.cli import main
 
     path = tmp_path / "map.json"
     inst = Instance.from_edges([("a", "b", 1), ("b", "c", 1)], {"mug": {"c": 1.0}}, start="a")
     sh_opt.write(inst, path)
-    assert main(["optimize", str(path), "--movement", "walk"]) == 2
-    assert "walk" in capsys.readouterr().err
+    assert main(["optimize", str(path), "--movement", "walk", "--json"]) == 0
+    rec = json.loads(capsys.readouterr().out)
+    rec = rec[0] if isinstance(rec, list) else rec
+    assert rec["expected_cost"] == pytest.approx(2.0)
 
 
 def test_registry_policy_with_a_budget_is_still_exact_about_itself():

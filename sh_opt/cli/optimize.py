@@ -44,7 +44,7 @@ def add_parser(subparsers: Any) -> None:
     p.add_argument("--max-states", type=_nonneg(int), default=None, metavar="N",
                    help="limit on the state expansions (default: none)")
     p.add_argument("--movement", choices=("direct", "walk"), default="direct",
-                   help="movement model (walk only on metric maps, where it equals direct)")
+                   help="movement model (the optimum is the same under both)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(run=run)
 

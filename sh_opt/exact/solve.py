@@ -13,8 +13,8 @@ where ``C`` are the nodes with positive posterior probability of showing an unfo
 ``S`` runs over the sets of objects that may be seen at ``m``. :func:`solve` computes it by a
 memoised, budgeted depth-first branch-and-bound (:mod:`sh_opt.exact._kernel`, compiled with
 numba) with the admissible bounds of :mod:`sh_opt.exact.bounds`, and returns the policy with
-certified bounds. Movement model: ``direct`` (``walk`` only where it coincides, on metric
-maps). See ``formulations/optimal.md``.
+certified bounds. The optimum is the same under the ``direct`` and ``walk`` movement models
+(see ``formulations/optimal.md``, "Walk movement").
 """
 
 from __future__ import annotations
@@ -159,7 +159,7 @@ def solve(
     max_memory_bytes : int or None
         The memo table is not grown beyond this size (status ``MEMORY_LIMIT``).
     movement : str
-        ``"direct"``; ``"walk"`` only on instances where it equals ``direct``.
+        ``"direct"`` or ``"walk"``: the optimum is the same under both.
 
     Returns
     -------
@@ -169,7 +169,7 @@ def solve(
     Raises
     ------
     ValueError
-        For a negative limit, an unknown movement, or ``walk`` on a map where it differs.
+        For a negative limit or an unknown movement.
 
     Examples
     --------
@@ -180,11 +180,10 @@ def solve(
     >>> res.status.value, res.value
     ('optimal', 1.5)
     """
-    if check_movement(movement) == "walk" and not instance.is_metric_map:
-        raise ValueError(
-            f"the optimal solver supports the 'walk' movement only on metric maps, where it "
-            f"equals 'direct'; instance {instance.name!r} has shortest paths through other nodes"
-        )
+    # the walk optimum equals the direct one (a direct robot can target every node it passes
+    # at no extra cost; free observations never hurt), and the re-planning policy attains it
+    # under walk: checked against the exact walk recursion in tests/test_walk_optimum.py
+    check_movement(movement)
     for name, lim in (("time_limit", time_limit), ("max_states", max_states),
                       ("max_memory_bytes", max_memory_bytes)):
         if lim is not None and lim < 0:

@@ -5,9 +5,10 @@ The policy is a table from canonical belief states to moves, computed once per i
 belief off the solved tree (the robot deviated, or the ``walk`` movement passed through other
 nodes) is solved again from that belief, and the answer is kept.
 
-Optimality holds for the ``direct`` movement model (and for ``walk`` on metric maps, where the
-two agree). Under ``walk`` on other maps the policy still finishes every hunt, re-planning the
-direct-movement optimum at every node, but it is not the walk-optimal policy.
+Optimality holds under both movement models: the ``walk`` optimum equals the ``direct`` one
+(a direct robot can target every node it passes at no extra cost, and free observations never
+hurt), and under ``walk`` this policy, re-planning at every node, attains it (checked against
+the exact walk recursion :mod:`sh_opt.exact.walk` in ``tests/test_walk_optimum.py``).
 
 >>> import sh_opt
 >>> inst = sh_opt.Instance.from_matrix(
