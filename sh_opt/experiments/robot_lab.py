@@ -40,7 +40,7 @@ from ._common import (
     write_table,
     write_text,
 )
-from ._findings import BAYES, OFF, OPT, PP
+from ._findings import BAYES, OFF, PP
 
 __all__ = ["run", "find_lab", "PAPER_EXAMPLE"]
 
@@ -125,9 +125,8 @@ def run(out, options: RunOptions | None = None, instance: str | Path | None = No
                            "min_m": runs[p].min(), "max_m": runs[p].max()})
     ten = pd.DataFrame(stats_rows).set_index("policy")
     tests = paired_tests(sim)
-    walk_pols = [p for p in policies if p != OPT]  # the solver proves optima for `direct` only
-    prior = {}
-    for movement, pols in (("walk", walk_pols), ("direct", policies)):
+    prior = {}  # the optimum is the same under both movements (formulations/optimal.md)
+    for movement, pols in (("walk", policies), ("direct", policies)):
         prior[movement] = run_batch(
             [path], pols, method=options.method, seed=options.seed, movement=movement,
             out=out / f"results_{movement}.parquet",
