@@ -134,6 +134,8 @@ CASES = [
      ["invalid JSON"]),
     ("json-non-utf8", ".json", b'{"name": "caf\xe9"}', FormatError, 1,
      ["byte 0xe9 at offset 13", "not valid UTF-8"]),
+    ("json-nested-too-deep", ".json", "[" * 100_000, FormatError, None,
+     ["invalid JSON: nested too deeply"]),
     # ------------------------------------------------------------------ JSON: schema
     ("json-prob-above-1", ".json", js(objects=[obj((["b"], 1.5))]), FormatError, None,
      ["$.objects[0].placements[0].p", "1.5 is greater than the maximum of 1", "value 1.5"]),

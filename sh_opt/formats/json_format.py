@@ -70,7 +70,8 @@ def loads(text: str, source: str = "<string>") -> Instance:
     Raises
     ------
     FormatError
-        Invalid JSON (with line and column) or a schema violation (with the JSON path).
+        Invalid JSON (with line and column; or nested too deeply to parse) or a schema
+        violation (with the JSON path).
     InstanceError
         Invalid values, naming the field.
     """
@@ -79,6 +80,8 @@ def loads(text: str, source: str = "<string>") -> Instance:
     except json.JSONDecodeError as exc:
         raise FormatError(f"invalid JSON: {exc.msg} (column {exc.colno})", path=source,
                           line=exc.lineno) from None
+    except RecursionError:
+        raise FormatError("invalid JSON: nested too deeply", path=source) from None
     validate(data, source)
     try:
         return Instance.from_dict(data)
