@@ -92,8 +92,8 @@ BAD = [
     ("bad_depot_offers.tpp", 17, "node 1 is the depot and must offer nothing"),
     ("bad_offer_missing_line.tpp", 20, "OFFER_SECTION has fewer than DIMENSION = 4 lines"),
     ("bad_no_offer_section.tpp", None, "the file has no OFFER_SECTION"),
-    ("bad_type.tpp", None, "TYPE is 'TSP', expected 'TPP'"),
-    ("bad_edge_weight_type.tpp", None, "EDGE_WEIGHT_TYPE 'EXPLICIT' is not supported"),
+    ("bad_type.tpp", 2, "TYPE is 'TSP', expected 'TPP'"),
+    ("bad_edge_weight_type.tpp", 5, "EDGE_WEIGHT_TYPE 'EXPLICIT' is not supported"),
     ("bad_unsupplied.tpp", None, "product 1: demand 1 exceeds the total supply 0"),
     ("bad_header_line.tpp", 4, "expected a header line 'KEY : value' or a section"),
     ("bad_header_colon.tpp", 3, "expected a header line 'KEY : value' or a section"),
@@ -119,3 +119,23 @@ def test_invalid_utf8_is_reported_with_its_line(tmp_path):
     p.write_bytes((DATA / "tiny.tpp").read_bytes().replace(b"hand-made", b"hand\xe9made"))
     with pytest.raises(FormatError, match="latin1.tpp:3: byte 0xe9"):
         read_tpp(p)
+
+
+def test_header_key_glued_to_its_value_is_read_and_located(tmp_path):
+    """'DIMENSION:4' (no blank) parses; 'DIMENSION:four' is reported on its own line 4."""
+    text = (DATA / "tiny.tpp").read_text()
+    ok = tmp_path / "glued.tpp"
+    ok.write_text(text.replace("DIMENSION : 4", "DIMENSION:4"))
+    assert read_tpp(ok).n_nodes == 4
+    bad = tmp_path / "glued_bad.tpp"
+    bad.write_text(text.replace("DIMENSION : 4", "DIMENSION:four"))
+    with pytest.raises(FormatError, match="glued_bad.tpp:4: DIMENSION must be an integer"):
+        read_tpp(bad)
+
+
+def test_truncated_file_names_its_last_line(tmp_path):
+    """A file cut after the demand count ends early at its line 13, where it stops."""
+    cut = tmp_path / "cut.tpp"
+    cut.write_text("\n".join((DATA / "tiny.tpp").read_text().splitlines()[:13]) + "\n\n")
+    with pytest.raises(FormatError, match="cut.tpp:13: file ends early: expected 2 lines"):
+        read_tpp(cut)

@@ -49,7 +49,8 @@ class _Lines:
     def next(self, what: str) -> tuple[int, list[str]]:
         row = self.peek()
         if row is None:
-            raise FormatError(f"file ends early: expected {what}", path=self.source)
+            last = self.rows[-1][0] if self.rows else None
+            raise FormatError(f"file ends early: expected {what}", path=self.source, line=last)
         self.pos += 1
         return row
 
@@ -84,8 +85,10 @@ def _num(lines: _Lines, line: int, tok: str, what: str) -> float:
     return v
 
 
-def _header(lines: _Lines) -> dict[str, str]:
+def _header(lines: _Lines) -> tuple[dict[str, str], dict[str, int]]:
+    """The header as ``{KEY: value}`` and the line number of each key."""
     header: dict[str, str] = {}
+    where: dict[str, int] = {}
     while (row := lines.peek()) is not None and _section_name(row[1]) is None:
         no, toks = lines.next("a header line")
         text = " ".join(toks)
@@ -100,7 +103,8 @@ def _header(lines: _Lines) -> dict[str, str]:
         if key in header:
             raise lines.error(no, f"header key {key} given twice")
         header[key] = value.strip()
-    return header
+        where[key] = no
+    return header, where
 
 
 def _coords(lines: _Lines, n: int) -> list[list[float]]:
@@ -197,17 +201,16 @@ def parse(text: str, source: str = "<string>") -> dict[str, Any]:
         With the file, the line and the offending value.
     """
     lines = _Lines(text, source)
-    header = _header(lines)
+    header, where = _header(lines)
     if "DIMENSION" not in header:
         raise FormatError("the header has no DIMENSION", path=source)
-    dim_line = next(no for no, t in lines.rows if t[0].rstrip(":").upper() == "DIMENSION")
-    n = _int(lines, dim_line, header["DIMENSION"], "DIMENSION", 2)
+    n = _int(lines, where["DIMENSION"], header["DIMENSION"], "DIMENSION", 2)
     if header.get("TYPE", "TPP") not in ("TPP", ""):
-        raise FormatError(f"TYPE is {header['TYPE']!r}, expected 'TPP'", path=source)
+        raise lines.error(where["TYPE"], f"TYPE is {header['TYPE']!r}, expected 'TPP'")
     ewt = header.get("EDGE_WEIGHT_TYPE", "EUC_2D")
     if ewt not in ("EUC_2D", ""):
-        raise FormatError(
-            f"EDGE_WEIGHT_TYPE {ewt!r} is not supported; expected EUC_2D", path=source
+        raise lines.error(
+            where["EDGE_WEIGHT_TYPE"], f"EDGE_WEIGHT_TYPE {ewt!r} is not supported; expected EUC_2D"
         )
     data: dict[str, Any] = {"header": header}
     while lines.peek() is not None:
