@@ -66,7 +66,7 @@ def fields_from_dict(data: Mapping[str, Any]) -> dict[str, Any]:
                 "euclidean costs need 'x' and 'y' on every node", field="nodes"
             )
         xy = np.array(coords, dtype=float)
-        direct = _euclidean(xy)
+        direct = _euclidean(xy, names)
     elif kind == "edges":
         direct = _edges(costs.get("edges"), index)
         xy = None
@@ -220,9 +220,18 @@ def _numeric_rows(raw: Sequence[Sequence[Any]]) -> bool:
     return True
 
 
-def _euclidean(xy: np.ndarray) -> np.ndarray:
-    diff = xy[:, None, :] - xy[None, :, :]
-    return np.sqrt((diff**2).sum(-1))
+def _euclidean(xy: np.ndarray, names: Sequence[str]) -> np.ndarray:
+    with np.errstate(over="ignore", invalid="ignore"):
+        diff = xy[:, None, :] - xy[None, :, :]
+        d = np.sqrt((diff**2).sum(-1))
+    if not np.all(np.isfinite(d)):
+        i, j = map(int, np.argwhere(~np.isfinite(d))[0])
+        raise InstanceError(
+            f"the distance between nodes {names[i]!r} and {names[j]!r} overflows "
+            f"(coordinates {tuple(xy[i].tolist())} and {tuple(xy[j].tolist())})",
+            field="nodes",
+        )
+    return d
 
 
 def _edges(raw: Any, index: Mapping[str, int]) -> np.ndarray:

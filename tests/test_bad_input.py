@@ -194,6 +194,10 @@ CASES = [
      InstanceError, None, ["costs.matrix", "expected 2 rows, got 1"]),
     ("json-euclidean-without-coords", ".json", js(costs={"type": "euclidean"}), InstanceError,
      None, ["euclidean costs need 'x' and 'y' on every node"]),
+    ("json-euclidean-overflow", ".json",
+     js(nodes=[{"name": "a", "x": 1.7e308, "y": 0}, {"name": "b", "x": -1.7e308, "y": 0}],
+        costs={"type": "euclidean"}),
+     InstanceError, None, ["nodes", "distance between nodes 'a' and 'b' overflows"]),
 ]
 
 
