@@ -105,6 +105,16 @@ def test_generate_bad_parameter_exits_2_and_writes_nothing(tmp_path, capsys):
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.parametrize("args", [["--out", "g.tpp"], ["--format", "tpplib"]])
+def test_generate_to_a_read_only_format_names_it_and_the_writable_ones(tmp_path, capsys, args):
+    """A .tpp output (read-only format): one stderr line naming it, exit 2, no file."""
+    args = [str(tmp_path / a) if a.endswith(".tpp") else a for a in args]
+    assert main(["generate", "--nodes", "3", *args]) == 2
+    line = _one_error_line(capsys.readouterr().err)
+    assert "format 'tpplib' cannot be written; writable formats: dat, dat-exp, json" in line
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_convert_round_trips_dat_json_dat(tmp_path):
     """dat -> json -> dat-exp -> json keeps the instance."""
     j, d, j2 = tmp_path / "t.json", tmp_path / "t.dat", tmp_path / "t2.json"

@@ -43,9 +43,10 @@ def add_parser(subparsers: Any) -> None:
 
 
 def run(args: Any) -> int:
-    fmt = detect(args.out, args.fmt) if args.out else formats().get(args.fmt or "json")
-    if fmt is None or fmt.dumps is None:
-        raise FormatError(f"cannot write format {args.fmt!r}; known: {', '.join(formats())}")
+    fmt = detect(args.out or "", args.fmt if args.out else args.fmt or "json")
+    if fmt.dumps is None:
+        writable = ", ".join(n for n, f in formats().items() if f.dumps is not None)
+        raise FormatError(f"format {fmt.name!r} cannot be written; writable formats: {writable}")
     inst = generate(args.nodes, args.objects, args.min_locations, args.max_locations,
                     args.alpha, args.square, args.seed, args.name,
                     exclude_start=args.exclude_start, disjoint=args.disjoint)
