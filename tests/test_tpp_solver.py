@@ -141,3 +141,19 @@ def test_no_demand_gives_the_empty_tour():
                      np.zeros(2, dtype=np.int64))
     res = solve(t0)
     assert res.tour == (0,) and res.objective == 0 and res.status == SolveStatus.OPTIMAL
+
+
+def test_time_limit_before_any_lp_still_gives_a_finite_bound():
+    """Stopped after 1 ms (before the first LP) on a 60-node instance, the bound is the cheapest
+    purchase with every market open (routing >= 0), not -inf, and the JSON is strict."""
+    import json
+
+    from sh_opt.tpp import random_tpp
+
+    t = random_tpp(60, 30, seed=4)
+    res = solve(t, time_limit=1e-3)
+    purchase_only = t.purchase_cost(range(t.n_nodes))
+    assert res.status == SolveStatus.TIME_LIMIT
+    assert res.lower_bound == purchase_only <= res.objective
+    assert res.gap < 1
+    json.dumps(res.to_dict(), allow_nan=False)

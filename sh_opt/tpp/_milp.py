@@ -81,9 +81,11 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
             col = m.start_vector(best[1], best[4])
             h.setSolution(len(col), np.arange(len(col), dtype=np.int32), col)
 
-    consider([v for v in range(m.n_real)])  # every market: feasible by construction
+    everything = m.purchase(list(range(m.n_real)))  # every market: feasible by construction
+    consider(list(range(m.n_real)))
     y_lp = None
-    lb, stall, last = -math.inf, 0, -math.inf
+    # the cheapest purchase with every market open, routing 0: a bound before any LP is solved
+    lb, stall, last = everything[0], 0, -math.inf
     for _ in range(max_root_rounds):  # root LP cut loop
         if time.perf_counter() > deadline:
             break
