@@ -153,6 +153,18 @@ def test_two_objects_by_hand():
     assert expected_offline(inst) == pytest.approx(1.5)
 
 
+
+def test_an_outcome_whose_probability_rounds_to_one_is_certain():
+    """Mug at 1 w.p. 1 (and at 2 w.p. 1e-18, lost in rounding), cup at 1 or 2: seeing the mug
+    at 1 is certain, as in Belief's outcomes (no zero-probability branch, no division by
+    zero); 1, then 1 more half of the time: 1.5, as the brute-force tree says."""
+    inst = Instance.from_matrix(LINE3, {"mug": {"1": 1.0, "2": 1e-18},
+                                        "cup": {"1": 0.5, "2": 0.5}})
+    res = solve(inst)
+    assert res.status is SolveStatus.OPTIMAL
+    assert res.value == pytest.approx(1.5, rel=1e-12)
+    assert brute_force_optimum(inst) == pytest.approx(1.5, rel=1e-12)
+
 # ---------------------------------------------------------------------- cross-checks
 @PROPERTY
 @given(tiny_instances())

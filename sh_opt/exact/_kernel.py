@@ -155,7 +155,9 @@ def _build_action(d, a, cur, m, visited, found, pb, tb, sc, ctr):  # pragma: no 
         if nhit[k] == 0:
             continue
         bit = np.int64(1) << k
-        if nhit[k] == nlive[k]:  # every live placement of k contains m: certainly seen
+        # certainly seen: every live placement of k contains m (or, as in
+        # sh_opt.belief.outcome_distribution, rounding leaves no mass elsewhere)
+        if nhit[k] == nlive[k] or hit[k] >= 1.0:
             for i in range(n):
                 o_f[i] |= bit
         else:
