@@ -44,7 +44,6 @@ def improve_route(nodes: list[int], d: np.ndarray, closed: bool) -> list[int]:
     m = len(route)
     if m <= 2:
         return route
-    best = route_length(route, d, closed)
     improved = True
     while improved:
         improved = False
@@ -59,20 +58,28 @@ def improve_route(nodes: list[int], d: np.ndarray, closed: bool) -> list[int]:
                 if new < old - 1e-9:
                     route[i : j + 1] = route[i : j + 1][::-1]
                     improved = True
-        # or-opt: move one node elsewhere
+        # or-opt: move one node elsewhere (length change computed from the legs touched)
         for i in range(1, m):
             node = route[i]
             trial = route[:i] + route[i + 1 :]
+            prev, nxt = trial[i - 1], _after(trial, i - 1, closed)
+            gain = d[prev, node] + (d[node, nxt] - d[prev, nxt] if nxt is not None else 0.0)
             for k in range(1, m):
                 if k == i:
                     continue
-                cand = trial[:k] + [node] + trial[k:]
-                length = route_length(cand, d, closed)
-                if length < best - 1e-9:
-                    route, best, improved = cand, length, True
+                a, b = trial[k - 1], _after(trial, k - 1, closed)
+                add = d[a, node] + (d[node, b] - d[a, b] if b is not None else 0.0)
+                if add < gain - 1e-9:
+                    route, improved = trial[:k] + [node] + trial[k:], True
                     break
-        best = route_length(route, d, closed)
     return route
+
+
+def _after(route: list[int], pos: int, closed: bool) -> int | None:
+    """The node after ``route[pos]`` (the first one on a closed tour; ``None`` at an open end)."""
+    if pos + 1 < len(route):
+        return route[pos + 1]
+    return route[0] if closed else None
 
 
 def cycle_from_edges(root: int, edges: dict[tuple[int, int], int]) -> list[int]:
