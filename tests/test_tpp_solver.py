@@ -157,3 +157,24 @@ def test_time_limit_before_any_lp_still_gives_a_finite_bound():
     assert res.lower_bound == purchase_only <= res.objective
     assert res.gap < 1
     json.dumps(res.to_dict(), allow_nan=False)
+
+
+@pytest.mark.parametrize("closed", [True, False])
+def test_incumbent_route_is_a_local_optimum_of_single_node_moves(closed):
+    """improve_route visits every node once from nodes[0], and no move of one node to another
+    position shortens it (checked by trying every move), on 20 random 3-12 node floor maps."""
+    from sh_opt.tpp import distance_matrix
+    from sh_opt.tpp._tour import improve_route, route_length
+
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        n = int(rng.integers(3, 13))
+        d = distance_matrix(rng.integers(0, 100, (n, 2)), "floor")
+        route = improve_route(list(range(n)), d, closed)
+        assert route[0] == 0 and sorted(route) == list(range(n))
+        length = route_length(route, d, closed)
+        for i in range(1, n):
+            rest = route[:i] + route[i + 1 :]
+            for k in range(1, n):
+                moved = rest[:k] + [route[i]] + rest[k:]
+                assert route_length(moved, d, closed) >= length - 1e-9
