@@ -325,6 +325,15 @@ def test_memory_limit_gives_certified_bounds():
     assert ev == pytest.approx(res.value, rel=1e-9)
 
 
+def test_an_infinite_time_limit_is_no_limit():
+    """time_limit=inf searches to the optimum (it crashed converting rate * inf to an int
+    once the search needed more than one run)."""
+    inst = sh_opt.generate(19, n_objects=6, min_locations=3, max_locations=3, seed=0,
+                           exclude_start=True, disjoint=True)
+    res = solve(inst, time_limit=math.inf, max_states=40_000)
+    assert res.status is SolveStatus.STATE_LIMIT
+    assert res.states_expanded >= 40_000
+
 def test_enough_budget_reaches_the_optimum():
     """With a budget above the expansions it needs, a limited solve is optimal."""
     inst = _medium()
@@ -375,6 +384,8 @@ def test_bad_limits_and_results_are_refused():
     inst = Instance.from_matrix(LINE3, {"mug": {"1": 0.5, "2": 0.5}})
     with pytest.raises(ValueError, match="time_limit"):
         solve(inst, time_limit=-1)
+    with pytest.raises(ValueError, match="time_limit = nan"):
+        solve(inst, time_limit=math.nan)
     res = solve(inst)
     with pytest.raises(ValueError, match="runtime_s"):
         SolveResult(**{**res.__dict__, "runtime_s": -1.0})

@@ -169,7 +169,7 @@ def solve(
     Raises
     ------
     ValueError
-        For a negative limit or an unknown movement.
+        For a negative or NaN limit or an unknown movement.
 
     Examples
     --------
@@ -186,8 +186,8 @@ def solve(
     check_movement(movement)
     for name, lim in (("time_limit", time_limit), ("max_states", max_states),
                       ("max_memory_bytes", max_memory_bytes)):
-        if lim is not None and lim < 0:
-            raise ValueError(f"{name} = {lim} < 0 not understood.")
+        if lim is not None and not lim >= 0:  # (NaN too)
+            raise ValueError(f"{name} = {lim} not understood; expected a number >= 0.")
     t0 = time.perf_counter()
     prob = Problem(instance)
     result = _solve(prob, (prob.local[instance.start], 0, 0, True), time_limit, max_states, t0,
@@ -226,7 +226,10 @@ def _solve(
             allowed = min(allowed, max_states - int(ctr[K.C_EXPANDED]))
         if deadline is not None:
             left = deadline - (time.perf_counter() - t0)
-            allowed = min(allowed, 0 if left <= 0 else int(rate * left) + 1 if rate else allowed)
+            if left <= 0:
+                allowed = 0
+            elif rate:  # (rate * left is infinite under an infinite time limit)
+                allowed = min(allowed, int(min(rate * left, allowed)) + 1)
         ctr[K.C_MAX_EXPAND] = ctr[K.C_EXPANDED] + max(allowed, 0)
         ctr[K.C_ABORT] = 0
         t1, e1 = time.perf_counter(), int(ctr[K.C_EXPANDED])
