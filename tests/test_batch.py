@@ -263,3 +263,17 @@ def test_policy_objects_keep_their_settings_and_a_resume_checks_them(tmp_path):
     assert ok.frame.status.tolist() == ["not_solved"]
     with pytest.raises(ValueError, match="other settings"):
         run_batch([two_objects()], [BayesOpenLoop(max_nodes=3), "proximity"], out=out)
+
+
+def test_rows_of_a_policy_object_are_not_resumed_by_a_run_with_the_default_policy(tmp_path):
+    """A salesman with other settings stored a cost; a run asking for the default salesman
+    into the same file is refused instead of reusing that cost as the default's."""
+    from sh_opt.policies.base import get
+
+    out = tmp_path / "r.csv"
+    inst = sh_opt.generate(12, seed=2)
+    custom = run_batch([inst], [get("salesman", exact_max_nodes=2, solution_limit=1)], out=out)
+    default = sh_opt.evaluate(inst, "salesman").expected_cost
+    assert custom.frame.expected_cost[0] != pytest.approx(default)  # the settings matter
+    with pytest.raises(ValueError, match="policies: stored"):
+        run_batch([inst], ["salesman"], out=out)

@@ -171,8 +171,12 @@ class ResultStore:
         has_results = self.path.exists() or self.journal_path.stat().st_size > 0
         if has_results and self.settings_path.exists():
             stored = json.loads(self.settings_path.read_text(encoding="utf-8"))
+            # every key of either run: a setting only one of them has (policy objects'
+            # settings) differs from the other's default just as much
+            keys = sorted(set(stored) | set(self.settings))
             diff = {
-                k: (stored.get(k), v) for k, v in self.settings.items() if stored.get(k) != v
+                k: (stored.get(k), self.settings.get(k))
+                for k in keys if stored.get(k) != self.settings.get(k)
             }
             if diff:
                 what = ", ".join(f"{k}: stored {a!r}, now {b!r}" for k, (a, b) in diff.items())
