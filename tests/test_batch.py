@@ -277,3 +277,21 @@ def test_rows_of_a_policy_object_are_not_resumed_by_a_run_with_the_default_polic
     assert custom.frame.expected_cost[0] != pytest.approx(default)  # the settings matter
     with pytest.raises(ValueError, match="policies: stored"):
         run_batch([inst], ["salesman"], out=out)
+
+
+def test_an_error_in_the_offline_bound_is_reported_not_swallowed(monkeypatch):
+    """A KeyError while computing the offline optimum is a failure message (the bound is NaN),
+    not silently taken for 'no offline policy'."""
+    import sh_opt.exact
+
+    real = sh_opt.exact.evaluate
+
+    def broken(instance, policy, *args, **kwargs):
+        if policy.clairvoyant:
+            raise KeyError("boom")
+        return real(instance, policy, *args, **kwargs)
+
+    monkeypatch.setattr(sh_opt.exact, "evaluate", broken)
+    res = run_batch([near_far()], ["proximity"])
+    assert any("offline optimum" in m and "boom" in m for m in res.failures)
+    assert math.isnan(res.frame.lower_bound[0]) and res.frame.expected_cost[0] == 9.0

@@ -248,8 +248,6 @@ class _Run:
         try:
             offline_ev = self.evaluate_policy(get(OFFLINE))
             offline = float(offline_ev[0].expected_cost)
-        except KeyError:
-            pass  # no offline-optimal policy registered: no perfect-information bound
         except Exception as exc:
             self.errors.append(f"{task.instance_id}: offline optimum: {_message(exc)}")
         lower = max((v for v in (offline, solver_lb) if not math.isnan(v)), default=math.nan)
