@@ -51,3 +51,14 @@ def test_hunt_commands_accept_a_tpp_file(command, capsys):
     out = capsys.readouterr()
     assert code == 0, out.err
     assert "softmax" in out.out
+
+
+def test_demo_accepts_a_tpp_instance(capsys):
+    """`sh-opt demo --instance X.tpp` runs on the default conversion (it crashed with an
+    AttributeError on the raw TPP)."""
+    path = _a_good_tpp()
+    code = main(["demo", "--instance", str(path), "--hunts", "5", "--policy", "proximity"])
+    out = capsys.readouterr()
+    assert code == 0, out.err
+    assert out.out.splitlines()[0].startswith(f"{sh_opt.read_instance(path).name}: ")
+    assert "proximity" in out.out

@@ -22,7 +22,7 @@ from typing import Any
 
 import pandas as pd
 
-from ..formats import read
+from ..formats import read_instance
 from ..instance import Instance
 from ..simulate import simulate
 from ..stats import summarize
@@ -101,7 +101,7 @@ def add_parser(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     path = find_lab(args.instance)
-    instance = read(path)
+    instance = read_instance(path)
     policies = policy_names(args.policy)
     table = comparison(instance, policies, args)
     if args.json:
