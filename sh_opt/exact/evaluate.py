@@ -25,8 +25,6 @@ import math
 import time
 from dataclasses import dataclass
 
-import numpy as np
-
 from ..belief import Belief, outcome_distribution
 from ..errors import PolicyError, ShOptError
 from ..hunt import check_movement, run_hunt, step
@@ -363,13 +361,14 @@ def _monte_carlo(
 ) -> Evaluation:
     """Mean of simulated hunts through :func:`sh_opt.simulate` (common random numbers)."""
     from ..simulate import simulate  # the Monte-Carlo simulator (imported lazily)
+    from ..stats import mean_ci
 
     t0 = time.perf_counter()
     frame = simulate(instance, [policy], n_hunts=n_hunts, seed=seed, movement=movement)
     cost = frame["cost"].to_numpy(dtype=float)
-    mean = float(cost.mean())
-    std = float(cost.std(ddof=1)) if len(cost) > 1 else 0.0
-    half = _t_half_width(std, len(cost))
+    mean, std, _, low, high = mean_ci(cost)
+    if len(cost) < 2:  # one hunt: no spread, no interval
+        std, low, high = 0.0, -math.inf, math.inf
     return Evaluation(
         instance=instance.name,
         policy=policy.name,
@@ -381,15 +380,7 @@ def _monte_carlo(
         probabilities=None,
         n_states=None,
         n_hunts=len(cost),
-        ci95_low=mean - half,
-        ci95_high=mean + half,
+        ci95_low=low,
+        ci95_high=high,
         runtime_s=time.perf_counter() - t0,
     )
-
-
-def _t_half_width(std: float, n: int) -> float:
-    from scipy import stats
-
-    if n < 2:
-        return float("inf")
-    return float(stats.t.ppf(0.975, n - 1) * std / np.sqrt(n))
