@@ -19,6 +19,7 @@ the exact walk recursion :mod:`sh_opt.exact.walk` in ``tests/test_walk_optimum.p
 
 from __future__ import annotations
 
+import time
 from typing import Any
 
 from ..belief import Belief
@@ -81,7 +82,7 @@ class OptimalPolicy(Policy):
             from ..exact.solve import _solve
 
             res = _solve(problem, (cur, visited, found, False), self.time_limit,
-                         self.max_states, _now())
+                         self.max_states, time.perf_counter())
             actions.update(res["actions"])
         return int(problem.nodes[actions[key]])
 
@@ -100,9 +101,3 @@ class OptimalPolicy(Policy):
         if res is None:
             return {}
         return {"status": res.status.value, "value": res.value, "lower_bound": res.lower_bound}
-
-
-def _now() -> float:
-    import time
-
-    return time.perf_counter()
