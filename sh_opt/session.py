@@ -69,10 +69,9 @@ class Session:
         ObservationError
             For an unknown node or object, or an observation the belief says is impossible.
         """
-        before = self.belief
+        before = self.belief  # the prior belief stands at the start node
         self.belief = before.observe(node, found_objects)
-        if self.path:
-            self.travelled += float(self.instance.cost[before.node, self.belief.node])
+        self.travelled += float(self.instance.cost[before.node, self.belief.node])
         self.path.append(self.belief.node)
 
     def next_node(self) -> str | None:
@@ -87,8 +86,7 @@ class Session:
     def route_to(self, node: int | str) -> list[str]:
         """Node names of a shortest path on the map from the current node to ``node``."""
         n = self.belief._node(node)
-        here = self.belief.node if self.path else self.instance.start
-        return [self.instance.nodes[i] for i in self.instance.route(here, n)]
+        return [self.instance.nodes[i] for i in self.instance.route(self.belief.node, n)]
 
 
 def start(instance: Instance, policy: Policy | str, movement: str = "direct") -> Session:

@@ -76,6 +76,14 @@ def test_session_driven_by_a_simulated_robot_matches_run_hunt(corr, name, moveme
         assert s.travelled == pytest.approx(ref.cost, rel=1e-12)
 
 
+def test_a_first_observation_away_from_the_start_counts_the_travel(corr):
+    """A robot that drives to b before looking at s has travelled e(s, b) = 2."""
+    s = sh_opt.start(corr, "probability")
+    s.observe("b", ["ball"])
+    assert s.travelled == 2.0
+    assert s.route_to("s") == ["b", "a", "s"]
+
+
 def test_session_refuses_an_observation_the_prior_rules_out(corr):
     """A ball reported at s (prior 0 there) is an ObservationError naming both."""
     s = sh_opt.start(corr, "proximity")
