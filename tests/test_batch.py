@@ -295,3 +295,16 @@ def test_an_error_in_the_offline_bound_is_reported_not_swallowed(monkeypatch):
     res = run_batch([near_far()], ["proximity"])
     assert any("offline optimum" in m and "boom" in m for m in res.failures)
     assert math.isnan(res.frame.lower_bound[0]) and res.frame.expected_cost[0] == 9.0
+
+
+def test_an_exact_row_can_carry_a_monte_carlo_offline_bound():
+    """Ten objects on the same four nodes: 4^10 > 200,000 arrangements, so the offline optimum
+    is simulated while proximity's small decision tree is evaluated exactly (schema.py says
+    so); the bound is the offline sample mean, here above proximity's exact cost."""
+    line = [[abs(i - j) for j in range(5)] for i in range(5)]
+    objects = {f"o{k}": {str(n): 0.25 for n in range(1, 5)} for k in range(10)}
+    inst = Instance.from_matrix(line, objects, name="crowded")
+    df = solve_many([inst], ["proximity", "offline-optimal"], hunts=200).set_index("policy")
+    assert df.method.to_dict() == {"proximity": "exact", "offline-optimal": "monte-carlo"}
+    assert df.lower_bound.tolist() == [df.loc["offline-optimal", "expected_cost"]] * 2
+    assert df.loc["proximity", "gap_to_lower_bound"] < 0

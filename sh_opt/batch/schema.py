@@ -19,19 +19,27 @@ ci95_low            float64   95% confidence interval of ``expected_cost`` (both
 ci95_high           float64   the method is exact)
 lower_bound         float64   best lower bound on the Bayes-optimal expected cost: the maximum of
                               the expected offline (perfect-information) optimum and the exact
-                              solver's certified bound. Certified when ``method`` is exact; with
-                              Monte-Carlo it is the offline optimum's sample mean on the same
-                              hunts, an estimate of the bound
+                              solver's certified bound. The offline optimum is computed once per
+                              instance, whatever the row's ``method``: exactly (certified) if
+                              the instance has at most 200,000 arrangements and the run's method
+                              is not monte-carlo; else, with monte-carlo or auto, as its sample
+                              mean on the same ``hunts`` hunts as the policies (an estimate),
+                              and with exact not at all (NaN, reported). So an exact row can
+                              carry an estimated bound (and a negative gap); the solver's bound,
+                              where it is the larger, is always certified
 optimum             float64   the Bayes-optimal expected cost where the solver proved it, else NaN
 gap_to_optimum      float64   ``expected_cost / optimum - 1`` (NaN without an optimum; a gap
-                              within a relative 1e-9, rounding noise, is stored as 0)
-gap_to_lower_bound  float64   ``expected_cost / lower_bound - 1`` (likewise)
+                              within a relative 1e-9, rounding noise, is stored as 0); exact
+                              when ``method`` is exact, an estimate for monte-carlo rows
+gap_to_lower_bound  float64   ``expected_cost / lower_bound - 1`` (likewise; exact only when both
+                              ``expected_cost`` and ``lower_bound`` are)
 ratio_to_offline    float64   ``expected_cost`` over the expected offline optimum (the paper's
-                              ratio; 1 for ``offline-optimal``)
+                              ratio; 1 for ``offline-optimal``; exact only when both are)
 decision_time_s     float64   mean wall time of one decision of the policy, in seconds
 solve_time_s        float64   wall time to prepare the policy on the instance (for ``optimal``
                               the exact solve) and evaluate it, in seconds
-status              string    ``"optimal"``: the instance's optimum is proved (gaps are exact);
+status              string    ``"optimal"``: the instance's optimum is proved (``optimum`` is
+                              exact; the gaps are as exact as ``expected_cost``);
                               ``"time_limit"``: the solver stopped at its limit, ``optimum`` is
                               NaN and ``lower_bound`` holds its certified bound;
                               ``"state_limit"``: the same, at the solver's state limit;
