@@ -328,10 +328,10 @@ def _arrangements(
                 if nm not in index:
                     raise InstanceError(f"unknown node {nm!r}", field=f"{where} {name!r}")
             want = {index[nm] for nm in nodes}
-            match = [
-                j for j, p in enumerate(objects[k].placements)
-                if set(p.nodes) == want
-                or (len(want) == 1 and want <= set(p.nodes))
+            pls = objects[k].placements
+            # the placement with exactly these nodes, else (one node named) those holding it
+            match = [j for j, p in enumerate(pls) if set(p.nodes) == want] or [
+                j for j, p in enumerate(pls) if len(want) == 1 and want <= set(p.nodes)
             ]
             if len(match) != 1:
                 why = "no" if not match else "more than one"

@@ -40,6 +40,15 @@ def test_dat_reader_builds_the_hand_written_world():
     assert [(a.name, a.placement) for a in inst.arrangements] == [("arr", (1, 0))]
 
 
+def test_arrangement_prefers_the_placement_with_exactly_its_nodes():
+    """Placements {b} and {b, c}: '[arr] m b' is {b}, 'm c' is {b, c} (the only one holding c),
+    and 'm b c' is {b, c}."""
+    world = "[map]\na* b 1\nb c 1\n[distr]\nm b 1/2 b c 1/2\n[arr]\nm {}\n"
+    assert [loads(world.format(w)).arrangements[0].placement for w in ("b", "c", "b c")] == [
+        (0,), (1,), (1,)
+    ]
+
+
 def test_exp_variant_reads_like_the_original_variant():
     """tiny_exp.dat ('!' edges, [start], [obj] ids, [hunt] without 'sock') gives tiny.dat's
     instance: ids become names and the object not hunted is dropped."""
