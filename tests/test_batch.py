@@ -120,11 +120,13 @@ def test_an_instance_gives_the_same_rows_alone_or_among_others(tmp_path):
 
 
 def test_inputs_are_files_folders_and_globs(tmp_path):
-    """Folders are searched recursively for registered formats; globs expand; a missing path
-    is an error message; a file reached twice counts once."""
+    """Folders are searched recursively for registered formats (hidden folders left out);
+    globs expand; a missing path is an error message; a file reached twice counts once."""
     (tmp_path / "sub").mkdir()
     paths = write_suite(tmp_path / "sub", 2)
     (tmp_path / "sub" / "notes.txt").write_text("not an instance")
+    (tmp_path / "sub" / ".ipynb_checkpoints").mkdir()
+    (tmp_path / "sub" / ".ipynb_checkpoints" / "g0-checkpoint.json").write_text("{}")
     sources, errors = expand_inputs(
         [tmp_path, str(tmp_path / "sub" / "g*.json"), tmp_path / "nope.json"]
     )

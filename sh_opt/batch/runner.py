@@ -66,14 +66,16 @@ def _instance_files(folder: Path) -> list[Path]:
     exts = tuple(e for f in formats().values() for e in f.extensions)
     return sorted(
         p for p in folder.rglob("*")
-        if p.is_file() and not p.name.startswith(".") and p.name.lower().endswith(exts)
+        if p.is_file() and p.name.lower().endswith(exts)
+        and not any(part.startswith(".") for part in p.relative_to(folder).parts)
     )
 
 
 def expand_inputs(
     items: Iterable[str | os.PathLike[str] | Instance],
 ) -> tuple[list[Source], list[str]]:
-    """Files, folders (searched recursively for files of a registered format), globs and
+    """Files, folders (searched recursively for files of a registered format, leaving out
+    hidden files and folders such as ``.git`` or ``.ipynb_checkpoints``), globs and
     in-memory instances -> ``([(instance id, path or instance)], [error messages])``.
 
     The instance id of a file is its path as given or found (posix form); of an in-memory
