@@ -70,6 +70,33 @@ def _brute_force(t: TPPInstance, open_path: bool) -> float:
     return best
 
 
+def test_greedy_purchase_equals_the_purchase_lp_optimum():
+    """The brute force below prices subsets with the greedy rule; check the rule itself against
+    scipy's LP ``min p.z, sum z = d, 0 <= z <= q`` (integral here) on 60 random Class 4 subsets,
+    price ties and zero prices included."""
+    from scipy.optimize import linprog
+
+    rng = np.random.default_rng(12)
+    for _ in range(60):
+        t = _random_tpp(rng, int(rng.integers(3, 8)), int(rng.integers(1, 4)), True)
+        subset = [v for v in range(1, t.n_nodes) if rng.random() < 0.7]
+        lp, feasible = 0.0, True
+        for p in range(t.n_products):
+            idx = [i for i in subset if t.quantity[i, p] > 0]
+            if t.quantity[idx, p].sum() < t.demand[p]:
+                feasible = False
+                break
+            res = linprog(t.price[idx, p], A_eq=np.ones((1, len(idx))), b_eq=[t.demand[p]],
+                          bounds=[(0, q) for q in t.quantity[idx, p]], method="highs")
+            lp += res.fun
+        if not feasible:
+            with pytest.raises(ValueError, match="unbought"):
+                t.purchase_cost(subset)
+            continue
+        assert t.purchase_cost(subset) == pytest.approx(lp, abs=1e-9)
+        assert sum(u for (_, p), u in t.purchases(subset).items() if p == 0) == t.demand[0]
+
+
 @pytest.mark.parametrize("cap", [False, True])
 @pytest.mark.parametrize("open_path", [False, True])
 def test_branch_and_cut_matches_brute_force(cap, open_path):

@@ -14,6 +14,8 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components, maximum_flow
 
+from .model import greedy_purchase
+
 __all__ = ["Model", "new_highs"]
 
 _EPS = 1e-6
@@ -57,6 +59,7 @@ class Model:
         self.yoff = self.ne
         self.offers = [(int(i), int(k)) for i, k in zip(*np.nonzero(quantity > 0), strict=True)
                        if demand[k] > 0]
+        self.offer_index = {o: t for t, o in enumerate(self.offers)}
         self.zoff = self.ne + self.n
         self.price, self.quantity, self.demand = price, quantity, demand
         self.h = h = new_highs()
@@ -215,23 +218,15 @@ class Model:
         return col[: self.ne], col[self.yoff : self.yoff + self.n], col[self.zoff :]
 
     def purchase(self, visited: list[int]) -> tuple[float, np.ndarray] | None:
+        """Greedy purchase at ``visited`` (:func:`~sh_opt.tpp.model.greedy_purchase`): its cost
+        and its ``z`` vector, or ``None`` if some demand cannot be met there."""
+        plan, unmet = greedy_purchase(self.price, self.quantity, self.demand, visited)
+        if unmet:
+            return None
         z = np.zeros(len(self.offers))
-        total = 0.0
-        vis = set(visited)
-        by_k: dict[int, list[tuple[float, int, int]]] = {}
-        for t, (i, k) in enumerate(self.offers):
-            if i in vis:
-                by_k.setdefault(k, []).append((float(self.price[i, k]), i, t))
-        for k in np.flatnonzero(self.demand > 0):
-            need = float(self.demand[k])
-            for pr, i, t in sorted(by_k.get(int(k), [])):
-                take = min(float(self.quantity[i, k]), need)
-                z[t], need, total = take, need - take, total + take * pr
-                if need <= 0:
-                    break
-            if need > 1e-9:
-                return None
-        return total, z
+        for key, units in plan.items():
+            z[self.offer_index[key]] = units
+        return float(sum(u * float(self.price[i, k]) for (i, k), u in plan.items())), z
 
     def start_vector(self, route: list[int], z: np.ndarray) -> np.ndarray:
         col = np.zeros(self.h.getNumCol())

@@ -11,6 +11,7 @@ This is not a hunt :class:`~sh_opt.Instance`: :func:`sh_opt.tpp.to_hunt` convert
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
@@ -19,7 +20,7 @@ import numpy as np
 
 from ..errors import InstanceError
 
-__all__ = ["TPPInstance", "DISTANCE_RULES", "distance_matrix"]
+__all__ = ["TPPInstance", "DISTANCE_RULES", "distance_matrix", "greedy_purchase"]
 
 #: Distance rules: ``floor`` (TPPLIB's published optima), ``nint`` (TSPLIB EUC_2D), ``euclidean``.
 DISTANCE_RULES = ("floor", "nint", "euclidean")
@@ -55,6 +56,48 @@ def distance_matrix(coords: np.ndarray, rule: str = "floor") -> np.ndarray:
     elif rule == "nint":
         d = np.floor(d + 0.5)
     return d
+
+
+def greedy_purchase(
+    price: np.ndarray, quantity: np.ndarray, demand: np.ndarray, visited: Iterable[int]
+) -> tuple[dict[tuple[int, int], int], dict[int, int]]:
+    """The cheapest purchase at the ``visited`` nodes, product by product (THE purchase rule).
+
+    For each product with positive demand, buy ``min(offer, remaining demand)`` at the visited
+    markets in increasing price order (ties: the lower node). For one product with bounded
+    offers this greedy rule is optimal (a fractional knapsack with integer data).
+
+    Parameters
+    ----------
+    price, quantity : numpy.ndarray
+        ``(n, K)`` unit prices and integer quantities (0 = not offered).
+    demand : numpy.ndarray
+        ``(K,)`` integer demands.
+    visited : iterable of int
+        Node indices (repeats and non-markets are harmless).
+
+    Returns
+    -------
+    plan : dict
+        ``{(node, product): units}`` bought, in product order then cheapest first.
+    unmet : dict
+        ``{product: units}`` of demand the visited markets cannot supply (empty if feasible).
+    """
+    idx = np.array(sorted({int(v) for v in visited}), dtype=int)
+    plan: dict[tuple[int, int], int] = {}
+    unmet: dict[int, int] = {}
+    for p in np.flatnonzero(np.asarray(demand) > 0):
+        need = int(demand[p])
+        for j in np.argsort(price[idx, p], kind="stable"):
+            take = min(int(quantity[idx[j], p]), need)
+            if take > 0:
+                plan[(int(idx[j]), int(p))] = take
+                need -= take
+                if need == 0:
+                    break
+        if need > 0:
+            unmet[int(p)] = need
+    return plan, unmet
 
 
 @dataclass(frozen=True, eq=False)
@@ -152,39 +195,38 @@ class TPPInstance:
             for i, p in zip(rows, cols, strict=True)
         ]
 
-    def purchase_cost(self, visited: list[int] | set[int] | tuple[int, ...]) -> float:
-        """Cheapest cost of buying every demand at the ``visited`` nodes.
+    def purchases(self, visited: Iterable[int]) -> dict[tuple[int, int], int]:
+        """The units bought at the ``visited`` nodes: ``{(node, product): units}``.
 
-        Buys ``min(offer, remaining demand)`` at the cheapest visited markets first (the
-        greedy rule is optimal for one product with bounded offers).
+        Buys ``min(offer, remaining demand)`` at the cheapest visited markets first (ties: the
+        lower node; the greedy rule is optimal for one product with bounded offers), see
+        :func:`greedy_purchase`.
 
         Raises
         ------
         InstanceError
             If the visited markets cannot supply some demand.
         """
-        idx = np.array(sorted(set(visited)), dtype=int)
-        total = 0.0
-        for p in range(self.n_products):
-            need = int(self.demand[p])
-            if need == 0:
-                continue
-            q = self.quantity[idx, p] if idx.size else np.zeros(0, dtype=int)
-            pr = self.price[idx, p] if idx.size else np.zeros(0)
-            for j in np.argsort(pr, kind="stable"):
-                if need == 0:
-                    break
-                take = min(int(q[j]), need)
-                if take > 0:
-                    total += take * float(pr[j])
-                    need -= take
-            if need > 0:
-                raise InstanceError(
-                    f"product {p + 1}: the visited markets leave {need} of demand "
-                    f"{int(self.demand[p])} unbought",
-                    field="tour",
-                )
-        return total
+        plan, unmet = greedy_purchase(self.price, self.quantity, self.demand, visited)
+        if unmet:
+            p, need = next(iter(unmet.items()))
+            raise InstanceError(
+                f"product {p + 1}: the visited markets leave {need} of demand "
+                f"{int(self.demand[p])} unbought",
+                field="tour",
+            )
+        return plan
+
+    def purchase_cost(self, visited: Iterable[int]) -> float:
+        """Cheapest cost of buying every demand at the ``visited`` nodes (:meth:`purchases`).
+
+        Raises
+        ------
+        InstanceError
+            If the visited markets cannot supply some demand.
+        """
+        plan = self.purchases(visited)
+        return float(sum(u * float(self.price[i, p]) for (i, p), u in plan.items()))
 
     def tour_cost(self, tour: list[int] | tuple[int, ...], *, closed: bool = True) -> float:
         """Routing cost of a node sequence under the raw distances :attr:`dist`."""

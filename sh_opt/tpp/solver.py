@@ -170,20 +170,6 @@ def solve(
     routing = tpp.tour_cost(route, closed=not open_path)
     purchase = tpp.purchase_cost(route)
     return TPPResult(tpp.name, route, routing, purchase, float(raw.lower_bound), status,
-                     raw.solve_time_s, open_path, _purchases(tpp, route), raw.iterations,
+                     raw.solve_time_s, open_path, tpp.purchases(route), raw.iterations,
                      raw.cuts)
 
-
-def _purchases(tpp: TPPInstance, route: tuple[int, ...]) -> dict[tuple[int, int], int]:
-    out: dict[tuple[int, int], int] = {}
-    idx = np.array(sorted(set(route)), dtype=int)
-    for p in range(tpp.n_products):
-        need = int(tpp.demand[p])
-        for j in np.argsort(tpp.price[idx, p], kind="stable"):
-            if need == 0:
-                break
-            take = min(int(tpp.quantity[idx[j], p]), need)
-            if take:
-                out[(int(idx[j]), p)] = take
-                need -= take
-    return out
