@@ -89,3 +89,47 @@ def test_cli_dask_executor_starts_its_own_cluster(suite, local_rows, tmp_path):
                  "--executor", "dask", "--jobs", "1", "--out", str(out), "--no-progress"])
     assert code == 0
     _same(read_results(out), local_rows)
+
+
+def _alive(pid: int) -> bool:
+    """Whether ``pid`` runs (a zombie that nobody reaps counts as ended)."""
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            return fh.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+def test_pool_workers_end_when_the_run_is_killed(tmp_path):
+    """``kill -9`` of the process that owns the pool: its idle-waiting workers exit by
+    themselves within seconds instead of staying behind."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    if not os.path.isdir("/proc"):
+        pytest.skip("needs /proc")
+    script = tmp_path / "pool.py"
+    script.write_text(
+        "import os, time\n"
+        "from sh_opt.batch import LocalExecutor\n"
+        "def work(i):\n"
+        "    print(os.getpid(), flush=True)\n"
+        "    time.sleep(120)\n"
+        "with LocalExecutor(2) as ex:\n"
+        "    list(ex.map_unordered(work, [0, 1]))\n"
+    )
+    proc = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True)
+    workers = [int(proc.stdout.readline()) for _ in range(2)]
+    try:
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+        deadline = time.monotonic() + 15
+        while time.monotonic() < deadline and any(map(_alive, workers)):
+            time.sleep(0.1)
+        assert not any(map(_alive, workers))
+    finally:
+        for pid in filter(_alive, workers):
+            os.kill(pid, signal.SIGKILL)

@@ -17,6 +17,9 @@ seed and the task's own identity), so the order of execution cannot change a num
 from __future__ import annotations
 
 import concurrent.futures as cf
+import os
+import threading
+import time
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
@@ -45,6 +48,18 @@ class Executor:
         self.close()
 
 
+def _exit_with(parent: int) -> None:
+    """Pool initializer: end this worker once the process that started it is gone (after a
+    ``kill -9`` of ``sh-opt solve`` the workers would otherwise wait for work forever)."""
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(0.5)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="sh-opt-parent-watch", daemon=True).start()
+
+
 class LocalExecutor(Executor):
     """Tasks in this process (``jobs=1``) or in a pool of ``jobs`` local processes.
 
@@ -69,7 +84,10 @@ class LocalExecutor(Executor):
             for i, task in enumerate(tasks):
                 yield i, fn(task)
             return
-        self._pool = cf.ProcessPoolExecutor(max_workers=min(self.jobs, len(tasks)))
+        self._pool = cf.ProcessPoolExecutor(
+            max_workers=min(self.jobs, len(tasks)), initializer=_exit_with,
+            initargs=(os.getpid(),),
+        )
         futures = {self._pool.submit(fn, task): i for i, task in enumerate(tasks)}
         try:
             for fut in cf.as_completed(futures):
