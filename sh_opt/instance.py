@@ -243,13 +243,21 @@ class Instance:
     def next_hop(self) -> np.ndarray:
         """``next_hop[a, b]``: the first node after ``a`` on the shortest path to ``b``."""
         n = len(self.nodes)
+        pred = self._closure[1]
+        src, dst = np.nonzero(np.isfinite(self.cost) & ~np.eye(n, dtype=bool))
+        # walk every path back from its end, as route() does, all paths at once
+        cur = dst.copy()
+        todo = np.arange(len(src))
+        for _ in range(n):
+            if not len(todo):
+                break
+            back = pred[src[todo], cur[todo]]
+            more = back != src[todo]
+            cur[todo[more]] = back[more]
+            todo = todo[more]
         hop = np.full((n, n), -1, dtype=np.int64)
-        for a in range(n):
-            for b in range(n):
-                if a != b and np.isfinite(self.cost[a, b]):
-                    r = self.route(a, b)
-                    hop[a, b] = r[1]
-            hop[a, a] = a
+        hop[src, dst] = cur
+        np.fill_diagonal(hop, np.arange(n))
         return readonly(hop)
 
     @property

@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 from conftest import expected_by_enumeration
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from sh_opt import Instance, PolicyError, run_hunt
 from sh_opt.hunt import check_movement, found_at, step
@@ -118,6 +121,27 @@ def test_step_follows_the_map_only_when_walking(corr):
     """From s to b: walk moves to a (next hop), direct jumps to b."""
     assert step(corr, "walk", 0, 2) == 1
     assert step(corr, "direct", 0, 2) == 2
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(1, 9).flatmap(lambda n: st.tuples(
+    st.just(n),
+    st.dictionaries(st.tuples(st.integers(0, n - 1), st.integers(0, n - 1)),
+                    st.sampled_from([0.0, 1.0, 2.0, 2.5]), max_size=3 * n),
+)))
+def test_next_hop_is_the_second_node_of_route(graph):
+    """On random incomplete maps (zero costs, ties, unreachable nodes) next_hop[a, b] is
+    route(a, b)[1], next_hop[a, a] = a, and -1 where b cannot be reached."""
+    n, costs = graph
+    edges = {(min(a, b), max(a, b)): c for (a, b), c in costs.items() if a != b}
+    inst = Instance.from_edges([(str(a), str(b), c) for (a, b), c in edges.items()],
+                               {"m": {"0": 1.0}}, start="0", nodes=[str(i) for i in range(n)])
+    want = np.full((n, n), -1)
+    for a in range(n):
+        for b in range(n):
+            if np.isfinite(inst.cost[a, b]):
+                want[a, b] = a if a == b else inst.route(a, b)[1]
+    assert np.array_equal(inst.next_hop, want)
 
 
 def test_unknown_movement_is_refused():
