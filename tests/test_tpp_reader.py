@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -139,3 +140,22 @@ def test_truncated_file_names_its_last_line(tmp_path):
     cut.write_text("\n".join((DATA / "tiny.tpp").read_text().splitlines()[:13]) + "\n\n")
     with pytest.raises(FormatError, match="cut.tpp:13: file ends early: expected 2 lines"):
         read_tpp(cut)
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        ({"price": (1, 0, math.nan)}, "node 2, product 1: the offered price nan is not finite"),
+        ({"price": (2, 1, math.inf)}, "node 3, product 2: the offered price inf is not finite"),
+        ({"quantity": (3, 1, -1)}, "node 4, product 2: quantity -1 is negative"),
+        ({"coords": (2, 0, math.nan)}, "node 3: coordinates [nan, 0.0] are not finite"),
+    ],
+)
+def test_instance_built_in_code_rejects_non_finite_offers_and_coordinates(change, message):
+    """A TPPInstance made from arrays (not read) names the node, product and value at fault."""
+    t = read_tpp(DATA / "tiny.tpp")
+    arrays = {"price": t.price.copy(), "quantity": t.quantity.copy(), "coords": t.coords.copy()}
+    (key, (i, j, v)), = change.items()
+    arrays[key][i, j] = v
+    with pytest.raises(InstanceError, match=re.escape(message)):
+        TPPInstance("x", arrays["coords"], 0, arrays["price"], arrays["quantity"], t.demand.copy())

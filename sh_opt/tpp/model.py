@@ -143,7 +143,19 @@ class TPPInstance:
             raise InstanceError(f"depot index {self.depot} is not a node", field="depot")
         if self.distance not in DISTANCE_RULES:
             distance_matrix(self.coords[:1], self.distance)  # raises the standard message
+        if not np.all(np.isfinite(self.coords)):
+            i = int(np.argwhere(~np.isfinite(self.coords))[0, 0])
+            raise InstanceError(f"node {i + 1}: coordinates {self.coords[i].tolist()} are not "
+                                "finite", field="coords")
+        if np.any(self.quantity < 0):
+            i, p = (int(v) for v in np.argwhere(self.quantity < 0)[0])
+            raise InstanceError(f"node {i + 1}, product {p + 1}: quantity "
+                                f"{int(self.quantity[i, p])} is negative", field="offers")
         offered = self.quantity > 0
+        if not np.all(np.isfinite(self.price[offered])):
+            i, p = (int(v) for v in np.argwhere(offered & ~np.isfinite(self.price))[0])
+            raise InstanceError(f"node {i + 1}, product {p + 1}: the offered price "
+                                f"{float(self.price[i, p])!r} is not finite", field="offers")
         if offered[self.depot].any():
             raise InstanceError("the depot must not offer products", field="offers")
         if np.any(self.demand < 0):
