@@ -2,9 +2,10 @@
 
 The paper: 10 random 8-node environments, 100 hunts in each; per algorithm the ratio of its
 average travel distance to that of the offline optimum, with 95% CIs; paired two-sample
-t-tests (DQN against Prob-Prox, p = 0.006; DQN+Map against Bayesian, p > 0.05). sh_opt has no
-DQN, so the comparison is among the other algorithms (and the Bayes-optimal policy, which the
-paper did not have): the ratios, their CIs over the ten environments, and paired tests.
+t-tests (DQN against Prob-Prox, p = 0.006; DQN+Map against Bayesian, p > 0.05). Here: the
+same for the other algorithms (and the Bayes-optimal policy, which the paper did not have):
+the ratios, their CIs over the ten environments, and paired tests; the two DQN variants are
+trained per environment and compared only with ``dqn=True`` (extra ``sh_opt[dqn]``).
 """
 
 from __future__ import annotations

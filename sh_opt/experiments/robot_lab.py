@@ -126,9 +126,9 @@ def run(out, options: RunOptions | None = None, instance: str | Path | None = No
     ten = pd.DataFrame(stats_rows).set_index("policy")
     tests = paired_tests(sim)
     prior = {}  # the optimum is the same under both movements (formulations/optimal.md)
-    for movement, pols in (("walk", policies), ("direct", policies)):
+    for movement in ("walk", "direct"):
         prior[movement] = run_batch(
-            [path], pols, method=options.method, seed=options.seed, movement=movement,
+            [path], policies, method=options.method, seed=options.seed, movement=movement,
             out=out / f"results_{movement}.parquet",
         )
     example = _example_search(inst)
@@ -217,7 +217,8 @@ def _summary(inst, path, tables, policies, wall, failures) -> str:
     walk, direct = tables["prior_expectation_walk"], tables["prior_expectation_direct"]
     cols = ["policy", "method", "expected_cost", "ratio_to_offline", "gap_to_optimum",
             "status"]
-    lines += ["", "## Expected distance over the prior (exact)", "", "Walk movement:", "",
+    methods = ", ".join(sorted(set(walk["method"]) | set(direct["method"])))
+    lines += ["", f"## Expected distance over the prior ({methods})", "", "Walk movement:", "",
               markdown_table(walk[cols], index=False), "",
               "Direct movement (the exact solver's optimum is for this model):", "",
               markdown_table(direct[cols], index=False), "",
