@@ -136,9 +136,11 @@ def test_convert_command_applies_the_tpp_options(tmp_path, capsys):
 
 @pytest.mark.skipif(not SHARED.is_dir(), reason="shared TPPLIB files not present")
 def test_shipped_suite_rebuilds_from_its_metadata():
-    """Every instances/tpplib/*.json equals the conversion its metadata describes."""
+    """Every instances/tpplib/*.json equals the conversion its metadata describes (source
+    file looked up in the shared folder, wherever it is: the recorded path is absolute)."""
     suite = sorted((Path(__file__).parent.parent / "instances" / "tpplib").glob("*.json"))
     assert len(suite) >= 20
     for path in suite:
         hunt = sh_opt.read(path)
-        assert rebuild(hunt) == hunt, path.name
+        source = SHARED / Path(dict(hunt.metadata)["source"]["file"]).name
+        assert rebuild(hunt, source) == hunt, path.name

@@ -1,6 +1,8 @@
 """Rebuild the converted TPPLIB suite in this folder (see README.md).
 
-    .venv/bin/python instances/tpplib/build.py [--src /work/shared/tpplib]
+    .venv/bin/python instances/tpplib/build.py [--src DIR]
+
+``--src`` defaults to ``../shared/tpplib`` beside the repository (as ``tests/_paths.py``).
 """
 
 from __future__ import annotations
@@ -34,7 +36,7 @@ SUITE = [
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--src", default="/work/shared/tpplib")
+    ap.add_argument("--src", default=str(HERE.resolve().parents[2] / "shared" / "tpplib"))
     args = ap.parse_args()
     for stem, rule, kw in SUITE:
         hunt = to_hunt(read_tpp(Path(args.src) / f"{stem}.tpp"), rule, **kw)
