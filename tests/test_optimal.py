@@ -218,6 +218,29 @@ def test_off_tree_beliefs_are_solved_again(inst, seed):
         brute_force_value(inst, belief), rel=1e-9, abs=1e-12)
 
 
+
+def test_off_tree_moves_leave_a_limited_policy_its_reported_value():
+    """A limited solve's policy asked about beliefs off its tree (random moves; each is solved
+    again) still has the exact value solve() reported: re-solving adds moves, it does not
+    replace the ones that value was computed for (here it did, and the value changed)."""
+    inst = sh_opt.generate(11, n_objects=4, min_locations=2, max_locations=3, seed=34,
+                           exclude_start=True)
+    res = solve(inst, max_states=50)
+    assert res.status is SolveStatus.STATE_LIMIT
+    rng = np.random.default_rng(34)
+    for _ in range(5):
+        b = _after_start(inst)[0][1]
+        for _ in range(int(rng.integers(1, 4))):
+            if b.done:
+                break
+            m = int(rng.choice(b.candidates))
+            outs = outcome_distribution(b, m)
+            b = b.observe_mask(m, outs[int(rng.integers(len(outs)))][1])
+        if not b.done:
+            res.policy.choose(b)
+    ev = sum(p * policy_value(inst, res.policy, b) for p, b in _after_start(inst))
+    assert ev == pytest.approx(res.value, rel=1e-9)
+
 def test_paper_rule_instances_match_a_memoised_belief_dp():
     """Generated 7-node paper-rule instances: the solver equals a plain memoised DP."""
     for seed in range(3):

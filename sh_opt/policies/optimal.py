@@ -83,7 +83,9 @@ class OptimalPolicy(Policy):
 
             res = _solve(problem, (cur, visited, found, False), self.time_limit,
                          self.max_states, time.perf_counter())
-            actions.update(res["actions"])
+            # the moves already in the table stay: the reported value is the exact value
+            # of the policy they define (a limited re-solve may choose otherwise there)
+            actions.update({k: m for k, m in res["actions"].items() if k not in actions})
         return int(problem.nodes[actions[key]])
 
     def _table_for(self, node: int) -> tuple[Any, dict[int, int]]:
