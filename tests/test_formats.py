@@ -65,6 +65,17 @@ def test_comments_blank_lines_and_windows_line_ends_are_ignored():
     assert plain == noisy
 
 
+@pytest.mark.parametrize("suffix", [".dat", ".json"])
+def test_a_leading_byte_order_mark_is_ignored(tmp_path, suffix):
+    """A file saved with a UTF-8 BOM (Windows editors) reads as the same file without it."""
+    inst = loads("[map]\na* b 2\n[distr]\nm b 1\n")
+    plain = tmp_path / f"plain{suffix}"
+    write(inst, plain)
+    bom = tmp_path / f"bom{suffix}"
+    bom.write_bytes(b"\xef\xbb\xbf" + plain.read_bytes())
+    assert read(bom) == read(plain)
+
+
 @needs_absim
 @pytest.mark.parametrize("path", ABSIM_DATS, ids=lambda p: p.name)
 def test_every_paper_file_round_trips_through_both_formats(path, tmp_path):

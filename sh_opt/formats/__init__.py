@@ -81,9 +81,12 @@ def detect(path: str | os.PathLike[str], fmt: str | None = None) -> Format:
 
 
 def decode(data: bytes, source: str) -> str:
-    """Strict UTF-8 decoding; a bad byte is reported with its line and value."""
+    """Strict UTF-8 decoding; a bad byte is reported with its line and value.
+
+    A leading byte-order mark (which some Windows editors write) is dropped.
+    """
     try:
-        return data.decode("utf-8")
+        return data.decode("utf-8").removeprefix("\ufeff")
     except UnicodeDecodeError as exc:
         line = data[: exc.start].count(b"\n") + 1
         raise FormatError(
