@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .solver import SolveStatus
+from .solver import SolveStatus, _integral
 
 __all__ = ["CoveringResult", "covering_path"]
 
@@ -118,9 +118,8 @@ def covering_path(
         for v in g:
             q[pos[v], k] = 1
     price = np.where(q > 0, 0.0, np.inf)
-    integral = bool(np.all(sub == np.round(sub)))
     raw = solve_arrays(sub, 0, price, q, np.ones(len(todo), dtype=np.int64), open_path=open,
-                       time_limit=time_limit, integral=integral, connectivity=connectivity)
+                       time_limit=time_limit, integral=_integral(sub), connectivity=connectivity)
     order = tuple(nodes[i] for i in raw.route)
     legs = zip(order[:-1], order[1:], strict=True)
     cost = math.fsum(c[a, b] for a, b in legs) + (c[order[-1], start] if not open else 0.0)

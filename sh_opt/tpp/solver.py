@@ -160,12 +160,11 @@ def solve(
     raw = solve_arrays(tpp.dist, tpp.depot, tpp.price, tpp.quantity, tpp.demand,
                        open_path=open_path, time_limit=time_limit, integral=integral,
                        connectivity=connectivity)
-    status = SolveStatus.OPTIMAL if raw.status == "OPTIMAL" else (
-        SolveStatus.INFEASIBLE if raw.status == "INFEASIBLE" else SolveStatus.TIME_LIMIT)
-    if status == SolveStatus.INFEASIBLE or not raw.route:
+    if raw.status == "INFEASIBLE" or not raw.route:
         return TPPResult(tpp.name, (), math.nan, math.nan, raw.lower_bound,
-                         SolveStatus.INFEASIBLE if not raw.route else status, raw.solve_time_s,
-                         open_path, {}, raw.iterations, raw.cuts)
+                         SolveStatus.INFEASIBLE, raw.solve_time_s, open_path, {},
+                         raw.iterations, raw.cuts)
+    status = SolveStatus.OPTIMAL if raw.status == "OPTIMAL" else SolveStatus.TIME_LIMIT
     route = tuple(int(v) for v in raw.route)
     routing = tpp.tour_cost(route, closed=not open_path)
     purchase = tpp.purchase_cost(route)
