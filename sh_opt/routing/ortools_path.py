@@ -92,7 +92,7 @@ def ortools_path(
         is one path), ``cost`` in the original float costs.
     """
     if not time_limit_s > 0:
-        raise ValueError(f"time_limit_s={time_limit_s!r} < 0 not understood; expected > 0")
+        raise ValueError(f"time_limit_s={time_limit_s!r} not understood; expected > 0 seconds")
     from ortools.constraint_solver import pywrapcp, routing_enums_pb2
 
     if solution_limit is not None and not solution_limit >= 1:
