@@ -123,7 +123,7 @@ class Instance:
             {
                 "name": name,
                 "nodes": names,
-                "start": start if start is not None else names[0],
+                "start": start if start is not None else next(iter(names), None),
                 "costs": {"type": "matrix", "matrix": m.tolist()},
                 "objects": objects_dict(objects),
             }
@@ -144,7 +144,7 @@ class Instance:
             {
                 "name": name,
                 "nodes": [{"name": n, "x": coords[n][0], "y": coords[n][1]} for n in names],
-                "start": start if start is not None else names[0],
+                "start": start if start is not None else next(iter(names), None),
                 "costs": {"type": "euclidean"},
                 "objects": objects_dict(objects),
             }

@@ -13,7 +13,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from sh_opt import FormatError, InstanceError, read
+from sh_opt import FormatError, Instance, InstanceError, read
 from sh_opt.formats.dat_format import loads
 from sh_opt.formats.json_format import loads as json_loads
 
@@ -271,3 +271,15 @@ def test_any_json_value_gives_an_instance_or_an_instance_error(value):
 def test_a_near_valid_json_instance_reaches_the_builder():
     """Sanity check of the fuzz strategy's target: the base document is valid."""
     assert json_loads(js(), "ok.json").n_nodes == 2
+
+
+@pytest.mark.parametrize(
+    ("build", "fragment"),
+    [(lambda: Instance.from_matrix([], {"m": {"0": 1.0}}), "the instance has no nodes"),
+     (lambda: Instance.from_coords({}, {"m": {"0": 1.0}}), "the instance has no nodes")],
+    ids=["matrix-empty", "coords-empty"],
+)
+def test_the_python_builders_refuse_bad_values_with_an_instance_error(build, fragment):
+    """Values given from Python (no schema in front): InstanceError naming what is wrong."""
+    with pytest.raises(InstanceError, match=fragment):
+        build()
