@@ -10,6 +10,7 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
+from scipy.sparse import csr_array
 from scipy.sparse.csgraph import shortest_path
 
 from .errors import InstanceError
@@ -104,14 +105,15 @@ def metric_closure(direct: np.ndarray, kind: str) -> tuple[np.ndarray, np.ndarra
         pred = np.tile(np.arange(n), (n, 1)).T.copy()
         return readonly(direct.copy()), readonly(pred)
     graph = np.where(np.isfinite(direct), direct, 0.0)
-    # zero-cost edges must survive as edges: csgraph treats 0 as "no edge" in dense input
+    # zero-cost edges must survive as edges: csgraph treats 0 as "no edge" (and, in dense
+    # input, anything within 1e-8 of 0, so the graph goes in as a sparse array)
     zero_edge = np.isfinite(direct) & (direct == 0)
     np.fill_diagonal(zero_edge, False)
     graph[zero_edge] = np.finfo(float).tiny
     # Floyd-Warshall is ~2.5x faster than Dijkstra on dense graphs (1.0 s vs 2.7 s at n=1000)
     dense = np.isfinite(direct).sum() > n * n / 4
     dist, pred = shortest_path(
-        graph, method="FW" if dense else "D", directed=True, return_predecessors=True
+        csr_array(graph), method="FW" if dense else "D", directed=True, return_predecessors=True
     )
     dist[zero_edge] = 0.0
     keep = np.isfinite(direct) & (direct <= dist * (1 + PATH_RTOL) + 1e-300)

@@ -165,6 +165,16 @@ def test_an_outcome_whose_probability_rounds_to_one_is_certain():
     assert res.value == pytest.approx(1.5, rel=1e-12)
     assert brute_force_optimum(inst) == pytest.approx(1.5, rel=1e-12)
 
+
+def test_zero_cost_edges_are_shortcuts():
+    """Edges 0-1 of cost 0 and 1-2 of cost 1 (0-2 costs 5), mug at 2: the optimum walks
+    0-1-2 for 1, and every exact value uses that closure (a zero-cost edge was once lost,
+    leaving 5 and a solver whose bounds assume a metric)."""
+    inst = Instance.from_matrix([[0, 0, 5], [0, 0, 1], [5, 1, 0]], {"mug": {"2": 1.0}})
+    assert inst.cost[0, 2] == 1.0
+    assert solve(inst).value == pytest.approx(1.0)
+    assert sh_opt.evaluate(inst, "proximity").expected_cost == pytest.approx(1.0)
+
 # ---------------------------------------------------------------------- cross-checks
 @PROPERTY
 @given(tiny_instances())
