@@ -158,13 +158,18 @@ def test_cli_exit_code_is_1_when_an_input_fails(tmp_path, capsys):
 
 
 def test_cli_usage_errors_exit_with_2(tmp_path, capsys):
-    """An unknown policy or an output file of an unknown type is a usage error (code 2)."""
+    """An unknown policy, an output file of an unknown type or --jobs 0 is a usage error
+    (code 2)."""
     write_suite(tmp_path, 1)
     assert main(["solve", str(tmp_path), "--policy", "nope", "--no-progress"]) == 2
     assert "unknown policy 'nope'" in capsys.readouterr().err
     assert main(["solve", str(tmp_path), "--out", str(tmp_path / "r.xlsx"),
                  "--no-progress"]) == 2
     assert ".parquet or .csv" in capsys.readouterr().err
+    out = tmp_path / "r.csv"
+    assert main(["solve", str(tmp_path), "--jobs", "0", "--out", str(out), "--no-progress"]) == 2
+    assert "jobs must be a positive integer, got 0" in capsys.readouterr().err
+    assert not out.exists()  # refused before any file is written
 
 
 def test_cli_output_equals_the_library_frame(tmp_path, capsys):

@@ -180,25 +180,19 @@ def run_batch(
     if not sources and not failures:
         raise ValueError("no instance given")
     order = [(iid, p, seed) for iid, _ in sources for p in names]
-    store = None
-    if out is not None:
-        # the seed is part of each row's key, so runs with other seeds may share the file
-        stored = {k: v for k, v in settings.to_dict().items() if k != "seed"}
-        custom = {p.name: repr(p) for p in specs if isinstance(p, Policy)}
-        if custom:  # policy objects: their settings decide the numbers too
-            stored["policies"] = custom
-        store = ResultStore(out, {**stored, "solve": OPTIMAL in names})
-    try:
-        done = store.done if store is not None else frozenset()
-        tasks = []
-        for iid, src in sources:
-            todo = tuple(s for n, s in zip(names, specs, strict=True)
-                         if (iid, n, seed) not in done)
-            if todo:
-                tasks.append(Task(iid, src, todo, OPTIMAL in names, settings))
-        n_resumed = len(order) - sum(len(t.policies) for t in tasks)
-        rows: list[dict] = []
-        with make_executor(executor, jobs=jobs, scheduler=scheduler) as ex:
+    # the executor first: a bad --jobs or scheduler is refused before any file is written
+    with make_executor(executor, jobs=jobs, scheduler=scheduler) as ex:
+        store = None if out is None else _open_store(out, settings, specs, names)
+        try:
+            done = store.done if store is not None else frozenset()
+            tasks = []
+            for iid, src in sources:
+                todo = tuple(s for n, s in zip(names, specs, strict=True)
+                             if (iid, n, seed) not in done)
+                if todo:
+                    tasks.append(Task(iid, src, todo, OPTIMAL in names, settings))
+            n_resumed = len(order) - sum(len(t.policies) for t in tasks)
+            rows: list[dict] = []
             bar = _progress(len(tasks), progress, n_resumed)
             try:
                 for _, result in ex.map_unordered(run_task, tasks):
@@ -213,11 +207,23 @@ def run_batch(
                         bar.set_postfix(failed=len(failures), refresh=False)
             finally:
                 bar.close()
-    finally:
-        if store is not None:
-            store.close(order=order)
+        finally:
+            if store is not None:
+                store.close(order=order)
     frame = store.frame(order) if store is not None else schema.to_frame(rows)
     return BatchResult(_ordered(frame, order), failures, len(tasks), n_resumed)
+
+
+def _open_store(
+    out: str | os.PathLike[str], settings: Settings, specs: list[str | Policy], names: list[str]
+) -> ResultStore:
+    """The results file of a run, keyed on the settings that decide its numbers."""
+    # the seed is part of each row's key, so runs with other seeds may share the file
+    stored = {k: v for k, v in settings.to_dict().items() if k != "seed"}
+    custom = {p.name: repr(p) for p in specs if isinstance(p, Policy)}
+    if custom:  # policy objects: their settings decide the numbers too
+        stored["policies"] = custom
+    return ResultStore(out, {**stored, "solve": OPTIMAL in names})
 
 
 def _ordered(frame: pd.DataFrame, order: Sequence[tuple[str, str, int]]) -> pd.DataFrame:
