@@ -83,6 +83,17 @@ def test_a_run_with_other_settings_is_refused(tmp_path):
     ResultStore(out, {"hunts": 20}).close()
 
 
+def test_a_results_file_without_rows_takes_other_settings(tmp_path):
+    """A run whose every input failed leaves a file with no rows: nothing to mix, so a run
+    with other settings may write there."""
+    out = tmp_path / "r.csv"
+    ResultStore(out, {"hunts": 10}).close()
+    assert out.exists() and len(read_results(out)) == 0
+    with ResultStore(out, {"hunts": 20}) as store:
+        store.add([row()])
+    assert json.loads((tmp_path / ".r.csv.run.json").read_text()) == {"hunts": 20}
+
+
 def test_two_runs_cannot_write_the_same_results(tmp_path):
     """The journal is locked while a run writes."""
     out = tmp_path / "r.csv"

@@ -155,12 +155,12 @@ class ResultStore:
                 f"another run is writing {str(self.path)!r} (its journal is locked)"
             ) from None
         try:
-            self._check_settings()
             self._remove_stale_temporaries()
             if self.path.exists():
                 for row in read_results(self.path).to_dict("records"):
                     self._rows[_key(row)] = {k: _plain(v) for k, v in row.items()}
             self._read_journal()
+            self._check_settings()
         except BaseException:
             self.close(compact=False)
             raise
@@ -168,8 +168,8 @@ class ResultStore:
             self.compact()
 
     def _check_settings(self) -> None:
-        has_results = self.path.exists() or self.journal_path.stat().st_size > 0
-        if has_results and self.settings_path.exists():
+        """Refuse other settings than the stored rows' (a file with no rows takes any)."""
+        if self._rows and self.settings_path.exists():
             stored = json.loads(self.settings_path.read_text(encoding="utf-8"))
             # every key of either run: a setting only one of them has (policy objects'
             # settings) differs from the other's default just as much
