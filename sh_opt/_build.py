@@ -31,7 +31,7 @@ def fields_from_dict(data: Mapping[str, Any]) -> dict[str, Any]:
     """The validated fields of an :class:`~sh_opt.Instance` from the JSON structure."""
     if not isinstance(data, Mapping):
         raise InstanceError(f"expected an object at the top level, got {type(data).__name__}")
-    raw_nodes = data.get("nodes")
+    raw_nodes = _list(data.get("nodes"), "nodes", "nodes")
     if not raw_nodes:
         raise InstanceError("the instance has no nodes", field="nodes")
     names: list[str] = []
@@ -81,10 +81,13 @@ def fields_from_dict(data: Mapping[str, Any]) -> dict[str, Any]:
     start = data.get("start")
     if start is None:
         raise InstanceError("no start node given", field="start")
-    if start not in index:
+    if not isinstance(start, str) or start not in index:
         raise InstanceError(f"start node {start!r} is not a node", field="start")
     objects = _objects(data.get("objects"), index)
     arrangements = _arrangements(data.get("arrangements", ()), objects, index)
+    metadata = data.get("metadata") or {}
+    if not isinstance(metadata, Mapping):
+        raise InstanceError(f"expected an object, got {metadata!r}", field="metadata")
     return dict(
         name=str(data.get("name", "")),
         nodes=tuple(names),
@@ -94,7 +97,7 @@ def fields_from_dict(data: Mapping[str, Any]) -> dict[str, Any]:
         direct=direct,
         coords=xy,
         arrangements=arrangements,
-        metadata=dict(data.get("metadata", {}) or {}),
+        metadata=dict(metadata),
     )
 
 
@@ -123,6 +126,24 @@ def metric_closure(direct: np.ndarray, kind: str) -> tuple[np.ndarray, np.ndarra
     np.fill_diagonal(dist, 0.0)
     np.fill_diagonal(pred, -9999)
     return readonly(dist), readonly(pred)
+
+
+def _list(raw: Any, what: str, where: str) -> Sequence[Any]:
+    """``raw`` if it is a list (or tuple), else an error naming ``what`` was expected."""
+    if raw is None:
+        return ()
+    if isinstance(raw, str) or not isinstance(raw, Sequence):
+        raise InstanceError(f"expected a list of {what}, got {raw!r}", field=where)
+    return raw
+
+
+def _node_names(raw: Any, index: Mapping[str, int], where: str) -> list[str]:
+    """A node name or a list of them, each a known node."""
+    names = [raw] if isinstance(raw, str) else list(_list(raw, "node names", where))
+    for nm in names:
+        if not isinstance(nm, str) or nm not in index:
+            raise InstanceError(f"unknown node {nm!r}", field=where)
+    return names
 
 
 def _as_prob(value: Any, where: str) -> float:
@@ -248,7 +269,7 @@ def _edges(raw: Any, index: Mapping[str, int]) -> np.ndarray:
             raise InstanceError(f"expected [a, b, cost], got {edge!r}", field=where)
         a, b, c = edge
         for end in (a, b):
-            if end not in index:
+            if not isinstance(end, str) or end not in index:
                 raise InstanceError(f"unknown node {end!r}", field=where)
         if a == b:
             raise InstanceError(f"edge from node {a!r} to itself", field=where)
@@ -261,6 +282,7 @@ def _edges(raw: Any, index: Mapping[str, int]) -> np.ndarray:
 
 
 def _objects(raw: Any, index: Mapping[str, int]) -> tuple[HuntObject, ...]:
+    raw = _list(raw, "objects", "objects")
     if not raw:
         raise InstanceError("the instance has no objects", field="objects")
     out: list[HuntObject] = []
@@ -276,7 +298,7 @@ def _objects(raw: Any, index: Mapping[str, int]) -> tuple[HuntObject, ...]:
         if name in seen:
             raise InstanceError(f"duplicate object name {name!r}", field=f"objects[{k}]")
         seen.add(name)
-        pls = o.get("placements")
+        pls = _list(o.get("placements"), "placements", where)
         if not pls:
             raise InstanceError("has no placement", field=where)
         placements: list[Placement] = []
@@ -285,22 +307,15 @@ def _objects(raw: Any, index: Mapping[str, int]) -> tuple[HuntObject, ...]:
             pw = f"{where} placement {j}"
             if not isinstance(pl, Mapping):
                 raise InstanceError(f"expected {{'nodes': [...], 'p': ...}}, got {pl!r}", field=pw)
-            nodes = pl.get("nodes")
-            if isinstance(nodes, str):
-                nodes = [nodes]
+            nodes = _node_names(pl.get("nodes"), index, pw)
             if not nodes:
                 raise InstanceError("placement has no node", field=pw)
-            idx = []
-            for nm in nodes:
-                if nm not in index:
-                    raise InstanceError(f"unknown node {nm!r}", field=pw)
-                idx.append(index[nm])
+            idx = [index[nm] for nm in nodes]
             key = tuple(sorted(set(idx)))
             if len(key) != len(idx):
                 raise InstanceError(f"node listed twice in {list(nodes)!r}", field=pw)
             if key in seen_sets:
-                names = [n for n in nodes]
-                raise InstanceError(f"repeated placement {names!r}", field=pw)
+                raise InstanceError(f"repeated placement {nodes!r}", field=pw)
             seen_sets.add(key)
             placements.append(Placement(nodes=key, prob=_as_prob(pl.get("p"), pw)))
         total = math.fsum(p.prob for p in placements)
@@ -315,7 +330,7 @@ def _arrangements(
 ) -> tuple[Arrangement, ...]:
     out: list[Arrangement] = []
     names = {o.name: k for k, o in enumerate(objects)}
-    for a, arr in enumerate(raw or ()):
+    for a, arr in enumerate(_list(raw, "arrangements", "arrangements")):
         where = f"arrangements[{a}]"
         if not isinstance(arr, Mapping) or not isinstance(arr.get("placement"), Mapping):
             raise InstanceError("expected {'name': ..., 'placement': {object: node}}", field=where)
@@ -325,10 +340,7 @@ def _arrangements(
             if obj_name not in names:
                 raise InstanceError(f"unknown object {obj_name!r}", field=f"{where} {name!r}")
             k = names[obj_name]
-            nodes = [nodes] if isinstance(nodes, str) else list(nodes)
-            for nm in nodes:
-                if nm not in index:
-                    raise InstanceError(f"unknown node {nm!r}", field=f"{where} {name!r}")
+            nodes = _node_names(nodes, index, f"{where} {name!r}")
             want = {index[nm] for nm in nodes}
             pls = objects[k].placements
             # the placement with exactly these nodes, else (one node named) those holding it

@@ -273,13 +273,32 @@ def test_a_near_valid_json_instance_reaches_the_builder():
     assert json_loads(js(), "ok.json").n_nodes == 2
 
 
+def _build(**changes: Any) -> Instance:
+    """Instance.from_dict on :data:`BASE` with top-level keys replaced."""
+    return Instance.from_dict({**json.loads(json.dumps(BASE)), **changes})
+
+
 @pytest.mark.parametrize(
     ("build", "fragment"),
     [(lambda: Instance.from_matrix([], {"m": {"0": 1.0}}), "the instance has no nodes"),
-     (lambda: Instance.from_coords({}, {"m": {"0": 1.0}}), "the instance has no nodes")],
-    ids=["matrix-empty", "coords-empty"],
+     (lambda: Instance.from_coords({}, {"m": {"0": 1.0}}), "the instance has no nodes"),
+     (lambda: _build(nodes="ab"), "nodes: expected a list of nodes, got 'ab'"),
+     (lambda: _build(start=0), "start: start node 0 is not a node"),
+     (lambda: _build(objects={"m": 1}), "objects: expected a list of objects, got {'m': 1}"),
+     (lambda: _build(objects=[obj((5, 1))]),
+      "object 'm' placement 0: expected a list of node names, got 5"),
+     (lambda: _build(objects=[obj(([["b"]], 1))]), "object 'm' placement 0: unknown node ['b']"),
+     (lambda: _build(costs={"type": "edges", "edges": [[["a"], "b", 1]]}),
+      "costs.edges[0]: unknown node ['a']"),
+     (lambda: _build(arrangements=[{"name": "x", "placement": {"m": 5}}]),
+      "arrangements[0] 'x': expected a list of node names, got 5"),
+     (lambda: _build(metadata=5), "metadata: expected an object, got 5")],
+    ids=["matrix-empty", "coords-empty", "nodes-string", "start-number", "objects-mapping",
+         "placement-nodes-number", "placement-node-list", "edge-end-list",
+         "arrangement-nodes-number", "metadata-number"],
 )
 def test_the_python_builders_refuse_bad_values_with_an_instance_error(build, fragment):
     """Values given from Python (no schema in front): InstanceError naming what is wrong."""
-    with pytest.raises(InstanceError, match=fragment):
+    with pytest.raises(InstanceError) as err:
         build()
+    assert fragment in str(err.value)
