@@ -65,30 +65,28 @@ class _WalkDP:
         self.cost = cost
         self.memo: dict[tuple[int, int, int], float] = {}
 
-    def distances(self, belief: Belief) -> tuple[np.ndarray, np.ndarray]:
-        """``D_A`` from the current node to every node, and the first hop of each walk."""
+    def distances(self, belief: Belief) -> np.ndarray:
+        """``D_A`` from the current node to every node (Dijkstra over next-hop moves)."""
         n = self.instance.n_nodes
         passable = belief.p_any <= 0
         dist = np.full(n, math.inf)
-        first = np.full(n, -1, dtype=np.int64)
         x0 = belief.node
         dist[x0] = 0.0
-        heap = [(0.0, x0, -1)]
+        heap = [(0.0, x0)]
         done = np.zeros(n, dtype=bool)
         while heap:
-            d, x, f = heapq.heappop(heap)
+            d, x = heapq.heappop(heap)
             if done[x]:
                 continue
             done[x] = True
-            first[x] = f
             if x != x0 and not passable[x]:
                 continue  # a node with positive posterior ends the walk (it is observed)
             for h in self.moves[x]:
                 nd = d + float(self.cost[x, h])
                 if nd < dist[h] - 1e-12 * max(1.0, nd):
                     dist[h] = nd
-                    heapq.heappush(heap, (nd, h, h if x == x0 else f))
-        return dist, first
+                    heapq.heappush(heap, (nd, h))
+        return dist
 
     def value(self, belief: Belief) -> float:
         """Optimal expected remaining cost from ``belief`` under ``walk``."""
@@ -108,7 +106,7 @@ class _WalkDP:
 
     def options(self, belief: Belief) -> dict[int, float]:
         """For each candidate node ``m``: ``D_A(x, m)`` + expected value after observing it."""
-        dist, _ = self.distances(belief)
+        dist = self.distances(belief)
         out: dict[int, float] = {}
         for m in belief.candidates:
             m = int(m)
