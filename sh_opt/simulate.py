@@ -108,8 +108,9 @@ def arrangement_ids(instance: Instance, arrangements: np.ndarray) -> np.ndarray:
             weight *= m
         return ids
     ids_obj = np.empty(len(arrangements), dtype=object)
+    radices = _radices(instance)
     for h, row in enumerate(arrangements.tolist()):
-        ids_obj[h] = _id_of(row, _radices(instance))
+        ids_obj[h] = _id_of(row, radices)
     return ids_obj
 
 
