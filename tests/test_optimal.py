@@ -351,9 +351,11 @@ def test_memory_limit_gives_certified_bounds():
     """A memo table that may not grow: status MEMORY_LIMIT, lower <= optimum <= value."""
     inst = sh_opt.generate(16, n_objects=5, min_locations=3, max_locations=3, seed=0,
                            exclude_start=True, disjoint=True)
+    opt = solve(inst).value
     res = solve(inst, max_memory_bytes=0)
     assert res.status is SolveStatus.MEMORY_LIMIT
-    assert res.lower_bound <= res.value
+    assert res.lower_bound <= opt * (1 + 1e-9) <= res.value * (1 + 1e-9)
+    assert res.gap > 0
     ev = sum(p * policy_value(inst, res.policy, b) for p, b in _after_start(inst))
     assert ev == pytest.approx(res.value, rel=1e-9)
 
