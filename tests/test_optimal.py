@@ -428,6 +428,9 @@ def test_bad_limits_and_results_are_refused():
         SolveResult(**{**res.__dict__, "lower_bound": 2.0})
     with pytest.raises(PolicyError, match="prepared"):
         res.policy.choose(Belief.prior(Instance.from_matrix(LINE3, {"mug": {"2": 1.0}})))
+    crowd = Instance.from_matrix([[0, 1], [1, 0]], {f"o{k}": {"1": 1.0} for k in range(13)})
+    with pytest.raises(PolicyError, match="13 objects may be seen at node '1'; at most 12"):
+        solve(crowd)
 
 
 # ---------------------------------------------------------------------- CLI

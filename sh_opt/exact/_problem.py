@@ -65,10 +65,14 @@ class Problem:
         for j, o in enumerate(t.obj):
             obj_support[o] |= pl_mask[j]
         per_node = [[j for j, ns in enumerate(pl_nodes) if i in ns] for i in range(n)]
-        seen_at = max(len({int(t.obj[j]) for j in js}) for js in per_node)
+        counts = [len({int(t.obj[j]) for j in js}) for js in per_node]
+        seen_at = max(counts)
         if seen_at > _MAX_OUTCOME_BITS:
-            raise PolicyError(f"{seen_at} objects may be seen at one node; at most "
-                              f"{_MAX_OUTCOME_BITS} are supported by the exact solver")
+            where = instance.nodes[int(self.nodes[counts.index(seen_at)])]
+            raise PolicyError(
+                f"instance {instance.name!r}: {seen_at} objects may be seen at node {where!r}; "
+                f"at most {_MAX_OUTCOME_BITS} are supported by the exact solver"
+            )
         from .bounds import held_karp_paths, placement_tables, transversal_radix
 
         cost = np.ascontiguousarray(instance.cost[np.ix_(self.nodes, self.nodes)])
