@@ -315,3 +315,19 @@ def test_an_exact_row_can_carry_a_monte_carlo_offline_bound():
     assert df.method.to_dict() == {"proximity": "exact", "offline-optimal": "monte-carlo"}
     assert df.lower_bound.tolist() == [df.loc["offline-optimal", "expected_cost"]] * 2
     assert df.loc["proximity", "gap_to_lower_bound"] < 0
+
+
+def test_a_solver_stopped_by_its_memory_limit_says_so(monkeypatch):
+    """The solver's memory-limit stop is status memory_limit (it was labelled time_limit),
+    with its certified bound and no optimum."""
+    import sys
+
+    module = sys.modules["sh_opt.exact.solve"]
+    real = module.solve
+    monkeypatch.setattr(module, "solve", lambda inst, **kw: real(inst, max_memory_bytes=1, **kw))
+    inst = sh_opt.generate(19, n_objects=6, min_locations=3, max_locations=3, disjoint=True,
+                           seed=1)
+    df = solve_many([inst], ["optimal", "prob-prox"], time_limit=5)
+    check(df)
+    assert (df.status == "memory_limit").all() and df.optimum.isna().all()
+    assert (df.gap_to_lower_bound >= 0).all()

@@ -42,7 +42,8 @@ status              string    ``"optimal"``: the instance's optimum is proved (`
                               exact; the gaps are as exact as ``expected_cost``);
                               ``"time_limit"``: the solver stopped at its limit, ``optimum`` is
                               NaN and ``lower_bound`` holds its certified bound;
-                              ``"state_limit"``: the same, at the solver's state limit;
+                              ``"state_limit"``, ``"memory_limit"``: the same, at the solver's
+                              state or memory limit;
                               ``"not_solved"``: the exact solver was not run (``optimal`` not
                               requested); ``"failed"``: the policy failed here (numbers NaN)
 seed                int64     the run's base seed (each task's stream is derived from it and the
@@ -91,7 +92,7 @@ KEY: tuple[str, ...] = ("instance", "policy", "seed")
 """Columns that identify a row (a resumed run skips rows whose key is already stored)."""
 
 METHODS = ("exact", "monte-carlo")
-STATUSES = ("optimal", "time_limit", "state_limit", "not_solved", "failed")
+STATUSES = ("optimal", "time_limit", "state_limit", "memory_limit", "not_solved", "failed")
 
 
 def empty_frame() -> pd.DataFrame:

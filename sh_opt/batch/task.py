@@ -236,7 +236,7 @@ class _Run:
         lb = float(res.lower_bound)
         if status == "optimal":
             return "optimal", float(res.value), lb
-        return (status if status == "state_limit" else "time_limit"), math.nan, lb
+        return status, math.nan, lb  # time_limit, state_limit or memory_limit
 
     def rows(self) -> TaskResult:
         inst, task = self.inst, self.task
