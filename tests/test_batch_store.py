@@ -101,6 +101,15 @@ def test_two_runs_cannot_write_the_same_results(tmp_path):
         ResultStore(out, {})
 
 
+def _suite(tmp_path):
+    """Forty 7-node paper-rule instances in ``tmp_path/suite`` (enough for a kill mid-run)."""
+    suite = tmp_path / "suite"
+    suite.mkdir()
+    for i in range(40):
+        sh_opt.write(sh_opt.generate(7, seed=i), suite / f"i{i:02d}.json")
+    return suite
+
+
 def _keys_on_disk(out):
     """Row keys in the results file and the journal, as a crash left them."""
     keys = []
@@ -121,10 +130,7 @@ def test_a_run_killed_with_sigkill_resumes_without_repeating_or_losing_rows(tmp_
     """Kill ``sh-opt solve`` with SIGKILL mid-run, run the same command again: every row is
     there exactly once, the finished ones were not recomputed, and the numbers equal those of
     an uninterrupted run."""
-    suite = tmp_path / "suite"
-    suite.mkdir()
-    for i in range(40):
-        sh_opt.write(sh_opt.generate(7, seed=i), suite / f"i{i:02d}.json")
+    suite = _suite(tmp_path)
     out = tmp_path / "res.csv"
     cmd = [sys.executable, "-m", "sh_opt", "solve", str(suite), "--policy", "proximity",
            "--policy", "prob-prox", "--method", "monte-carlo", "--hunts", "3000",
@@ -173,10 +179,7 @@ def test_runs_with_other_seeds_add_rows_to_the_same_file(tmp_path):
 def test_ctrl_c_stores_what_finished_and_exits_130(tmp_path):
     """SIGINT (Ctrl-C) mid-run: exit code 130, the finished rows are compacted into the
     results file (no journal left), and the same command completes the rest."""
-    suite = tmp_path / "suite"
-    suite.mkdir()
-    for i in range(40):
-        sh_opt.write(sh_opt.generate(7, seed=i), suite / f"i{i:02d}.json")
+    suite = _suite(tmp_path)
     out = tmp_path / "res.parquet"
     cmd = [sys.executable, "-m", "sh_opt", "solve", str(suite), "--policy", "prob-prox",
            "--method", "monte-carlo", "--hunts", "3000", "--out", str(out), "--no-progress"]
