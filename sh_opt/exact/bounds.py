@@ -14,6 +14,14 @@ true placement, so it is at least as long as the shortest such path. The proofs 
 ``pair_bound``
     :math:`\\max_{o < o'} E[P_{o o'}]`, where :math:`P_{o o'}` is the shortest path from ``c``
     that sees both ``o`` and ``o'`` (the perfect-information cost of the two-object hunt).
+``offline_bound``
+    The expected perfect-information cost itself, over the unfound objects with single-node
+    placements that fit its tables (Held--Karp paths over transversals, ``held_karp_paths``).
+``single_object_value``
+    Not a bound: the exact optimum when one object with at most 4 live single-node
+    placements is left (the best fixed order of its nodes).
+``state_bound``
+    The best of these for a state.
 
 The functions are written for ``numba.njit`` (compiled by :mod:`sh_opt.exact._kernel`);
 :func:`placement_tables` precomputes the per-placement distances they use.
