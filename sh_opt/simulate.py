@@ -79,13 +79,22 @@ def sample_arrangements(
     """
     if isinstance(n_hunts, bool) or not isinstance(n_hunts, (int, np.integer)) or n_hunts < 1:
         raise ValueError(f"n_hunts must be a positive integer, got {n_hunts!r}")
-    ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+    ss = _seed_sequence(seed)
     out = np.empty((int(n_hunts), instance.n_objects), dtype=np.int64)
     for k, (obj, child) in enumerate(zip(instance.objects, ss.spawn(instance.n_objects),
                                          strict=True)):
         p = np.array([pl.prob for pl in obj.placements])
         out[:, k] = np.random.default_rng(child).choice(len(p), size=int(n_hunts), p=p / p.sum())
     return out
+
+
+def _seed_sequence(seed: int | np.random.SeedSequence | None) -> np.random.SeedSequence:
+    if isinstance(seed, np.random.SeedSequence):
+        return seed
+    try:
+        return np.random.SeedSequence(seed)
+    except (TypeError, ValueError):
+        raise ValueError(f"seed must be a non-negative integer or None, got {seed!r}") from None
 
 
 def _radices(instance: Instance) -> list[int]:
@@ -341,7 +350,7 @@ def simulate(
     [0.0, 2.0]
     """
     check_movement(movement)
-    ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+    ss = _seed_sequence(seed)
     arr = _resolve_arrangements(instance, n_hunts, ss, arrangements)
     ids = arrangement_ids(instance, arr)
     frames = []
