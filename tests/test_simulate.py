@@ -319,6 +319,21 @@ def test_cli_errors_are_one_line_and_exit_2(tmp_path, lab_file, capsys, argv, me
     assert not out.exists()
 
 
+@pytest.mark.parametrize(
+    ("argv", "value"),
+    [(["simulate", "x.json", "--hunts", "abc"], "'abc'"),
+     (["evaluate", "x.json", "--max-states", "1.5"], "'1.5'")],
+)
+def test_a_count_that_is_not_a_positive_integer_is_refused_by_name(capsys, argv, value):
+    """A count that is not an integer: exit 2 naming the option and the value (argparse said
+    'invalid _positive value', after a private function)."""
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert f"argument {argv[2]}: expected a positive integer, got {value}" in err
+
+
 def test_demo_prints_every_policy_on_the_lab(lab_file, monkeypatch, capsys):
     """`sh-opt demo` finds instances/paper/lab.json from the current folder."""
     monkeypatch.chdir(lab_file.parents[2])
