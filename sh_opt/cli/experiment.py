@@ -22,7 +22,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "experiment",
         help="reproduce the paper's studies (tables, figures, summary)",
         description="Reproduce one of the paper's studies with its parameters (--quick: small "
-        "ones for CI); writes results.parquet, tables/*.csv, figures/*.png and summary.md.",
+        "ones for CI); writes results*.parquet, tables/*.csv, figures/*.png and summary.md.",
     )
     p.add_argument("name", choices=sorted(EXPERIMENTS), help="the experiment")
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")

@@ -1,6 +1,7 @@
 """The paper's experiments in one call each: ``paper-sizes``, ``paper-envs``, ``robot-lab``.
 
-Each writes, under its output folder, the result rows (``results.parquet``), the tables
+Each writes, under its output folder, the result rows (``results.parquet``; robot-lab:
+``results_walk.parquet`` and ``results_direct.parquet``), the tables
 (``tables/*.csv``), the PNG figures (``figures/``) and ``summary.md``, which sets our numbers
 beside the paper's reported findings. ``quick=True`` runs small parameters for CI. The batch
 parts resume: run the same experiment into the same folder again and finished rows are kept.
