@@ -207,7 +207,6 @@ def _matrix(raw: Any, n: int) -> np.ndarray:
         m = np.array(raw, dtype=float)
         ok = (
             m.shape == (n, n)
-            and all(not isinstance(v, bool) for row in raw for v in row[:1])
             and bool(np.all(np.isfinite(m)))
             and bool(np.all(m >= 0))
             and not np.any(np.diagonal(m))
@@ -231,16 +230,8 @@ def _matrix(raw: Any, n: int) -> np.ndarray:
 
 def _numeric_rows(raw: Sequence[Sequence[Any]]) -> bool:
     """Whether every entry is an int or float (not a bool or a numeric string)."""
-    if isinstance(raw, np.ndarray):
-        return raw.dtype.kind in "iuf"
     numeric = (int, float, np.integer, np.floating)
-    for row in raw:
-        if isinstance(row, np.ndarray):
-            if row.dtype.kind not in "iuf":
-                return False
-        elif not all(type(v) is not bool and isinstance(v, numeric) for v in row):
-            return False
-    return True
+    return all(type(v) is not bool and isinstance(v, numeric) for row in raw for v in row)
 
 
 def _euclidean(xy: np.ndarray, names: Sequence[str]) -> np.ndarray:
