@@ -142,13 +142,8 @@ class Problem:
         return self.local[node], v, found
 
     def key(self, cur: int, visited: int, found: int) -> int:
-        """The canonical memo key (same as :func:`sh_opt.exact._kernel.canonical_key`)."""
-        n = int(self.pb[0][1])
-        union = 0
-        for k, mask in enumerate(self.pb[5].tolist()):
-            if not found >> k & 1:
-                union |= mask
-        return ((found * n + cur) << n) | (visited & union)
+        """The canonical memo key (:func:`sh_opt.exact._kernel.canonical_key`)."""
+        return int(_kernel().canonical_key(cur, visited, found, self.pb))
 
 
 class _Table:
