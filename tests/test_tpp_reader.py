@@ -159,3 +159,20 @@ def test_instance_built_in_code_rejects_non_finite_offers_and_coordinates(change
     arrays[key][i, j] = v
     with pytest.raises(InstanceError, match=re.escape(message)):
         TPPInstance("x", arrays["coords"], 0, arrays["price"], arrays["quantity"], t.demand.copy())
+
+
+@pytest.mark.parametrize(
+    ("dropped", "line", "message"),
+    [
+        ("4 0 7", 11, "NODE_COORD_SECTION has fewer than DIMENSION = 4 lines"),
+        ("2 1", 15, "DEMAND_SECTION has fewer than the announced 2 lines"),
+    ],
+)
+def test_short_section_is_reported_where_the_next_section_starts(tmp_path, dropped, line,
+                                                                 message):
+    """tiny.tpp without one coordinate (demand) line: the next section's line is named."""
+    lines = (DATA / "tiny.tpp").read_text().splitlines()
+    short = tmp_path / "short.tpp"
+    short.write_text("\n".join(x for x in lines if x != dropped) + "\n")
+    with pytest.raises(FormatError, match=re.escape(f"short.tpp:{line}: {message}")):
+        read_tpp(short)

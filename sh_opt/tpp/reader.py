@@ -54,6 +54,13 @@ class _Lines:
         self.pos += 1
         return row
 
+    def item(self, what: str, short: str) -> tuple[int, list[str]]:
+        """The next line of a section, which must not be a section name or EOF (``short``)."""
+        no, toks = self.next(what)
+        if _section_name(toks) or toks == ["EOF"]:
+            raise self.error(no, short)
+        return no, toks
+
     def error(self, line: int, message: str) -> FormatError:
         return FormatError(message, path=self.source, line=line)
 
@@ -110,9 +117,8 @@ def _header(lines: _Lines) -> tuple[dict[str, str], dict[str, int]]:
 def _coords(lines: _Lines, n: int) -> list[list[float]]:
     xy: list[list[float] | None] = [None] * n
     for _ in range(n):
-        no, toks = lines.next(f"{n} lines 'id x y' in NODE_COORD_SECTION")
-        if _section_name(toks) or toks == ["EOF"]:
-            raise lines.error(no, f"NODE_COORD_SECTION has fewer than DIMENSION = {n} lines")
+        no, toks = lines.item(f"{n} lines 'id x y' in NODE_COORD_SECTION",
+                              f"NODE_COORD_SECTION has fewer than DIMENSION = {n} lines")
         if len(toks) != 3:
             raise lines.error(
                 no, f"expected 'id x y' (3 values), got {len(toks)}: {' '.join(toks)!r}"
@@ -136,9 +142,8 @@ def _demands(lines: _Lines) -> list[int]:
     k = _int(lines, no, toks[0], "number of products", 1)
     demand: list[int | None] = [None] * k
     for _ in range(k):
-        no, toks = lines.next(f"{k} lines 'product demand' in DEMAND_SECTION")
-        if _section_name(toks) or toks == ["EOF"]:
-            raise lines.error(no, f"DEMAND_SECTION has fewer than the announced {k} lines")
+        no, toks = lines.item(f"{k} lines 'product demand' in DEMAND_SECTION",
+                              f"DEMAND_SECTION has fewer than the announced {k} lines")
         if len(toks) != 2:
             raise lines.error(no, f"expected 'product demand' (2 values), got {' '.join(toks)!r}")
         p = _int(lines, no, toks[0], "product id", 1)
@@ -153,9 +158,8 @@ def _demands(lines: _Lines) -> list[int]:
 def _offers(lines: _Lines, n: int, k: int) -> list[list[list[float]]]:
     offers: list[list[list[float]] | None] = [None] * n
     for _ in range(n):
-        no, toks = lines.next(f"{n} lines in OFFER_SECTION")
-        if _section_name(toks) or toks == ["EOF"]:
-            raise lines.error(no, f"OFFER_SECTION has fewer than DIMENSION = {n} lines")
+        no, toks = lines.item(f"{n} lines in OFFER_SECTION",
+                              f"OFFER_SECTION has fewer than DIMENSION = {n} lines")
         if len(toks) < 2:
             raise lines.error(no, f"expected 'market count offers...', got {' '.join(toks)!r}")
         i = _int(lines, no, toks[0], "market id", 1)
