@@ -123,19 +123,54 @@ def test_step_follows_the_map_only_when_walking(corr):
     assert step(corr, "direct", 0, 2) == 2
 
 
-@settings(max_examples=60, deadline=None)
-@given(st.integers(1, 9).flatmap(lambda n: st.tuples(
+GRAPHS = st.integers(1, 9).flatmap(lambda n: st.tuples(
     st.just(n),
     st.dictionaries(st.tuples(st.integers(0, n - 1), st.integers(0, n - 1)),
                     st.sampled_from([0.0, 1.0, 2.0, 2.5]), max_size=3 * n),
-)))
+))
+
+
+def _incomplete_map(graph) -> Instance:
+    n, costs = graph
+    edges = {(min(a, b), max(a, b)): c for (a, b), c in costs.items() if a != b}
+    return Instance.from_edges([(str(a), str(b), c) for (a, b), c in edges.items()],
+                               {"m": {"0": 1.0}}, start="0", nodes=[str(i) for i in range(n)])
+
+
+@settings(max_examples=60, deadline=None)
+@given(GRAPHS)
+def test_closure_equals_floyd_warshall_and_routes_cost_what_it_says(graph):
+    """Random incomplete maps with zero-cost edges: the closure is a plain Floyd-Warshall on
+    the edges (a path of zero edges costs exactly 0), and each route's edges add up to it."""
+    inst = _incomplete_map(graph)
+    n = inst.n_nodes
+    want = np.array(inst.direct)
+    for k in range(n):
+        want = np.minimum(want, want[:, [k]] + want[[k], :])
+    assert np.array_equal(inst.cost, want)
+    for a in range(n):
+        for b in range(n):
+            if np.isfinite(want[a, b]):
+                r = inst.route(a, b)
+                assert sum(inst.direct[x, y] for x, y in zip(r, r[1:], strict=False)) == want[a, b]
+
+
+def test_a_path_of_zero_cost_edges_costs_zero():
+    """s -0- a -0- b: e(s, b) is 0 exactly (it was 2 x the smallest float), so prob-prox
+    scores b as a node at zero cost."""
+    inst = Instance.from_edges([("s", "a", 0.0), ("a", "b", 0.0), ("b", "c", 1.0)],
+                               {"m": {"a": 0.5, "c": 0.5}}, start="s")
+    assert inst.cost[0].tolist() == [0.0, 0.0, 0.0, 1.0]
+    assert inst.route(0, 2) == [0, 1, 2]
+
+
+@settings(max_examples=60, deadline=None)
+@given(GRAPHS)
 def test_next_hop_is_the_second_node_of_route(graph):
     """On random incomplete maps (zero costs, ties, unreachable nodes) next_hop[a, b] is
     route(a, b)[1], next_hop[a, a] = a, and -1 where b cannot be reached."""
-    n, costs = graph
-    edges = {(min(a, b), max(a, b)): c for (a, b), c in costs.items() if a != b}
-    inst = Instance.from_edges([(str(a), str(b), c) for (a, b), c in edges.items()],
-                               {"m": {"0": 1.0}}, start="0", nodes=[str(i) for i in range(n)])
+    inst = _incomplete_map(graph)
+    n = inst.n_nodes
     want = np.full((n, n), -1)
     for a in range(n):
         for b in range(n):
