@@ -20,7 +20,7 @@ this module; no other module applies Bayes' rule.
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 
 import numpy as np
 
@@ -236,30 +236,27 @@ class Belief:
 
     # ------------------------------------------------------------------ helpers
     def _node(self, node: int | str) -> int:
-        inst = self.instance
-        if isinstance(node, str):
-            if node not in inst.node_index:
-                raise ObservationError(f"unknown node {node!r}")
-            return inst.node_index[node]
-        if isinstance(node, (int, np.integer)) and 0 <= node < inst.n_nodes:
-            return int(node)
-        raise ObservationError(f"unknown node {node!r}")
+        return _lookup(node, self.instance.node_index, "node")
 
     def _object(self, obj: int | str) -> int:
-        inst = self.instance
-        if isinstance(obj, str):
-            if obj not in inst.object_index:
-                raise ObservationError(f"unknown object {obj!r}")
-            return inst.object_index[obj]
-        if isinstance(obj, (int, np.integer)) and 0 <= obj < inst.n_objects:
-            return int(obj)
-        raise ObservationError(f"unknown object {obj!r}")
+        return _lookup(obj, self.instance.object_index, "object")
 
     def __repr__(self) -> str:
         inst = self.instance
         seen = [inst.nodes[n] for n in range(inst.n_nodes) if self.visited >> n & 1]
         found = [inst.objects[k].name for k in range(inst.n_objects) if self.found >> k & 1]
         return f"Belief(node={inst.nodes[self.node]!r}, visited={seen}, found={found})"
+
+
+def _lookup(value: int | str, index: Mapping[str, int], kind: str) -> int:
+    """The index of a node or object given by name or by index (a bool is neither)."""
+    if isinstance(value, str):
+        if value in index:
+            return index[value]
+    elif (isinstance(value, (int, np.integer)) and not isinstance(value, bool)
+          and 0 <= value < len(index)):
+        return int(value)
+    raise ObservationError(f"unknown {kind} {value!r}")
 
 
 def _has_alive_elsewhere(belief: Belief, k: int, node: int) -> bool:

@@ -124,6 +124,7 @@ def test_nodes_and_objects_may_be_given_by_index(four):
         ("zz", [], "unknown node 'zz'"),
         (99, [], "unknown node 99"),
         (-1, [], "unknown node -1"),
+        (True, [], "unknown node True"),
         ("b", ["spoon"], "unknown object 'spoon'"),
         ("b", [5], "unknown object 5"),
         ("c", ["cup"], "object 'cup' reported at node 'c', where its posterior probability is 0"),
