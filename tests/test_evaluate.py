@@ -144,6 +144,17 @@ def test_auto_falls_back_to_monte_carlo_when_too_large():
     assert evaluate(inst, "proximity", method="auto").method == "exact"
 
 
+def test_a_hunt_too_long_for_the_recursion_is_too_large_not_a_crash():
+    """Walking a 600-node corridor takes 599 moves, deeper than the recursion can follow:
+    EnumerationTooLarge (not a RecursionError), and method='auto' falls back to Monte-Carlo."""
+    n = 600
+    inst = Instance.from_edges([(str(i), str(i + 1), 1.0) for i in range(n - 1)],
+                               {"mug": {str(n - 1): 1.0}}, start="0", name="corridor")
+    with pytest.raises(EnumerationTooLarge, match="'corridor'.*monte-carlo"):
+        evaluate(inst, "proximity", "walk")
+    ev = evaluate(inst, "proximity", "walk", method="auto", n_hunts=2, seed=0)
+    assert ev.method == "monte-carlo" and ev.expected_cost == n - 1
+
 def test_unknown_method_and_movement_are_rejected():
     """Clear ValueErrors for a bad method or movement name."""
     with pytest.raises(ValueError, match="unknown method 'exakt'"):

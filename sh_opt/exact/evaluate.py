@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import sys
 import time
 from dataclasses import dataclass
 
@@ -164,7 +165,8 @@ def evaluate(
     Raises
     ------
     EnumerationTooLarge
-        If ``method="exact"`` and the enumeration exceeds a limit (the message gives the counts).
+        If ``method="exact"`` and the enumeration exceeds a limit (the message gives the counts),
+        or a hunt takes more moves than the recursion can follow (about 500).
     PolicyError
         If the policy is not deterministic (exact method), or loops, or cannot finish.
 
@@ -211,10 +213,17 @@ def _exact(
         policy.prepare(instance)
         tree = _Tree(instance, policy, movement, max_states, distribution)
         prior = Belief.prior(instance)
-        moments, dist = _mixture(
-            0.0, [(p, tree.value(prior.observe_mask(instance.start, m)))
-                  for p, m in outcome_distribution(prior, instance.start)]
-        )
+        try:
+            moments, dist = _mixture(
+                0.0, [(p, tree.value(prior.observe_mask(instance.start, m)))
+                      for p, m in outcome_distribution(prior, instance.start)]
+            )
+        except RecursionError:
+            raise EnumerationTooLarge(
+                f"exact evaluation of {policy.name!r} on {instance.name or 'the instance'!r}: "
+                f"a hunt takes more moves than the recursion can follow (about "
+                f"{sys.getrecursionlimit() // 2}); use method='monte-carlo'"
+            ) from None
         n = len(tree.memo)
     mean, var = moments
     values, probs = _merge(dist) if dist is not None and distribution else (None, None)
