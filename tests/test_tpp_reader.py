@@ -149,6 +149,7 @@ def test_truncated_file_names_its_last_line(tmp_path):
         ({"price": (2, 1, math.inf)}, "node 3, product 2: the offered price inf is not finite"),
         ({"quantity": (3, 1, -1)}, "node 4, product 2: quantity -1 is negative"),
         ({"coords": (2, 0, math.nan)}, "node 3: coordinates [nan, 0.0] are not finite"),
+        ({"coords": (3, 1, 1e200)}, "nodes 1 and 4: their distance overflows"),
     ],
 )
 def test_instance_built_in_code_rejects_non_finite_offers_and_coordinates(change, message):

@@ -50,7 +50,8 @@ def distance_matrix(coords: np.ndarray, rule: str = "floor") -> np.ndarray:
         )
     xy = np.asarray(coords, dtype=float)
     diff = xy[:, None, :] - xy[None, :, :]
-    d = np.sqrt((diff**2).sum(-1))
+    with np.errstate(over="ignore"):  # an overflow is inf, refused by TPPInstance
+        d = np.sqrt((diff**2).sum(-1))
     if rule == "floor":
         d = np.floor(d)
     elif rule == "nint":
@@ -147,6 +148,11 @@ class TPPInstance:
             i = int(np.argwhere(~np.isfinite(self.coords))[0, 0])
             raise InstanceError(f"node {i + 1}: coordinates {self.coords[i].tolist()} are not "
                                 "finite", field="coords")
+        if not np.all(np.isfinite(self.dist)):
+            a, b = (int(v) for v in np.argwhere(~np.isfinite(self.dist))[0])
+            raise InstanceError(f"nodes {a + 1} and {b + 1}: their distance overflows (coordinates "
+                                f"{self.coords[a].tolist()} and {self.coords[b].tolist()})",
+                                field="coords")
         if np.any(self.quantity < 0):
             i, p = (int(v) for v in np.argwhere(self.quantity < 0)[0])
             raise InstanceError(f"node {i + 1}, product {p + 1}: quantity "
