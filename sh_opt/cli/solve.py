@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 
 __all__ = ["add_parser", "run", "EXIT_FAILED"]
@@ -53,10 +52,6 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(run=run)
 
 
-def _clean(value: object) -> object:
-    return None if isinstance(value, float) and not math.isfinite(value) else value
-
-
 def _table(frame) -> str:
     cols = ["instance", "policy", "method", "expected_cost", "ci95_low", "ci95_high",
             "lower_bound", "gap_to_lower_bound", "ratio_to_offline", "status"]
@@ -77,6 +72,7 @@ def _table(frame) -> str:
 def run(args: argparse.Namespace) -> int:
     """Run ``solve``; returns the exit code."""
     from ..batch.runner import run_batch
+    from .simulate import _clean
 
     result = run_batch(
         args.paths,
