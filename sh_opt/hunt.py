@@ -18,12 +18,16 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
+import numpy as np
+
 from .belief import Belief
 from .errors import PolicyError
 from .instance import Instance
 from .policies.base import Policy
 
-__all__ = ["MOVEMENTS", "HuntRecord", "check_movement", "found_at", "step", "run_hunt"]
+__all__ = [
+    "MOVEMENTS", "HuntRecord", "check_movement", "check_target", "found_at", "step", "run_hunt",
+]
 
 MOVEMENTS = ("direct", "walk")
 
@@ -68,6 +72,15 @@ def found_at(instance: Instance, arrangement: tuple[int, ...], node: int) -> int
     return mask
 
 
+def check_target(instance: Instance, policy: Policy, target: object) -> int:
+    """``target`` as a node index, or :class:`PolicyError` if the policy chose no node."""
+    if isinstance(target, bool) or not isinstance(target, (int, np.integer)) or not (
+        0 <= target < instance.n_nodes
+    ):
+        raise PolicyError(f"policy {policy.name!r} chose {target!r}, not a node index")
+    return int(target)
+
+
 def step(instance: Instance, movement: str, node: int, target: int) -> int:
     """The node the robot moves to next when heading for ``target``."""
     if target == node:
@@ -110,9 +123,7 @@ def run_hunt(
         t0 = time.perf_counter()
         target = policy.choose(belief)
         spent += time.perf_counter() - t0
-        if not (0 <= target < instance.n_nodes):
-            raise PolicyError(f"policy {policy.name!r} chose {target!r}, not a node index")
-        nxt = step(instance, movement, belief.node, target)
+        nxt = step(instance, movement, belief.node, check_target(instance, policy, target))
         cost += float(instance.cost[belief.node, nxt])
         belief = belief.observe_mask(nxt, found_at(instance, arrangement, nxt))
         path.append(nxt)

@@ -33,7 +33,7 @@ import pandas as pd
 
 from .belief import Belief
 from .errors import PolicyError
-from .hunt import check_movement, run_hunt, step
+from .hunt import check_movement, check_target, run_hunt, step
 from .instance import Instance
 from .policies.base import Policy, available, get
 
@@ -213,11 +213,7 @@ class _Memo:
         target = self.policy.choose(belief)
         spent = time.perf_counter() - t0
         inst = self.instance
-        if isinstance(target, bool) or not isinstance(target, (int, np.integer)) or not (
-            0 <= target < inst.n_nodes
-        ):
-            raise PolicyError(f"policy {self.policy.name!r} chose {target!r}, not a node index")
-        nxt = step(inst, self.movement, belief.node, int(target))
+        nxt = step(inst, self.movement, belief.node, check_target(inst, self.policy, target))
         out = (nxt, float(inst.cost[belief.node, nxt]), spent)
         if len(self.decisions) >= MEMO_LIMIT:
             self.decisions.clear()

@@ -37,6 +37,15 @@ class OffMap(Policy):
         return self.instance_.n_nodes
 
 
+class Yes(Policy):
+    """Chooses ``True`` (a bool, not a node index)."""
+
+    name = "test-yes"
+
+    def choose(self, belief):
+        return True
+
+
 class PingPong(Policy):
     """Alternates between the first two nodes forever."""
 
@@ -190,6 +199,7 @@ def test_unknown_movement_is_refused():
     [
         (Stay, "chose the current node 's'"),
         (OffMap, "chose 3, not a node index"),
+        (Yes, "chose True, not a node index"),
         (PingPong, "loops"),
     ],
 )
