@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ..exact.evaluate import _arrangements
 from ..formats import read
 from ..hunt import run_hunt
 from ..instance import Instance
@@ -58,22 +59,14 @@ def find_lab() -> Path:
                             "repository, or pass the instance explicitly)")
 
 
-def _all_arrangements(inst: Instance) -> list[tuple[int, ...]]:
-    import itertools
-
-    return list(itertools.product(*(range(len(o.placements)) for o in inst.objects)))
-
-
 def _example_search(inst: Instance) -> pd.DataFrame:
     """Every arrangement where Bayesian's walk is as short as the offline optimum's, sorted by
     closeness to the paper's example (about 60 m for both, 104.63 m for Prob-Prox)."""
-    arrs = _all_arrangements(inst)
+    weighted = _arrangements(inst)  # every arrangement with its prior probability
+    arrs = [a for a, _ in weighted]
     sim = simulate(inst, list(ROBOT_POLICIES), arrangements=arrs, movement="walk")
     wide = sim.pivot(index="hunt", columns="policy", values="cost")
-    prior = np.array([np.prod([o.placements[j].prob for o, j in zip(inst.objects, a,
-                                                                      strict=True)])
-                      for a in arrs])
-    wide["prior_probability"] = prior
+    wide["prior_probability"] = [p for _, p in weighted]
     wide["arrangement"] = [_describe(inst, a) for a in arrs]
     same = wide[np.isclose(wide[BAYES], wide[OFF], rtol=1e-9)].copy()
     ex = PAPER_EXAMPLE
