@@ -97,6 +97,17 @@ def test_rejects_asymmetric_costs_and_empty_groups():
         covering_path(_line(3), 0, [{1}, set()])
 
 
+def test_routing_hook_reports_a_one_way_map_as_a_routing_error():
+    """Through sh_opt.routing (as offline-optimal calls it) the refusal is a RoutingError, so
+    the policy names itself in the message instead of leaking a bare ValueError."""
+    from sh_opt.routing import RoutingError
+
+    c = _line(3)
+    c[0, 2] = 5.0
+    with pytest.raises(RoutingError, match="covering solver 'tpp-milp': .*symmetric"):
+        dp_covering_path(c, 0, [{2}], method="tpp-milp")
+
+
 def test_time_limit_gives_a_covering_route_and_a_certified_bound():
     """A 60-group TSP path stopped early still covers every group with bound <= cost."""
     rng = np.random.default_rng(2)

@@ -131,8 +131,11 @@ def covering_path(
 def _routing_solver(cost, start, groups, *, time_limit: float | None = None,
                     time_limit_s: float | None = None, **_):
     """Adapter to :mod:`sh_opt.routing`'s covering-solver hook (returns a PathResult)."""
-    from ..routing import PathResult
+    from ..routing import PathResult, RoutingError
 
     limit = time_limit if time_limit is not None else time_limit_s
-    res = covering_path(cost, start, groups, open=True, time_limit=limit)
+    try:
+        res = covering_path(cost, start, groups, open=True, time_limit=limit)
+    except ValueError as err:  # e.g. a one-way map: the routing hook's error type
+        raise RoutingError(f"covering solver 'tpp-milp': {err}") from err
     return PathResult(res.order, res.cost, "tpp-milp", res.optimal, res.solve_time_s)
