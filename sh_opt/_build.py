@@ -118,9 +118,9 @@ def metric_closure(direct: np.ndarray, kind: str) -> tuple[np.ndarray, np.ndarra
     dist, pred = shortest_path(
         csr_array(graph), method="FW" if dense else "D", directed=True, return_predecessors=True
     )
-    # a path of zero-cost edges costs 0, not a multiple of `tiny`
-    zero_hops = shortest_path(zero_edge.astype(float), directed=True, unweighted=True)
-    dist[np.isfinite(zero_hops)] = 0.0
+    if zero_edge.any():  # a path of zero-cost edges costs 0, not a multiple of `tiny`
+        zero_hops = shortest_path(zero_edge.astype(float), directed=True, unweighted=True)
+        dist[np.isfinite(zero_hops)] = 0.0
     keep = np.isfinite(direct) & (direct <= dist * (1 + PATH_RTOL) + 1e-300)
     dist = np.where(keep, direct, dist)
     rows = np.broadcast_to(np.arange(n)[:, None], (n, n))
