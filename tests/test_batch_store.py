@@ -94,6 +94,16 @@ def test_a_results_file_without_rows_takes_other_settings(tmp_path):
     assert json.loads((tmp_path / ".r.csv.run.json").read_text()) == {"hunts": 20}
 
 
+def test_a_file_that_is_not_a_results_file_is_named_and_left_alone(tmp_path):
+    """--out pointing at some other CSV: the error names the file, which stays as it was."""
+    out = tmp_path / "other.csv"
+    out.write_text("a,b\n1,2\n")
+    with pytest.raises(ValueError, match="other.csv' is not a results file: .*missing"):
+        ResultStore(out, {})
+    assert out.read_text() == "a,b\n1,2\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["other.csv"]
+
+
 def test_two_runs_cannot_write_the_same_results(tmp_path):
     """The journal is locked while a run writes."""
     out = tmp_path / "r.csv"

@@ -61,7 +61,13 @@ def _suffix(path: Path) -> str:
 
 
 def read_results(path: str | os.PathLike[str]) -> pd.DataFrame:
-    """Read a results file (Parquet or CSV) into a frame with the schema's dtypes."""
+    """Read a results file (Parquet or CSV) into a frame with the schema's dtypes.
+
+    Raises
+    ------
+    ValueError
+        If the file is not a results file (the message names it).
+    """
     path = Path(path)
     if _suffix(path) == ".parquet":
         df = pd.read_parquet(path)
@@ -72,7 +78,10 @@ def read_results(path: str | os.PathLike[str]) -> pd.DataFrame:
             keep_default_na=False,
             na_values={c: ["", "NaN", "nan"] for c, t in schema.DTYPES.items() if t == "float64"},
         )
-    return schema.to_frame(df)
+    try:
+        return schema.to_frame(df)
+    except ValueError as exc:
+        raise ValueError(f"{str(path)!r} is not a results file: {exc}") from None
 
 
 def _encode(df: pd.DataFrame, suffix: str) -> bytes:
