@@ -9,8 +9,9 @@ A deterministic policy (``Policy.deterministic``) is a function of the belief st
 belief state is identified by ``Belief.key = (node, visited, found)``. The simulator therefore
 memoises, per policy, the decision taken at each key (the node moved to and its cost), so
 each distinct state is decided once however many hunts pass through it; a belief is rebuilt
-from the hunt's observations only to decide a state met for the first time. One hunt is then a tight loop of dictionary look-ups over the arrangement's precomputed
-*found-masks* (for each node, the bitmask of the objects visible there). The costs are added
+from the hunt's observations only to decide a state met for the first time. One hunt is then
+a tight loop of dictionary look-ups over the arrangement's precomputed *found-masks* (for
+each node, the bitmask of the objects visible there). The costs are added
 in the same order as :func:`sh_opt.hunt.run_hunt` and are identical to it (the tests check).
 Clairvoyant policies are told each distinct arrangement once (``reveal``) and are memoised per
 arrangement; policies that are not deterministic run through :func:`~sh_opt.hunt.run_hunt`.
