@@ -35,8 +35,10 @@ def test_read_instance_returns_a_hunt_file_as_it_is(tmp_path):
     assert sh_opt.read_instance(tmp_path / "two.json") == inst
 
 
-def test_a_format_without_a_conversion_is_refused_by_name(tmp_path):
+def test_a_format_without_a_conversion_is_refused_by_name(tmp_path, monkeypatch):
     """A reader of another problem kind with no default conversion gives a clear error."""
+    # a registry of this test's own, so the test format does not outlive it
+    monkeypatch.setattr(sh_opt.formats, "_FORMATS", dict(sh_opt.formats.formats()))
     register_format(Format("opaque-test", (".opaque",), lambda text, src: object(), None))
     (tmp_path / "x.opaque").write_text("anything", encoding="utf-8")
     with pytest.raises(FormatError, match=r"x\.opaque: a 'opaque-test' file is not a scavenger"):
