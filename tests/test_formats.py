@@ -49,6 +49,14 @@ def test_arrangement_prefers_the_placement_with_exactly_its_nodes():
     ]
 
 
+def test_exp_variant_round_trips_objects_named_like_ids():
+    """Objects named 'i1' and 'x' are written as ids i0 and i1; reading maps id i1 to 'x'
+    (it was read as the name 'i1', and 'x' lost its [distr] line)."""
+    inst = Instance.from_matrix([[0, 1, 1], [1, 0, 1], [1, 1, 0]],
+                                {"i1": {"a": 1.0}, "x": {"b": 1.0}}, nodes=["s", "a", "b"])
+    assert loads(dumps_exp(inst)) == inst
+
+
 def test_exp_variant_reads_like_the_original_variant():
     """tiny_exp.dat ('!' edges, [start], [obj] ids, [hunt] without 'sock') gives tiny.dat's
     instance: ids become names and the object not hunted is dropped."""

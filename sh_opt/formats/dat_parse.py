@@ -282,11 +282,12 @@ class _Reader:
         return labels
 
     def _object_name(self, token: str, labels: dict[str, str], no: int) -> str:
+        """The object an [obj] id names (ids first, as the simulator reads them), or a name."""
+        if token in labels:
+            return labels[token]
         if not labels or token in labels.values():
             return token
-        if token not in labels:
-            raise self.fail(no, f"object {token!r} is not declared in [obj]")
-        return labels[token]
+        raise self.fail(no, f"object {token!r} is not declared in [obj]")
 
     def _objects(self, nodes: set[str], labels: dict[str, str]) -> list[dict[str, Any]]:
         objects = []
