@@ -48,12 +48,24 @@ class Executor:
         self.close()
 
 
-def _exit_with(parent: int) -> None:
-    """Pool initializer: end this worker once the process that started it is gone (after a
-    ``kill -9`` of ``sh-opt solve`` the workers would otherwise wait for work forever)."""
+def _running(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # pragma: no cover - someone else's process: it exists
+        pass
+    return True
+
+
+def _exit_with_run(run: int) -> None:
+    """Pool initializer: end this worker once the run (process ``run``) or the process that
+    started the worker (the run itself, or its forkserver) is gone; after a ``kill -9`` of
+    ``sh-opt solve`` the workers would otherwise wait for work forever."""
+    parent = os.getppid()
 
     def watch() -> None:
-        while os.getppid() == parent:
+        while os.getppid() == parent and _running(run):
             time.sleep(0.5)
         os._exit(1)
 
@@ -85,7 +97,7 @@ class LocalExecutor(Executor):
                 yield i, fn(task)
             return
         self._pool = cf.ProcessPoolExecutor(
-            max_workers=min(self.jobs, len(tasks)), initializer=_exit_with,
+            max_workers=min(self.jobs, len(tasks)), initializer=_exit_with_run,
             initargs=(os.getpid(),),
         )
         futures = {self._pool.submit(fn, task): i for i, task in enumerate(tasks)}
