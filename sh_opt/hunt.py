@@ -85,6 +85,9 @@ def step(instance: Instance, movement: str, node: int, target: int) -> int:
     """The node the robot moves to next when heading for ``target``."""
     if target == node:
         raise PolicyError(f"policy chose the current node {instance.nodes[node]!r}")
+    if not np.isfinite(instance.cost[node, target]):
+        raise PolicyError(f"policy chose node {instance.nodes[target]!r}, which cannot be "
+                          f"reached from {instance.nodes[node]!r}")
     if movement == "walk":
         return int(instance.next_hop[node, target])
     return target

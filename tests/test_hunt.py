@@ -188,6 +188,25 @@ def test_next_hop_is_the_second_node_of_route(graph):
     assert np.array_equal(inst.next_hop, want)
 
 
+@pytest.mark.parametrize("movement", ["direct", "walk"])
+def test_a_move_to_an_unreachable_node_is_refused(movement):
+    """z has no edge: choosing it is a PolicyError naming it (direct moved there at infinite
+    cost, walk failed with 'negative shift count')."""
+
+    class ToZ(Policy):
+        name = "test-to-z"
+
+        def choose(self, belief):
+            return 2
+
+    inst = Instance.from_edges([("s", "a", 1.0)], {"m": {"a": 1.0}}, start="s",
+                               nodes=["s", "a", "z"])
+    pol = ToZ()
+    pol.prepare(inst)
+    with pytest.raises(PolicyError, match="chose node 'z', which cannot be reached from 's'"):
+        run_hunt(inst, pol, (0,), movement)
+
+
 def test_unknown_movement_is_refused():
     """The message lists the known models."""
     with pytest.raises(ValueError, match="unknown movement 'fly'; expected one of direct, walk"):
