@@ -331,3 +331,21 @@ def test_a_solver_stopped_by_its_memory_limit_says_so(monkeypatch):
     check(df)
     assert (df.status == "memory_limit").all() and df.optimum.isna().all()
     assert (df.gap_to_lower_bound >= 0).all()
+
+
+def test_an_offline_cost_not_proven_optimal_is_not_used_as_a_lower_bound(monkeypatch):
+    """If a covering path stopped at its limit (info()['optimal'] False), its cost is no
+    lower bound: lower_bound comes from the solver alone and the run reports why."""
+    from sh_opt.policies.bounds import OfflineOptimal
+
+    real_info = OfflineOptimal.info
+    monkeypatch.setattr(OfflineOptimal, "info", lambda self: {**real_info(self), "optimal": False})
+    with pytest.warns(UserWarning, match="not proven optimal"):
+        df = solve_many([near_far()], ["proximity"])
+    assert math.isnan(df.lower_bound.iloc[0])
+    assert df.ratio_to_offline.iloc[0] == pytest.approx(9 / 8.2)  # the ratio is still given
+    assert any("not proven optimal" in m for m in df.attrs["failures"])
+    with pytest.warns(UserWarning, match="not proven optimal"):
+        df = solve_many([near_far()], ["proximity", "optimal"]).set_index("policy")
+    # the bound is then the solver's: the proven optimum, 9 (proximity's cost, see near_far)
+    assert df.lower_bound.tolist() == pytest.approx([9.0, 9.0])

@@ -26,7 +26,9 @@ lower_bound         float64   best lower bound on the Bayes-optimal expected cos
                               mean on the same ``hunts`` hunts as the policies (an estimate),
                               and with exact not at all (NaN, reported). So an exact row can
                               carry an estimated bound (and a negative gap); the solver's bound,
-                              where it is the larger, is always certified
+                              where it is the larger, is always certified. If a covering path
+                              of the offline optimum stopped at its limit (not proven), the
+                              offline cost is left out of the bound (reported)
 optimum             float64   the Bayes-optimal expected cost where the solver proved it, else NaN
 gap_to_optimum      float64   ``expected_cost / optimum - 1`` (NaN without an optimum; a gap
                               within a relative 1e-9, rounding noise, is stored as 0); exact

@@ -243,14 +243,24 @@ class _Run:
         if task.solve:
             self.solve()
         status, optimum, solver_lb = self.status()
-        offline = math.nan
+        offline = offline_bound = math.nan
         offline_ev = None
         try:
-            offline_ev = self.evaluate_policy(get(OFFLINE))
-            offline = float(offline_ev[0].expected_cost)
+            off_policy = get(OFFLINE)
+            offline_ev = self.evaluate_policy(off_policy)
+            offline = offline_bound = float(offline_ev[0].expected_cost)
+            if off_policy.info().get("optimal") is False:
+                # a covering solve stopped at its limit: that path's cost is no lower bound
+                offline_bound = math.nan
+                self.errors.append(
+                    f"{task.instance_id}: offline optimum: a covering path was not proven "
+                    "optimal, so the offline cost is not used as a lower bound"
+                )
         except Exception as exc:
             self.errors.append(f"{task.instance_id}: offline optimum: {_message(exc)}")
-        lower = max((v for v in (offline, solver_lb) if not math.isnan(v)), default=math.nan)
+        lower = max(
+            (v for v in (offline_bound, solver_lb) if not math.isnan(v)), default=math.nan
+        )
         base = {
             "instance": task.instance_id,
             "n_nodes": inst.n_nodes,
