@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 from ..belief import Belief, outcome_distribution
 from ..errors import PolicyError, ShOptError
-from ..hunt import check_movement, run_hunt, step
+from ..hunt import check_movement, check_target, run_hunt, step
 from ..instance import Instance
 from ..policies.base import Policy, get
 
@@ -304,10 +304,8 @@ class _Tree:
                 f"({inst.n_arrangements} arrangements, {inst.n_nodes} nodes); raise max_states "
                 "or use method='monte-carlo'"
             )
-        target = self.policy.choose(belief)
-        if not (0 <= target < inst.n_nodes):
-            raise PolicyError(f"policy {self.policy.name!r} chose {target!r}, not a node index")
-        nxt = step(inst, self.movement, belief.node, int(target))
+        target = check_target(inst, self.policy, self.policy.choose(belief))
+        nxt = step(inst, self.movement, belief.node, target)
         cost = float(inst.cost[belief.node, nxt])
         self.active.add(key)
         children = [(p, self.value(belief.observe_mask(nxt, m)))

@@ -134,6 +134,11 @@ def read_instance(path: str | os.PathLike[str], fmt: str | None = None) -> Insta
 
 def write(instance: Instance, path: str | os.PathLike[str], fmt: str | None = None) -> None:
     """Write an instance file atomically (a failed write leaves nothing behind)."""
+    if not isinstance(instance, Instance):
+        raise FormatError(
+            f"only a scavenger-hunt Instance can be written, got a {type(instance).__name__}"
+            " (convert it first, e.g. sh_opt.tpp.to_hunt)", path=str(path),
+        )
     f = detect(path, fmt)
     if f.dumps is None:
         raise FormatError(f"format {f.name!r} is read-only", path=str(path))

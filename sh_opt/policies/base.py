@@ -113,8 +113,15 @@ def get(name: str | Policy, **params: Any) -> Policy:
     ------
     KeyError
         If the name is unknown; the message lists the known names.
+    ValueError
+        If settings are given together with a policy object.
     """
     if isinstance(name, Policy):
+        if params:
+            raise ValueError(
+                f"settings {sorted(params)} given with a policy object {name!r}; pass them to "
+                "its constructor or give the policy by name"
+            )
         return name
     if name not in _REGISTRY:
         known = ", ".join(available(include_reference=True))
