@@ -16,7 +16,10 @@ import numpy as np
 import pandas as pd
 from scipy import stats as _st
 
-__all__ = ["SUMMARY_COLUMNS", "PAIRED_COLUMNS", "mean_ci", "summarize", "paired_tests"]
+__all__ = [
+    "SUMMARY_COLUMNS", "PAIRED_COLUMNS", "mean_ci", "summarize", "paired_tests",
+    "paired_difference",
+]
 
 SUMMARY_COLUMNS = (
     "instance", "policy", "movement", "n_hunts", "mean", "std", "sem", "ci95_low", "ci95_high",
@@ -107,13 +110,27 @@ def paired_tests(df: pd.DataFrame, level: float = 0.95) -> pd.DataFrame:
             ):
                 raise ValueError(f"policies {a!r} and {b!r} met different arrangements")
             ca, cb = ha["cost"].to_numpy(float), hb["cost"].to_numpy(float)
-            mean, _, _, lo, hi = mean_ci(ca - cb, level)
-            if len(ca) < 2 or np.all(ca == cb):
-                t_stat = p_value = float("nan")
-            else:
-                with warnings.catch_warnings():
-                    warnings.simplefilter("ignore", RuntimeWarning)
-                    res = _st.ttest_rel(ca, cb)
-                t_stat, p_value = float(res.statistic), float(res.pvalue)
+            mean, lo, hi, t_stat, p_value = paired_difference(ca, cb, level)
             rows.append((inst, mov, a, b, len(ca), mean, lo, hi, t_stat, p_value))
     return pd.DataFrame(rows, columns=list(PAIRED_COLUMNS))
+
+
+def paired_difference(
+    a: np.ndarray, b: np.ndarray, level: float = 0.95
+) -> tuple[float, float, float, float, float]:
+    """Mean of ``a - b`` with its Student-t interval, and the paired t-test of ``a`` vs ``b``.
+
+    Returns
+    -------
+    tuple
+        ``(mean_diff, ci_low, ci_high, t_stat, p_value)``; the test is undefined (NaN) with
+        fewer than two pairs or when every difference is 0.
+    """
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    mean, _, _, lo, hi = mean_ci(a - b, level)
+    if a.size < 2 or np.all(a == b):
+        return mean, lo, hi, float("nan"), float("nan")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        res = _st.ttest_rel(a, b)
+    return mean, lo, hi, float(res.statistic), float(res.pvalue)

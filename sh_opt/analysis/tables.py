@@ -22,7 +22,7 @@ from scipy import stats as _st
 
 from ..batch.schema import to_frame
 from ..batch.store import read_results
-from ..stats import mean_ci
+from ..stats import mean_ci, paired_difference
 
 __all__ = [
     "load",
@@ -221,13 +221,11 @@ def paired_tests(
             d = xa - xb
             if d.size == 0:
                 continue
-            mean, _, _, lo, hi = mean_ci(d)
-            t = p = w = np.nan
-            if d.size >= 2 and np.any(d != 0):
+            mean, lo, hi, t, p = paired_difference(xa, xb)
+            w = np.nan
+            if np.isfinite(p):
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore", RuntimeWarning)
-                    res = _st.ttest_rel(xa, xb)
-                    t, p = float(res.statistic), float(res.pvalue)
                     w = float(_st.wilcoxon(d, zero_method="zsplit").pvalue)
             rows.append((group, a, b, value, int(d.size), mean, lo, hi, t, p, w,
                          bool(p < alpha) if np.isfinite(p) else False))
