@@ -116,7 +116,7 @@ def test_pool_workers_end_when_the_run_is_killed(tmp_path):
         "import os, time\n"
         "from sh_opt.batch import LocalExecutor\n"
         "def work(i):\n"
-        "    print(os.getpid(), flush=True)\n"
+        "    os.write(1, f'{os.getpid()}\\n'.encode())  # one write: atomic on a pipe\n"
         "    time.sleep(120)\n"
         "with LocalExecutor(2) as ex:\n"
         "    list(ex.map_unordered(work, [0, 1]))\n"
