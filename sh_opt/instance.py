@@ -19,6 +19,7 @@ which is what a robot drives and what the ``walk`` movement model observes.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -289,6 +290,17 @@ class Instance:
     def tables(self) -> PlacementTables:
         """Flat numpy tables of all placements, used by the belief state."""
         return PlacementTables.build(self)
+
+    def all_arrangements(self) -> list[tuple[tuple[int, ...], float]]:
+        """Every arrangement (placement index per object) with its prior probability.
+
+        Objects are independent, so the probability is the product of the placements'.
+        There are :attr:`n_arrangements` of them: check that number before calling.
+        """
+        return [
+            (arr, math.prod(o.placements[j].prob for o, j in zip(self.objects, arr, strict=True)))
+            for arr in itertools.product(*(range(len(o.placements)) for o in self.objects))
+        ]
 
     @cached_property
     def n_arrangements(self) -> int:

@@ -11,7 +11,6 @@ import pytest
 from sh_opt import Instance, policies, read
 from sh_opt.errors import PolicyError
 from sh_opt.exact import EnumerationTooLarge, evaluate
-from sh_opt.exact.evaluate import _arrangements
 from sh_opt.hunt import found_at, run_hunt
 
 
@@ -212,7 +211,7 @@ def test_clairvoyant_limit_on_arrangements():
 def test_arrangement_probabilities_sum_to_one():
     """The enumeration of arrangements is complete."""
     inst = _random_instance(4)
-    arrs = _arrangements(inst)
+    arrs = inst.all_arrangements()
     assert len(arrs) == inst.n_arrangements
     assert sum(p for _, p in arrs) == pytest.approx(1.0)
     assert found_at(inst, arrs[0][0], inst.objects[0].placements[0].nodes[0]) & 1

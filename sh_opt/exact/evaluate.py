@@ -20,7 +20,6 @@ See ``formulations/exact_evaluation.md``.
 
 from __future__ import annotations
 
-import itertools
 import math
 import sys
 import time
@@ -316,14 +315,6 @@ class _Tree:
         return out
 
 
-def _arrangements(instance: Instance) -> list[tuple[tuple[int, ...], float]]:
-    """Every arrangement with its prior probability (objects are independent)."""
-    return [
-        (arr, math.prod(o.placements[j].prob for o, j in zip(instance.objects, arr, strict=True)))
-        for arr in itertools.product(*(range(len(o.placements)) for o in instance.objects))
-    ]
-
-
 def _over_arrangements(
     instance: Instance, policy: Policy, movement: str, max_arrangements: int
 ) -> tuple[tuple[float, float], dict[float, float] | None, int]:
@@ -337,7 +328,7 @@ def _over_arrangements(
         )
     policy.prepare(instance)
     weighted = [(p, run_hunt(instance, policy, arr, movement).cost)
-                for arr, p in _arrangements(instance)]
+                for arr, p in instance.all_arrangements()]
     mean = sum(p * c for p, c in weighted)
     var = sum(p * (c - mean) ** 2 for p, c in weighted)
     dist: dict[float, float] | None = {}

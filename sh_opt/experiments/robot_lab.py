@@ -21,7 +21,6 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..exact.evaluate import _arrangements
 from ..formats import read
 from ..hunt import run_hunt
 from ..instance import Instance
@@ -62,7 +61,7 @@ def find_lab() -> Path:
 def _example_search(inst: Instance) -> pd.DataFrame:
     """Every arrangement where Bayesian's walk is as short as the offline optimum's, sorted by
     closeness to the paper's example (about 60 m for both, 104.63 m for Prob-Prox)."""
-    weighted = _arrangements(inst)  # every arrangement with its prior probability
+    weighted = inst.all_arrangements()
     arrs = [a for a, _ in weighted]
     sim = simulate(inst, list(ROBOT_POLICIES), arrangements=arrs, movement="walk")
     wide = sim.pivot(index="hunt", columns="policy", values="cost")

@@ -19,8 +19,6 @@ with the lowest test cost are kept (the first such epoch on ties).
 
 from __future__ import annotations
 
-import itertools
-import math
 import time
 from dataclasses import dataclass, field
 
@@ -98,11 +96,9 @@ def evaluation_set(env: HuntEnv, n: int, seed: int) -> tuple[list[tuple[int, ...
     """
     inst = env.instance
     if inst.n_arrangements <= n:
-        objs = inst.objects
-        arrs = list(itertools.product(*(range(len(o.placements)) for o in objs)))
-        w = np.array([math.prod(o.placements[j].prob for o, j in zip(objs, a, strict=True))
-                      for a in arrs])
-        return arrs, w / w.sum()
+        arrs, w = zip(*inst.all_arrangements(), strict=True)
+        w = np.array(w)
+        return list(arrs), w / w.sum()
     env.reset(seed=seed)
     return [env.sample_arrangement() for _ in range(n)], np.full(n, 1.0 / n)
 
