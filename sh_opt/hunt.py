@@ -16,6 +16,7 @@ repeats without progress is a loop and raises :class:`~sh_opt.errors.PolicyError
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,7 +27,8 @@ from .instance import Instance
 from .policies.base import Policy
 
 __all__ = [
-    "MOVEMENTS", "HuntRecord", "check_movement", "check_target", "found_at", "step", "run_hunt",
+    "MOVEMENTS", "HuntRecord", "check_movement", "check_target", "found_at", "found_masks",
+    "step", "run_hunt",
 ]
 
 MOVEMENTS = ("direct", "walk")
@@ -61,15 +63,19 @@ class HuntRecord:
     decision_time_s: float
 
 
-def found_at(instance: Instance, arrangement: tuple[int, ...], node: int) -> int:
+def found_masks(instance: Instance, arrangement: Sequence[int]) -> dict[int, int]:
+    """``{node: bitmask of the objects visible there}`` under ``arrangement`` (nodes where no
+    object is visible are left out)."""
+    masks: dict[int, int] = {}
+    for k, (obj, j) in enumerate(zip(instance.objects, arrangement, strict=True)):
+        for n in obj.placements[j].nodes:
+            masks[n] = masks.get(n, 0) | (1 << k)
+    return masks
+
+
+def found_at(instance: Instance, arrangement: Sequence[int], node: int) -> int:
     """Bitmask of the objects visible from ``node`` under ``arrangement``."""
-    bit = 1 << node
-    mask = 0
-    t = instance.tables
-    for k, j in enumerate(arrangement):
-        if t.mask[t.first[k] + j] & bit:
-            mask |= 1 << k
-    return mask
+    return found_masks(instance, arrangement).get(node, 0)
 
 
 def check_target(instance: Instance, policy: Policy, target: object) -> int:
@@ -115,8 +121,9 @@ def run_hunt(
     check_movement(movement)
     if policy.clairvoyant:
         policy.reveal(arrangement)
+    found = found_masks(instance, arrangement)
     belief = Belief.prior(instance).observe_mask(
-        instance.start, found_at(instance, arrangement, instance.start)
+        instance.start, found.get(instance.start, 0)
     )
     cost = 0.0
     path = [instance.start]
@@ -128,7 +135,7 @@ def run_hunt(
         spent += time.perf_counter() - t0
         nxt = step(instance, movement, belief.node, check_target(instance, policy, target))
         cost += float(instance.cost[belief.node, nxt])
-        belief = belief.observe_mask(nxt, found_at(instance, arrangement, nxt))
+        belief = belief.observe_mask(nxt, found.get(nxt, 0))
         path.append(nxt)
         if belief.key in seen_states:
             raise PolicyError(

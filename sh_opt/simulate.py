@@ -34,7 +34,7 @@ import pandas as pd
 
 from .belief import Belief
 from .errors import PolicyError
-from .hunt import check_movement, check_target, run_hunt, step
+from .hunt import check_movement, check_target, found_masks, run_hunt, step
 from .instance import Instance
 from .policies.base import Policy, available, get
 
@@ -144,15 +144,6 @@ def arrangement_from_id(instance: Instance, arrangement_id: int) -> tuple[int, .
         rest, j = divmod(rest, m)
         out.append(j)
     return tuple(out)
-
-
-def _found_masks(instance: Instance, arrangement: Sequence[int]) -> dict[int, int]:
-    """``{node: bitmask of the objects visible there}`` for the nodes where any object is."""
-    masks: dict[int, int] = {}
-    for k, (obj, j) in enumerate(zip(instance.objects, arrangement, strict=True)):
-        for n in obj.placements[j].nodes:
-            masks[n] = masks.get(n, 0) | (1 << k)
-    return masks
 
 
 def _resolve_arrangements(
@@ -276,7 +267,7 @@ def _run_policy(
         aid = ids[h]
         found = masks.get(aid)
         if found is None:
-            found = masks[aid] = _found_masks(instance, rows[h])
+            found = masks[aid] = found_masks(instance, rows[h])
         if policy.clairvoyant and aid != last_id:
             policy.reveal(tuple(rows[h]))
             memo.forget_decisions()

@@ -22,7 +22,7 @@ import numpy as np
 
 from ..belief import Belief
 from ..errors import PolicyError
-from ..hunt import found_at
+from ..hunt import found_masks
 from ..instance import Instance
 
 __all__ = ["HuntEnv", "observation", "cost_scale"]
@@ -82,6 +82,7 @@ class HuntEnv:
         self._rng = np.random.default_rng()
         self.belief: Belief | None = None
         self.arrangement: tuple[int, ...] = ()
+        self._found: dict[int, int] = {}
 
     # ------------------------------------------------------------------ states
     def state(self, belief: Belief) -> tuple[Belief, np.ndarray, np.ndarray]:
@@ -95,7 +96,7 @@ class HuntEnv:
         return hit
 
     def _child(self, belief: Belief, node: int) -> Belief:
-        found = found_at(self.instance, self.arrangement, node)
+        found = self._found.get(node, 0)
         key = (node, belief.visited | 1 << node, belief.found | found)
         hit = self._states.get(key)
         return hit[0] if hit is not None else belief.observe_mask(node, found)
@@ -123,6 +124,7 @@ class HuntEnv:
         self.arrangement = tuple(int(j) for j in arr) if arr is not None else (
             self.sample_arrangement()
         )
+        self._found = found_masks(self.instance, self.arrangement)
         start = self.instance.start
         self.belief = self._child(Belief.prior(self.instance), start)
         belief, obs, mask = self.state(self.belief)
