@@ -134,11 +134,11 @@ class _Timed(Policy):
         self.calls_ = 0
         self.spent_ = 0.0
 
-    def prepare(self, instance: Instance) -> None:
-        super().prepare(instance)
+    def prepare(self, instance: Instance, rng: np.random.Generator | None = None) -> None:
+        super().prepare(instance, rng)
         # a policy already prepared for this instance (the solver's `optimal`) is not redone
         if getattr(self.inner_, "instance_", None) is not instance:
-            self.inner_.prepare(instance)
+            self.inner_.prepare(instance, rng)
 
     def reveal(self, arrangement: tuple[int, ...]) -> None:
         self.inner_.reveal(arrangement)

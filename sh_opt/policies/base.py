@@ -52,8 +52,18 @@ class Policy(ABC):
 
     instance_: Instance | None = None
 
-    def prepare(self, instance: Instance) -> None:
+    def prepare(self, instance: Instance, rng: np.random.Generator | None = None) -> None:
         """Do the per-instance work (called once before the hunts on ``instance``).
+
+        Parameters
+        ----------
+        instance
+            The instance the coming hunts are on.
+        rng
+            A seeded generator for a stochastic policy's own randomness (the caller derives
+            it from the run's seed, so results are reproducible); deterministic policies
+            ignore it. ``None`` means "no seed given": a stochastic policy then seeds itself
+            from its own ``seed`` setting.
 
         Raises
         ------

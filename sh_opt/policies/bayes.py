@@ -231,8 +231,8 @@ class _OpenLoop(Policy):
     def __init__(self, max_nodes: int | None = None) -> None:
         self.max_nodes = max_nodes
 
-    def prepare(self, instance: Instance) -> None:
-        super().prepare(instance)
+    def prepare(self, instance: Instance, rng: np.random.Generator | None = None) -> None:
+        super().prepare(instance, rng)
         limit = self.max_nodes if self.max_nodes is not None else self.max_nodes_default
         m = len(instance.support - {instance.start})
         if m > limit:

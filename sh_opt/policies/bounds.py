@@ -108,8 +108,8 @@ class Salesman(Policy):
         self.time_limit_s = time_limit_s
         self.solution_limit = solution_limit
 
-    def prepare(self, instance: Instance) -> None:
-        super().prepare(instance)
+    def prepare(self, instance: Instance, rng: np.random.Generator | None = None) -> None:
+        super().prepare(instance, rng)
         nodes = sorted(instance.support - {instance.start})
         try:
             self.path_ = open_path(
@@ -169,8 +169,8 @@ class OfflineOptimal(Policy):
         self.method = method
         self.max_states = max_states
 
-    def prepare(self, instance: Instance) -> None:
-        super().prepare(instance)
+    def prepare(self, instance: Instance, rng: np.random.Generator | None = None) -> None:
+        super().prepare(instance, rng)
         self.paths_: dict[tuple[int, ...], PathResult] = {}
         self.current_: tuple[int, ...] | None = None
         # worst case over arrangements: every object unseen at the start, candidates = the

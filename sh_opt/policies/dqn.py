@@ -32,6 +32,8 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+
 from ..belief import Belief
 from ..errors import PolicyError
 from ..instance import Instance
@@ -107,7 +109,7 @@ class DQN(Policy):
         self.target_update = target_update
         self.seed = seed
 
-    def prepare(self, instance: Instance) -> None:
+    def prepare(self, instance: Instance, rng: np.random.Generator | None = None) -> None:
         """Train the Q-network on ``instance`` (the whole training budget).
 
         Training is deterministic per seed, so a second call on the same instance object with
@@ -132,7 +134,7 @@ class DQN(Policy):
         env = HuntEnv(instance, use_map=bool(params.pop("use_map")))
         result = train(env, **params)
         self.env_, self.result_, self.settings_ = env, result, settings
-        super().prepare(instance)
+        super().prepare(instance, rng)
 
     def choose(self, belief: Belief) -> int:
         if self.instance_ is None or belief.instance.n_nodes != self.instance_.n_nodes:

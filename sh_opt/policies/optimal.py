@@ -22,6 +22,8 @@ from __future__ import annotations
 import time
 from typing import Any
 
+import numpy as np
+
 from ..belief import Belief
 from ..errors import PolicyError
 from ..instance import Instance
@@ -53,7 +55,7 @@ class OptimalPolicy(Policy):
         self.time_limit = time_limit
         self.max_states = max_states
 
-    def prepare(self, instance: Instance) -> None:
+    def prepare(self, instance: Instance, rng: np.random.Generator | None = None) -> None:
         if getattr(self, "result_", None) is not None and self.instance_ is instance:
             return
         from ..exact.solve import solve
