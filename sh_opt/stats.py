@@ -18,7 +18,7 @@ from scipy import stats as _st
 
 __all__ = [
     "SUMMARY_COLUMNS", "PAIRED_COLUMNS", "mean_ci", "summarize", "paired_tests",
-    "paired_difference",
+    "paired_difference", "adjust_pvalues", "cohens_dz", "P_ADJUST",
 ]
 
 SUMMARY_COLUMNS = (
@@ -134,3 +134,56 @@ def paired_difference(
         warnings.simplefilter("ignore", RuntimeWarning)
         res = _st.ttest_rel(a, b)
     return mean, lo, hi, float(res.statistic), float(res.pvalue)
+
+
+P_ADJUST = ("holm", "bh", "none")
+"""Multiple-comparison corrections known to :func:`adjust_pvalues`."""
+
+
+def adjust_pvalues(p: np.ndarray | list[float], method: str = "holm") -> np.ndarray:
+    """p-values adjusted for multiple comparisons (NaN entries are left out and stay NaN).
+
+    ``"holm"``: Holm's step-down method (controls the family-wise error rate, any dependence);
+    ``"bh"``: Benjamini-Hochberg (controls the false discovery rate, independent or positively
+    dependent tests); ``"none"``: unchanged.
+
+    >>> adjust_pvalues([0.01, 0.04, 0.03], "holm").round(3).tolist()
+    [0.03, 0.06, 0.06]
+    >>> adjust_pvalues([0.01, 0.04, 0.03], "bh").round(3).tolist()
+    [0.03, 0.04, 0.04]
+    """
+    if method not in P_ADJUST:
+        raise ValueError(f"unknown correction {method!r}; expected one of {', '.join(P_ADJUST)}")
+    p = np.asarray(p, dtype=float)
+    out = p.copy()
+    ok = np.isfinite(p)
+    q = p[ok]
+    m = q.size
+    if method == "none" or m == 0:
+        return out
+    order = np.argsort(q, kind="stable")
+    ranked = q[order]
+    if method == "holm":
+        adj = np.maximum.accumulate((m - np.arange(m)) * ranked)
+    else:
+        adj = np.minimum.accumulate(m / np.arange(m, 0, -1) * ranked[::-1])[::-1]
+    res = np.empty(m)
+    res[order] = np.minimum(adj, 1.0)
+    out[ok] = res
+    return out
+
+
+def cohens_dz(a: np.ndarray, b: np.ndarray) -> float:
+    """Effect size of a paired difference: mean of ``a - b`` over its standard deviation
+    (Cohen's d_z); NaN with fewer than two pairs or no spread (0 if every difference is 0).
+
+    >>> round(cohens_dz([2.0, 3.0, 5.0], [1.0, 1.0, 1.0]), 4)   # d = 1, 2, 4: (7/3) / sqrt(7/3)
+    1.5275
+    """
+    d = np.asarray(a, dtype=float) - np.asarray(b, dtype=float)
+    if d.size < 2:
+        return float("nan")
+    if np.all(d == 0):
+        return 0.0
+    sd = float(d.std(ddof=1))
+    return float(d.mean() / sd) if sd > 0 else float("nan")

@@ -9,7 +9,10 @@
 [1.0976, 1.0]
 """
 
+from ._style import policy_color, quantity
 from .figures import plot_cost_vs_size, plot_ratio_to_offline, plot_time_vs_size, save
+from .maps import layout, plot_map
+from .profiles import performance_profile, performance_ratios, plot_performance_profile
 from .tables import (
     GAP_COLUMNS,
     PAIRED_COLUMNS,
@@ -26,8 +29,15 @@ __all__ = [
     "PAIRED_COLUMNS",
     "family_of",
     "gap_table",
+    "layout",
     "load",
     "paired_tests",
+    "performance_profile",
+    "performance_ratios",
+    "plot_map",
+    "plot_performance_profile",
+    "policy_color",
+    "quantity",
     "plot_cost_vs_size",
     "plot_ratio_to_offline",
     "plot_time_vs_size",

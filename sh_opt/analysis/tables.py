@@ -22,7 +22,7 @@ from scipy import stats as _st
 
 from ..batch.schema import to_frame
 from ..batch.store import read_results
-from ..stats import mean_ci, paired_difference
+from ..stats import adjust_pvalues, cohens_dz, mean_ci, paired_difference
 
 __all__ = [
     "load",
@@ -31,6 +31,7 @@ __all__ = [
     "gap_table",
     "size_table",
     "paired_tests",
+    "policies_of",
     "GAP_COLUMNS",
     "PAIRED_COLUMNS",
 ]
@@ -40,7 +41,7 @@ GAP_COLUMNS = ("n", "failed", "mean", "ci95_low", "ci95_high", "median", "max")
 
 PAIRED_COLUMNS = (
     "group", "policy_a", "policy_b", "value", "n_pairs", "mean_diff", "ci95_low", "ci95_high",
-    "t_stat", "p_value", "wilcoxon_p", "significant",
+    "effect_size", "t_stat", "p_value", "p_adjusted", "wilcoxon_p", "significant",
 )
 """Columns of :func:`paired_tests` (differences are ``policy_a - policy_b``)."""
 
@@ -103,6 +104,28 @@ def with_family(
     return out
 
 
+def policies_of(df: pd.DataFrame, policies: Sequence[str] | None) -> list[str]:
+    """The policies to draw: ``policies`` (each must be in ``df``) or all, in order of
+    appearance.
+
+    Raises
+    ------
+    ValueError
+        For a policy name that has no row in ``df`` (a typo would draw an empty figure).
+    """
+    present = list(dict.fromkeys(df["policy"]))
+    if policies is None:
+        return present
+    names = [policies] if isinstance(policies, str) else list(policies)
+    unknown = [p for p in names if p not in present]
+    if unknown:
+        raise ValueError(
+            f"unknown policy {', '.join(map(repr, unknown))}; the results have: "
+            f"{', '.join(present) or '(no rows)'}"
+        )
+    return names
+
+
 def _describe(values: np.ndarray, failed: int) -> tuple:
     x = values[np.isfinite(values)]
     if x.size == 0:
@@ -128,6 +151,7 @@ def gap_table(
         ``ratio_to_offline``, ``expected_cost``, ``decision_time_s`` ...
     by
         Grouping column(s) before ``policy``; ``"family"`` is added by :func:`with_family`.
+        ``"policy"`` may be named or not: it is always the last index level, once.
     family
         The family rule (see :func:`with_family`), if ``by`` uses ``family``.
 
@@ -138,6 +162,9 @@ def gap_table(
         finite value, ``failed`` the rows with status ``failed``. Policies keep their order.
     """
     by = [by] if isinstance(by, str) else list(by)
+    by = [b for b in dict.fromkeys(by) if b != "policy"]  # policy is always the last level
+    if value not in df.columns:
+        raise ValueError(f"unknown column {value!r}; the results have: {', '.join(df.columns)}")
     if "family" in by and "family" not in df.columns:
         df = with_family(df, family)
     rows, index = [], []
@@ -161,7 +188,9 @@ def size_table(df: pd.DataFrame, value: str = "expected_cost") -> pd.DataFrame:
 
 
 def _pairs(df: pd.DataFrame, value: str, a: str, b: str) -> tuple[np.ndarray, np.ndarray]:
-    key = ["instance", "seed"]
+    # rows pair on what was solved: the content hash where the results have it (a path is
+    # only a label), else the instance id
+    key = ["instance_hash" if "instance_hash" in df.columns else "instance", "seed"]
     wide = df[df["policy"].isin([a, b])].pivot_table(
         index=key, columns="policy", values=value, aggfunc="first"
     )
@@ -180,6 +209,7 @@ def paired_tests(
     baseline: str | None = None,
     alpha: float = 0.05,
     family: Callable[[str], str] | str | None = None,
+    correction: str = "holm",
 ) -> pd.DataFrame:
     """Paired t-tests (``scipy.stats.ttest_rel``) and Wilcoxon signed-rank tests between
     policies, pairing their values on the same instance and seed.
@@ -198,18 +228,34 @@ def paired_tests(
     baseline
         Compare every policy with this one only, instead of every pair.
     alpha
-        Level of the ``significant`` column (``p_value < alpha``).
+        Level of the ``significant`` column (``p_adjusted < alpha``).
+    correction
+        Multiple-comparison correction of the t-test p-values over every test of the call
+        (all groups and pairs together): ``"holm"`` (default, family-wise error rate),
+        ``"bh"`` (Benjamini-Hochberg, false discovery rate) or ``"none"``; see
+        :func:`sh_opt.stats.adjust_pvalues`.
 
     Returns
     -------
     pandas.DataFrame
-        Columns :data:`PAIRED_COLUMNS`. When every difference is 0 the tests are undefined:
-        ``t_stat`` and the p-values are NaN and ``significant`` is False.
+        Columns :data:`PAIRED_COLUMNS`: ``effect_size`` is Cohen's d_z (mean difference over
+        the standard deviation of the differences), ``p_value`` the raw t-test p-value,
+        ``p_adjusted`` the corrected one. When every difference is 0 the tests are
+        undefined: ``t_stat`` and the p-values are NaN and ``significant`` is False.
+
+    Raises
+    ------
+    ValueError
+        For a policy (or baseline) that has no row in ``df``, or an unknown column.
     """
     if by == "family" and "family" not in df.columns:
         df = with_family(df, family)
-    names = list(policies) if policies is not None else list(dict.fromkeys(df["policy"]))
+    if value not in df.columns:
+        raise ValueError(f"unknown column {value!r}; the results have: {', '.join(df.columns)}")
+    adjust_pvalues([], correction)  # an unknown correction is refused before any work
+    names = policies_of(df, policies)
     if baseline is not None:
+        policies_of(df, [baseline])
         pairs = [(p, baseline) for p in names if p != baseline]
     else:
         pairs = list(combinations(names, 2))
@@ -227,6 +273,10 @@ def paired_tests(
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore", RuntimeWarning)
                     w = float(_st.wilcoxon(d, zero_method="zsplit").pvalue)
-            rows.append((group, a, b, value, int(d.size), mean, lo, hi, t, p, w,
-                         bool(p < alpha) if np.isfinite(p) else False))
-    return pd.DataFrame(rows, columns=list(PAIRED_COLUMNS))
+            rows.append([group, a, b, value, int(d.size), mean, lo, hi, cohens_dz(xa, xb), t, p,
+                         np.nan, w, False])
+    out = pd.DataFrame(rows, columns=list(PAIRED_COLUMNS))
+    if len(out):
+        out["p_adjusted"] = adjust_pvalues(out["p_value"].to_numpy(float), correction)
+        out["significant"] = (out["p_adjusted"] < alpha).fillna(False).astype(bool)
+    return out
