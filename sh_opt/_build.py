@@ -14,12 +14,44 @@ from scipy.sparse import csr_array
 from scipy.sparse.csgraph import shortest_path
 
 from .errors import InstanceError
-from .placements import Arrangement, HuntObject, Placement, readonly
+from .placements import Arrangement, HuntObject, Placement, frozen
 
 PROB_TOL = 1e-9
 """Tolerance on the sum of an object's probabilities."""
 
 COST_KINDS = ("matrix", "euclidean", "edges")
+
+#: Most nodes an instance may have. Its ``n x n`` float64 matrices (direct costs, closure,
+#: predecessors, next hops) take ``8 n^2`` bytes each (200 MB at 5000 nodes) and the metric
+#: closure is cubic; a larger request (``generate(10**9)``, a DIMENSION of 10^9) is refused
+#: at once, before anything is allocated.
+MAX_NODES = 5000
+
+#: Every finite direct cost must satisfy ``cost * n_nodes**2 <= COST_LIMIT``: a shortest path
+#: has fewer than ``n`` legs and a hunt visits fewer than ``n`` targets, so any hunt's travel
+#: is at most ``COST_LIMIT``, and sums and means over up to 10^8 hunts stay finite (float64
+#: overflows at 1.8e308). Costs beyond it are refused at build time, naming the entry.
+COST_LIMIT = 1e300
+
+
+def cost_bound(n: int) -> float:
+    """The largest finite direct cost an ``n``-node instance accepts (see :data:`COST_LIMIT`)."""
+    return COST_LIMIT / max(n, 1) ** 2
+
+
+def too_costly(value: float, n: int) -> str:
+    """The message for a cost above :func:`cost_bound`."""
+    return (f"cost {value!r} is too large: with {n} nodes a cost must be at most "
+            f"{cost_bound(n):.4g} (max cost x n_nodes^2 <= {COST_LIMIT:g}, so that no sum of "
+            "travel costs can overflow)")
+
+
+def check_node_count(n: int, what: str = "nodes", field: str | None = "nodes") -> None:
+    """Refuse more than :data:`MAX_NODES` nodes (before anything of size ``n^2`` is made)."""
+    if n > MAX_NODES:
+        raise InstanceError(f"{n} {what} is more than the {MAX_NODES} an instance may have "
+                            f"(its n x n cost matrices would take {8 * n * n / 1e9:.3g} GB "
+                            "each)", field=field)
 
 #: A shortest path through other nodes replaces the direct edge only if it is shorter by more
 #: than this relative amount; otherwise floating-point noise (collinear points) would make the
@@ -34,6 +66,7 @@ def fields_from_dict(data: Mapping[str, Any]) -> dict[str, Any]:
     raw_nodes = _list(data.get("nodes"), "nodes", "nodes")
     if not raw_nodes:
         raise InstanceError("the instance has no nodes", field="nodes")
+    check_node_count(len(raw_nodes))
     names: list[str] = []
     coords: list[tuple[float, float]] = []
     for i, node in enumerate(raw_nodes):
@@ -69,7 +102,11 @@ def fields_from_dict(data: Mapping[str, Any]) -> dict[str, Any]:
         xy = np.array(coords, dtype=float)
         direct = _euclidean(xy, names)
     elif kind == "edges":
-        direct = _edges(costs.get("edges"), index)
+        directed = costs.get("directed", False)
+        if not isinstance(directed, bool):
+            raise InstanceError(f"expected true or false, got {directed!r}",
+                                field="costs.directed")
+        direct = _edges(costs.get("edges"), index, directed)
         xy = None
     else:
         raise InstanceError(
@@ -106,7 +143,7 @@ def metric_closure(direct: np.ndarray, kind: str) -> tuple[np.ndarray, np.ndarra
     n = len(direct)
     if kind == "euclidean":
         pred = np.tile(np.arange(n), (n, 1)).T.copy()
-        return readonly(direct.copy()), readonly(pred)
+        return frozen(direct), frozen(pred)
     graph = np.where(np.isfinite(direct), direct, 0.0)
     # zero-cost edges must survive as edges: csgraph treats 0 as "no edge" (and, in dense
     # input, anything within 1e-8 of 0, so the graph goes in as a sparse array)
@@ -127,7 +164,7 @@ def metric_closure(direct: np.ndarray, kind: str) -> tuple[np.ndarray, np.ndarra
     pred = np.where(keep, rows, pred)
     np.fill_diagonal(dist, 0.0)
     np.fill_diagonal(pred, -9999)
-    return readonly(dist), readonly(pred)
+    return frozen(dist), frozen(pred)
 
 
 def _list(raw: Any, what: str, where: str) -> Sequence[Any]:
@@ -161,30 +198,47 @@ def _as_prob(value: Any, where: str) -> float:
         except (ValueError, ZeroDivisionError):
             raise InstanceError(f"probability {value!r} is not a number", field=where) from None
     elif isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise InstanceError(f"probability {value!r} is not a number", field=where)
+        raise InstanceError(f"probability {_shown(value)} is not a number", field=where)
     else:
-        p = float(value)
+        p = _float(value)
     if not (0.0 < p <= 1.0):  # also rejects NaN
         raise InstanceError(f"probability {value!r} is outside (0, 1]", field=where)
     return p
 
 
-def _check_cost(value: Any, where: str) -> float:
+def _shown(value: Any) -> str:
+    """``repr`` of a value for a message, a huge integer shortened to its magnitude."""
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) >= 10**30:
+        return f"{'-' if value < 0 else ''}~10^{len(str(abs(value))) - 1}"
+    return repr(value)
+
+
+def _float(value: Any) -> float:
+    """``float(value)``; an integer too large for a float is ``inf`` (then refused)."""
+    try:
+        return float(value)
+    except OverflowError:
+        return math.inf if value > 0 else -math.inf
+
+
+def _check_cost(value: Any, where: str, n: int) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise InstanceError(f"cost {value!r} is not a number", field=where)
-    c = float(value)
+        raise InstanceError(f"cost {_shown(value)} is not a number", field=where)
+    c = _float(value)
     if math.isnan(c) or math.isinf(c):
-        raise InstanceError(f"cost {value!r} is not finite", field=where)
+        raise InstanceError(f"cost {_shown(value)} is not finite", field=where)
     if c < 0:
-        raise InstanceError(f"cost {value!r} is negative", field=where)
+        raise InstanceError(f"cost {_shown(value)} is negative", field=where)
+    if c > cost_bound(n):
+        raise InstanceError(too_costly(c, n), field=where)
     return c
 
 
 def _coord(value: Any, where: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise InstanceError(f"coordinate {value!r} is not a number", field=where)
-    if not math.isfinite(value):
-        raise InstanceError(f"coordinate {value!r} is not finite", field=where)
+        raise InstanceError(f"coordinate {_shown(value)} is not a number", field=where)
+    if not math.isfinite(_float(value)):
+        raise InstanceError(f"coordinate {_shown(value)} is not finite", field=where)
     return float(value)
 
 
@@ -214,14 +268,17 @@ def _matrix(raw: Any, n: int) -> np.ndarray:
             and not np.any(np.diagonal(m))
             and _numeric_rows(raw)
         )
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         ok = False
     if ok:
+        if m.size and m.max() > cost_bound(n):
+            i, j = map(int, np.argwhere(m > cost_bound(n))[0])
+            raise InstanceError(too_costly(float(m[i, j]), n), field=f"costs.matrix[{i}][{j}]")
         return m
     m = np.empty((n, n))
     for i, row in enumerate(raw):
         for j, v in enumerate(row):
-            m[i, j] = _check_cost(v, f"costs.matrix[{i}][{j}]")
+            m[i, j] = _check_cost(v, f"costs.matrix[{i}][{j}]", n)
         if m[i, i] != 0:
             raise InstanceError(
                 f"cost from a node to itself must be 0, got {row[i]!r}",
@@ -247,10 +304,20 @@ def _euclidean(xy: np.ndarray, names: Sequence[str]) -> np.ndarray:
             f"(coordinates {tuple(xy[i].tolist())} and {tuple(xy[j].tolist())})",
             field="nodes",
         )
+    n = len(names)
+    if d.size and d.max() > cost_bound(n):
+        i, j = map(int, np.argwhere(d > cost_bound(n))[0])
+        raise InstanceError(
+            f"the distance between nodes {names[i]!r} and {names[j]!r} (coordinates "
+            f"{tuple(xy[i].tolist())} and {tuple(xy[j].tolist())}): {too_costly(float(d[i, j]), n)}",
+            field="nodes",
+        )
     return d
 
 
-def _edges(raw: Any, index: Mapping[str, int]) -> np.ndarray:
+def _edges(raw: Any, index: Mapping[str, int], directed: bool = False) -> np.ndarray:
+    """Direct costs of an incomplete graph: ``[a, b, cost]`` edges, two-way unless
+    ``directed`` (then each edge goes from ``a`` to ``b`` only)."""
     if not isinstance(raw, Sequence) or isinstance(raw, str):
         raise InstanceError("expected a list of [a, b, cost] edges", field="costs.edges")
     n = len(index)
@@ -266,11 +333,14 @@ def _edges(raw: Any, index: Mapping[str, int]) -> np.ndarray:
                 raise InstanceError(f"unknown node {end!r}", field=where)
         if a == b:
             raise InstanceError(f"edge from node {a!r} to itself", field=where)
-        c = _check_cost(c, f"{where} ({a!r} - {b!r})")
+        c = _check_cost(c, f"{where} ({a!r} - {b!r})", n)
         i, j = index[a], index[b]
         if np.isfinite(m[i, j]):
-            raise InstanceError(f"repeated edge {a!r} - {b!r}", field=where)
-        m[i, j] = m[j, i] = c
+            arrow = "->" if directed else "-"
+            raise InstanceError(f"repeated edge {a!r} {arrow} {b!r}", field=where)
+        m[i, j] = c
+        if not directed:
+            m[j, i] = c
     return m
 
 

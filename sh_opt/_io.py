@@ -1,12 +1,145 @@
-"""Atomic file output: nothing half-written is ever left behind."""
+"""File input and output: bounded reads and atomic writes.
+
+Reading (:func:`read_bytes`, :func:`read_text`) is bounded: the path is checked with
+``os.stat`` *before* it is opened, so a folder, a FIFO, a device such as ``/dev/zero`` or a
+socket is refused at once (nothing blocks, nothing grows), and a regular file larger than the
+read limit is refused with its size and the way to raise the limit. The read itself is capped
+too (a file that grows while it is read is refused, not read without end).
+
+The read limit is :data:`DEFAULT_MAX_READ_BYTES` (256 MiB: a 1000-node cost matrix in JSON is
+about 20 MB, the largest TPPLIB file 0.3 MB), overridden by the environment variable
+``SH_OPT_MAX_READ_MB`` (a number of MiB) or per call by ``max_bytes=``.
+
+Writing (:func:`atomic_write`) goes through a temporary file in the target's folder and a
+rename: nothing half-written is ever left behind.
+"""
 
 from __future__ import annotations
 
+import hashlib
 import os
+import stat
 import tempfile
 from pathlib import Path
 
-__all__ = ["atomic_write"]
+from .errors import FormatError
+
+__all__ = [
+    "atomic_write", "read_bytes", "read_text", "decode", "sha256_text", "max_read_bytes",
+    "DEFAULT_MAX_READ_BYTES", "MAX_READ_ENV",
+]
+
+#: Default read limit in bytes (256 MiB).
+DEFAULT_MAX_READ_BYTES = 256 * 2**20
+#: Environment variable overriding the read limit, in MiB (e.g. ``SH_OPT_MAX_READ_MB=1024``).
+MAX_READ_ENV = "SH_OPT_MAX_READ_MB"
+
+_KINDS = (
+    (stat.S_ISFIFO, "a FIFO (named pipe)"),
+    (stat.S_ISCHR, "a character device"),
+    (stat.S_ISBLK, "a block device"),
+    (stat.S_ISSOCK, "a socket"),
+)
+
+
+def max_read_bytes() -> int:
+    """The read limit in bytes: ``$SH_OPT_MAX_READ_MB`` MiB if set, else the default.
+
+    Raises
+    ------
+    FormatError
+        If the variable is set to something that is not a positive number.
+    """
+    raw = os.environ.get(MAX_READ_ENV)
+    if raw is None or not raw.strip():
+        return DEFAULT_MAX_READ_BYTES
+    try:
+        mb = float(raw)
+    except ValueError:
+        mb = float("nan")
+    if not mb > 0 or mb == float("inf"):
+        raise FormatError(f"{MAX_READ_ENV}={raw!r} is not a positive number of MiB")
+    return int(mb * 2**20)
+
+
+def _mib(n: int) -> str:
+    return f"{n / 2**20:.4g} MiB"
+
+
+def read_bytes(path: str | os.PathLike[str], *, max_bytes: int | None = None) -> bytes:
+    """The content of a regular file, at most ``max_bytes`` long (default :func:`max_read_bytes`).
+
+    Raises
+    ------
+    FormatError
+        Naming the path: no such file, a folder, not a regular file (FIFO, device, socket),
+        larger than the limit, or unreadable (permission).
+    """
+    source = str(path)
+    limit = max_read_bytes() if max_bytes is None else int(max_bytes)
+    try:
+        st = os.stat(path)
+    except (FileNotFoundError, NotADirectoryError):
+        raise FormatError("no such file", path=source) from None
+    except PermissionError:
+        raise FormatError("permission denied", path=source) from None
+    except OSError as exc:
+        raise FormatError(f"cannot read: {exc.strerror or exc}", path=source) from None
+    _check_kind(st, source, limit)
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0)
+    try:
+        fd = os.open(path, flags)
+    except PermissionError:
+        raise FormatError("permission denied", path=source) from None
+    except OSError as exc:
+        raise FormatError(f"cannot read: {exc.strerror or exc}", path=source) from None
+    with os.fdopen(fd, "rb") as fh:
+        _check_kind(os.fstat(fh.fileno()), source, limit)  # the same file we stat-ed
+        data = fh.read(limit + 1)
+    if len(data) > limit:
+        raise FormatError(f"the file grew beyond the read limit of {_mib(limit)} while it was "
+                          f"read; raise it with max_bytes= or ${MAX_READ_ENV}", path=source)
+    return data
+
+
+def _check_kind(st: os.stat_result, source: str, limit: int) -> None:
+    if stat.S_ISDIR(st.st_mode):
+        raise FormatError("is a folder, not an instance file", path=source)
+    if not stat.S_ISREG(st.st_mode):
+        kind = next((what for test, what in _KINDS if test(st.st_mode)), "not a regular file")
+        raise FormatError(f"is {kind}, not a regular file; only regular files are read",
+                          path=source)
+    if st.st_size > limit:
+        raise FormatError(f"the file has {st.st_size} bytes ({_mib(st.st_size)}), more than the "
+                          f"read limit of {_mib(limit)}; raise it with max_bytes= or "
+                          f"${MAX_READ_ENV}", path=source)
+
+
+def decode(data: bytes, source: str) -> str:
+    """Strict UTF-8 decoding; a bad byte is reported with its line and value.
+
+    A leading byte-order mark (which some Windows editors write) is dropped.
+    """
+    try:
+        return data.decode("utf-8").removeprefix("\ufeff")
+    except UnicodeDecodeError as exc:
+        line = data[: exc.start].count(b"\n") + 1
+        raise FormatError(
+            f"byte 0x{data[exc.start]:02x} at offset {exc.start} is not valid UTF-8",
+            path=source,
+            line=line,
+        ) from None
+
+
+def read_text(path: str | os.PathLike[str], *, max_bytes: int | None = None) -> str:
+    """:func:`read_bytes` then :func:`decode` (strict UTF-8)."""
+    return decode(read_bytes(path, max_bytes=max_bytes), str(path))
+
+
+def sha256_text(text: str) -> str:
+    """SHA-256 (hex) of a text's UTF-8 bytes: for a file read by :func:`read_text`, the hash
+    of the file (``sha256sum``), unless it began with a byte-order mark."""
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
 def atomic_write(path: str | os.PathLike[str], data: str | bytes) -> None:

@@ -17,19 +17,27 @@ from typing import Any
 
 import numpy as np
 
-from .instance import Instance
+from .instance import MAX_NODES, Instance
 
-__all__ = ["generate", "GENERATOR_VERSION"]
+__all__ = ["generate", "GENERATOR_VERSION", "MAX_OBJECTS"]
+
+#: Most objects generate() makes (a request beyond it is refused at once, not run for hours).
+MAX_OBJECTS = 100_000
 
 #: Bumped whenever the sequence of random draws changes (recorded in the metadata).
 GENERATOR_VERSION = 1
 
 
-def _int(name: str, value: Any, low: int) -> int:
+def _int(name: str, value: Any, low: int, high: int | None = None) -> int:
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
         raise ValueError(f"{name} must be an integer, got {value!r}")
     if value < low:
         raise ValueError(f"{name} must be at least {low}, got {value!r}")
+    if high is not None and value > high:
+        raise ValueError(f"{name} must be at most {high}, got {value!r}"
+                         + (" (sh_opt.instance.MAX_NODES: an instance's n x n cost matrices "
+                            f"would take {8 * int(value) ** 2 / 1e9:.3g} GB each)"
+                            if name == "n_nodes" else ""))
     return int(value)
 
 
@@ -59,9 +67,10 @@ def generate(
     Parameters
     ----------
     n_nodes : int
-        Number of nodes (named ``l0``, ``l1``, ...; ``l0`` is the start), at least 1.
+        Number of nodes (named ``l0``, ``l1``, ...; ``l0`` is the start), 1 to
+        :data:`~sh_opt.instance.MAX_NODES` (5000).
     n_objects : int
-        Number of objects (named ``o0``, ``o1``, ...), at least 1.
+        Number of objects (named ``o0``, ``o1``, ...), 1 to :data:`MAX_OBJECTS`.
     min_locations, max_locations : int
         Each object's number of distinct locations is uniform in this range (inclusive).
     alpha : float
@@ -96,8 +105,8 @@ def generate(
     >>> generate(5, seed=1) == inst
     True
     """
-    n_nodes = _int("n_nodes", n_nodes, 1)
-    n_objects = _int("n_objects", n_objects, 1)
+    n_nodes = _int("n_nodes", n_nodes, 1, MAX_NODES)
+    n_objects = _int("n_objects", n_objects, 1, MAX_OBJECTS)
     min_locations = _int("min_locations", min_locations, 1)
     max_locations = _int("max_locations", max_locations, 1)
     seed = _int("seed", seed, 0)

@@ -19,6 +19,7 @@ which is what a robot drives and what the ``walk`` movement model observes.
 
 from __future__ import annotations
 
+import copy
 import itertools
 import math
 from collections.abc import Iterable, Mapping, Sequence
@@ -31,18 +32,22 @@ import numpy as np
 
 from ._build import (
     COST_KINDS,
+    MAX_NODES,
     PROB_TOL,
+    check_node_count,
+    cost_bound,
     fields_from_dict,
     index_names,
     metric_closure,
     objects_dict,
+    too_costly,
 )
 from .errors import InstanceError
-from .placements import Arrangement, HuntObject, Placement, PlacementTables, readonly
+from .placements import Arrangement, HuntObject, Placement, PlacementTables, frozen
 
 __all__ = [
     "Instance", "HuntObject", "Placement", "Arrangement", "PlacementTables", "PROB_TOL",
-    "COST_KINDS",
+    "COST_KINDS", "MAX_NODES",
 ]
 
 
@@ -180,6 +185,15 @@ class Instance:
         n = len(self.nodes)
         if n == 0:
             raise InstanceError("the instance has no nodes", field="nodes")
+        check_node_count(n)
+        # copies the instance owns, in immutable memory (see placements.frozen): the caller's
+        # arrays stay theirs, and no one can make these writable again
+        try:
+            object.__setattr__(self, "direct", frozen(self.direct, float))
+            if self.coords is not None:
+                object.__setattr__(self, "coords", frozen(self.coords, float))
+        except (TypeError, ValueError) as exc:
+            raise InstanceError(f"costs or coordinates are not numeric arrays: {exc}") from None
         if not self.objects:
             raise InstanceError("the instance has no objects", field="objects")
         index_names(self.nodes)
@@ -192,10 +206,20 @@ class Instance:
             raise InstanceError(f"cost matrix has shape {self.direct.shape}, expected ({n}, {n})")
         if not 0 <= self.start < n:
             raise InstanceError(f"start index {self.start} is not a node", field="start")
-        readonly(self.direct)
-        if self.coords is not None:
-            readonly(self.coords)
-        object.__setattr__(self, "metadata", MappingProxyType(dict(self.metadata)))
+        if self.coords is not None and self.coords.shape != (n, 2):
+            raise InstanceError(f"coordinates have shape {self.coords.shape}, expected ({n}, 2)",
+                                field="nodes")
+        finite = np.isfinite(self.direct)
+        if np.any(np.isnan(self.direct)) or np.any(self.direct[finite] < 0):
+            i, j = map(int, np.argwhere(np.isnan(self.direct) | (self.direct < 0))[0])
+            raise InstanceError(f"cost {float(self.direct[i, j])!r} from {self.nodes[i]!r} to "
+                                f"{self.nodes[j]!r} is negative or not a number", field="direct")
+        if finite.any() and self.direct[finite].max() > cost_bound(n):
+            i, j = map(int, np.argwhere(finite & (self.direct > cost_bound(n)))[0])
+            raise InstanceError(f"from {self.nodes[i]!r} to {self.nodes[j]!r}: "
+                                f"{too_costly(float(self.direct[i, j]), n)}", field="direct")
+        # a deep copy: nothing the caller keeps aliases the instance's metadata
+        object.__setattr__(self, "metadata", MappingProxyType(copy.deepcopy(dict(self.metadata))))
         # reachability of every node with positive probability
         reach = np.isfinite(self.cost[self.start])
         for k, obj in enumerate(self.objects):
@@ -259,7 +283,7 @@ class Instance:
         hop = np.full((n, n), -1, dtype=np.int64)
         hop[src, dst] = cur
         np.fill_diagonal(hop, np.arange(n))
-        return readonly(hop)
+        return frozen(hop)
 
     @property
     def n_nodes(self) -> int:
@@ -321,6 +345,8 @@ class Instance:
             costs: dict[str, Any] = {"type": "matrix", "matrix": self.direct.tolist()}
         elif self.cost_kind == "euclidean":
             costs = {"type": "euclidean"}
+        elif self.is_directed:
+            costs = {"type": "edges", "directed": True, "edges": self.edge_list()}
         else:
             costs = {"type": "edges", "edges": self.edge_list()}
         out: dict[str, Any] = {
@@ -352,18 +378,25 @@ class Instance:
                 for a in self.arrangements
             ]
         if self.metadata:
-            out["metadata"] = dict(self.metadata)
+            out["metadata"] = copy.deepcopy(dict(self.metadata))
         return out
 
+    @cached_property
+    def is_directed(self) -> bool:
+        """Whether some direct cost differs from its way back (a one-way or asymmetric map)."""
+        return not np.array_equal(self.direct, self.direct.T)
+
     def edge_list(self) -> list[list[Any]]:
-        """Undirected edges ``[a, b, cost]`` (``a`` before ``b`` in node order)."""
+        """The edges ``[a, b, cost]``: two-way edges once (``a`` before ``b`` in node order),
+        or, on a directed map (:attr:`is_directed`), every one-way edge ``a -> b``."""
         n = self.n_nodes
-        return [
-            [self.nodes[i], self.nodes[j], float(self.direct[i, j])]
-            for i in range(n)
-            for j in range(i + 1, n)
-            if np.isfinite(self.direct[i, j])
-        ]
+        d = self.direct
+        if self.is_directed:
+            rows, cols = np.nonzero(np.isfinite(d) & ~np.eye(n, dtype=bool))
+        else:
+            rows, cols = np.nonzero(np.triu(np.isfinite(d), 1))
+        return [[self.nodes[i], self.nodes[j], float(d[i, j])]
+                for i, j in zip(rows.tolist(), cols.tolist(), strict=True)]
 
     def replace(self, **changes: Any) -> Instance:
         """A validated copy with some fields changed (the plain-dict fields of :meth:`to_dict`)."""
@@ -405,6 +438,10 @@ class Instance:
     def __setstate__(self, state: dict[str, Any]) -> None:
         for k, v in state.items():
             object.__setattr__(self, k, v)
+        # an unpickled array is a fresh, writable one: freeze it again
+        object.__setattr__(self, "direct", frozen(self.direct, float))
+        if self.coords is not None:
+            object.__setattr__(self, "coords", frozen(self.coords, float))
         object.__setattr__(self, "metadata", MappingProxyType(dict(self.metadata)))
 
     def __repr__(self) -> str:

@@ -10,13 +10,39 @@ import numpy as np
 if TYPE_CHECKING:
     from .instance import Instance
 
-__all__ = ["Placement", "HuntObject", "Arrangement", "PlacementTables", "readonly"]
+__all__ = ["Placement", "HuntObject", "Arrangement", "PlacementTables", "readonly", "frozen",
+           "is_frozen"]
 
 
-def readonly(a: np.ndarray) -> np.ndarray:
-    """Mark an array read-only and return it."""
-    a.setflags(write=False)
-    return a
+def frozen(a: np.ndarray | object, dtype: np.dtype | type | None = None) -> np.ndarray:
+    """A read-only copy of ``a`` that can never be made writable again.
+
+    The copy's memory is an immutable :class:`bytes` object (``np.frombuffer``): numpy refuses
+    ``setflags(write=True)`` on it and on every view of it, so no caller can change a value an
+    instance exposes, and the caller's own array (which is copied, not frozen) stays theirs.
+    An array that is already frozen (and of the asked ``dtype``) is returned as it is.
+    """
+    arr = np.asarray(a, dtype=dtype)
+    if is_frozen(arr):
+        return arr
+    arr = np.ascontiguousarray(arr)
+    if arr.dtype.hasobject:
+        raise TypeError(f"cannot freeze an array of Python objects ({arr.dtype})")
+    return np.frombuffer(arr.tobytes(), dtype=arr.dtype).reshape(arr.shape)
+
+
+def is_frozen(a: object) -> bool:
+    """Whether ``a`` is an array backed by immutable bytes (see :func:`frozen`)."""
+    if not isinstance(a, np.ndarray) or a.flags.writeable:
+        return False
+    base = a
+    while isinstance(base, np.ndarray):
+        base = base.base
+    return isinstance(base, bytes)
+
+
+#: Former name of :func:`frozen` (it now copies instead of freezing the caller's array).
+readonly = frozen
 
 
 @dataclass(frozen=True)
@@ -103,14 +129,14 @@ class PlacementTables:
         for j, n in zip(inc_pl, inc_node, strict=True):
             node_pl[n].append(j)
         return cls(
-            obj=readonly(obj_a),
-            prob=readonly(np.array(prob, dtype=float)),
+            obj=frozen(obj_a),
+            prob=frozen(np.array(prob, dtype=float)),
             mask=tuple(mask),
-            inc_pl=readonly(inc_pl_a),
-            inc_node=readonly(inc_node_a),
-            pair_obj=readonly(uniq // inst.n_nodes),
-            pair_node=readonly(uniq % inst.n_nodes),
-            entry_pair=readonly(entry_pair.astype(np.int64)),
-            node_placements=tuple(readonly(np.array(x, dtype=np.int64)) for x in node_pl),
-            first=readonly(np.array(first, dtype=np.int64)),
+            inc_pl=frozen(inc_pl_a),
+            inc_node=frozen(inc_node_a),
+            pair_obj=frozen(uniq // inst.n_nodes),
+            pair_node=frozen(uniq % inst.n_nodes),
+            entry_pair=frozen(entry_pair.astype(np.int64)),
+            node_placements=tuple(frozen(np.array(x, dtype=np.int64)) for x in node_pl),
+            first=frozen(np.array(first, dtype=np.int64)),
         )

@@ -45,7 +45,7 @@ def test_validate_checks_every_file_and_exits_2_if_any_is_bad(tmp_path, capsys):
     assert main(["validate", str(bad), str(missing), str(good)]) == 2
     out = capsys.readouterr().out.splitlines()
     assert out[0] == f"{bad}:4: object 'm': probabilities sum to 0.9, expected 1"
-    assert out[1] == f"{missing}: No such file or directory"
+    assert out[1] == f"{missing}: no such file"
     assert out[2].startswith(f"{good}: OK")
 
 

@@ -25,7 +25,7 @@ def test_read_instance_converts_a_tpp_file_with_the_default_rule():
     path = _a_good_tpp()
     hunt = sh_opt.read_instance(path)
     assert isinstance(hunt, sh_opt.Instance)
-    assert hunt == sh_opt.tpp.to_hunt(sh_opt.read(path))
+    assert hunt == sh_opt.tpp.to_hunt(sh_opt.tpp.read_tpp(path)) == sh_opt.read(path)
 
 
 def test_read_instance_returns_a_hunt_file_as_it_is(tmp_path):
@@ -38,7 +38,7 @@ def test_read_instance_returns_a_hunt_file_as_it_is(tmp_path):
 def test_a_format_without_a_conversion_is_refused_by_name(tmp_path, monkeypatch):
     """A reader of another problem kind with no default conversion gives a clear error."""
     # a registry of this test's own, so the test format does not outlive it
-    monkeypatch.setattr(sh_opt.formats, "_FORMATS", dict(sh_opt.formats.formats()))
+    monkeypatch.setattr(sh_opt.formats.registry, "_FORMATS", dict(sh_opt.formats.formats()))
     register_format(Format("opaque-test", (".opaque",), lambda text, src: object(), None))
     (tmp_path / "x.opaque").write_text("anything", encoding="utf-8")
     with pytest.raises(FormatError, match=r"x\.opaque: a 'opaque-test' file is not a scavenger"):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 from pathlib import Path
@@ -11,6 +12,7 @@ import pytest
 
 import sh_opt
 from sh_opt.cli import main
+from sh_opt.errors import InstanceError
 from sh_opt.tpp import market_probabilities, read_tpp, rebuild, to_hunt
 
 DATA = Path(__file__).parent / "data" / "tpp"
@@ -102,11 +104,34 @@ def test_metadata_records_the_conversion_and_rebuild_gives_an_equal_instance(tmp
     conv = dict(h.metadata)["conversion"]
     assert conv == {"rule": "dirichlet", "beta": 1.0, "markets": 2, "products": 1, "seed": 9,
                     "distance": "floor"}
-    assert dict(h.metadata)["source"]["file"].endswith("tiny_cap.tpp")
-    assert rebuild(h) == h
+    source = dict(h.metadata)["source"]
+    assert source["file"] == "tiny_cap.tpp"  # a portable name, no folder of this machine
+    assert source["sha256"] == hashlib.sha256((DATA / "tiny_cap.tpp").read_bytes()).hexdigest()
+    assert rebuild(h, DATA / "tiny_cap.tpp") == h
+    assert rebuild(h, DATA) == h  # a folder holding the recorded name
     sh_opt.write(h, tmp_path / "h.json")
     back = sh_opt.read(tmp_path / "h.json")
-    assert back == h and rebuild(back) == back
+    assert back == h and rebuild(back, DATA) == back
+
+
+def test_rebuild_refuses_a_source_whose_hash_changed(tmp_path):
+    """A source file edited since the conversion is named with both hashes."""
+    h = to_hunt(read_tpp(DATA / "tiny.tpp"))
+    changed = tmp_path / "tiny.tpp"
+    changed.write_text((DATA / "tiny.tpp").read_text().replace("4 0 7", "4 0 8"))
+    with pytest.raises(InstanceError, match="but the hunt was converted from a file with SHA-256"):
+        rebuild(h, changed)
+
+
+def test_no_shipped_tpplib_file_records_a_machine_path():
+    """instances/tpplib: sources are recorded by name and hash; no absolute path anywhere."""
+    folder = Path(__file__).parent.parent / "instances" / "tpplib"
+    for path in sorted(folder.iterdir()):
+        text = path.read_text("utf-8")
+        assert "/work/" not in text and "/home/" not in text, path.name
+        if path.suffix == ".json":
+            src = dict(sh_opt.read(path).metadata)["source"]
+            assert "/" not in src["file"] and len(src["sha256"]) == 64, path.name
 
 
 @pytest.mark.skipif(not SHARED.is_dir(), reason="shared TPPLIB files not present")
@@ -137,10 +162,9 @@ def test_convert_command_applies_the_tpp_options(tmp_path, capsys):
 @pytest.mark.skipif(not SHARED.is_dir(), reason="shared TPPLIB files not present")
 def test_shipped_suite_rebuilds_from_its_metadata():
     """Every instances/tpplib/*.json equals the conversion its metadata describes (source
-    file looked up in the shared folder, wherever it is: the recorded path is absolute)."""
+    file looked up by its recorded name in the shared folder, its hash checked)."""
     suite = sorted((Path(__file__).parent.parent / "instances" / "tpplib").glob("*.json"))
     assert len(suite) >= 20
     for path in suite:
         hunt = sh_opt.read(path)
-        source = SHARED / Path(dict(hunt.metadata)["source"]["file"]).name
-        assert rebuild(hunt, source) == hunt, path.name
+        assert rebuild(hunt, SHARED) == hunt, path.name

@@ -35,10 +35,15 @@ def test_header_spacing_and_empty_values_are_accepted():
     assert t.demand.tolist() == [3, 1] and t.capacitated
 
 
-def test_sh_opt_read_returns_a_tpp_instance():
-    """The format registry dispatches .tpp to the TPPLIB reader (a TPPInstance, not a hunt)."""
-    t = sh_opt.read(DATA / "tiny.tpp")
-    assert isinstance(t, TPPInstance) and t == read_tpp(DATA / "tiny.tpp")
+def test_sh_opt_read_returns_the_default_hunt_and_read_tpp_the_tpp():
+    """sh_opt.read("X.tpp") gives what the README says: the default conversion into a hunt;
+    the TPP itself comes from the explicit read_tpp (or formats.read_raw)."""
+    hunt = sh_opt.read(DATA / "tiny.tpp")
+    t = read_tpp(DATA / "tiny.tpp")
+    assert isinstance(hunt, sh_opt.Instance) and isinstance(t, TPPInstance)
+    assert hunt == sh_opt.tpp.to_hunt(t)
+    assert sh_opt.formats.read_raw(DATA / "tiny.tpp") == t
+    assert sh_opt.read(DATA / "tiny.tpp", fmt="tpplib") == hunt
 
 
 def test_distance_rules_floor_nint_and_exact():
@@ -105,7 +110,7 @@ BAD = [
 def test_malformed_file_reports_file_line_and_value(name, line, message):
     """Every malformed file raises an InstanceError naming the file, the line and the value."""
     with pytest.raises(InstanceError) as info:
-        sh_opt.read(DATA / name)
+        read_tpp(DATA / name)
     err = info.value
     assert message in str(err)
     assert err.path is not None and err.path.endswith(name)

@@ -1,10 +1,12 @@
 """``sh-opt convert IN OUT``: convert an instance file between formats.
 
-    sh-opt convert IN OUT [--from FMT] [--to FMT]
+    sh-opt convert IN OUT [--from FMT] [--to FMT] [--json]
 
 Formats come from the extensions unless ``--from`` / ``--to`` name them (``sh-opt convert
 --help`` lists the registered ones). The output is written atomically: on any error nothing
-(not even a partial file) is left at OUT.
+(not even a partial file) is left at OUT. ``--json`` prints one JSON object describing what
+was written: ``input``, ``output``, ``from``, ``to``, ``name``, ``n_nodes``, ``n_objects``,
+``cost_kind``.
 
 Extension point: a reader may return something that is not yet an
 :class:`~sh_opt.Instance` (e.g. a problem of another kind that needs options to become a
@@ -14,11 +16,12 @@ hunt). :data:`CONVERTERS` maps such a type to ``hook(obj, args) -> Instance``, a
 
 from __future__ import annotations
 
+import json
 from collections.abc import Callable
 from typing import Any
 
 from ..errors import FormatError, InstanceError
-from ..formats import detect, formats, read, write
+from ..formats import detect, formats, read_raw, write
 from ..instance import Instance
 
 __all__ = ["add_parser", "run", "to_instance", "CONVERTERS", "OPTION_HOOKS"]
@@ -39,6 +42,7 @@ def add_parser(subparsers: Any) -> None:
                    help="input format (default: from IN's extension)")
     p.add_argument("--to", dest="to_fmt", default=None, metavar="FMT",
                    help="output format (default: from OUT's extension)")
+    p.add_argument("--json", action="store_true", help="print what was written as JSON")
     for add in OPTION_HOOKS:
         add(p)
     p.set_defaults(run=run)
@@ -58,11 +62,16 @@ def run(args: Any) -> int:
     out_fmt = detect(args.output, args.to_fmt)  # fail on a bad OUT before any work
     if out_fmt.dumps is None:
         raise FormatError(f"format {out_fmt.name!r} cannot be written", path=args.output)
-    inst = to_instance(read(args.input, args.from_fmt), args)
+    in_fmt = detect(args.input, args.from_fmt)
+    inst = to_instance(read_raw(args.input, in_fmt.name), args)
     try:
         write(inst, args.output, out_fmt.name)
     except InstanceError as exc:  # what the output format cannot hold
         raise (exc.located(path=args.output) if exc.path is None else exc) from None
+    if getattr(args, "json", False):
+        print(json.dumps({"input": args.input, "output": args.output, "from": in_fmt.name,
+                          "to": out_fmt.name, "name": inst.name, "n_nodes": inst.n_nodes,
+                          "n_objects": inst.n_objects, "cost_kind": inst.cost_kind}))
     return 0
 
 

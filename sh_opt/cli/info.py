@@ -3,6 +3,8 @@
 Nodes, start, cost kind, whether the map is metric (every shortest path a direct edge, so the
 ``walk`` and ``direct`` movement models agree), each object's prior, the support size and the
 number of arrangements (distinct ones, and stored ones). ``--json`` prints the same as JSON.
+The file is read as ``sh_opt.read`` reads it: a TPPLIB ``.tpp`` is described as its default
+conversion into a hunt, the instance ``sh-opt validate`` checks.
 """
 
 from __future__ import annotations
@@ -10,7 +12,7 @@ from __future__ import annotations
 import json
 from typing import Any
 
-from ..formats import read_instance
+from ..formats import read
 from ..instance import Instance
 
 __all__ = ["add_parser", "run", "summary", "format_summary"]
@@ -75,6 +77,6 @@ def format_summary(s: dict[str, Any]) -> str:
 
 
 def run(args: Any) -> int:
-    s = summary(read_instance(args.path, args.fmt))
+    s = summary(read(args.path, args.fmt))
     print(json.dumps(s, indent=1) if args.json else format_summary(s))
     return 0

@@ -1,127 +1,88 @@
-"""Instance file formats behind one registry.
+"""Instance file formats behind one registry (:mod:`sh_opt.formats.registry`).
 
 ``read(path, fmt=None)`` and ``write(instance, path, fmt=None)`` pick the format from ``fmt``
-or from the file extension. A format turns text into an :class:`~sh_opt.Instance` (parse into
-a plain structure, then one builder, :meth:`Instance.from_dict`) and back.
+or from the file extension. A hunt format turns text into an :class:`~sh_opt.Instance` (parse
+into a plain structure, then one builder, :meth:`Instance.from_dict`) and back.
+
+:func:`read` always returns a hunt :class:`~sh_opt.Instance`: a file of another problem kind
+(a TPPLIB ``.tpp``) is converted by its format's documented default conversion (for ``.tpp``:
+:func:`sh_opt.tpp.to_hunt` with its defaults). The file's own object (the
+:class:`~sh_opt.tpp.TPPInstance`) comes from :func:`read_raw`, or from
+:func:`sh_opt.tpp.read_tpp`.
+
+Every read is bounded (see :mod:`sh_opt._io`): a missing file, a folder, a FIFO or device and
+a file over the read limit (256 MiB, ``$SH_OPT_MAX_READ_MB``, ``max_bytes=``) are refused at
+once with a :class:`~sh_opt.errors.FormatError` naming the path.
 """
 
 from __future__ import annotations
 
 import os
-from collections.abc import Callable
-from dataclasses import dataclass
-from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from .._io import atomic_write
+from .._io import atomic_write, decode, read_text
 from ..errors import FormatError, InstanceError
-from ..instance import Instance
+from .registry import BUILTIN, Format, detect, formats, register_format
+
+if TYPE_CHECKING:
+    from ..instance import Instance
 
 __all__ = [
-    "Format", "register_format", "formats", "read", "read_instance", "write", "detect", "decode",
+    "Format", "BUILTIN", "register_format", "formats", "read", "read_raw", "read_instance",
+    "write", "detect", "decode",
 ]
 
 
-@dataclass(frozen=True)
-class Format:
-    """A registered file format.
-
-    Attributes
-    ----------
-    name
-        Registry name, e.g. ``"json"``.
-    extensions
-        File extensions (with the dot) that select this format.
-    loads
-        ``loads(text, source) -> Instance``; ``source`` names the file in error messages.
-        (A format of another problem kind may return its own object: ``.tpp`` gives a
-        :class:`sh_opt.tpp.TPPInstance`, which :func:`sh_opt.tpp.to_hunt` converts.)
-    dumps
-        ``dumps(instance) -> str``, or ``None`` for a read-only format.
-    to_hunt
-        For a format of another problem kind: ``to_hunt(obj) -> Instance``, the documented
-        default conversion used by :func:`read_instance` (``None`` for hunt formats).
-    """
-
-    name: str
-    extensions: tuple[str, ...]
-    loads: Callable[[str, str], Any]
-    dumps: Callable[[Instance], str] | None = None
-    to_hunt: Callable[[Any], Instance] | None = None
-
-
-_FORMATS: dict[str, Format] = {}
-
-
-def register_format(fmt: Format) -> Format:
-    """Add a format to the registry."""
-    if fmt.name in _FORMATS:
-        raise ValueError(f"format {fmt.name!r} is registered twice")
-    _FORMATS[fmt.name] = fmt
-    return fmt
-
-
-def formats() -> dict[str, Format]:
-    """The registered formats by name."""
-    return dict(_FORMATS)
-
-
-def detect(path: str | os.PathLike[str], fmt: str | None = None) -> Format:
-    """The format named ``fmt``, or the one registered for the file's extension."""
-    if fmt is not None:
-        if fmt not in _FORMATS:
-            raise FormatError(f"unknown format {fmt!r}; known formats: {', '.join(_FORMATS)}")
-        return _FORMATS[fmt]
-    name = Path(path).name.lower()
-    for f in _FORMATS.values():
-        if any(name.endswith(ext) for ext in f.extensions):
-            return f
-    known = ", ".join(e for f in _FORMATS.values() for e in f.extensions)
-    raise FormatError(f"cannot tell the format from the extension; known: {known}", path=str(path))
-
-
-def decode(data: bytes, source: str) -> str:
-    """Strict UTF-8 decoding; a bad byte is reported with its line and value.
-
-    A leading byte-order mark (which some Windows editors write) is dropped.
-    """
-    try:
-        return data.decode("utf-8").removeprefix("\ufeff")
-    except UnicodeDecodeError as exc:
-        line = data[: exc.start].count(b"\n") + 1
-        raise FormatError(
-            f"byte 0x{data[exc.start]:02x} at offset {exc.start} is not valid UTF-8",
-            path=source,
-            line=line,
-        ) from None
-
-
-def read(path: str | os.PathLike[str], fmt: str | None = None) -> Instance | Any:
-    """Read an instance file.
+def read_raw(
+    path: str | os.PathLike[str], fmt: str | None = None, *, max_bytes: int | None = None
+) -> Any:
+    """Read a file into its format's own object (a hunt format: an Instance; ``.tpp``: a
+    :class:`~sh_opt.tpp.TPPInstance`).
 
     Raises
     ------
-    InstanceError
+    FormatError, InstanceError
         With the file, the line or field, and the offending value.
     """
     f = detect(path, fmt)
     source = str(path)
-    text = decode(Path(path).read_bytes(), source)
+    text = read_text(path, max_bytes=max_bytes)
     try:
         return f.loads(text, source)
     except InstanceError as exc:
         raise exc.located(path=source) if exc.path is None else exc from None
+    except RecursionError:
+        raise FormatError("nested too deeply to read", path=source) from None
 
 
-def read_instance(path: str | os.PathLike[str], fmt: str | None = None) -> Instance:
-    """Read a file as a hunt :class:`~sh_opt.Instance`.
+def read(
+    path: str | os.PathLike[str], fmt: str | None = None, *, max_bytes: int | None = None
+) -> Instance:
+    """Read an instance file as a hunt :class:`~sh_opt.Instance`.
 
     Hunt formats are read as they are; a file of another problem kind (a TPPLIB ``.tpp``) is
     converted by its format's documented default conversion (for ``.tpp``:
-    :func:`sh_opt.tpp.to_hunt` with its defaults). Every command that needs a hunt uses this.
+    :func:`sh_opt.tpp.to_hunt` with its defaults: softmax over the 3 cheapest markets, beta
+    1). For the TPP itself use :func:`sh_opt.tpp.read_tpp` (or :func:`read_raw`).
+
+    Parameters
+    ----------
+    path
+        The file.
+    fmt
+        Format name (default: from the extension; see :func:`formats`).
+    max_bytes
+        Read limit in bytes (default 256 MiB or ``$SH_OPT_MAX_READ_MB``).
+
+    Raises
+    ------
+    FormatError, InstanceError
+        With the file, the line or field, and the offending value.
     """
+    from ..instance import Instance
+
     f = detect(path, fmt)
-    obj = read(path, f.name)
+    obj = read_raw(path, f.name, max_bytes=max_bytes)
     if isinstance(obj, Instance):
         return obj
     if f.to_hunt is None:
@@ -132,8 +93,14 @@ def read_instance(path: str | os.PathLike[str], fmt: str | None = None) -> Insta
         raise exc.located(path=str(path)) if exc.path is None else exc from None
 
 
+#: Deprecated alias of :func:`read` (which now always returns a hunt).
+read_instance = read
+
+
 def write(instance: Instance, path: str | os.PathLike[str], fmt: str | None = None) -> None:
     """Write an instance file atomically (a failed write leaves nothing behind)."""
+    from ..instance import Instance
+
     if not isinstance(instance, Instance):
         raise FormatError(
             f"only a scavenger-hunt Instance can be written, got a {type(instance).__name__}"
@@ -143,6 +110,3 @@ def write(instance: Instance, path: str | os.PathLike[str], fmt: str | None = No
     if f.dumps is None:
         raise FormatError(f"format {f.name!r} is read-only", path=str(path))
     atomic_write(path, f.dumps(instance))
-
-
-from . import dat_format, json_format, tpplib_format  # noqa: E402,F401  (registers the formats)

@@ -31,7 +31,6 @@ import numpy as np
 
 from ..errors import FormatError, InstanceError
 from ..instance import Instance
-from . import Format, register_format
 from .dat_parse import is_number_token, parse
 
 __all__ = ["loads", "dumps", "dumps_exp"]
@@ -171,6 +170,3 @@ def dumps_exp(instance: Instance) -> str:
     """Write the ``exp.dat`` variant (``!`` markers, ``[start]``, ``[obj]``, ``[hunt]``)."""
     return _write(instance, exp=True)
 
-
-register_format(Format("dat", (".dat",), loads, dumps))
-register_format(Format("dat-exp", (), loads, dumps_exp))

@@ -15,7 +15,6 @@ from typing import Any
 
 from ..errors import FormatError, InstanceError
 from ..instance import Instance
-from . import Format, register_format
 
 __all__ = ["loads", "dumps", "schema", "validate"]
 
@@ -142,5 +141,3 @@ def _layout(value: Any, depth: int, used: int = 0) -> str:
         return "[\n" + ",\n".join(items) + "\n" + " " * depth + "]" if items else "[]"
     raise TypeError(f"not JSON: {type(value).__name__}")  # pragma: no cover
 
-
-register_format(Format("json", (".json",), loads, dumps))

@@ -8,13 +8,17 @@ keeping only the ``markets`` cheapest offers, and optionally for a seeded sample
 (``cost_kind = "matrix"``; the hunt instance computes the metric closure). Demands and
 quantities are not used (except by the ``quantity`` rule).
 
-Everything needed to rebuild the hunt is stored in ``metadata["conversion"]``;
-:func:`rebuild` re-reads the source file and converts it again.
+Everything needed to rebuild the hunt is stored in ``metadata["conversion"]``, and the source
+in ``metadata["source"]``: its file *name* (no folder: nothing machine-specific is recorded)
+and its SHA-256; :func:`rebuild` re-reads the source file, checks its hash and converts it
+again.
 """
 
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping
+from pathlib import Path, PurePath
 from typing import Any
 
 import numpy as np
@@ -155,6 +159,11 @@ def to_hunt(
         "seed": int(seed), "distance": tpp.distance,
     }
     source = tpp.metadata.get("source")
+    origin: dict[str, Any] = {"format": "tpplib",
+                              "file": PurePath(str(source)).name if source else None,
+                              "name": tpp.name}
+    if tpp.metadata.get("sha256"):
+        origin["sha256"] = tpp.metadata["sha256"]
     data = {
         "name": name or f"{tpp.name}.{rule}"
         + (f".b{beta:g}" if rule == "softmax" and beta != 1 else "")
@@ -165,8 +174,7 @@ def to_hunt(
         "costs": {"type": "matrix", "matrix": tpp.dist.tolist()},
         "objects": objects,
         "metadata": {
-            "source": {"format": "tpplib", "file": str(source) if source else None,
-                       "name": tpp.name},
+            "source": origin,
             "conversion": conversion,
         },
     }
@@ -176,27 +184,43 @@ def to_hunt(
 def rebuild(hunt: Instance, source: str | os.PathLike[str] | None = None) -> Instance:
     """Convert the source TPP file of ``hunt`` again with the recorded parameters.
 
+    The metadata records the source by its file name (portable: no folder of the machine it
+    was built on) and its SHA-256; the file read here must have that hash.
+
     Parameters
     ----------
     hunt : Instance
         A hunt made by :func:`to_hunt` (its metadata names the rule, parameters and file).
     source : path, optional
-        The ``.tpp`` file, if it moved since the conversion.
+        The ``.tpp`` file, or a folder holding it under its recorded name (default: the
+        recorded name, relative to the current folder).
+
+    Raises
+    ------
+    InstanceError
+        If the metadata is missing, or the file's SHA-256 is not the recorded one.
     """
     from .reader import read_tpp
 
     meta: dict[str, Any] = dict(hunt.metadata)
     conv = meta.get("conversion")
     src = meta.get("source") or {}
-    if not isinstance(conv, dict):
+    if not isinstance(conv, Mapping):
         raise InstanceError("the instance has no 'conversion' metadata", field="metadata")
-    path = source if source is not None else src.get("file")
-    if not path:
+    name = src.get("file")
+    if source is None and not name:
         raise InstanceError("the conversion metadata names no source file", field="metadata")
+    path = Path(source) if source is not None else Path(name)
+    if path.is_dir() and name:
+        path = path / PurePath(name).name
     tpp = read_tpp(path, distance=conv["distance"])
-    if source is not None:  # keep the recorded file name so that the result compares equal
-        tpp = TPPInstance(tpp.name, tpp.coords.copy(), tpp.depot, tpp.price.copy(),
-                          tpp.quantity.copy(), tpp.demand.copy(), tpp.distance,
-                          {**tpp.metadata, "source": src.get("file")})
+    want = src.get("sha256")
+    if want and tpp.metadata.get("sha256") != want:
+        raise InstanceError(f"{path} has SHA-256 {tpp.metadata.get('sha256')}, but the hunt "
+                            f"was converted from a file with SHA-256 {want}",
+                            field="metadata.source")
+    if name:  # the recorded name, so that the result compares equal wherever the file is
+        tpp = TPPInstance(tpp.name, tpp.coords, tpp.depot, tpp.price, tpp.quantity,
+                          tpp.demand, tpp.distance, {**tpp.metadata, "source": name})
     return to_hunt(tpp, conv["rule"], beta=conv["beta"], markets=conv["markets"],
                    products=conv["products"], seed=conv["seed"], name=hunt.name)

@@ -11,17 +11,26 @@ This is not a hunt :class:`~sh_opt.Instance`: :func:`sh_opt.tpp.to_hunt` convert
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
 
+import copy
+import math
+from types import MappingProxyType
+
 import numpy as np
 
+from .._build import COST_LIMIT, check_node_count, cost_bound
 from ..errors import InstanceError
+from ..placements import frozen
 
-__all__ = ["TPPInstance", "DISTANCE_RULES", "distance_matrix", "greedy_purchase"]
+__all__ = ["TPPInstance", "DISTANCE_RULES", "MAX_INT", "distance_matrix", "greedy_purchase"]
 
+#: Largest quantity, demand or total supply of a product: 2^53, the largest integer a double
+#: (as HiGHS, the solver, uses) represents exactly; larger ones are refused, never wrapped.
+MAX_INT = 2**53
 #: Distance rules: ``floor`` (TPPLIB's published optima), ``nint`` (TSPLIB EUC_2D), ``euclidean``.
 DISTANCE_RULES = ("floor", "nint", "euclidean")
 
@@ -121,8 +130,11 @@ class TPPInstance:
         ``(K,)`` integer demand of every product.
     distance : str
         The distance rule, one of :data:`DISTANCE_RULES`.
-    metadata : dict
-        Provenance (source file, header fields).
+    metadata : Mapping
+        Provenance (source file and its SHA-256, header fields); read-only.
+
+    The arrays are the instance's own copies in immutable memory: read-only, and numpy
+    refuses to make them writable again.
     """
 
     name: str
@@ -132,10 +144,28 @@ class TPPInstance:
     quantity: np.ndarray
     demand: np.ndarray
     distance: str = "floor"
-    metadata: dict[str, Any] = field(default_factory=dict)
+    metadata: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
+        # copies the instance owns, in immutable memory: the caller's arrays stay theirs and
+        # no one can make these writable again (see sh_opt.placements.frozen)
+        try:
+            for name, dtype in (("coords", float), ("price", float), ("quantity", None),
+                                ("demand", None)):
+                object.__setattr__(self, name, frozen(getattr(self, name), dtype))
+        except (TypeError, ValueError, OverflowError) as exc:
+            raise InstanceError(f"coords, price, quantity and demand must be numeric arrays: "
+                                f"{exc}") from None
+        for name in ("quantity", "demand"):
+            arr = getattr(self, name)
+            if arr.dtype.kind not in "iu":
+                raise InstanceError(f"{name} must be an integer array, got dtype {arr.dtype}",
+                                    field=name)
+            object.__setattr__(self, name, frozen(arr, np.int64))
+        if self.price.ndim != 2:
+            raise InstanceError(f"price has shape {self.price.shape}, expected (n, K)")
         n, k = self.price.shape
+        check_node_count(n, "nodes (DIMENSION)", "coords")
         if self.coords.shape != (n, 2):
             raise InstanceError(f"coords have shape {self.coords.shape}, expected ({n}, 2)")
         if self.quantity.shape != (n, k) or self.demand.shape != (k,):
@@ -166,6 +196,20 @@ class TPPInstance:
             raise InstanceError("the depot must not offer products", field="offers")
         if np.any(self.demand < 0):
             raise InstanceError("negative demand", field="demand")
+        for arr, what in ((self.quantity, "quantity"), (self.demand, "demand")):
+            if arr.size and int(arr.max()) > MAX_INT:
+                i = np.unravel_index(int(np.argmax(arr)), arr.shape)
+                where = (f"node {i[0] + 1}, product {i[1] + 1}: " if arr.ndim == 2
+                         else f"product {i[0] + 1}: ")
+                raise InstanceError(f"{where}{what} {int(arr[i])} exceeds {MAX_INT} = 2^53, the "
+                                    "largest integer the solver represents exactly",
+                                    field="offers" if arr.ndim == 2 else "demand")
+        # sums in floats first: int64 sums of k values up to 2^53 could wrap
+        for p in np.flatnonzero(self.quantity.sum(axis=0, dtype=float) > MAX_INT):
+            raise InstanceError(f"product {p + 1}: the total supply "
+                                f"{sum(int(q) for q in self.quantity[:, p])} exceeds {MAX_INT} "
+                                "= 2^53, the largest integer the solver represents exactly",
+                                field="offers")
         for p in range(k):
             supply = int(self.quantity[:, p].sum())
             if supply < self.demand[p]:
@@ -174,8 +218,33 @@ class TPPInstance:
                     f"supply {supply}",
                     field="demand",
                 )
-        for a in (self.coords, self.price, self.quantity, self.demand):
-            a.setflags(write=False)
+        self._check_cost_range(offered)
+        object.__setattr__(self, "metadata",
+                           MappingProxyType(copy.deepcopy(dict(self.metadata))))
+
+    def _check_cost_range(self, offered: np.ndarray) -> None:
+        """Refuse costs whose sums could overflow (the rule of :data:`sh_opt._build.COST_LIMIT`:
+        any route's travel, and any purchase, must stay below 1e300)."""
+        n = self.n_nodes
+        bound = cost_bound(n)
+        d = self.dist
+        if d.size and d.max() > bound:
+            a, b = (int(v) for v in np.argwhere(d > bound)[0])
+            raise InstanceError(f"nodes {a + 1} and {b + 1} (coordinates "
+                                f"{self.coords[a].tolist()} and {self.coords[b].tolist()}): "
+                                f"distance {float(d[a, b])!r} is too large; with {n} nodes a "
+                                f"distance must be at most {bound:.4g} (max x n^2 <= "
+                                f"{COST_LIMIT:g}, so that no sum of costs can overflow)",
+                                field="coords")
+        if offered.any():
+            top = np.where(offered, self.price, 0.0).max(axis=0)
+            worst = math.fsum(float(t) * float(q) for t, q in zip(top, self.demand, strict=True))
+            if not worst <= COST_LIMIT:
+                p = int(np.argmax(top * self.demand.astype(float)))
+                raise InstanceError(f"product {p + 1}: prices up to {float(top[p])!r} for a demand "
+                                    f"of {int(self.demand[p])}: the largest purchase cost "
+                                    f"{worst:.4g} exceeds {COST_LIMIT:g}, so sums of costs could "
+                                    "overflow", field="offers")
 
     # ------------------------------------------------------------------ derived data
     @property
@@ -191,9 +260,7 @@ class TPPInstance:
     @cached_property
     def dist(self) -> np.ndarray:
         """The raw distance matrix under :attr:`distance` (not a metric under ``floor``)."""
-        d = distance_matrix(self.coords, self.distance)
-        d.setflags(write=False)
-        return d
+        return frozen(distance_matrix(self.coords, self.distance))
 
     @cached_property
     def capacitated(self) -> bool:

@@ -13,6 +13,17 @@ The layout is TSPLIB's with two more sections::
 Node 1 is the depot; its offer line is ``1 0``. Reading is two steps: :func:`parse` turns the
 text into a plain dict (checking every line), :func:`build` makes the :class:`TPPInstance`.
 Every error names the file, the line and the offending value.
+
+Nothing is read silently wrong:
+
+- the file must end with its ``EOF`` line (every TPPLIB file does), so a file cut anywhere,
+  even inside its last number, is refused; a non-blank line after ``EOF`` is refused too;
+- ``DIMENSION`` is checked before anything is allocated: at most
+  :data:`sh_opt.instance.MAX_NODES`; the product count must not exceed the lines that
+  follow it, and nodes x products at most :data:`MAX_CELLS`;
+- every integer (quantity, demand) is at most :data:`~sh_opt.tpp.model.MAX_INT` = 2^53 (what
+  the solver's doubles hold exactly), and each product's total supply too (no wrap-around);
+- the file is read bounded (see :mod:`sh_opt._io`); its SHA-256 is kept in the metadata.
 """
 
 from __future__ import annotations
@@ -24,13 +35,17 @@ from typing import Any
 
 import numpy as np
 
+from .._build import MAX_NODES
+from .._io import read_text, sha256_text
 from ..errors import FormatError, InstanceError
-from .model import DISTANCE_RULES, TPPInstance
+from .model import DISTANCE_RULES, MAX_INT, TPPInstance
 
 __all__ = ["read_tpp", "loads", "parse", "build"]
 
 _SECTIONS = ("NODE_COORD_SECTION", "DEMAND_SECTION", "OFFER_SECTION")
 _KNOWN_KEYS = ("NAME", "TYPE", "COMMENT", "DIMENSION", "EDGE_WEIGHT_TYPE", "DISPLAY_DATA_TYPE")
+#: Most (node, product) cells of the price and quantity tables (80 MB each as float64).
+MAX_CELLS = 10**7
 
 
 class _Lines:
@@ -42,6 +57,10 @@ class _Lines:
             (no, line.split()) for no, line in enumerate(text.splitlines(), 1) if line.strip()
         ]
         self.pos = 0
+
+    def remaining(self) -> int:
+        """How many non-blank lines are left."""
+        return len(self.rows) - self.pos
 
     def peek(self) -> tuple[int, list[str]] | None:
         return self.rows[self.pos] if self.pos < len(self.rows) else None
@@ -72,13 +91,22 @@ def _section_name(tokens: list[str]) -> str | None:
     return None
 
 
-def _int(lines: _Lines, line: int, tok: str, what: str, lo: int | None = None) -> int:
+def _int(lines: _Lines, line: int, tok: str, what: str, lo: int | None = None,
+         hi: int = MAX_INT, why: str = "2^53, the largest integer the solver represents "
+         "exactly") -> int:
+    if len(tok) > 40:  # int() of a huge digit string is slow and the value is refused anyway
+        shown = f"{tok[:12]}... ({len(tok)} characters)"
+        if tok.lstrip("+-").isdigit():
+            raise lines.error(line, f"{what} must be at most {hi} ({why}), got {shown}")
+        raise lines.error(line, f"{what} must be an integer, got {shown}")
     try:
         v = int(tok)
     except ValueError:
         raise lines.error(line, f"{what} must be an integer, got {tok!r}") from None
     if lo is not None and v < lo:
         raise lines.error(line, f"{what} must be >= {lo}, got {v}")
+    if v > hi:
+        raise lines.error(line, f"{what} must be at most {hi} ({why}), got {tok}")
     return v
 
 
@@ -135,11 +163,17 @@ def _coords(lines: _Lines, n: int) -> list[list[float]]:
     return xy  # type: ignore[return-value]
 
 
-def _demands(lines: _Lines) -> list[int]:
+def _demands(lines: _Lines, n: int) -> list[int]:
     no, toks = lines.next("the product count of DEMAND_SECTION")
     if len(toks) != 1:
         raise lines.error(no, f"expected the number of products, got {' '.join(toks)!r}")
     k = _int(lines, no, toks[0], "number of products", 1)
+    if k > lines.remaining():
+        raise lines.error(no, f"file ends early: expected {k} lines 'product demand' in "
+                              f"DEMAND_SECTION, but only {lines.remaining()} lines follow")
+    if k * n > MAX_CELLS:
+        raise lines.error(no, f"{k} products x {n} nodes is more than the {MAX_CELLS} "
+                              "(node, product) cells a TPP instance may have")
     demand: list[int | None] = [None] * k
     for _ in range(k):
         no, toks = lines.item(f"{k} lines 'product demand' in DEMAND_SECTION",
@@ -208,7 +242,8 @@ def parse(text: str, source: str = "<string>") -> dict[str, Any]:
     header, where = _header(lines)
     if "DIMENSION" not in header:
         raise FormatError("the header has no DIMENSION", path=source)
-    n = _int(lines, where["DIMENSION"], header["DIMENSION"], "DIMENSION", 2)
+    n = _int(lines, where["DIMENSION"], header["DIMENSION"], "DIMENSION", 2, MAX_NODES,
+             "the most nodes an instance may have, sh_opt.instance.MAX_NODES")
     if header.get("TYPE", "TPP") not in ("TPP", ""):
         raise lines.error(where["TYPE"], f"TYPE is {header['TYPE']!r}, expected 'TPP'")
     ewt = header.get("EDGE_WEIGHT_TYPE", "EUC_2D")
@@ -217,9 +252,13 @@ def parse(text: str, source: str = "<string>") -> dict[str, Any]:
             where["EDGE_WEIGHT_TYPE"], f"EDGE_WEIGHT_TYPE {ewt!r} is not supported; expected EUC_2D"
         )
     data: dict[str, Any] = {"header": header}
+    eof = False
     while lines.peek() is not None:
         no, toks = lines.next("a section")
         if toks == ["EOF"]:
+            eof = True
+            if (extra := lines.peek()) is not None:
+                raise lines.error(extra[0], f"text after EOF: {' '.join(extra[1])[:60]!r}")
             break
         name = _section_name(toks)
         if name is None:
@@ -229,7 +268,7 @@ def parse(text: str, source: str = "<string>") -> dict[str, Any]:
         if name == "NODE_COORD_SECTION":
             data[name] = _coords(lines, n)
         elif name == "DEMAND_SECTION":
-            data[name] = _demands(lines)
+            data[name] = _demands(lines, n)
         else:
             if "DEMAND_SECTION" not in data:
                 raise lines.error(no, "OFFER_SECTION must come after DEMAND_SECTION")
@@ -237,6 +276,11 @@ def parse(text: str, source: str = "<string>") -> dict[str, Any]:
     for name in _SECTIONS:
         if name not in data:
             raise FormatError(f"the file has no {name}", path=source)
+    if not eof:
+        last = lines.rows[-1][0] if lines.rows else None
+        raise FormatError("the file ends without its EOF line: it may be cut short (a cut "
+                          "inside the last number would go unseen), so it is refused",
+                          path=source, line=last)
     return {
         "name": header.get("NAME", ""),
         "header": header,
@@ -265,6 +309,8 @@ def build(
             quantity[i, int(p) - 1] = q
     name = data.get("name") or (Path(source).name.removesuffix(".tpp") if source else "")
     meta = {"source": source, "header": dict(data["header"])}
+    if data.get("sha256"):
+        meta["sha256"] = data["sha256"]
     try:
         return TPPInstance(
             name, coords, 0, price, quantity, np.array(data["demand"], dtype=np.int64),
@@ -275,13 +321,20 @@ def build(
 
 
 def loads(text: str, source: str = "<string>", *, distance: str = "floor") -> TPPInstance:
-    """Parse and build a TPPLIB text."""
-    return build(parse(text, source), distance=distance, source=source)
+    """Parse and build a TPPLIB text (its SHA-256 goes into ``metadata["sha256"]``)."""
+    data = parse(text, source)
+    data["sha256"] = sha256_text(text)
+    return build(data, distance=distance, source=source)
 
 
-def read_tpp(path: str | os.PathLike[str], *, distance: str = "floor") -> TPPInstance:
-    """Read a ``.tpp`` file (strict UTF-8), with truncated Euclidean distances by default."""
-    from ..formats import decode
+def read_tpp(
+    path: str | os.PathLike[str], *, distance: str = "floor", max_bytes: int | None = None
+) -> TPPInstance:
+    """Read a ``.tpp`` file as a :class:`TPPInstance` (the TPP itself; :func:`sh_opt.read`
+    gives its default conversion into a hunt).
 
+    Strict UTF-8, truncated Euclidean distances by default, read bounded (``max_bytes``,
+    default 256 MiB or ``$SH_OPT_MAX_READ_MB``).
+    """
     source = str(path)
-    return loads(decode(Path(path).read_bytes(), source), source, distance=distance)
+    return loads(read_text(path, max_bytes=max_bytes), source, distance=distance)
