@@ -304,14 +304,8 @@ def _euclidean(xy: np.ndarray, names: Sequence[str]) -> np.ndarray:
             f"(coordinates {tuple(xy[i].tolist())} and {tuple(xy[j].tolist())})",
             field="nodes",
         )
-    n = len(names)
-    if d.size and d.max() > cost_bound(n):
-        i, j = map(int, np.argwhere(d > cost_bound(n))[0])
-        raise InstanceError(
-            f"the distance between nodes {names[i]!r} and {names[j]!r} (coordinates "
-            f"{tuple(xy[i].tolist())} and {tuple(xy[j].tolist())}): {too_costly(float(d[i, j]), n)}",
-            field="nodes",
-        )
+    # no cost_bound check needed: a distance beyond it (>= 4e292 for n <= MAX_NODES) would
+    # have a square beyond the float range, refused just above as an overflow
     return d
 
 

@@ -25,8 +25,8 @@ from pathlib import Path
 from .errors import FormatError
 
 __all__ = [
-    "atomic_write", "read_bytes", "read_text", "decode", "sha256_text", "max_read_bytes",
-    "DEFAULT_MAX_READ_BYTES", "MAX_READ_ENV",
+    "atomic_write", "check_file", "read_bytes", "read_text", "decode", "sha256_text",
+    "max_read_bytes", "DEFAULT_MAX_READ_BYTES", "MAX_READ_ENV",
 ]
 
 #: Default read limit in bytes (256 MiB).
@@ -76,16 +76,7 @@ def read_bytes(path: str | os.PathLike[str], *, max_bytes: int | None = None) ->
         larger than the limit, or unreadable (permission).
     """
     source = str(path)
-    limit = max_read_bytes() if max_bytes is None else int(max_bytes)
-    try:
-        st = os.stat(path)
-    except (FileNotFoundError, NotADirectoryError):
-        raise FormatError("no such file", path=source) from None
-    except PermissionError:
-        raise FormatError("permission denied", path=source) from None
-    except OSError as exc:
-        raise FormatError(f"cannot read: {exc.strerror or exc}", path=source) from None
-    _check_kind(st, source, limit)
+    limit = check_file(path, max_bytes=max_bytes)
     flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0)
     try:
         fd = os.open(path, flags)
@@ -100,6 +91,29 @@ def read_bytes(path: str | os.PathLike[str], *, max_bytes: int | None = None) ->
         raise FormatError(f"the file grew beyond the read limit of {_mib(limit)} while it was "
                           f"read; raise it with max_bytes= or ${MAX_READ_ENV}", path=source)
     return data
+
+
+def check_file(path: str | os.PathLike[str], *, max_bytes: int | None = None) -> int:
+    """Check, without opening it, that ``path`` is a regular file within the read limit;
+    return the limit in bytes.
+
+    Raises
+    ------
+    FormatError
+        As :func:`read_bytes`.
+    """
+    source = str(path)
+    limit = max_read_bytes() if max_bytes is None else int(max_bytes)
+    try:
+        st = os.stat(path)
+    except (FileNotFoundError, NotADirectoryError):
+        raise FormatError("no such file", path=source) from None
+    except PermissionError:
+        raise FormatError("permission denied", path=source) from None
+    except OSError as exc:
+        raise FormatError(f"cannot read: {exc.strerror or exc}", path=source) from None
+    _check_kind(st, source, limit)
+    return limit
 
 
 def _check_kind(st: os.stat_result, source: str, limit: int) -> None:

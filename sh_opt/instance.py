@@ -181,6 +181,47 @@ class Instance:
             }
         )
 
+    @classmethod
+    def from_networkx(
+        cls,
+        graph: Any,
+        start: Any = None,
+        objects: Mapping[str, Mapping[Any, float]] | None = None,
+        *,
+        weight: str | None = "weight",
+        name: str | None = None,
+    ) -> Instance:
+        """Build from a networkx graph: a robot's topological map in one line.
+
+        ``objects`` maps an object name to ``{node: probability}``; edge costs come from the
+        ``weight`` attribute (``None``: unit costs) and travel costs are their metric
+        closure; a ``DiGraph`` gives one-way edges; node names are ``str(node)``. Without
+        ``start`` / ``objects`` they are read from the graph's attributes (as
+        :meth:`to_networkx` writes them). The rules: :mod:`sh_opt.formats.graphml_format`.
+
+        Examples
+        --------
+        >>> import networkx as nx
+        >>> g = nx.path_graph(3)
+        >>> nx.set_edge_attributes(g, 2.0, "weight")
+        >>> inst = Instance.from_networkx(g, start=0, objects={"mug": {2: 0.5, 1: 0.5}})
+        >>> inst.nodes, float(inst.cost[0, 2])
+        (('0', '1', '2'), 4.0)
+        """
+        from .formats.graphml_format import from_networkx
+
+        return from_networkx(graph, start, objects, weight=weight, name=name)
+
+    def to_networkx(self) -> Any:
+        """The instance as a networkx ``Graph`` (``DiGraph`` for a directed map): edges with
+        their ``weight``, node attributes ``x``/``y`` and ``p_<object>`` (the prior of each
+        single-node placement), the graph attributes ``start``, ``name``, ``costs``,
+        ``objects`` (the exact prior), ``metadata``; ``Instance.from_networkx`` of it gives
+        an equal instance."""
+        from .formats.graphml_format import to_networkx
+
+        return to_networkx(self)
+
     def __post_init__(self) -> None:
         n = len(self.nodes)
         if n == 0:

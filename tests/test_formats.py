@@ -10,6 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+import sh_opt
 from sh_opt import FormatError, Instance, generate, read, write
 from sh_opt.formats import formats
 from sh_opt.formats import json_format as jf
@@ -224,3 +225,125 @@ def test_generated_instances_round_trip_through_every_format(n, k, lo, seed):
         assert loads(dumps(inst)) == inst
         assert loads(dumps_exp(inst)) == inst
     assert np.array_equal(jf.loads(jf.dumps(inst)).cost, inst.cost)
+
+
+# ---------------------------------------------------------------------- JSON strictness
+def test_json_with_a_repeated_key_is_refused_naming_the_key_and_its_line(tmp_path):
+    """json keeps the last of two equal keys; the reader refuses, with the key and line."""
+    text = ('{"nodes": ["a", "b"], "start": "a",\n'
+            ' "costs": {"type": "matrix", "matrix": [[0, 1], [1, 0]]},\n'
+            ' "objects": [{"name": "m",\n'
+            '   "placements": [{"nodes": ["b"], "p": 1, "p": 0.5}]}]}\n')
+    p = tmp_path / "dup.json"
+    p.write_text(text)
+    with pytest.raises(FormatError) as info:
+        read(p)
+    assert info.value.line == 4
+    assert str(info.value).startswith(f"{p}:4: invalid JSON: key 'p' appears twice in one "
+                                      "object (the second at column 44)")
+    top = text.replace('"start": "a",', '"start": "a", "start": "b",').replace(', "p": 0.5', "")
+    with pytest.raises(FormatError, match=r":1: invalid JSON: key 'start' appears twice"):
+        jf.loads(top, "top.json")
+
+
+@pytest.mark.parametrize("constant", ["NaN", "Infinity", "-Infinity"])
+def test_json_nan_and_infinity_are_not_json(constant):
+    text = ('{"nodes": [{"name": "a", "x": X, "y": 0}, {"name": "b", "x": 1, "y": 0}], '
+            '"start": "a", "costs": {"type": "euclidean"}, '
+            '"objects": [{"name": "m", "placements": [{"nodes": ["b"], "p": 1}]}]}'
+            ).replace("X", constant)
+    with pytest.raises(FormatError, match=f"invalid JSON: {constant} is not a JSON number"):
+        jf.loads(text, "x.json")
+
+
+# ---------------------------------------------------------------------- networkx and GraphML
+nx = pytest.importorskip("networkx")
+
+
+def test_from_networkx_builds_the_metric_closure_of_a_weighted_map():
+    """A 4-node path a-b-c-d with a shortcut a-c: costs are shortest paths, names str()."""
+    g = nx.Graph()
+    g.add_weighted_edges_from([(1, 2, 1.0), (2, 3, 1.0), (3, 4, 2.0), (1, 3, 5.0)])
+    inst = Instance.from_networkx(g, start=1, objects={"mug": {4: 0.25, 3: 0.75}})
+    assert inst.nodes == ("1", "2", "3", "4") and inst.nodes[inst.start] == "1"
+    assert inst.cost_kind == "edges" and inst.cost[0, 3] == 4.0
+    assert inst.route(0, 2) == [0, 1, 2]  # the shortcut a-c costs 5 > 2
+    o = inst.objects[0]
+    assert [(inst.nodes[p.nodes[0]], p.prob) for p in o.placements] == [("4", 0.25), ("3", 0.75)]
+
+
+def test_from_networkx_honours_direction_weights_and_multi_node_placements():
+    """DiGraph: one-way; weight=None: unit costs; a tuple of nodes: one placement seen from
+    both; parallel edges: the cheapest; a missing weight: refused naming the edge."""
+    d = nx.DiGraph()
+    d.add_weighted_edges_from([("a", "b", 1), ("b", "c", 2), ("c", "a", 5)])
+    inst = Instance.from_networkx(d, "a", {"m": {("b", "c"): 1.0}})
+    assert inst.is_directed and inst.cost[2, 1] == 6.0 and inst.cost[1, 2] == 2.0
+    assert inst.objects[0].placements[0].nodes == (1, 2)
+    unit = Instance.from_networkx(d, "a", {"m": {"c": 1.0}}, weight=None)
+    assert unit.cost[0, 2] == 2.0
+    multi = nx.MultiGraph()
+    multi.add_edge("a", "b", weight=3.0)
+    multi.add_edge("a", "b", weight=2.0)
+    assert Instance.from_networkx(multi, "a", {"m": {"b": 1.0}}).cost[0, 1] == 2.0
+    g = nx.Graph()
+    g.add_edge("a", "b")
+    with pytest.raises(sh_opt.InstanceError, match=r"edge 'a' - 'b': has no 'weight' attribute"):
+        Instance.from_networkx(g, "a", {"m": {"b": 1.0}})
+    with pytest.raises(sh_opt.InstanceError, match=r"object 'm': unknown node 'z'"):
+        Instance.from_networkx(g, "a", {"m": {"z": 1.0}}, weight=None)
+
+
+@pytest.mark.parametrize("which", ["lab", "lab_incomplete", "generated", "multi", "directed"])
+def test_to_networkx_and_graphml_round_trip_exactly(which, tmp_path):
+    """from_networkx(to_networkx(i)) == i, and a .graphml file read back equals the instance
+    (matrix, edges with arrangements, Euclidean, multi-node placements, a directed map)."""
+    paper = Path(__file__).resolve().parents[1] / "instances" / "paper"
+    inst = {
+        "lab": lambda: read(paper / "lab.json"),
+        "lab_incomplete": lambda: read(paper / "lab_incomplete.json"),
+        "generated": lambda: generate(7, seed=4),
+        "multi": lambda: read(DATA / "tiny.dat"),
+        "directed": lambda: Instance.from_dict({
+            "nodes": ["a", "b", "c"], "start": "a",
+            "costs": {"type": "edges", "directed": True,
+                      "edges": [["a", "b", 1.5], ["b", "c", 0.1 + 0.2], ["c", "a", 5]]},
+            "objects": [{"name": "m", "placements": [{"nodes": ["c"], "p": 0.3},
+                                                     {"nodes": ["b"], "p": 0.7}]}]}),
+    }[which]()
+    g = inst.to_networkx()
+    assert g.is_directed() == inst.is_directed
+    assert Instance.from_networkx(g) == inst
+    write(inst, tmp_path / "map.graphml")
+    assert read(tmp_path / "map.graphml") == inst
+
+
+def test_graphml_of_a_hand_made_map_reads_per_node_priors(tmp_path):
+    """A map drawn in another tool: node attributes p_<object>, graph attribute start."""
+    g = nx.Graph(start="dock", name="floor2")
+    g.add_node("dock", x=0.0, y=0.0)
+    g.add_node("lab", x=3.0, y=4.0, p_mug=0.5)
+    g.add_node("office", x=3.0, y=0.0, p_mug=0.5, p_key=1.0)
+    g.add_weighted_edges_from([("dock", "lab", 5.0), ("lab", "office", 4.0)])
+    nx.write_graphml(g, tmp_path / "floor2.graphml")
+    inst = read(tmp_path / "floor2.graphml")
+    assert inst.name == "floor2" and inst.nodes[inst.start] == "dock"
+    assert [o.name for o in inst.objects] == ["mug", "key"]
+    assert inst.cost[0, 2] == 9.0 and inst.coords is not None
+
+
+def test_graphml_whose_node_priors_disagree_with_its_objects_is_refused(tmp_path):
+    """An edit to p_<object> that the 'objects' attribute does not follow is not lost
+    silently; broken XML is a FormatError with its line."""
+    g = generate(4, seed=0).to_networkx()
+    node = next(v for v in g.nodes if any(k.startswith("p_") for k in g.nodes[v]))
+    key = next(k for k in g.nodes[node] if k.startswith("p_"))
+    g.nodes[node][key] = 0.123
+    for k in ("objects", "metadata"):
+        g.graph[k] = json.dumps(g.graph[k])
+    nx.write_graphml(g, tmp_path / "edited.graphml")
+    with pytest.raises(sh_opt.InstanceError, match=rf"node '{node}' has {key}=0.123, but"):
+        read(tmp_path / "edited.graphml")
+    (tmp_path / "broken.graphml").write_text("<graphml>\n<graph>\n<node id='a'>\n</graphml>")
+    with pytest.raises(FormatError, match=r"broken.graphml:4: invalid GraphML"):
+        read(tmp_path / "broken.graphml")

@@ -182,3 +182,139 @@ def test_short_section_is_reported_where_the_next_section_starts(tmp_path, dropp
     short.write_text("\n".join(x for x in lines if x != dropped) + "\n")
     with pytest.raises(FormatError, match=re.escape(f"short.tpp:{line}: {message}")):
         read_tpp(short)
+
+
+# ---------------------------------------------------------------------- nothing silently wrong
+def _prefixes_refused_or_equal(text: str, tmp_path, starts) -> int:
+    """Every prefix of ``text`` (cut at the offsets ``starts``) is refused, or (only once the
+    EOF line is whole) read into the intact instance; returns how many were refused."""
+    whole = sh_opt.tpp.reader.loads(text, "x.tpp")
+    eof_end = text.rindex("EOF") + 3
+    refused = 0
+    for cut in starts:
+        try:
+            got = sh_opt.tpp.reader.loads(text[:cut], "x.tpp")
+        except FormatError:
+            refused += 1
+            assert cut < eof_end, cut
+            continue
+        assert cut >= eof_end and got == whole, cut
+    return refused
+
+
+def test_every_truncation_of_a_file_is_refused(tmp_path):
+    """tiny.tpp cut at every byte: refused at every cut before the end of its EOF line."""
+    text = (DATA / "tiny_cap.tpp").read_text()
+    refused = _prefixes_refused_or_equal(text, tmp_path, range(len(text) + 1))
+    assert refused == text.rindex("EOF") + 3
+
+
+@pytest.mark.skipif(not SHARED.is_dir(), reason="shared TPPLIB files not present")
+def test_capeuclideo_cut_inside_its_last_number_is_refused(tmp_path):
+    """The case of issue 8: CapEuclideo.50.50.1.1 cut inside its last number (EOF line gone)
+    was read with a smaller last quantity and solved at another optimum; now it is refused,
+    naming the last line, and so is every cut in the last 300 bytes."""
+    text = (SHARED / "CapEuclideo.50.50.1.1.tpp").read_text()
+    body = text[: text.rindex("EOF")].rstrip()
+    last = body.split()[-1]
+    assert len(last) >= 2  # a number with digits to lose
+    cut = tmp_path / "cut.tpp"
+    cut.write_text(body[:-1] + "\n")
+    with pytest.raises(FormatError, match=r"cut.tpp:\d+: the file ends without its EOF line"):
+        read_tpp(cut)
+    _prefixes_refused_or_equal(text, tmp_path, range(len(text) - 300, len(text) + 1))
+
+
+def test_text_after_eof_is_refused(tmp_path):
+    """A second file pasted after EOF would be ignored silently: refused with its line."""
+    p = tmp_path / "two.tpp"
+    p.write_text((DATA / "tiny.tpp").read_text() + "NAME : another\n")
+    with pytest.raises(FormatError, match=r"two.tpp:22: text after EOF: 'NAME : another'"):
+        read_tpp(p)
+
+
+def _tiny_with(old: str, new: str, tmp_path, name="t.tpp"):
+    p = tmp_path / name
+    text = (DATA / "tiny.tpp").read_text()
+    assert old in text
+    p.write_text(text.replace(old, new, 1))
+    return p
+
+
+@pytest.mark.parametrize(("old", "new", "line", "fragment"), [
+    ("2 1  1 10 1", "2 1  1 10 " + "1" + "0" * 30, 18,
+     "market 2 quantity of product 1 must be at most 9007199254740992 (2^53"),
+    ("2 1\n", "2 " + "9" * 400 + "\n", 15, "demand of product 2 must be at most 9007199254740992"),
+    ("2 1  1 10 1", "2 1  1 10 99999999999999999999999999999999999999999999", 18,
+     "(44 characters)"),
+])
+def test_integers_beyond_what_the_solver_represents_are_refused_at_their_line(
+        tmp_path, old, new, line, fragment):
+    """10^30 is a FormatError at its line (it was an OverflowError), not a wrapped value."""
+    with pytest.raises(FormatError) as info:
+        read_tpp(_tiny_with(old, new, tmp_path))
+    assert info.value.line == line and fragment in str(info.value)
+
+
+def test_two_quantities_of_2_to_the_62_do_not_wrap_to_a_negative_supply(tmp_path):
+    """2^62 + 2^62 = 2^63 wraps in int64: refused in the file (each above 2^53) and in code
+    (the sum is checked in floats before any int64 sum)."""
+    q = str(2**62)
+    p = _tiny_with("2 1  1 10 1\n3 2  1 2 1", f"2 1  1 10 {q}\n3 2  1 2 {q}", tmp_path)
+    with pytest.raises(FormatError, match="must be at most 9007199254740992"):
+        read_tpp(p)
+    t = read_tpp(DATA / "tiny.tpp")
+    quantity = t.quantity.copy()
+    quantity[1, 0] = quantity[2, 0] = 2**52 + 1  # each fine, the sum 2^53 + 2 is not
+    with pytest.raises(InstanceError, match=r"product 1: the total supply 9007199254740994 "
+                                            r"exceeds 9007199254740992"):
+        TPPInstance("x", t.coords, 0, t.price, quantity, t.demand)
+    quantity[1, 0] = quantity[2, 0] = 2**62
+    with pytest.raises(InstanceError, match="quantity 4611686018427387904 exceeds"):
+        TPPInstance("x", t.coords, 0, t.price, quantity, t.demand)
+
+
+def test_a_dimension_of_a_billion_is_refused_at_once(tmp_path):
+    """DIMENSION 10^9 (a MemoryError before) is refused at its line before any allocation."""
+    import time
+
+    p = _tiny_with("DIMENSION : 4", "DIMENSION : 1000000000", tmp_path)
+    t0 = time.perf_counter()
+    with pytest.raises(FormatError, match=r"t.tpp:4: DIMENSION must be at most 5000 \(the most "
+                                          "nodes an instance may have"):
+        read_tpp(p)
+    assert time.perf_counter() - t0 < 1.0
+    p = _tiny_with("DEMAND_SECTION :\n2\n", "DEMAND_SECTION :\n100000000\n", tmp_path, "k.tpp")
+    with pytest.raises(FormatError, match=r"k.tpp:13: file ends early: expected 100000000 "):
+        read_tpp(p)
+
+
+def test_prices_and_distances_whose_sums_could_overflow_are_refused(tmp_path):
+    """A price of 1e301 (purchase sums could overflow) or a coordinate of 1e200 (a distance
+    beyond the float range) is refused naming the product or the nodes."""
+    with pytest.raises(InstanceError, match=r"product 1: prices up to 1e\+301"):
+        read_tpp(_tiny_with("2 1  1 10 1", "2 1  1 1e301 1", tmp_path))
+    with pytest.raises(InstanceError, match=r"nodes 1 and 4: their distance overflows"):
+        read_tpp(_tiny_with("4 0 7", "4 0 1e200", tmp_path, "c.tpp"))
+
+
+def test_tpp_instance_copies_its_arrays_and_they_cannot_be_made_writable():
+    """The constructor copies (the caller's array stays writable and editing it changes
+    nothing) and exposes arrays whose memory numpy refuses to make writable."""
+    t = read_tpp(DATA / "tiny.tpp")
+    price = t.price.copy()
+    mine = TPPInstance("x", t.coords.copy(), 0, price, t.quantity.copy(), t.demand.copy())
+    price[1, 0] = 0.0
+    assert price.flags.writeable and mine.price[1, 0] == 10.0
+    for arr in (mine.coords, mine.price, mine.quantity, mine.demand, mine.dist):
+        with pytest.raises(ValueError, match="cannot set WRITEABLE flag"):
+            arr.setflags(write=True)
+    with pytest.raises(TypeError):
+        mine.metadata["source"] = "elsewhere"
+
+
+def test_read_tpp_records_the_sha256_of_the_file():
+    import hashlib
+
+    t = read_tpp(DATA / "tiny.tpp")
+    assert t.metadata["sha256"] == hashlib.sha256((DATA / "tiny.tpp").read_bytes()).hexdigest()

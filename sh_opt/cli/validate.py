@@ -34,8 +34,8 @@ def add_parser(subparsers: Any) -> None:
 def check_file(path: str, fmt: str | None = None) -> dict[str, Any]:
     """Validate one file; the facts ``--json`` prints (``ok`` says whether it is valid)."""
     try:
+        inst = read(path, fmt)
         f = detect(path, fmt)
-        inst = read(path, f.name)
     except (ShOptError, OSError, ValueError, MemoryError) as exc:
         if isinstance(exc, MemoryError):
             msg = "out of memory while reading the file"

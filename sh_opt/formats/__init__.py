@@ -20,7 +20,7 @@ from __future__ import annotations
 import os
 from typing import TYPE_CHECKING, Any
 
-from .._io import atomic_write, decode, read_text
+from .._io import atomic_write, check_file, decode, read_text
 from ..errors import FormatError, InstanceError
 from .registry import BUILTIN, Format, detect, formats, register_format
 
@@ -44,6 +44,7 @@ def read_raw(
     FormatError, InstanceError
         With the file, the line or field, and the offending value.
     """
+    check_file(path, max_bytes=max_bytes)  # a missing file or a folder says so, first
     f = detect(path, fmt)
     source = str(path)
     text = read_text(path, max_bytes=max_bytes)
@@ -81,6 +82,7 @@ def read(
     """
     from ..instance import Instance
 
+    check_file(path, max_bytes=max_bytes)
     f = detect(path, fmt)
     obj = read_raw(path, f.name, max_bytes=max_bytes)
     if isinstance(obj, Instance):

@@ -63,24 +63,102 @@ def validate(data: Any, source: str = "<string>") -> None:
     raise FormatError(message, field=_json_path(error.absolute_path), path=source)
 
 
+class _DuplicateKey(Exception):
+    def __init__(self, key: str) -> None:
+        super().__init__(key)
+        self.key = key
+
+
+class _Constant(Exception):
+    pass
+
+
+def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    """``object_pairs_hook``: a dict, refusing a key given twice (json keeps the last)."""
+    out = dict(pairs)
+    if len(out) != len(pairs):
+        seen: set[str] = set()
+        for k, _ in pairs:
+            if k in seen:
+                raise _DuplicateKey(k)
+            seen.add(k)
+    return out
+
+
+def _constant(name: str) -> Any:
+    """``parse_constant``: Python's json reads NaN and Infinity, which JSON does not have."""
+    raise _Constant(name)
+
+
+def _locate_duplicate(text: str, key: str) -> tuple[int | None, int | None]:
+    """Line and column of the second occurrence of ``key`` in one object (error path only:
+    a pure-Python pass that tracks where each key starts)."""
+    from json import decoder, scanner
+
+    found: list[int] = []
+
+    def parse_object(s_and_end: tuple[str, int], strict: bool, scan_once: Any, *rest: Any
+                     ) -> tuple[dict[str, Any], int]:
+        s, end = s_and_end
+        seen: set[str] = set()
+        pos = end
+        result: dict[str, Any] = {}
+        while True:
+            pos = decoder.WHITESPACE.match(s, pos).end()
+            if s[pos:pos + 1] == "}":
+                return result, pos + 1
+            if s[pos:pos + 1] == ",":
+                pos = decoder.WHITESPACE.match(s, pos + 1).end()
+            at = pos
+            k, pos = decoder.scanstring(s, pos + 1, strict)
+            if k in seen and k == key and not found:
+                found.append(at)
+            seen.add(k)
+            pos = decoder.WHITESPACE.match(s, pos).end() + 1  # the colon
+            pos = decoder.WHITESPACE.match(s, pos).end()
+            result[k], pos = scan_once(s, pos)
+
+    dec = json.JSONDecoder()
+    dec.parse_object = parse_object  # type: ignore[assignment]
+    dec.scan_once = scanner.py_make_scanner(dec)
+    try:
+        dec.decode(text)
+    except (ValueError, RecursionError):  # pragma: no cover  (the text parsed once already)
+        pass
+    if not found:
+        return None, None
+    at = found[0]
+    return text.count("\n", 0, at) + 1, at - (text.rfind("\n", 0, at) + 1) + 1
+
+
 def loads(text: str, source: str = "<string>") -> Instance:
     """Parse JSON text into an instance (schema first, then the builder).
 
     Raises
     ------
     FormatError
-        Invalid JSON (with line and column; or nested too deeply to parse) or a schema
-        violation (with the JSON path).
+        Invalid JSON (with line and column; or nested too deeply to parse; a key repeated in
+        one object, with the key and its line; ``NaN`` or ``Infinity``, which are not JSON)
+        or a schema violation (with the JSON path).
     InstanceError
         Invalid values, naming the field.
     """
     try:
-        data = json.loads(text)
+        data = json.loads(text, object_pairs_hook=_unique_keys, parse_constant=_constant)
     except json.JSONDecodeError as exc:
         raise FormatError(f"invalid JSON: {exc.msg} (column {exc.colno})", path=source,
                           line=exc.lineno) from None
     except RecursionError:
         raise FormatError("invalid JSON: nested too deeply", path=source) from None
+    except _DuplicateKey as exc:
+        line, col = _locate_duplicate(text, exc.key)
+        raise FormatError(f"invalid JSON: key {exc.key!r} appears twice in one object (the "
+                          "second at column "
+                          f"{col}); a repeated key would silently override the first",
+                          path=source, line=line) from None
+    except _Constant as exc:
+        raise FormatError(f"invalid JSON: {exc.args[0]} is not a JSON number", path=source,
+                          line=exc.args[1] if len(exc.args) > 1 else None) from None
     validate(data, source)
     try:
         return Instance.from_dict(data)

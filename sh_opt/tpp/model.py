@@ -11,18 +11,17 @@ This is not a hunt :class:`~sh_opt.Instance`: :func:`sh_opt.tpp.to_hunt` convert
 
 from __future__ import annotations
 
+import copy
+import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Any
-
-import copy
-import math
 from types import MappingProxyType
+from typing import Any
 
 import numpy as np
 
-from .._build import COST_LIMIT, check_node_count, cost_bound
+from .._build import COST_LIMIT, check_node_count
 from ..errors import InstanceError
 from ..placements import frozen
 
@@ -223,19 +222,10 @@ class TPPInstance:
                            MappingProxyType(copy.deepcopy(dict(self.metadata))))
 
     def _check_cost_range(self, offered: np.ndarray) -> None:
-        """Refuse costs whose sums could overflow (the rule of :data:`sh_opt._build.COST_LIMIT`:
-        any route's travel, and any purchase, must stay below 1e300)."""
-        n = self.n_nodes
-        bound = cost_bound(n)
-        d = self.dist
-        if d.size and d.max() > bound:
-            a, b = (int(v) for v in np.argwhere(d > bound)[0])
-            raise InstanceError(f"nodes {a + 1} and {b + 1} (coordinates "
-                                f"{self.coords[a].tolist()} and {self.coords[b].tolist()}): "
-                                f"distance {float(d[a, b])!r} is too large; with {n} nodes a "
-                                f"distance must be at most {bound:.4g} (max x n^2 <= "
-                                f"{COST_LIMIT:g}, so that no sum of costs can overflow)",
-                                field="coords")
+        """Refuse prices whose sums could overflow: the most expensive purchase (every demand
+        at its highest offered price) must stay below :data:`sh_opt._build.COST_LIMIT`."""
+        # distances need no check of their own: one above 1e300 / n^2 would have a square
+        # beyond the float range, and is refused above as an overflow
         if offered.any():
             top = np.where(offered, self.price, 0.0).max(axis=0)
             worst = math.fsum(float(t) * float(q) for t, q in zip(top, self.demand, strict=True))
