@@ -169,3 +169,102 @@ def test_cli_process_exits_2_without_traceback(tmp_path):
     line = _one_error_line(proc.stderr)
     assert f"{bad}:4: byte 0xff at offset" in line
     assert not (tmp_path / "o.json").exists()
+
+
+# ---------------------------------------------------------------------- validate / info agree
+TPP = DATA / "tpp" / "tiny.tpp"
+
+
+def test_validate_and_info_agree_on_a_tpp_file(capsys):
+    """validate checks the hunt that info describes (the default conversion), not the TPP."""
+    assert main(["validate", str(TPP)]) == 0
+    line = capsys.readouterr().out.strip()
+    assert line == (f"{TPP}: OK (4 nodes, 2 objects, matrix costs; a tpplib file, checked as "
+                    "its default conversion to a hunt)")
+    assert main(["info", str(TPP), "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert len(info["nodes"]) == 4 and len(info["objects"]) == 2
+    assert info["cost_kind"] == "matrix" and info["name"] == read(TPP).name
+
+
+def test_validate_json_gives_one_object_per_file(tmp_path, capsys):
+    """--json: one JSON line per file, ok or the error; exit 2 if any is bad."""
+    good, bad = DATA / "tiny.dat", tmp_path / "bad.dat"
+    bad.write_text(BAD_DAT)
+    assert main(["validate", "--json", str(good), str(bad), str(TPP)]) == 2
+    rows = [json.loads(x) for x in capsys.readouterr().out.splitlines()]
+    assert rows[0] == {"path": str(good), "ok": True, "format": "dat", "name": "tiny",
+                       "n_nodes": 4, "n_objects": 2, "cost_kind": "edges",
+                       "converted_from": None}
+    assert rows[1]["ok"] is False and rows[1]["error"].startswith(f"{bad}:4: object 'm'")
+    assert rows[2]["ok"] is True and rows[2]["converted_from"] == "tpplib"
+
+
+# ---------------------------------------------------------------------- generate suites
+def test_generate_count_into_a_folder_gives_consecutive_seeds(tmp_path, capsys):
+    """--count 3 --seed 5 --out DIR/: three files, seeds 5, 6, 7, each equal to generate()."""
+    out = tmp_path / "suite"
+    assert main(["generate", "--nodes", "5", "--count", "3", "--seed", "5", "--out",
+                 f"{out}/", "--json"]) == 0
+    rows = [json.loads(x) for x in capsys.readouterr().out.splitlines()]
+    assert [r["seed"] for r in rows] == [5, 6, 7]
+    for r in rows:
+        assert r["path"] == str(out / f"gen-n5-k4-s{r['seed']}.json")
+        assert read(r["path"]) == generate(5, seed=r["seed"])
+    assert sorted(p.name for p in out.iterdir()) == [f"gen-n5-k4-s{s}.json" for s in (5, 6, 7)]
+
+
+def test_generate_count_with_a_pattern_and_a_name(tmp_path):
+    """--out 'g-{i}.dat' and --name 'h{seed}': files g-0.dat, g-1.dat named h2, h3."""
+    assert main(["generate", "--nodes", "4", "--count", "2", "--seed", "2", "--name",
+                 "h{seed}", "--out", str(tmp_path / "g-{i}.dat")]) == 0
+    assert read(tmp_path / "g-0.dat") == generate(4, seed=2, name="h2")
+    assert read(tmp_path / "g-1.dat") == generate(4, seed=3, name="h3")
+
+
+@pytest.mark.parametrize(("args", "fragment"), [
+    (["--count", "2", "--out", "one.json"], "--count 2 needs --out to be a folder"),
+    (["--count", "2"], "--count 2 needs --out"),
+    (["--count", "2", "--name", "same", "--out", "{i}.json"], None),
+    (["--count", "0", "--out", "x/"], "--count must be at least 1"),
+    (["--json"], "--json needs --out"),
+    (["--count", "2", "--out", "g-{i}-{j}.json"], "bad --out pattern"),
+])
+def test_generate_count_misuse_exits_2_and_writes_nothing(tmp_path, capsys, monkeypatch,
+                                                         args, fragment):
+    monkeypatch.chdir(tmp_path)
+    code = main(["generate", "--nodes", "4", *args])
+    if fragment is None:  # a fixed name gets -s<seed> appended: distinct names, two files
+        assert code == 0
+        assert read(tmp_path / "0.json").name == "same-s0"
+        assert read(tmp_path / "1.json").name == "same-s1"
+        return
+    assert code == 2
+    assert fragment in _one_error_line(capsys.readouterr().err)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_generate_a_billion_nodes_is_refused_at_once(tmp_path, capsys):
+    """--nodes 1000000000: exit 2 in well under a second, no file, one line."""
+    import time
+
+    t0 = time.perf_counter()
+    assert main(["generate", "--nodes", "1000000000", "--out", str(tmp_path / "g.json")]) == 2
+    assert time.perf_counter() - t0 < 1.0
+    assert "n_nodes must be at most 5000" in _one_error_line(capsys.readouterr().err)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_generate_one_file_with_braces_in_its_name_is_taken_literally(tmp_path):
+    assert main(["generate", "--nodes", "3", "--out", str(tmp_path / "a{b}.json")]) == 0
+    assert read(tmp_path / "a{b}.json") == generate(3)
+
+
+def test_convert_json_describes_what_was_written(tmp_path, capsys):
+    out = tmp_path / "t.graphml"
+    assert main(["convert", str(DATA / "tiny.dat"), str(out), "--json"]) == 0
+    row = json.loads(capsys.readouterr().out)
+    assert row == {"input": str(DATA / "tiny.dat"), "output": str(out), "from": "dat",
+                   "to": "graphml", "name": "tiny", "n_nodes": 4, "n_objects": 2,
+                   "cost_kind": "edges"}
+    assert read(out) == read(DATA / "tiny.dat")

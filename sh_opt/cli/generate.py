@@ -73,9 +73,11 @@ def targets(out: str, seeds: list[int], names: list[str], ext: str) -> list[Path
     """The file of each instance: in a folder, or from a pattern with ``{i}``/``{seed}``."""
     if _is_folder(out):
         paths = [Path(out) / f"{name}{ext}" for name in names]
-    elif len(seeds) > 1 and not any(ph in out for ph in _PLACEHOLDERS):
-        raise FormatError(f"--count {len(seeds)} needs --out to be a folder (end it with '/') "
-                          "or a pattern holding {i} or {seed}", path=out)
+    elif not any(ph in out for ph in _PLACEHOLDERS):
+        if len(seeds) > 1:
+            raise FormatError(f"--count {len(seeds)} needs --out to be a folder (end it with "
+                              "'/') or a pattern holding {i} or {seed}", path=out)
+        paths = [Path(out)]  # one file, named literally
     else:
         try:
             paths = [Path(out.format(i=i, seed=s)) for i, s in enumerate(seeds)]
