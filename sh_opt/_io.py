@@ -132,10 +132,11 @@ def _check_kind(st: os.stat_result, source: str, limit: int) -> None:
 def decode(data: bytes, source: str) -> str:
     """Strict UTF-8 decoding; a bad byte is reported with its line and value.
 
-    A leading byte-order mark (which some Windows editors write) is dropped.
+    A leading byte-order mark (which some Windows editors write) is dropped; a NUL byte
+    (UTF-16 text, a binary file) is refused.
     """
     try:
-        return data.decode("utf-8").removeprefix("\ufeff")
+        text = data.decode("utf-8").removeprefix("\ufeff")
     except UnicodeDecodeError as exc:
         line = data[: exc.start].count(b"\n") + 1
         raise FormatError(
@@ -143,6 +144,11 @@ def decode(data: bytes, source: str) -> str:
             path=source,
             line=line,
         ) from None
+    if "\x00" in text:  # valid UTF-8, but no text file holds NUL: UTF-16 or binary
+        at = data.index(b"\x00")
+        raise FormatError(f"NUL byte at offset {at}: not a UTF-8 text file (UTF-16? binary?)",
+                          path=source, line=data[:at].count(b"\n") + 1)
+    return text
 
 
 def read_text(path: str | os.PathLike[str], *, max_bytes: int | None = None) -> str:

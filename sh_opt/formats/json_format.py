@@ -90,6 +90,17 @@ def _constant(name: str) -> Any:
     raise _Constant(name)
 
 
+def _line_of_constant(text: str, name: str) -> int | None:
+    """Line of the first ``name`` (NaN, Infinity, -Infinity) outside a string."""
+    import re
+
+    for m in re.finditer(re.escape(name), text):
+        before = re.sub(r'\\.', "", text[: m.start()])  # drop escaped characters
+        if before.count('"') % 2 == 0:
+            return text.count("\n", 0, m.start()) + 1
+    return None  # pragma: no cover  (json found it outside a string)
+
+
 def _locate_duplicate(text: str, key: str) -> tuple[int | None, int | None]:
     """Line and column of the second occurrence of ``key`` in one object (error path only:
     a pure-Python pass that tracks where each key starts)."""
@@ -158,7 +169,7 @@ def loads(text: str, source: str = "<string>") -> Instance:
                           path=source, line=line) from None
     except _Constant as exc:
         raise FormatError(f"invalid JSON: {exc.args[0]} is not a JSON number", path=source,
-                          line=exc.args[1] if len(exc.args) > 1 else None) from None
+                          line=_line_of_constant(text, exc.args[0])) from None
     validate(data, source)
     try:
         return Instance.from_dict(data)
