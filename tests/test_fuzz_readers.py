@@ -290,7 +290,7 @@ CORPUS = [
     ("json_duplicate_key.json", 2, ":4: invalid JSON: key 'start' appears twice"),
     ("json_cost_1e306.json", 2, ": costs.matrix[0][1]: cost 1e+306 is too large"),
     ("json_integer_400_digits.json", 2, ": costs.matrix[0][1]: cost ~10^400 is not finite"),
-    ("json_nan_cost.json", 2, ": invalid JSON: NaN is not a JSON number"),
+    ("json_nan_cost.json", 2, ":5: invalid JSON: NaN is not a JSON number"),
     ("json_cost_is_a_string.json", 2, ": costs.matrix[0][1]: cost '2' is not a number"),
     ("json_utf16.json", 2, ":1: byte 0xff at offset 0 is not valid UTF-8"),
     ("json_nested_too_deep.json", 2, ": invalid JSON: nested too deeply"),
@@ -299,6 +299,7 @@ CORPUS = [
     ("dat_probability_1e400.dat", 2, ":12: object 'key' placement 0: probability '1e400' is "
                                      "outside (0, 1]"),
     ("graphml_truncated.graphml", 2, ":10: invalid GraphML: unclosed token"),
+    ("graphml_entity_bomb.graphml", 2, ":1: invalid GraphML: limit on input amplification"),
     ("folder.json", 2, ": is a folder, not an instance file"),
     ("json_bom.json", 0, None),
     ("tpp_crlf_line_endings.tpp", 0, None),

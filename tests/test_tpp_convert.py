@@ -168,3 +168,15 @@ def test_shipped_suite_rebuilds_from_its_metadata():
     for path in suite:
         hunt = sh_opt.read(path)
         assert rebuild(hunt, SHARED) == hunt, path.name
+
+
+@pytest.mark.skipif(not SHARED.is_dir(), reason="shared TPPLIB files not present")
+def test_tpplib_build_check_passes_byte_for_byte():
+    """instances/tpplib/build.py --check: every shipped file is what the build writes."""
+    import importlib.util
+
+    path = Path(__file__).parent.parent / "instances" / "tpplib" / "build.py"
+    spec = importlib.util.spec_from_file_location("tpplib_build", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    assert mod.main(["--src", str(SHARED), "--check"]) == 0

@@ -1,7 +1,8 @@
 """Traveling purchaser problems: TPPLIB reader, exact solver, conversion into hunts.
 
-- :class:`TPPInstance`, :func:`read_tpp` (also ``sh_opt.read("X.tpp")``): the TPPLIB format,
-  truncated Euclidean distances by default (the rule behind the published optima).
+- :class:`TPPInstance`, :func:`read_tpp`: the TPPLIB format, truncated Euclidean distances
+  by default (the rule behind the published optima); ``sh_opt.read("X.tpp")`` gives the
+  default conversion into a hunt (:func:`to_hunt` with its defaults).
 - :func:`solve` -> :class:`TPPResult`: branch-and-cut on HiGHS, closed tour or open path,
   uncapacitated and capacitated; exact, or a certified bound under a time limit.
 - :func:`to_hunt`, :func:`rebuild`: documented conversions into scavenger hunts.
