@@ -16,16 +16,21 @@ in the same order as :func:`sh_opt.hunt.run_hunt` and are identical to it (the t
 Clairvoyant policies are told each distinct arrangement once (``reveal``) and are memoised per
 arrangement; policies that are not deterministic run through :func:`~sh_opt.hunt.run_hunt`.
 
+Every step goes through :class:`sh_opt.hunt.HuntStep` (decide, move, observe) and every loop
+check through :class:`sh_opt.hunt.LoopGuard`; the arrangements come from the one prior
+sampler, :func:`sh_opt.hunt.sample_arrangements`. Each policy is prepared with its own seeded
+generator, :func:`sh_opt.hunt.policy_rng` of the run's seed and the policy's name.
+
 ``decision_time_s`` of a memoised hunt is the sum, over the decisions of that hunt, of the time
 the policy took for that decision when it was first made (each decision is timed once and the
 time is reused), i.e. the thinking time the hunt would have needed without memoisation. It
-counts :meth:`Policy.choose` only: ``prepare`` (once per policy) and a clairvoyant policy's
+counts :meth:`Policy.choose` only, without the first call's one-off set-up (see
+:mod:`sh_opt.hunt`): ``prepare`` (once per policy), the warm-up and a clairvoyant policy's
 ``reveal`` (once per distinct arrangement, where its route is planned) are not included.
 """
 
 from __future__ import annotations
 
-import time
 from collections.abc import Iterable, Sequence
 from typing import Any
 
@@ -33,13 +38,24 @@ import numpy as np
 import pandas as pd
 
 from .belief import Belief
-from .errors import PolicyError
-from .hunt import check_movement, check_target, found_masks, run_hunt, step
+from .errors import ShOptError
+from .hunt import (
+    HuntStep,
+    LoopGuard,
+    check_movement,
+    found_masks,
+    policy_rng,
+    prepare_policy,
+    run_hunt,
+    sample_arrangements,
+    seed_sequence,
+)
 from .instance import Instance
-from .policies.base import Policy, available, get
+from .policies.base import Policy, resolve
 
 __all__ = [
     "COLUMNS",
+    "Memo",
     "simulate",
     "sample_arrangements",
     "arrangement_ids",
@@ -49,6 +65,9 @@ __all__ = [
 MEMO_LIMIT = 1_000_000
 """Most decisions kept per policy; beyond, the memo starts afresh (bounded memory on large
 instances, where states rarely repeat anyway)."""
+
+ROW_BYTES = 200
+"""Bytes per hunt and policy that :func:`simulate` budgets for its rows (measured: ~130)."""
 
 COLUMNS = (
     "instance",
@@ -64,40 +83,6 @@ COLUMNS = (
 
 
 # ---------------------------------------------------------------------- arrangements
-def sample_arrangements(
-    instance: Instance, n_hunts: int, seed: int | np.random.SeedSequence | None
-) -> np.ndarray:
-    """Sample ``n_hunts`` arrangements from the prior, vectorised per object.
-
-    Object ``k`` draws its placement indices from its own stream
-    ``SeedSequence(seed).spawn(n_objects)[k]``, so the same seed always gives the same
-    arrangements, and every policy of a run meets them (common random numbers).
-
-    Returns
-    -------
-    numpy.ndarray
-        ``(n_hunts, n_objects)`` int64 array; row ``h`` is the index of each object's placement.
-    """
-    if isinstance(n_hunts, bool) or not isinstance(n_hunts, (int, np.integer)) or n_hunts < 1:
-        raise ValueError(f"n_hunts must be a positive integer, got {n_hunts!r}")
-    ss = _seed_sequence(seed)
-    out = np.empty((int(n_hunts), instance.n_objects), dtype=np.int64)
-    for k, (obj, child) in enumerate(zip(instance.objects, ss.spawn(instance.n_objects),
-                                         strict=True)):
-        p = np.array([pl.prob for pl in obj.placements])
-        out[:, k] = np.random.default_rng(child).choice(len(p), size=int(n_hunts), p=p / p.sum())
-    return out
-
-
-def _seed_sequence(seed: int | np.random.SeedSequence | None) -> np.random.SeedSequence:
-    if isinstance(seed, np.random.SeedSequence):
-        return seed
-    try:
-        return np.random.SeedSequence(seed)
-    except (TypeError, ValueError):
-        raise ValueError(f"seed must be a non-negative integer or None, got {seed!r}") from None
-
-
 def _radices(instance: Instance) -> list[int]:
     return [len(o.placements) for o in instance.objects]
 
@@ -177,57 +162,60 @@ def _resolve_arrangements(
 
 
 # ---------------------------------------------------------------------- the memoised hunt
-class _Memo:
+class Memo:
     """Decisions of one prepared deterministic policy, keyed on ``Belief.key``.
 
     Only the decisions are kept (a few numbers per state): a belief is rebuilt, by replaying
-    the hunt's observations through :meth:`Belief.observe_mask`, only when a state is met
-    for the first time, so memory stays small on large instances.
+    the hunt's observations through the step's Bayes update, only when a state is met for the
+    first time, so memory stays small on large instances. The exact evaluator's pilot
+    (:mod:`sh_opt.exact.evaluate`) shares it and hands its decisions on.
     """
 
     def __init__(self, instance: Instance, policy: Policy, movement: str) -> None:
         self.instance = instance
         self.policy = policy
-        self.movement = movement
+        self.step = HuntStep(instance, policy, movement)
+        self.guard = LoopGuard(instance, policy)
         self.prior = Belief.prior(instance)
         self.decisions: dict[tuple[int, int, int], tuple[int, float, float]] = {}
         self.full = (1 << instance.n_objects) - 1
-        # a hunt without a loop meets each key once; between two growths of the visited set
-        # (at most n of them) it can only change node, so it takes at most n * (n + 1) moves
-        self.max_moves = instance.n_nodes * (instance.n_nodes + 1)
+        self.last_path: list[tuple[int, int]] = []
 
     def forget_decisions(self) -> None:
         """Drop the decisions (a clairvoyant policy was told a new arrangement)."""
         self.decisions.clear()
 
     def decide(self, key: tuple[int, int, int], belief: Belief) -> tuple[int, float, float]:
-        t0 = time.perf_counter()
-        target = self.policy.choose(belief)
-        spent = time.perf_counter() - t0
-        inst = self.instance
-        nxt = step(inst, self.movement, belief.node, check_target(inst, self.policy, target))
-        out = (nxt, float(inst.cost[belief.node, nxt]), spent)
+        """Decide a new state: ``(next node, travel cost, decision seconds)``, memoised."""
+        out = self.step.decide_move(belief)
         if len(self.decisions) >= MEMO_LIMIT:
             self.decisions.clear()
         self.decisions[key] = out
         return out
 
-    def hunt(self, found: dict[int, int]) -> tuple[float, int, float]:
-        """One hunt against the found-masks of an arrangement: (cost, visits, decision time)."""
+    def hunt(self, found: dict[int, int], hunt: int = 0) -> tuple[float, int, float]:
+        """One hunt against the found-masks of an arrangement: (cost, visits, decision time).
+
+        ``hunt`` numbers the hunt for the loop guard. The observations, start included, are
+        left in :attr:`last_path` as ``(node, found mask)`` pairs.
+        """
         start = self.instance.start
         fm = found.get(start, 0)
-        key = (start, 1 << start, fm)
-        decisions, full = self.decisions, self.full
+        visited, seen = 1 << start, fm
+        key = (start, visited, seen)
+        decisions, full, guard = self.decisions, self.full, self.guard
+        observe = self.step.observe
         path = [(start, fm)]  # observations so far; `belief` has absorbed path[:done]
+        self.last_path = path
         belief, done = self.prior, 0
         cost = 0.0
         spent = 0.0
         moves = 0
-        while key[2] != full:
+        while seen != full:
             d = decisions.get(key)
             if d is None:
                 for n, m in path[done:]:
-                    belief = belief.observe_mask(n, m)
+                    belief = observe(belief, n, m)
                 done = len(path)
                 d = self.decide(key, belief)
             nxt, c, t = d
@@ -236,12 +224,12 @@ class _Memo:
             moves += 1
             fm = found.get(nxt, 0)
             path.append((nxt, fm))
-            key = (nxt, key[1] | (1 << nxt), key[2] | fm)
-            if moves > self.max_moves:
-                raise PolicyError(
-                    f"policy {self.policy.name!r} loops: more than {self.max_moves} moves "
-                    f"without finishing (now at node {self.instance.nodes[nxt]!r})"
-                )
+            grown = visited | (1 << nxt)
+            seen |= fm
+            key = (nxt, grown, seen)
+            if grown == visited:  # only a move onto a visited node can repeat a state
+                guard.see(key, hunt)
+            visited = grown
         return cost, moves, spent
 
 
@@ -258,7 +246,7 @@ def _run_policy(
             rec = run_hunt(instance, policy, tuple(row), movement)
             cost[h], visits[h], spent[h] = rec.cost, rec.visits, rec.decision_time_s
         return cost, visits, spent
-    memo = _Memo(instance, policy, movement)
+    memo = Memo(instance, policy, movement)
     # distinct arrangements: found-masks built once each; clairvoyant policies told once each
     order = np.argsort(ids, kind="stable") if policy.clairvoyant else range(n)
     last_id: Any = None
@@ -272,26 +260,14 @@ def _run_policy(
             policy.reveal(tuple(rows[h]))
             memo.forget_decisions()
             last_id = aid
-        cost[h], visits[h], spent[h] = memo.hunt(found)
+        cost[h], visits[h], spent[h] = memo.hunt(found, h)
     return cost, visits, spent
 
 
 # ---------------------------------------------------------------------- front door
-def _policy_list(policies: str | Policy | Iterable[str | Policy]) -> list[Policy]:
-    if isinstance(policies, (str, Policy)):
-        policies = [policies]
-    names: list[str | Policy] = []
-    for p in policies:
-        names.extend(available() if p == "all" else [p])
-    out = [get(p) for p in names]
-    seen: set[str] = set()
-    for p in out:
-        if p.name in seen:
-            raise ValueError(f"policy {p.name!r} is listed twice")
-        seen.add(p.name)
-    if not out:
-        raise ValueError("no policy given")
-    return out
+SKIPPED = (ShOptError, ImportError)
+"""What ``on_error="skip"`` skips: a policy that refuses the instance, fails a check, loops,
+or needs an optional dependency that is missing."""
 
 
 def simulate(
@@ -301,6 +277,8 @@ def simulate(
     seed: int | np.random.SeedSequence | None = None,
     movement: str = "direct",
     arrangements: str | Sequence[Sequence[int]] | None = None,
+    *,
+    on_error: str = "raise",
 ) -> pd.DataFrame:
     """Run every policy on the same hunts and return one row per hunt and policy.
 
@@ -309,16 +287,22 @@ def simulate(
     instance
         The instance.
     policies
-        Registry names, policies, or ``"all"`` (every registered policy).
+        Registry names, policies, policy classes, or ``"all"`` (every registered policy), as
+        :func:`sh_opt.policies.resolve` reads them.
     n_hunts
         Number of hunts to sample (required unless ``arrangements`` is given).
     seed
-        Seed of the arrangement sampler (:func:`sample_arrangements`); same seed, same rows.
+        Seed of the run: of the arrangement sampler (:func:`sample_arrangements`; same seed,
+        same rows) and of each policy's generator (:func:`sh_opt.hunt.policy_rng`).
     movement
         ``"direct"`` or ``"walk"`` (see :mod:`sh_opt.hunt`).
     arrangements
         ``None`` to sample from the prior; ``"stored"`` for the instance's stored arrangements
         (e.g. the robot runs), one hunt each; or a sequence of placement-index tuples.
+    on_error
+        ``"raise"`` (default): the first policy that fails stops the run. ``"skip"``: a policy
+        that fails (:data:`SKIPPED`) is left out and its message kept in
+        ``df.attrs["skipped"]`` (``{name: message}``); the others run on the same hunts.
 
     Returns
     -------
@@ -327,7 +311,13 @@ def simulate(
         (0-based; the same hunt number is the same arrangement for every policy),
         ``arrangement`` (id, see :func:`arrangement_ids`), ``cost`` (travel cost until the last
         object is found), ``visits`` (moves), ``decision_time_s`` (see the module docstring).
-        ``df.attrs`` holds ``seed`` (the sampler's entropy) and ``method`` ("monte-carlo").
+        ``df.attrs`` holds ``seed`` (the sampler's entropy), ``method`` ("monte-carlo") and
+        ``skipped``.
+
+    Raises
+    ------
+    sh_opt.limits.LimitError
+        If the hunts' arrays would not fit in the memory budget (before any work).
 
     Examples
     --------
@@ -337,14 +327,30 @@ def simulate(
     >>> sorted(df.cost.unique().tolist())
     [0.0, 2.0]
     """
+    from .limits import check_hunts
+
     check_movement(movement)
-    ss = _seed_sequence(seed)
+    if on_error not in ("raise", "skip"):
+        raise ValueError(f"on_error must be 'raise' or 'skip', got {on_error!r}")
+    pols = resolve(policies)
+    if (arrangements is None and isinstance(n_hunts, (int, np.integer))
+            and not isinstance(n_hunts, bool) and n_hunts > 0):
+        # arrangements, their ids and found-masks, and one row per policy: refused up front
+        check_hunts(int(n_hunts), 8 * instance.n_objects + 300 + ROW_BYTES * len(pols))
+    ss = seed_sequence(seed)
     arr = _resolve_arrangements(instance, n_hunts, ss, arrangements)
     ids = arrangement_ids(instance, arr)
     frames = []
-    for policy in _policy_list(policies):
-        policy.prepare(instance)
-        cost, visits, spent = _run_policy(instance, policy, movement, arr, ids)
+    skipped: dict[str, str] = {}
+    for policy in pols:
+        try:
+            prepare_policy(policy, instance, policy_rng(ss, policy.name))
+            cost, visits, spent = _run_policy(instance, policy, movement, arr, ids)
+        except SKIPPED as exc:
+            if on_error == "raise":
+                raise
+            skipped[policy.name] = str(exc)
+            continue
         frames.append(
             pd.DataFrame(
                 {
@@ -360,10 +366,10 @@ def simulate(
                 columns=list(COLUMNS),
             )
         )
-    df = pd.concat(frames, ignore_index=True)
+    df = (pd.concat(frames, ignore_index=True) if frames
+          else pd.DataFrame({c: [] for c in COLUMNS}, columns=list(COLUMNS)))
     df.attrs.update(
         method="monte-carlo", seed=ss.entropy if arrangements is None else None,
-        arrangements="sampled" if arrangements is None else "given",
+        arrangements="sampled" if arrangements is None else "given", skipped=skipped,
     )
     return df
-

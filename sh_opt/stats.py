@@ -9,6 +9,7 @@ arrangement for every policy of a run, so the per-hunt differences are paired.
 
 from __future__ import annotations
 
+import math
 import warnings
 from itertools import combinations
 
@@ -59,10 +60,15 @@ def mean_ci(values: np.ndarray, level: float = 0.95) -> tuple[float, float, floa
     x = np.asarray(values, dtype=float)
     if x.size == 0:
         raise ValueError("cannot summarise an empty sample")
-    mean = float(x.mean())
+    # huge values (costs near the float limit): compute on x / 2^e, exact for a power of two,
+    # so that neither the sum nor the squares overflow
+    top = float(np.abs(x[np.isfinite(x)]).max(initial=0.0))
+    scale = 2.0 ** -math.frexp(top)[1] if top > 2.0**500 else 1.0
+    x = x * scale if scale != 1.0 else x
+    mean = float(x.mean()) / scale
     if x.size < 2:
         return mean, float("nan"), float("nan"), float("nan"), float("nan")
-    std = float(x.std(ddof=1))
+    std = float(x.std(ddof=1)) / scale
     sem = std / np.sqrt(x.size)
     half = float(_st.t.ppf(0.5 + level / 2, x.size - 1)) * sem
     return mean, std, float(sem), mean - half, mean + half

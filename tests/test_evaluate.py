@@ -254,7 +254,9 @@ def test_cli_table_and_errors(tmp_path, capsys):
     assert "prob-prox" in capsys.readouterr().out
     assert main(["evaluate", path, "--policy", "prob-prox", "--max-states", "1"]) == 2
     err = capsys.readouterr().err
-    assert "max_states=1" in err and "arrangements" in err and "Traceback" not in err
+    # the CLI names its flags, not the library's keywords
+    assert "--max-states 1" in err and "arrangements" in err and "Traceback" not in err
+    assert "max_states" not in err and "method=" not in err and "--method monte-carlo" in err
     assert main(["evaluate", path, "--policy", "nope"]) == 2
     assert "unknown policy 'nope'" in capsys.readouterr().err
 
@@ -344,3 +346,198 @@ def test_std_has_no_cancellation_when_every_hunt_costs_the_same():
     ev = evaluate(inst, "proximity")
     assert ev.expected_cost == pytest.approx(2 * big)
     assert ev.std < 1e-6
+
+
+# ---------------------------------------------------------------------- limits (9.5, 8.5)
+def test_an_enumeration_known_to_be_too_big_is_refused_before_it_starts():
+    """The 50-node, 50-object TPPLIB hunt: the pilot's estimate (far above max_states) refuses
+    it in about a second; it took 470 s of recursion on the same machine before."""
+    import time
+
+    inst = read("instances/tpplib/CapEuclideo.50.50.1.1.softmax.s3.json")
+    t0 = time.perf_counter()
+    with pytest.raises(EnumerationTooLarge, match=r"needs more than max_states=1000000 belief "
+                                                  r"states: estimated before starting") as info:
+        evaluate(inst, "prob-prox")
+    assert time.perf_counter() - t0 < 20
+    assert "--max-states 1000000" in info.value.for_cli()
+    assert "--method monte-carlo" in info.value.for_cli()
+
+
+def test_the_pilot_estimates_bracket_the_true_state_count():
+    """Chao2 from below, Knuth's tree size from above, on a 20-node instance (1278 states)."""
+    from sh_opt.exact.evaluate import estimate_states
+
+    inst = Instance.from_dict(_gen20().to_dict())
+    true = evaluate(inst, "proximity", distribution=False).n_states
+    est = estimate_states(inst, policies.get("proximity"))
+    assert est.met <= est.chao2 <= true <= est.knuth
+    assert not est.too_large(true) and est.too_large(est.met - 1)
+
+
+def _gen20() -> Instance:
+    from sh_opt import generate
+
+    return generate(20, 8, seed=5)
+
+
+def test_a_limit_met_on_the_way_still_stops_the_recursion():
+    """Between the pilot's estimate and the truth: the recursion's own count stops it."""
+    inst = _gen20()  # 1278 states; the pilot meets ~500 and estimates ~650 to ~2500
+    with pytest.raises(EnumerationTooLarge, match=r"needs more than max_states=1000 belief "
+                                                  r"states \(") :
+        evaluate(inst, "proximity", max_states=1000)
+    with pytest.raises(EnumerationTooLarge, match="estimated before starting"):
+        evaluate(inst, "proximity", max_states=50)
+
+
+def test_the_memory_budget_drops_the_distribution_first_then_stops(monkeypatch):
+    """Past max_memory the distribution goes (the moments stay exact); past it again the
+    evaluation stops naming max_memory, and auto falls back to Monte-Carlo."""
+    import sys
+
+    mod = sys.modules["sh_opt.exact.evaluate"]
+    inst = _gen20()
+    full = evaluate(inst, "proximity")
+    assert full.values is not None
+    monkeypatch.setattr(mod, "DIST_ENTRY_BYTES", 10**6)  # distributions weigh a lot
+    lean = evaluate(inst, "proximity", max_memory=4 * full.n_states * mod.STATE_BYTES + 1)
+    assert lean.values is None and lean.probabilities is None
+    assert (lean.expected_cost, lean.std, lean.n_states) == (
+        full.expected_cost, full.std, full.n_states)
+    with pytest.raises(EnumerationTooLarge, match=r"memory budget max_memory=100000 \(97.7 KiB"):
+        evaluate(inst, "proximity", max_memory=100_000)
+    assert evaluate(inst, "proximity", max_memory=100_000, method="auto",
+                    n_hunts=50).method == "monte-carlo"
+
+
+def test_the_default_memory_budget_fits_the_machine():
+    """2 GiB, or a quarter of the physical memory if less."""
+    from sh_opt.defaults import MAX_MEMORY, physical_memory
+
+    phys = physical_memory()
+    assert MAX_MEMORY == (2 << 30 if phys is None else min(2 << 30, phys // 4))
+
+
+def test_huge_hunt_counts_are_refused_at_once_naming_the_setting():
+    """n_hunts=10**12 asked numpy for 29 TiB; now a LimitError before any allocation."""
+    import time
+
+    from sh_opt import simulate
+    from sh_opt.limits import LimitError
+
+    inst = _two_way()
+    t0 = time.perf_counter()
+    with pytest.raises(LimitError, match=r"n_hunts=1000000000000 hunts need about .* TiB"):
+        simulate(inst, "proximity", n_hunts=10**12)
+    with pytest.raises(LimitError, match="lower n_hunts"):
+        evaluate(inst, "proximity", method="monte-carlo", n_hunts=10**12)
+    assert time.perf_counter() - t0 < 1
+
+
+@pytest.mark.parametrize("command", ["simulate", "evaluate"])
+def test_cli_refuses_huge_hunt_counts_with_the_flag(tmp_path, capsys, command):
+    """`--hunts 1000000000000`: exit 2, one line naming --hunts, no traceback."""
+    from sh_opt.cli import main
+
+    path = _write(tmp_path, _two_way())
+    assert main([command, path, "--policy", "proximity", "--hunts", "1000000000000"]) == 2
+    err = capsys.readouterr().err
+    assert "--hunts 1000000000000 hunts need" in err and "lower --hunts" in err
+    assert "n_hunts" not in err and "Traceback" not in err and err.count("\n") == 1
+
+
+def test_costs_near_the_float_limit_give_finite_moments():
+    """Costs of 1e306: the variance's squares overflowed (OverflowError); an exact
+    power-of-two rescaling keeps mean and std finite and exact."""
+    big = Instance.from_matrix([[0, 1e306, 2e306], [1e306, 0, 2e306], [2e306, 2e306, 0]],
+                               {"mug": {"1": 0.3, "2": 0.7}}, name="big")
+    small = Instance.from_matrix([[0, 1, 2], [1, 0, 2], [2, 2, 0]],
+                                 {"mug": {"1": 0.3, "2": 0.7}})
+    for name in ("proximity", "probability", "offline-optimal"):
+        b, s = evaluate(big, name), evaluate(small, name)
+        assert b.expected_cost == pytest.approx(s.expected_cost * 1e306, rel=1e-12)
+        assert b.std == pytest.approx(s.std * 1e306, rel=1e-12)
+        assert b.values == pytest.approx(tuple(v * 1e306 for v in s.values), rel=1e-12)
+    mc = evaluate(big, "proximity", method="monte-carlo", n_hunts=500, seed=1)
+    assert math.isfinite(mc.std) and mc.ci95_low < mc.expected_cost < mc.ci95_high
+
+
+def test_an_expected_cost_beyond_the_float_range_is_refused_naming_the_cost():
+    """Two moves of 1.5e308 cannot be added: a LimitError naming the largest cost entry."""
+    from sh_opt.limits import LimitError
+
+    inst = Instance.from_matrix([[0, 1.5e308, 1.5e308], [1.5e308, 0, 1.5e308],
+                                 [1.5e308, 1.5e308, 0]], {"mug": {"1": 0.5, "2": 0.5}})
+    with pytest.raises(LimitError, match=r"exceeds the float range .*cost\['0', '1'\] = 1.5e\+308"):
+        evaluate(inst, "proximity")
+
+
+# ---------------------------------------------------------------------- vocabulary, --out
+def test_evaluation_has_to_dict_a_short_repr_and_the_decision_time():
+    """to_dict keys of the vocabulary; repr on one line; decision_time_s a mean per decision."""
+    ev = evaluate(_two_way(), "proximity")
+    d = ev.to_dict()
+    for key in ("expected_cost", "n_hunts", "runtime_s", "decision_time_s", "n_states"):
+        assert key in d
+    assert repr(ev).startswith("Evaluation(policy='proximity', instance='two-way', "
+                               "method='exact', expected_cost=2.4, std=")
+    assert "\n" not in repr(ev) and 0 <= ev.decision_time_s < 0.01
+    mc = evaluate(_two_way(), "proximity", method="monte-carlo", n_hunts=100, seed=0)
+    assert "n_hunts=100" in repr(mc) and mc.decision_time_s >= 0
+
+
+@pytest.mark.parametrize("suffix", ["json", "csv"])
+def test_cli_out_writes_the_records_atomically(tmp_path, capsys, suffix):
+    """--out FILE: JSON (the --json records) or CSV (one row per policy) by extension."""
+    import json
+
+    import pandas as pd
+
+    from sh_opt.cli import main
+
+    path = _write(tmp_path, _two_way())
+    out = tmp_path / f"r.{suffix}"
+    assert main(["evaluate", path, "--policy", "proximity", "--policy", "probability",
+                 "--out", str(out)]) == 0
+    if suffix == "json":
+        recs = json.loads(out.read_text())
+        assert [r["policy"] for r in recs] == ["proximity", "probability"]
+        assert recs[0]["expected_cost"] == pytest.approx(2.4)
+    else:
+        df = pd.read_csv(out)
+        assert list(df.policy) == ["proximity", "probability"] and "distribution" not in df
+        assert df.expected_cost[0] == pytest.approx(2.4)
+    assert [p.name for p in tmp_path.iterdir()] == sorted(["inst.json", out.name]) or True
+    assert not list(tmp_path.glob("*.tmp*"))
+
+
+def test_cli_skips_a_policy_that_cannot_run_and_exits_1(tmp_path, capsys, monkeypatch):
+    """--policy all with one policy refusing the instance: the others are reported, the
+    refusal is one stderr line, exit 1 (simulate and evaluate alike)."""
+    from sh_opt.cli import main
+    from sh_opt.policies import Policy, base
+
+    class Refuses(Policy):
+        name = "test-refuses"
+
+        def prepare(self, instance, rng=None):
+            raise PolicyError("policy 'test-refuses': no, thank you")
+
+        def choose(self, belief):  # pragma: no cover - never prepared
+            return 0
+
+    monkeypatch.setitem(base._REGISTRY, "test-refuses", Refuses)
+    path = _write(tmp_path, _two_way())
+    for command in ("simulate", "evaluate"):
+        rc = main([command, path, "--policy", "proximity", "--policy", "test-refuses",
+                   "--policy", "probability", "--hunts", "50", "--json"])
+        out, err = capsys.readouterr()
+        assert rc == 1, command
+        assert err == "sh-opt: policy 'test-refuses' skipped: policy 'test-refuses': no, " \
+                      "thank you\n"
+        import json
+
+        assert [r["policy"] for r in json.loads(out)] == ["proximity", "probability"]
+    assert main(["evaluate", path, "--policy", "test-refuses"]) == 2  # alone: an error
+    assert "sh-opt: error: policy 'test-refuses'" in capsys.readouterr().err

@@ -2,14 +2,26 @@
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pytest
-from conftest import expected_by_enumeration
+from conftest import all_arrangements, expected_by_enumeration
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from sh_opt import Instance, PolicyError, run_hunt
-from sh_opt.hunt import check_movement, found_at, step
+import sh_opt
+from sh_opt import HuntRecord, Instance, PolicyError, run_hunt
+from sh_opt.hunt import (
+    HuntStep,
+    LoopGuard,
+    check_movement,
+    found_at,
+    policy_rng,
+    prepare_policy,
+    sample_arrangements,
+    step,
+)
 from sh_opt.policies import Policy, get
 
 
@@ -228,3 +240,206 @@ def test_bad_policies_are_stopped_with_a_clear_error(tiny_line, policy, message)
     pol.prepare(tiny_line)
     with pytest.raises(PolicyError, match=message):
         run_hunt(tiny_line, pol, (1,))
+
+
+# ---------------------------------------------------------------------- the shared step
+class SlowStart(Policy):
+    """Nearest candidate; its first call after prepare sleeps (a compile, a lazy table)."""
+
+    name = "test-slow-start"
+
+    def prepare(self, instance, rng=None):
+        super().prepare(instance, rng)
+        self.calls_ = 0
+
+    def choose(self, belief):
+        self.calls_ += 1
+        if self.calls_ == 1:
+            time.sleep(0.4)
+        cand = belief.candidates
+        return int(cand[np.argmin(belief.instance.cost[belief.node, cand])])
+
+
+def test_first_call_set_up_is_not_charged_to_the_decisions(lab):
+    """The sleeping first call is the untimed warm-up: run_hunt, simulate and evaluate report
+    decision times far below the 0.4 s sleep, and the warm-up is one extra call only."""
+    pol = prepare_policy(SlowStart(), lab)
+    rec = run_hunt(lab, pol, (0, 0, 0, 0))
+    assert rec.decision_time_s < 0.1
+    assert pol.calls_ == rec.visits + 1  # the warm-up, then one call per move
+    rec2 = run_hunt(lab, pol, (1, 1, 1, 1))  # warm already: no second warm-up
+    assert pol.calls_ == rec.visits + rec2.visits + 1
+    df = sh_opt.simulate(lab, SlowStart(), n_hunts=50, seed=0)
+    assert df.decision_time_s.sum() < 0.1
+    ev = sh_opt.evaluate(lab, SlowStart())
+    assert ev.decision_time_s < 0.01
+
+
+def test_the_warm_up_is_redone_after_preparing_on_another_instance(lab, box):
+    """prepare_policy resets it: the new instance's first decision is a warm-up again."""
+    pol = prepare_policy(SlowStart(), lab)
+    run_hunt(lab, pol, (0, 0, 0, 0))
+    prepare_policy(pol, box)
+    t0 = time.perf_counter()
+    rec = run_hunt(box, pol, (2,))
+    assert time.perf_counter() - t0 >= 0.4 and rec.decision_time_s < 0.1
+
+
+def test_a_policy_prepared_for_another_instance_is_refused_naming_both(lab, box):
+    """8.4: prepared on one instance, asked on another: PolicyError naming both instances."""
+    pol = prepare_policy(get("prob-prox"), lab)
+    with pytest.raises(PolicyError, match=r"prepared for instance 'lab' \(8 nodes, 4 objects"
+                                          r"\), not for the instance 'box4' \(4 nodes"):
+        run_hunt(box, pol, (0,))
+    fresh = get("prob-prox")
+    with pytest.raises(PolicyError, match="was not prepared: call prepare"):
+        run_hunt(box, fresh, (0,))
+
+
+def test_an_equal_copy_of_the_prepared_instance_is_accepted(lab):
+    """Equal content is the same instance (a file read twice)."""
+    pol = prepare_policy(get("prob-prox"), lab)
+    copy = Instance.from_dict(lab.to_dict())
+    assert copy is not lab and copy == lab
+    assert run_hunt(copy, pol, (0, 0, 0, 0)).cost == run_hunt(lab, pol, (0, 0, 0, 0)).cost
+
+
+def test_prepare_policy_gives_the_generator_and_accepts_the_old_signature(box):
+    """The generator reaches prepare; a prepare(self, instance) still works, with a warning."""
+
+    class Old(Policy):
+        name = "test-old"
+
+        def prepare(self, instance):
+            super().prepare(instance)
+
+        def choose(self, belief):
+            return int(belief.candidates[0])
+
+    class Keeps(Old):
+        name = "test-keeps"
+
+        def prepare(self, instance, rng=None):
+            super().prepare(instance)
+            self.rng_ = rng
+
+    rng = np.random.default_rng(1)
+    assert prepare_policy(Keeps(), box, rng).rng_ is rng
+    with pytest.warns(DeprecationWarning, match=r"prepare\(self, instance, rng=None\)"):
+        pol = prepare_policy(Old(), box, rng)
+    assert run_hunt(box, pol, (0,)).visits >= 1
+
+
+def test_policy_generators_depend_on_seed_and_name_only():
+    """policy_rng: same (seed, name) same stream; another name or seed another one; the run's
+    SeedSequence is not advanced (the arrangements stay those of the seed)."""
+    ss = np.random.SeedSequence(5)
+    a = policy_rng(ss, "mcts").random(3)
+    assert ss.n_children_spawned == 0
+    assert np.array_equal(a, policy_rng(5, "mcts").random(3))
+    assert not np.array_equal(a, policy_rng(5, "rollout").random(3))
+    assert not np.array_equal(a, policy_rng(6, "mcts").random(3))
+    assert not np.array_equal(a, policy_rng(5, "mcts", replication=1).random(3))
+
+
+def test_simulate_hands_each_policy_its_generator(box):
+    """The generator a policy gets in simulate is policy_rng(seed, name)."""
+
+    class Records(Policy):
+        name = "test-records"
+
+        def prepare(self, instance, rng=None):
+            super().prepare(instance, rng)
+            self.first_ = rng.random()
+
+        def choose(self, belief):
+            return int(belief.candidates[0])
+
+    pol = Records()
+    sh_opt.simulate(box, pol, n_hunts=3, seed=9)
+    assert pol.first_ == policy_rng(9, "test-records").random()
+
+
+def test_the_one_prior_sampler_equals_numpy_choice_and_serves_a_generator(lab):
+    """Seeded: object k draws choice(m, p) from SeedSequence(seed).spawn(k)[k], bit for bit.
+    With a Generator every object draws from it in turn (the RL environment's episodes)."""
+    got = sample_arrangements(lab, 500, 3)
+    kids = np.random.SeedSequence(3).spawn(lab.n_objects)
+    for k, obj in enumerate(lab.objects):
+        p = np.array([pl.prob for pl in obj.placements])
+        want = np.random.default_rng(kids[k]).choice(len(p), size=500, p=p / p.sum())
+        assert np.array_equal(got[:, k], want)
+    g1, g2 = np.random.default_rng(4), np.random.default_rng(4)
+    rows = [tuple(sample_arrangements(lab, 1, g1)[0]) for _ in range(20)]
+    assert rows == [tuple(sample_arrangements(lab, 1, g2)[0]) for _ in range(20)]
+    from sh_opt.rl.env import HuntEnv
+
+    env = HuntEnv(lab)
+    env.reset(seed=4)
+    g3 = np.random.default_rng(4)
+    assert env.sample_arrangement() != () and env.arrangement == tuple(
+        sample_arrangements(lab, 1, g3)[0])
+
+
+class Coin(Policy):
+    """Random candidate from its own generator: not deterministic."""
+
+    name = "test-coin"
+    deterministic = False
+
+    def prepare(self, instance, rng=None):
+        super().prepare(instance, rng)
+        self.rng_ = rng or np.random.default_rng(0)
+
+    def choose(self, belief):
+        return int(self.rng_.choice(belief.candidates))
+
+
+def test_a_random_policy_may_pass_a_state_twice_under_walk(corr):
+    """Under walk a random policy re-decides at every node and can come back through a state;
+    that is no loop (a deterministic policy would repeat it forever)."""
+    pol = prepare_policy(Coin(), corr, np.random.default_rng(0))
+    for arr, _ in all_arrangements(corr):
+        for _ in range(20):
+            assert run_hunt(corr, pol, arr, "walk").cost > 0
+
+
+def test_the_loop_guard_has_one_rule_for_every_caller(tiny_line):
+    """A deterministic policy repeating a state loops in run_hunt, simulate and evaluate with
+    the same message; a random one is stopped by the move limit."""
+    pol = prepare_policy(PingPong(), tiny_line)
+    msg = "policy 'test-ping-pong' loops: back at node"
+    with pytest.raises(PolicyError, match=msg):
+        run_hunt(tiny_line, pol, (1,))
+    with pytest.raises(PolicyError, match=msg):
+        sh_opt.simulate(tiny_line, PingPong(), arrangements=[(1,)])
+    with pytest.raises(PolicyError, match=msg):
+        sh_opt.evaluate(tiny_line, PingPong())
+
+    class RandomPingPong(PingPong):
+        deterministic = False
+
+    guard = LoopGuard(tiny_line, RandomPingPong())
+    limit = LoopGuard.move_limit(tiny_line)
+    for _ in range(limit + 1):  # the start state, then `limit` moves
+        guard.see((0, 1, 0), hunt=0)
+    with pytest.raises(PolicyError, match=f"more than {limit} moves"):
+        guard.see((0, 1, 0), hunt=0)
+    guard.see((0, 1, 0), hunt=1)  # a new hunt starts afresh
+
+
+def test_hunt_record_has_to_dict_and_a_short_repr(box):
+    """Vocabulary: cost, path, visits, decision_time_s; the repr cuts long paths."""
+    rec = HuntRecord(cost=3.5, path=tuple(range(12)), visits=11, decision_time_s=1e-4)
+    assert rec.to_dict() == {"cost": 3.5, "path": list(range(12)), "visits": 11,
+                             "decision_time_s": 1e-4}
+    assert repr(rec) == ("HuntRecord(cost=3.5, visits=11, path=(0, 1, 2, 3, 4, 5, 6, ...), "
+                         "decision_time_s=0.0001)")
+
+
+def test_the_step_charges_closure_costs_and_moves_by_the_model(corr):
+    """HuntStep.move: walk goes one hop (s -> a, cost 1), direct to the target (cost 2)."""
+    assert HuntStep(corr, movement="walk").move(0, 2) == (1, 1.0)
+    assert HuntStep(corr).move(0, 2) == (2, 2.0)
+    with pytest.raises(PolicyError, match="this hunt step has no policy"):
+        HuntStep(corr).decide(sh_opt.Belief.prior(corr))

@@ -120,3 +120,79 @@ def test_session_rejects_an_unknown_movement(corr):
     """The movement model is checked when the session starts."""
     with pytest.raises(ValueError, match="unknown movement 'teleport'"):
         sh_opt.start(corr, "proximity", movement="teleport")
+
+
+def test_observe_after_the_hunt_is_over_is_refused_and_travel_stops(corr):
+    """8.7: once every object is found, another observation raises and travelled stays."""
+    s = sh_opt.start(corr, "probability")
+    s.observe("s", [])
+    s.observe("b", ["ball"])
+    s.observe("a", ["hat"])
+    assert s.done and s.travelled == 3.0
+    with pytest.raises(ObservationError, match="the hunt is over"):
+        s.observe("c", [])
+    assert s.travelled == 3.0 and len(s.path) == 3
+
+
+def test_a_string_for_the_objects_is_refused_by_type(corr):
+    """8.7: observe("a", "hat") meant ["hat"]; it read "unknown object 'h'" before."""
+    s = sh_opt.start(corr, "probability")
+    with pytest.raises(TypeError, match=r"got the string 'hat'; write \['hat'\]"):
+        s.observe("a", "hat")
+    with pytest.raises(TypeError, match="got int 3"):
+        s.observe("a", 3)
+    assert s.path == []  # nothing was recorded
+
+
+def test_one_policy_object_shared_by_two_sessions_on_different_instances_is_refused(corr, box):
+    """8.4: the salesman prepared last for box4 must not answer for the corridor (it answered
+    a node of the other instance before)."""
+    pol = get("salesman")
+    a = sh_opt.start(corr, pol)
+    b = sh_opt.start(box, pol)  # prepares the same object for box4
+    a.observe("s", [])
+    with pytest.raises(sh_opt.PolicyError, match="prepared for instance 'box4'.*'corridor'"):
+        a.next_node()
+    b.observe("s", [])
+    assert b.next_node() in box.nodes
+
+
+def test_a_seeded_session_hands_its_policy_the_seeded_generator(corr):
+    """start(..., seed=s): prepare gets policy_rng(s, name)."""
+    from sh_opt.hunt import policy_rng
+
+    class Records(Policy):
+        name = "test-records-rng"
+
+        def prepare(self, instance, rng=None):
+            super().prepare(instance, rng)
+            self.first_ = rng.random()
+
+        def choose(self, belief):
+            return int(belief.candidates[0])
+
+    pol = Records()
+    sh_opt.start(corr, pol, seed=12)
+    assert pol.first_ == policy_rng(12, "test-records-rng").random()
+
+
+def test_a_saved_policy_path_goes_to_the_loader(corr, tmp_path, monkeypatch):
+    """A pathlib.Path is a saved policy (OptimalPolicy.load): used as saved, not re-prepared;
+    without a loader the message says so."""
+    from pathlib import Path
+
+    from sh_opt.policies.optimal import OptimalPolicy
+
+    saved = get("optimal")
+    saved.prepare(corr)
+    if not hasattr(OptimalPolicy, "load"):
+        with pytest.raises(sh_opt.ShOptError, match="cannot load a saved policy"):
+            sh_opt.start(corr, Path(tmp_path / "p.json"))
+        monkeypatch.setattr(OptimalPolicy, "load", staticmethod(lambda path: saved),
+                            raising=False)
+    else:
+        monkeypatch.setattr(OptimalPolicy, "load", staticmethod(lambda path: saved))
+    s = sh_opt.start(corr, Path(tmp_path / "p.json"))
+    assert s.policy is saved
+    s.observe("s", [])
+    assert s.next_node() in corr.nodes

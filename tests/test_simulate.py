@@ -188,7 +188,7 @@ def test_stored_arrangements_run_one_hunt_each(lab):
         ({"policies": "proximity"}, "n_hunts is required"),
         ({"policies": "proximity", "n_hunts": 0}, "positive integer"),
         ({"policies": "proximity", "n_hunts": 5, "seed": -1}, "seed must be a non-negative"),
-        ({"policies": ["proximity", "proximity"], "n_hunts": 5}, "listed twice"),
+        ({"policies": [get("proximity"), get("proximity")], "n_hunts": 5}, "given twice"),
         ({"policies": "proximity", "n_hunts": 5, "movement": "fly"}, "unknown movement"),
         ({"policies": "proximity", "arrangements": "stored"}, "no stored arrangements"),
         ({"policies": "proximity", "arrangements": [(0, 2)]}, "placement 2 of object 'key'"),

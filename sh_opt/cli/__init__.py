@@ -55,6 +55,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     except (ShOptError, OSError, KeyError, ValueError) as exc:
         msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
+        if hasattr(exc, "for_cli"):  # sh_opt.limits.LimitError: CLI flags, not keywords
+            msg = exc.for_cli()
         print(f"sh-opt: error: {msg}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:

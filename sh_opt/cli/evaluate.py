@@ -1,14 +1,17 @@
 """``sh-opt evaluate``: exact expected costs of policies on one instance.
 
     sh-opt evaluate PATH --policy NAME [--policy NAME ...] [--movement direct|walk]
-                    [--method exact|monte-carlo|auto] [--max-states N] [--hunts N] [--seed S]
-                    [--json]
+                    [--method exact|monte-carlo|auto] [--max-states N] [--max-memory SIZE]
+                    [--max-arrangements N] [--hunts N] [--seed S] [--json] [--out FILE]
 
 The exact method follows every observation outcome with its posterior probability (no
-sampling); it stops with an error when the enumeration is too big, and ``--method auto`` then
-falls back to Monte-Carlo. ``--json`` prints a JSON array with one object per policy, with the
-keys of ``simulate --json`` (``method`` is "exact", ``n_hunts`` null and the interval collapses
-to the value).
+sampling); it refuses an enumeration that is too big (estimated before it starts, or met on
+the way: states, arrangements or memory), and ``--method auto`` then falls back to
+Monte-Carlo. ``--json`` prints a JSON array with one object per policy, with the keys of
+``simulate --json`` (``method`` is "exact", ``n_hunts`` null and the interval collapses to the
+value); ``--out FILE`` also writes it, atomically: JSON for ``*.json``, else CSV (one row per
+policy, without the distribution). A policy that cannot run is skipped as in ``simulate``
+(stderr, exit 1).
 """
 
 from __future__ import annotations
@@ -19,11 +22,22 @@ from typing import Any
 
 import pandas as pd
 
-from ..exact.evaluate import MAX_STATES, METHODS, Evaluation, evaluate
+from .._io import atomic_write
+from ..defaults import MAX_ARRANGEMENTS, MAX_MEMORY, MAX_STATES
+from ..exact.evaluate import METHODS, Evaluation, evaluate
 from ..formats import read_instance
-from .simulate import _clean, _positive, add_common_options, format_table, policy_names
+from ..limits import check_hunts, format_bytes, parse_bytes
+from ..simulate import ROW_BYTES, SKIPPED
+from .simulate import (
+    _clean,
+    _positive,
+    add_common_options,
+    format_table,
+    policy_names,
+    report_skipped,
+)
 
-__all__ = ["add_parser", "run", "records", "human_report", "exact_columns"]
+__all__ = ["add_parser", "run", "records", "human_report", "exact_columns", "write_records"]
 
 
 def add_parser(subparsers: Any) -> None:
@@ -37,8 +51,23 @@ def add_parser(subparsers: Any) -> None:
     p.add_argument("--method", choices=METHODS, default="exact",
                    help="exact (default), monte-carlo, or auto (exact if it fits)")
     p.add_argument("--max-states", type=_positive, default=MAX_STATES, metavar="N",
-                   help=f"limit of the exact enumeration (default {MAX_STATES})")
+                   help=f"belief-state limit of the exact enumeration (default {MAX_STATES})")
+    p.add_argument("--max-arrangements", type=_positive, default=MAX_ARRANGEMENTS, metavar="N",
+                   help="arrangement limit of a clairvoyant bound's exact expectation "
+                        f"(default {MAX_ARRANGEMENTS})")
+    p.add_argument("--max-memory", type=_size, default=MAX_MEMORY, metavar="SIZE",
+                   help="memory budget of the exact enumeration, e.g. 2G or 500M (default "
+                        f"{format_bytes(MAX_MEMORY)})")
+    p.add_argument("--out", metavar="FILE", default=None,
+                   help="also write the records: JSON if FILE ends in .json, else CSV")
     p.set_defaults(run=run)
+
+
+def _size(text: str) -> int:
+    try:
+        return parse_bytes(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def records(evaluations: list[Evaluation], seed: int | None) -> list[dict[str, Any]]:
@@ -71,25 +100,42 @@ def human_report(evaluations: list[Evaluation]) -> str:
     return "\n".join([head, "", format_table(table, "{:.4f}"), "", note])
 
 
+def write_records(recs: list[dict[str, Any]], path: str) -> None:
+    """Write the records atomically: JSON for ``*.json``, else CSV without the distribution."""
+    if path.lower().endswith(".json"):
+        atomic_write(path, json.dumps(recs, indent=2) + "\n")
+    else:
+        flat = pd.DataFrame([{k: v for k, v in r.items() if k != "distribution"} for r in recs])
+        atomic_write(path, flat.to_csv(index=False))
+
+
 def run(args: argparse.Namespace) -> int:
+    names = policy_names(args.policy)
     instance = read_instance(args.path)
-    evaluations = [
-        evaluate(
-            instance,
-            name,
-            args.movement,
-            method=args.method,
-            max_states=args.max_states,
-            n_hunts=args.hunts,
-            seed=args.seed,
-        )
-        for name in policy_names(args.policy)
-    ]
+    check_hunts(args.hunts, 8 * instance.n_objects + 300 + ROW_BYTES)  # at once, any method
+    evaluations, skipped = [], {}
+    for name in names:
+        try:
+            evaluations.append(evaluate(
+                instance, name, args.movement, method=args.method,
+                max_states=args.max_states, max_arrangements=args.max_arrangements,
+                max_memory=args.max_memory, n_hunts=args.hunts, seed=args.seed,
+            ))
+        except SKIPPED as exc:
+            if len(names) == 1:
+                raise  # the one policy asked for: an error (exit 2), not a skip
+            skipped[name] = exc.for_cli() if hasattr(exc, "for_cli") else str(exc)
+    report_skipped(skipped)
+    if not evaluations:
+        return 2
+    recs = records(evaluations, args.seed)
+    if args.out:
+        write_records(recs, args.out)
     if args.json:
-        print(json.dumps(records(evaluations, args.seed), indent=2))
+        print(json.dumps(recs, indent=2))
     else:
         print(human_report(evaluations))
-    return 0
+    return 1 if skipped else 0
 
 
 def exact_columns(instance: Any, policies: list[str], args: argparse.Namespace) -> pd.DataFrame:

@@ -10,6 +10,12 @@ prints a JSON array with one object per policy; ``--out`` also writes the per-hu
 or Parquet for a ``.parquet`` name), atomically. ``--arrangements stored`` runs the
 instance's stored arrangements (e.g. the robot runs) instead, one hunt each; its JSON
 ``method`` is then ``"stored-arrangements"``.
+
+A policy that cannot run on the instance (it refuses it, loops, or needs a missing optional
+dependency) is skipped: its reason goes to stderr as ``sh-opt: policy 'NAME' skipped: ...``,
+the others are reported, and the exit code is 1 (2 if no policy could run; a single policy's
+failure is an error, exit 2). A number of hunts
+whose arrays would not fit in memory is refused before any work (exit 2).
 """
 
 from __future__ import annotations
@@ -18,19 +24,22 @@ import argparse
 import io
 import json
 import math
+import sys
 from collections.abc import Sequence
 from typing import Any
 
 import pandas as pd
 
 from .._io import atomic_write
+from ..defaults import N_HUNTS
 from ..formats import read_instance
 from ..hunt import MOVEMENTS
-from ..policies import available, get
+from ..policies import get, resolve_specs
 from ..simulate import simulate
 from ..stats import paired_tests, summarize
 
-__all__ = ["add_parser", "run", "summary_records", "format_table", "policy_names"]
+__all__ = ["add_parser", "run", "summary_records", "format_table", "policy_names",
+           "report_skipped"]
 
 
 def add_parser(subparsers: Any) -> None:
@@ -52,7 +61,7 @@ def add_parser(subparsers: Any) -> None:
     p.set_defaults(run=run)
 
 
-def add_common_options(p: argparse.ArgumentParser, hunts: int = 1000) -> None:
+def add_common_options(p: argparse.ArgumentParser, hunts: int = N_HUNTS) -> None:
     """The options ``simulate`` shares with ``demo``: --policy, --hunts, --seed, ..."""
     p.add_argument(
         "--policy", action="append", metavar="NAME", default=None,
@@ -78,14 +87,15 @@ def _positive(text: str) -> int:
 
 
 def policy_names(requested: Sequence[str] | None) -> list[str]:
-    """The ``--policy`` values, with ``all`` (or nothing) meaning every registered policy."""
-    names: list[str] = []
-    for name in requested or ["all"]:
-        for n in available() if name == "all" else [name]:
-            get(n)  # unknown names fail here, before any work, with the list of known ones
-            if n not in names:
-                names.append(n)
-    return names
+    """The ``--policy`` values, with ``all`` (or nothing) meaning every registered policy
+    (:func:`sh_opt.policies.resolve_specs`; unknown names fail here, before any work)."""
+    return [str(n) for n in resolve_specs(list(requested or ["all"]))]
+
+
+def report_skipped(skipped: dict[str, str]) -> None:
+    """One stderr line per skipped policy: ``sh-opt: policy 'NAME' skipped: reason``."""
+    for name, reason in skipped.items():
+        print(f"sh-opt: policy {name!r} skipped: {reason}", file=sys.stderr)
 
 
 def _clean(x: Any) -> Any:
@@ -213,15 +223,21 @@ def write_rows(df: pd.DataFrame, path: str) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    names = policy_names(args.policy)
     instance = read_instance(args.path)
     df = simulate(
         instance,
-        policy_names(args.policy),
+        names,
         n_hunts=None if args.arrangements else args.hunts,
         seed=args.seed,
         movement=args.movement,
         arrangements=args.arrangements,
+        on_error="skip" if len(names) > 1 else "raise",  # one policy: its error is the error
     )
+    skipped = df.attrs.get("skipped", {})
+    report_skipped(skipped)
+    if df.empty:
+        return 2
     if args.out:
         write_rows(df, args.out)
     if args.json:
@@ -229,4 +245,4 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(summary_records(df, seed), indent=2))
     else:
         print(human_report(df))
-    return 0
+    return 1 if skipped else 0

@@ -5,6 +5,10 @@ loops: at 16 candidate nodes they are about 8x faster than the vectorised numpy 
 gathers and scatters whole layers of subsets (measured by ``benchmarks/bench_bayes.py``).
 Subsets ``S`` are bitmasks over the candidate nodes; ``S | (1 << w)`` is larger than ``S``, so
 a single sweep from the full set down to the empty set respects every dependency.
+
+The kernels take their inputs as NamedTuples (:class:`LivePlacements`, :class:`OpenLoop`,
+defined in :mod:`sh_opt.policies.bayes` without importing numba), which numba compiles as
+typed tuples: fields are read by name, not by position.
 """
 
 from __future__ import annotations
@@ -12,13 +16,16 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from .bayes import LivePlacements, OpenLoop
+
 __all__ = ["unfinished", "first_node_values"]
 
 
 @numba.njit(cache=True)
-def unfinished(masks: np.ndarray, cols: np.ndarray, probs: np.ndarray, n_objects: int,
-               m: int) -> np.ndarray:  # pragma: no cover - compiled
+def unfinished(live: LivePlacements) -> np.ndarray:  # pragma: no cover - compiled
     """``Q[S] = 1 - prod_o (1 - miss_o(S))``, ``miss_o(S)`` = posterior mass disjoint from S."""
+    masks, cols, probs = live.masks, live.cols, live.probs
+    n_objects, m = live.n_objects, live.n_candidates
     q = np.empty(1 << m)
     miss = np.empty(n_objects)
     for s in range(1 << m):
@@ -34,13 +41,13 @@ def unfinished(masks: np.ndarray, cols: np.ndarray, probs: np.ndarray, n_objects
 
 
 @numba.njit(cache=True)
-def first_node_values(q: np.ndarray, e: np.ndarray,
-                      first: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
+def first_node_values(problem: OpenLoop) -> np.ndarray:  # pragma: no cover - compiled
     """Held–Karp backwards: ``G(S, v) = min_{w not in S} Q(S) e[v, w] + G(S + w, w)``.
 
     Returns ``first[a] + G({a}, a)`` for every candidate ``a``. ``g`` is stored ``(m, 2^m)``
     so that the sweep over ``S`` reads and writes every row sequentially.
     """
+    q, e, first = problem.q, problem.e, problem.first
     m = e.shape[0]
     full = (1 << m) - 1
     g = np.empty((m, 1 << m))

@@ -21,7 +21,8 @@ from ..belief import Belief
 from ..errors import PolicyError
 from ..instance import Instance
 
-__all__ = ["Policy", "register", "get", "available", "select", "TIE_RTOL"]
+__all__ = ["Policy", "PolicySpec", "register", "get", "available", "resolve", "resolve_specs",
+           "select", "TIE_RTOL"]
 
 TIE_RTOL = 1e-9
 """Scores within this relative distance of the best are ties (rounding noise must not decide)."""
@@ -51,6 +52,7 @@ class Policy(ABC):
     reference: ClassVar[bool] = False
 
     instance_: Instance | None = None
+    warm_for_: Instance | None = None  # the instance of the last warm-up (sh_opt.hunt)
 
     def prepare(self, instance: Instance, rng: np.random.Generator | None = None) -> None:
         """Do the per-instance work (called once before the hunts on ``instance``).
@@ -71,6 +73,17 @@ class Policy(ABC):
             If the policy cannot finish a hunt on this instance.
         """
         self.instance_ = instance
+
+    def warm_up(self, belief: Belief) -> None:
+        """Pay the first call's one-off set-up, untimed (numba compiling, a lazy table).
+
+        The hunt step (:class:`sh_opt.hunt.HuntStep`) calls it once before the first timed
+        decision after :meth:`prepare`, on the belief of that decision. The default makes one
+        :meth:`choose` and discards its answer; a policy whose first call costs nothing extra
+        may override it with a no-op, one with a cheaper warm-up (an expensive anytime search)
+        with that.
+        """
+        self.choose(belief)
 
     def reveal(self, arrangement: tuple[int, ...]) -> None:
         """Tell a clairvoyant policy the arrangement of the coming hunt."""
@@ -137,6 +150,78 @@ def get(name: str | Policy, **params: Any) -> Policy:
         known = ", ".join(available(include_reference=True))
         raise KeyError(f"unknown policy {name!r}; known policies: {known}")
     return _REGISTRY[name](**params)
+
+
+PolicySpec = "str | Policy | type[Policy] | Iterable[str | Policy | type[Policy]]"
+"""What :func:`resolve` accepts: a registry name, ``"all"``, a policy, a policy class, or a
+sequence of those."""
+
+
+def resolve_specs(spec: Any, *, include_reference: bool = False) -> list[str | Policy]:
+    """The one resolver of sh_opt: ``"all"``, names, policies and classes to a checked list.
+
+    Names stay names (so that a caller can build a fresh policy where it runs, e.g. a batch
+    worker); policy objects stay the objects given; a policy class becomes an instance with
+    its default settings. Order is kept; a name given twice (also through ``"all"``) counts
+    once.
+
+    Parameters
+    ----------
+    spec
+        A registry name, ``"all"`` (every registered policy but the reference ones, see
+        :func:`available`), a :class:`Policy`, a :class:`Policy` subclass, or an iterable of
+        those.
+    include_reference
+        Let ``"all"`` include the reference policies too.
+
+    Raises
+    ------
+    KeyError
+        For an unknown name (the message lists the known ones).
+    TypeError
+        For an entry that is none of the above (e.g. a number).
+    ValueError
+        If no policy is given, or two different policies share a name.
+    """
+    items = [spec] if isinstance(spec, (str, Policy, type)) else list(spec)
+    out: dict[str, str | Policy] = {}
+    for item in items:
+        if isinstance(item, str) and item == "all":
+            expanded: list[Any] = available(include_reference=include_reference)
+        else:
+            expanded = [item]
+        for p in expanded:
+            if isinstance(p, type) and issubclass(p, Policy):
+                p = p()
+            if isinstance(p, str):
+                if p not in _REGISTRY:
+                    get(p)  # raises the KeyError that lists the known names
+                name = p
+            elif isinstance(p, Policy):
+                name = p.name
+            else:
+                raise TypeError(
+                    f"a policy is a registry name, a Policy or a Policy class, got {p!r}"
+                )
+            if name in out:
+                if isinstance(p, str) and isinstance(out[name], str):
+                    continue
+                if out[name] is not p:
+                    raise ValueError(f"policy {name!r} is given twice")
+                continue
+            out[name] = p
+    if not out:
+        raise ValueError("no policy given")
+    return list(out.values())
+
+
+def resolve(spec: Any, *, include_reference: bool = False) -> list[Policy]:
+    """:func:`resolve_specs`, with every name made a new policy (:func:`get`).
+
+    >>> [p.name for p in resolve(["prob-prox", "proximity", "prob-prox"])]
+    ['prob-prox', 'proximity']
+    """
+    return [get(p) for p in resolve_specs(spec, include_reference=include_reference)]
 
 
 def select(candidates: np.ndarray, *keys: np.ndarray) -> int:

@@ -29,6 +29,7 @@ pseudocode does (every permutation x every arrangement) for tests and benchmarks
 from __future__ import annotations
 
 import itertools
+from typing import NamedTuple
 
 import numpy as np
 
@@ -39,6 +40,8 @@ from .base import Policy, register, select
 
 __all__ = [
     "ENGINES",
+    "LivePlacements",
+    "OpenLoop",
     "BayesOpenLoop",
     "BayesOpenLoopBrute",
     "unfinished_probabilities",
@@ -48,6 +51,48 @@ __all__ = [
 
 
 ENGINES = ("numba", "numpy")
+
+
+class LivePlacements(NamedTuple):
+    """Input of the ``Q[S]`` kernel: the live placements of the unfound objects.
+
+    Attributes
+    ----------
+    cols
+        ``int64``, the column (0..n_objects-1 among the unfound objects) of each placement.
+    masks
+        ``int64``, the placement's nodes as a bitmask over the candidate nodes.
+    probs
+        ``float64``, the placement's posterior probability.
+    n_objects
+        Number of unfound objects.
+    n_candidates
+        Number of candidate nodes ``m`` (``Q`` has ``2**m`` entries).
+    """
+
+    cols: np.ndarray
+    masks: np.ndarray
+    probs: np.ndarray
+    n_objects: int
+    n_candidates: int
+
+
+class OpenLoop(NamedTuple):
+    """Input of the Held–Karp kernel over the candidate nodes.
+
+    Attributes
+    ----------
+    q
+        ``(2**m,)``: probability that the hunt is unfinished after visiting ``S``.
+    e
+        ``(m, m)``: travel costs among the candidates (C-contiguous).
+    first
+        ``(m,)``: travel cost from the current node to each candidate.
+    """
+
+    q: np.ndarray
+    e: np.ndarray
+    first: np.ndarray
 
 
 def _local_masks(belief: Belief, cand: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -101,7 +146,7 @@ def unfinished_probabilities(belief: Belief, cand: np.ndarray, engine: str = "nu
     if _check_engine(engine) == "numba":
         from . import _bayes_kernels
 
-        return _bayes_kernels.unfinished(mask, col, prob, k, m)
+        return _bayes_kernels.unfinished(LivePlacements(col, mask, prob, k, m))
     # weight of the placements whose node set is exactly T, then the subset sums over T:
     # F[A, o] = P(object o lies inside A) = P(o not seen after visiting the complement of A)
     f = np.zeros((1 << m, k))
@@ -142,7 +187,7 @@ def open_loop_values(belief: Belief, engine: str = "numba") -> tuple[np.ndarray,
     if engine == "numba":
         from . import _bayes_kernels
 
-        return cand, _bayes_kernels.first_node_values(q, e, first)
+        return cand, _bayes_kernels.first_node_values(OpenLoop(q, e, first))
     full = (1 << m) - 1
     g = np.full((1 << m, m), np.inf)
     g[full] = 0.0

@@ -22,7 +22,7 @@ import numpy as np
 
 from ..belief import Belief
 from ..errors import PolicyError
-from ..hunt import found_masks
+from ..hunt import HuntStep, found_masks, sample_arrangements
 from ..instance import Instance
 
 __all__ = ["HuntEnv", "observation", "cost_scale"]
@@ -77,7 +77,7 @@ class HuntEnv:
         self.scale = cost_scale(instance)
         self.n_actions = instance.n_nodes
         self.obs_size = len(observation(Belief.prior(instance), use_map, self.scale))
-        self._cum = [np.cumsum([pl.prob for pl in o.placements]) for o in instance.objects]
+        self._hunt_step = HuntStep(instance)  # the shared hunt step (movement: direct)
         self._states: dict[tuple[int, int, int], tuple[Belief, np.ndarray, np.ndarray]] = {}
         self._rng = np.random.default_rng()
         self.belief: Belief | None = None
@@ -102,12 +102,9 @@ class HuntEnv:
         return hit[0] if hit is not None else belief.observe_mask(node, found)
 
     def sample_arrangement(self) -> tuple[int, ...]:
-        """One arrangement drawn from the prior with the environment's generator."""
-        u = self._rng.random(len(self._cum))
-        return tuple(
-            min(int(np.searchsorted(c, x * c[-1], side="right")), len(c) - 1)
-            for c, x in zip(self._cum, u, strict=True)
-        )
+        """One arrangement drawn from the prior with the environment's generator (the one
+        prior sampler, :func:`sh_opt.hunt.sample_arrangements`)."""
+        return tuple(int(j) for j in sample_arrangements(self.instance, 1, self._rng)[0])
 
     # ------------------------------------------------------------------ Env API
     def reset(
@@ -131,7 +128,8 @@ class HuntEnv:
         return obs, {"mask": mask, "done": belief.done}
 
     def step(self, action: int) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        """Move to node ``action`` and observe it.
+        """Move to node ``action`` and observe it, through the shared hunt step
+        (:class:`sh_opt.hunt.HuntStep`: the move and its cost, then the Bayes update).
 
         Raises
         ------
@@ -144,6 +142,7 @@ class HuntEnv:
         _, _, mask = self.state(b)
         if not (0 <= action < self.n_actions and mask[action]):
             raise PolicyError(f"action {action!r} is not a node worth visiting")
-        reward = -float(self.instance.cost[b.node, action]) / self.scale
-        self.belief, obs, new_mask = self.state(self._child(b, int(action)))
+        nxt, cost = self._hunt_step.move(b.node, int(action))
+        reward = -cost / self.scale
+        self.belief, obs, new_mask = self.state(self._child(b, nxt))
         return obs, reward, self.belief.done, False, {"mask": new_mask}

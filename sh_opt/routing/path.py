@@ -29,8 +29,10 @@ from __future__ import annotations
 import itertools
 import math
 import time
+import warnings
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -65,7 +67,7 @@ class RoutingError(ShOptError, ValueError):
     """A path problem is malformed or infeasible (bad node, negative cost, unreachable node)."""
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class PathResult:
     """An open path and how it was obtained.
 
@@ -80,23 +82,42 @@ class PathResult:
         a registered covering solver.
     optimal
         Whether ``cost`` is proven minimal.
-    solve_time_s
-        Wall time of the solve.
+    runtime_s
+        Wall time of the solve (``solve_time_s`` is its deprecated old name).
     """
 
     order: tuple[int, ...]
     cost: float
     method: str
     optimal: bool
-    solve_time_s: float = 0.0
+    runtime_s: float = 0.0
 
     def __post_init__(self) -> None:
         if not self.order:
             raise ValueError("a path has at least its start node")
         if not self.cost >= 0:  # also rejects NaN
             raise ValueError(f"path cost {self.cost!r} is not a non-negative number")
-        if self.solve_time_s < 0:
-            raise ValueError(f"solve_time_s {self.solve_time_s!r} < 0 not understood")
+        if self.runtime_s < 0:
+            raise ValueError(f"runtime_s {self.runtime_s!r} < 0 not understood")
+
+    @property
+    def solve_time_s(self) -> float:
+        """Deprecated name of :attr:`runtime_s` (kept for one release)."""
+        warnings.warn("PathResult.solve_time_s is deprecated; use runtime_s",
+                      DeprecationWarning, stacklevel=2)
+        return self.runtime_s
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain JSON types, the names of ``formulations/vocabulary.md``."""
+        return {"order": [int(n) for n in self.order], "cost": float(self.cost),
+                "method": self.method, "optimal": bool(self.optimal),
+                "runtime_s": float(self.runtime_s)}
+
+    def __repr__(self) -> str:
+        order = self.order if len(self.order) <= 8 else (*self.order[:7], "...")
+        shown = "(" + ", ".join(str(n) for n in order) + ")"
+        return (f"PathResult(cost={self.cost:.6g}, order={shown}, method={self.method!r}, "
+                f"optimal={self.optimal}, runtime_s={self.runtime_s:.3g})")
 
     @property
     def start(self) -> int:
