@@ -216,3 +216,24 @@ def test_permuting_every_unvisited_node_as_the_paper_does_changes_no_value(inst)
         nodes, literal = brute_force_values(b, over="unvisited")
         assert literal.min() == pytest.approx(values.min(), rel=1e-9, abs=1e-12)
         np.testing.assert_allclose(literal[np.isin(nodes, cand)], values, rtol=1e-9, atol=1e-12)
+
+
+def test_the_kernels_take_named_inputs_and_agree_with_numpy():
+    """LivePlacements / OpenLoop NamedTuples go into the compiled kernels (fields by name);
+    the numba and numpy engines give the same Q and first-node values."""
+    from sh_opt.policies import _bayes_kernels
+    from sh_opt.policies.bayes import LivePlacements, OpenLoop, unfinished_probabilities
+
+    q = _bayes_kernels.unfinished(LivePlacements(
+        cols=np.array([0, 0], dtype=np.int64), masks=np.array([0b01, 0b10], dtype=np.int64),
+        probs=np.array([0.3, 0.7]), n_objects=1, n_candidates=2))
+    assert q.tolist() == pytest.approx([1.0, 0.7, 0.3, 0.0])
+    values = _bayes_kernels.first_node_values(OpenLoop(
+        q=q, e=np.array([[0.0, 2.0], [2.0, 0.0]]), first=np.array([1.0, 2.0])))
+    assert values.tolist() == pytest.approx([2.4, 2.6])  # the hand values above
+    inst = Instance.from_matrix([[0, 1, 2, 3], [1, 0, 2, 2], [2, 2, 0, 1], [3, 2, 1, 0]],
+                                {"a": {"1": 0.3, "2": 0.7}, "b": {"2": 0.5, "3": 0.5}})
+    b = _after_start(inst)
+    assert np.allclose(unfinished_probabilities(b, b.candidates, "numba"),
+                       unfinished_probabilities(b, b.candidates, "numpy"))
+    assert np.allclose(open_loop_values(b, "numba")[1], open_loop_values(b, "numpy")[1])

@@ -103,3 +103,55 @@ def test_policy_reports_its_settings(name):
     assert type(pol).__name__ in repr(pol)
     pol.prepare(two_objects4())
     assert isinstance(pol.info(), dict)
+
+
+# ---------------------------------------------------------------------- the shipped checks
+@pytest.mark.parametrize("name", available())
+def test_every_registered_policy_passes_check_policy(name):
+    """sh_opt.testing.check_policy (valid moves, seeded, belief only, other instance refused,
+    simulate/evaluate agree, get_params round-trip) passes for every policy in ``all``."""
+    from sh_opt.testing import check_policy
+
+    check_policy(get(name))
+
+
+# ---------------------------------------------------------------------- the one resolver
+def test_resolve_reads_all_names_objects_and_classes():
+    """"all" expands in registry order, a name given twice counts once, objects stay the
+    objects given, classes become default instances."""
+    from sh_opt.policies import resolve, resolve_specs
+    from sh_opt.policies.heuristics import ProbProx
+
+    specs = resolve_specs(["prob-prox", "all"])
+    assert specs == ["prob-prox", *[n for n in available() if n != "prob-prox"]]
+    mine = get("proximity")
+    pols = resolve([mine, ProbProx, "probability", "probability"])
+    assert pols[0] is mine and isinstance(pols[1], ProbProx)
+    assert [p.name for p in pols] == ["proximity", "prob-prox", "probability"]
+    assert resolve_specs("all", include_reference=True) == available(include_reference=True)
+
+
+@pytest.mark.parametrize(
+    ("spec", "error", "message"),
+    [
+        ("nope", KeyError, "unknown policy 'nope'; known policies: proximity"),
+        ([], ValueError, "no policy given"),
+        ([3], TypeError, "a policy is a registry name, a Policy or a Policy class, got 3"),
+    ],
+)
+def test_resolve_refuses_what_it_cannot_read(spec, error, message):
+    """Unknown names list the known ones; an empty list and a number are refused."""
+    from sh_opt.policies import resolve
+
+    with pytest.raises(error, match=message):
+        resolve(spec)
+
+
+def test_resolve_refuses_two_different_policies_of_one_name():
+    """Two objects, or an object and a name, of one name: which one was meant?"""
+    from sh_opt.policies import resolve
+
+    with pytest.raises(ValueError, match="policy 'proximity' is given twice"):
+        resolve([get("proximity"), get("proximity")])
+    with pytest.raises(ValueError, match="given twice"):
+        resolve(["proximity", get("proximity")])

@@ -224,14 +224,14 @@ class Cheat(Policy):
 
 
 class Coin(Policy):
-    """Not deterministic: picks any candidate at random (seeded once)."""
+    """Not deterministic: picks any candidate at random, from the generator it is given."""
 
     name = "test-coin"
     deterministic = False
 
-    def prepare(self, instance):
-        super().prepare(instance)
-        self.rng_ = np.random.default_rng(0)
+    def prepare(self, instance, rng=None):
+        super().prepare(instance, rng)
+        self.rng_ = rng if rng is not None else np.random.default_rng(0)
 
     def choose(self, belief):
         return int(self.rng_.choice(belief.candidates))
@@ -251,10 +251,14 @@ def test_clairvoyant_policies_are_told_each_arrangement_once(lab):
 
 
 def test_random_policies_run_through_the_reference_loop(box):
-    """A non-deterministic policy is not memoised: its hunts are run_hunt's, in order."""
+    """A non-deterministic policy is not memoised: its hunts are run_hunt's, in order, with
+    the generator policy_rng(seed, name); the same seed gives the same random hunts."""
+    from sh_opt.hunt import policy_rng
+
     df = sh_opt.simulate(box, Coin(), n_hunts=50, seed=1)
+    assert df.cost.equals(sh_opt.simulate(box, Coin(), n_hunts=50, seed=1).cost)
     ref = Coin()
-    ref.prepare(box)
+    ref.prepare(box, policy_rng(1, "test-coin"))
     arr = sample_arrangements(box, 50, 1)
     np.testing.assert_array_equal(
         df.cost.to_numpy(), [run_hunt(box, ref, tuple(a)).cost for a in arr]
@@ -439,3 +443,39 @@ def test_all_means_every_registered_policy_in_registry_order(four):
     """simulate(..., "all") runs sh_opt.policies.available(), in that order."""
     df = sh_opt.simulate(four, "all", n_hunts=5, seed=0)
     assert df.policy.unique().tolist() == sh_opt.policies.available()
+
+
+def test_cli_all_skips_a_policy_that_cannot_run(lab_file, capsys, monkeypatch):
+    """`--policy all` with a registered policy that refuses the lab: the others are reported,
+    one stderr line names the skipped one, exit 1 (it stopped at the first failure before)."""
+    from sh_opt.policies import base
+
+    class Refuses(Policy):
+        name = "test-refuses-lab"
+
+        def prepare(self, instance, rng=None):
+            raise PolicyError(f"policy 'test-refuses-lab': {instance.n_nodes} nodes, too many")
+
+        def choose(self, belief):  # pragma: no cover - never prepared
+            return 0
+
+    monkeypatch.setitem(base._REGISTRY, Refuses.name, Refuses)
+    assert main(["simulate", str(lab_file), "--policy", "all", "--hunts", "50"]) == 1
+    out, err = capsys.readouterr()
+    assert err == ("sh-opt: policy 'test-refuses-lab' skipped: policy 'test-refuses-lab': "
+                   "8 nodes, too many\n")
+    for name in sh_opt.policies.available():
+        assert (f"\n{name} " in out) == (name != Refuses.name)
+
+
+def test_hunts_and_max_states_defaults_are_one_constant_across_commands():
+    """simulate, evaluate and demo share sh_opt.defaults (N_HUNTS, MAX_STATES)."""
+    from sh_opt.cli import build_parser
+    from sh_opt.defaults import MAX_STATES, N_HUNTS
+
+    parser = build_parser()
+    for argv in (["simulate", "x"], ["evaluate", "x"], ["demo"]):
+        assert parser.parse_args(argv).hunts == N_HUNTS, argv
+    assert parser.parse_args(["evaluate", "x"]).max_states == MAX_STATES
+    assert sh_opt.evaluate.__kwdefaults__["n_hunts"] == N_HUNTS
+    assert sh_opt.evaluate.__kwdefaults__["max_states"] == MAX_STATES

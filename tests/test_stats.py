@@ -97,3 +97,13 @@ def test_paired_test_detects_a_real_difference_on_common_arrangements(box):
     r = paired_tests(df).iloc[0]
     assert r.ci95_low <= -1.6 <= r.ci95_high
     assert r.p_value < 1e-6
+
+
+def test_mean_ci_of_huge_costs_does_not_overflow():
+    """Costs near 1e306: the squares of the spread would overflow; the power-of-two rescaling
+    gives exactly the scaled-up moments of the scaled-down sample."""
+    x = np.array([1.0, 2.0, 4.0, 8.0])
+    small = mean_ci(x)
+    big = mean_ci(x * 2.0**1000)
+    assert all(math.isfinite(v) for v in big)
+    assert big == pytest.approx(tuple(v * 2.0**1000 for v in small), rel=1e-15)

@@ -206,3 +206,17 @@ def test_path_result_rejects_a_negative_cost():
     """A PathResult validates itself."""
     with pytest.raises(ValueError, match="not a non-negative number"):
         PathResult((0, 1), -1.0, "held-karp", True)
+
+
+def test_path_result_says_runtime_s_and_keeps_the_old_name_deprecated():
+    """Vocabulary: runtime_s, to_dict, a short repr; solve_time_s warns and still answers."""
+    r = held_karp_path(np.array([[0, 1, 5], [1, 0, 1], [5, 1, 0]], dtype=float), 0, [1, 2])
+    assert r.runtime_s >= 0
+    assert r.to_dict() == {"order": [0, 1, 2], "cost": 2.0, "method": "held-karp",
+                           "optimal": True, "runtime_s": r.runtime_s}
+    assert repr(r).startswith("PathResult(cost=2, order=(0, 1, 2), method='held-karp', "
+                              "optimal=True, runtime_s=")
+    with pytest.warns(DeprecationWarning, match="use runtime_s"):
+        assert r.solve_time_s == r.runtime_s
+    with pytest.raises(ValueError, match="runtime_s -1 < 0"):
+        PathResult((0,), 0.0, "x", True, -1)

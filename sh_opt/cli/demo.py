@@ -27,7 +27,7 @@ from ..instance import Instance
 from ..simulate import simulate
 from ..stats import summarize
 from .evaluate import exact_columns
-from .simulate import _clean, add_common_options, format_table, policy_names
+from .simulate import _clean, add_common_options, format_table, policy_names, report_skipped
 
 __all__ = ["add_parser", "run", "COLUMN_BUILDERS", "monte_carlo_columns", "find_lab"]
 
@@ -39,8 +39,12 @@ ColumnBuilder = Callable[[Instance, Sequence[str], argparse.Namespace], pd.DataF
 def monte_carlo_columns(
     instance: Instance, policies: Sequence[str], args: argparse.Namespace
 ) -> pd.DataFrame:
-    """Mean simulated cost, its 95% interval and the mean number of moves, per policy."""
-    df = simulate(instance, policies, n_hunts=args.hunts, seed=args.seed, movement=args.movement)
+    """Mean simulated cost, its 95% interval and the mean number of moves, per policy (a policy
+    that cannot run is skipped: reported on stderr, its row left empty, exit 1)."""
+    df = simulate(instance, policies, n_hunts=args.hunts, seed=args.seed, movement=args.movement,
+                  on_error="skip")
+    report_skipped(df.attrs.get("skipped", {}))
+    args.skipped = bool(df.attrs.get("skipped"))
     s = summarize(df).set_index("policy")
     return pd.DataFrame(
         {
@@ -95,7 +99,7 @@ def add_parser(subparsers: Any) -> None:
     )
     p.add_argument("--instance", metavar="PATH", default=None,
                    help=f"instance to use instead of {LAB}")
-    add_common_options(p, hunts=10_000)
+    add_common_options(p)
     p.set_defaults(run=run)
 
 
@@ -108,7 +112,7 @@ def run(args: argparse.Namespace) -> int:
         recs = [{k: _clean(v) for k, v in r.items()} for r in table.to_dict(orient="records")]
         print(json.dumps({"instance": instance.name, "path": str(path), "hunts": args.hunts,
                           "seed": args.seed, "movement": args.movement, "rows": recs}, indent=2))
-        return 0
+        return 1 if getattr(args, "skipped", False) else 0
     print(
         f"{instance.name or path.name}: {instance.n_nodes} nodes, {instance.n_objects} objects, "
         f"start {instance.nodes[instance.start]!r}; movement {args.movement!r}; "
@@ -116,4 +120,4 @@ def run(args: argparse.Namespace) -> int:
     )
     print()
     print(format_table(table))
-    return 0
+    return 1 if getattr(args, "skipped", False) else 0

@@ -47,7 +47,7 @@ def add_parser(subparsers: Any) -> None:
         description=__doc__.split("\n\n", 1)[0],
     )
     p.add_argument("path", metavar="PATH", help="instance file")
-    add_common_options(p, hunts=10_000)
+    add_common_options(p)
     p.add_argument("--method", choices=METHODS, default="exact",
                    help="exact (default), monte-carlo, or auto (exact if it fits)")
     p.add_argument("--max-states", type=_positive, default=MAX_STATES, metavar="N",
