@@ -541,3 +541,15 @@ def test_cli_skips_a_policy_that_cannot_run_and_exits_1(tmp_path, capsys, monkey
         assert [r["policy"] for r in json.loads(out)] == ["proximity", "probability"]
     assert main(["evaluate", path, "--policy", "test-refuses"]) == 2  # alone: an error
     assert "sh-opt: error: policy 'test-refuses'" in capsys.readouterr().err
+
+
+def test_the_exact_limits_are_one_checked_configuration():
+    """ExactLimits validates its settings by name; evaluate builds one from its keywords."""
+    from sh_opt.exact.evaluate import ExactLimits
+
+    assert ExactLimits().max_states == 1_000_000
+    for name in ("max_states", "max_arrangements", "max_memory"):
+        with pytest.raises(ValueError, match=f"{name} must be a positive integer, got 0"):
+            ExactLimits(**{name: 0})
+        with pytest.raises(ValueError, match=f"{name} must be a positive integer"):
+            evaluate(_two_way(), "proximity", **{name: 0})

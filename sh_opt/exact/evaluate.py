@@ -68,8 +68,8 @@ from ..instance import Instance
 from ..limits import LimitError, check_hunts, format_bytes, rss_bytes
 from ..policies.base import Policy, resolve
 
-__all__ = ["Evaluation", "EnumerationTooLarge", "evaluate", "estimate_states", "METHODS",
-           "MAX_STATES", "MAX_ARRANGEMENTS", "MAX_SUPPORT"]
+__all__ = ["Evaluation", "EnumerationTooLarge", "ExactLimits", "StateEstimate", "evaluate",
+           "estimate_states", "METHODS", "MAX_STATES", "MAX_ARRANGEMENTS", "MAX_SUPPORT"]
 
 METHODS = ("exact", "monte-carlo", "auto")
 
@@ -83,6 +83,31 @@ STATE_BYTES = 400
 DIST_ENTRY_BYTES = 120
 #: States between two checks of the resident memory.
 MEMORY_CHECK_EVERY = 4096
+
+
+@dataclass(frozen=True)
+class ExactLimits:
+    """The limits of one exact evaluation (module docstring), checked when built.
+
+    Attributes
+    ----------
+    max_states
+        Belief states of the recursion.
+    max_arrangements
+        Arrangements of a clairvoyant policy's expectation.
+    max_memory
+        Memory budget of the recursion, in bytes.
+    """
+
+    max_states: int = MAX_STATES
+    max_arrangements: int = MAX_ARRANGEMENTS
+    max_memory: int = MAX_MEMORY
+
+    def __post_init__(self) -> None:
+        for name in ("max_states", "max_arrangements", "max_memory"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+                raise ValueError(f"{name} must be a positive integer, got {v!r}")
 
 
 class EnumerationTooLarge(LimitError, RuntimeError):
@@ -249,15 +274,14 @@ def evaluate(
     check_movement(movement)
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r}; expected one of {', '.join(METHODS)}")
-    for name, v in (("max_states", max_states), ("max_arrangements", max_arrangements),
-                    ("n_hunts", n_hunts)):
-        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
-            raise ValueError(f"{name} must be a positive integer, got {v!r}")
+    limits = ExactLimits(max_states, max_arrangements,
+                         MAX_MEMORY if max_memory is None else max_memory)
+    if isinstance(n_hunts, bool) or not isinstance(n_hunts, (int, np.integer)) or n_hunts < 1:
+        raise ValueError(f"n_hunts must be a positive integer, got {n_hunts!r}")
     if method != "exact":
         from ..simulate import ROW_BYTES
 
         check_hunts(int(n_hunts), 8 * instance.n_objects + 300 + ROW_BYTES)
-    budget = MAX_MEMORY if max_memory is None else int(max_memory)
     pols = resolve(policy)
     if len(pols) != 1:
         raise ValueError(f"evaluate takes one policy, got {len(pols)}")
@@ -266,8 +290,7 @@ def evaluate(
     if method == "monte-carlo":
         return _monte_carlo(instance, pol, movement, n_hunts, ss)
     try:
-        return _exact(instance, pol, movement, max_states, max_arrangements, budget,
-                      distribution, ss)
+        return _exact(instance, pol, movement, limits, distribution, ss)
     except EnumerationTooLarge:
         if method == "auto":
             return _monte_carlo(instance, pol, movement, n_hunts, ss)
@@ -295,14 +318,15 @@ def _cost_scale(instance: Instance) -> float:
 
 
 def _exact(
-    instance: Instance, policy: Policy, movement: str, max_states: int, max_arrangements: int,
-    budget: int, distribution: bool, ss: np.random.SeedSequence,
+    instance: Instance, policy: Policy, movement: str, limits: ExactLimits, distribution: bool,
+    ss: np.random.SeedSequence,
 ) -> Evaluation:
     t0 = time.perf_counter()
     scale = _cost_scale(instance)
     decision_time = math.nan
     if policy.clairvoyant:
-        moments, dist, n = _over_arrangements(instance, policy, movement, max_arrangements, ss)
+        moments, dist, n = _over_arrangements(instance, policy, movement,
+                                              limits.max_arrangements, ss)
         dropped = False
     else:
         if not policy.deterministic:
@@ -312,6 +336,7 @@ def _exact(
             )
         prepare_policy(policy, instance, policy_rng(ss, policy.name))
         pilot = estimate_states(instance, policy, movement, seed=ss, prepared=True)
+        max_states = limits.max_states
         if pilot.too_large(max_states):
             raise EnumerationTooLarge(
                 f"exact evaluation of {policy.name!r} on {_label(instance)} needs more than "
@@ -321,8 +346,7 @@ def _exact(
                 f"arrangements, {instance.n_nodes} nodes); raise " + "{max_states!} or use "
                 "{method=monte-carlo}", max_states=max_states,
             )
-        tree = _Tree(instance, policy, movement, max_states, distribution, budget, scale,
-                     pilot.decisions)
+        tree = _Tree(instance, policy, movement, limits, distribution, scale, pilot.decisions)
         prior = Belief.prior(instance)
         try:
             moments, dist = _mixture(
@@ -408,18 +432,18 @@ class _Tree:
     """Memoised recursion over the belief states a deterministic policy reaches."""
 
     def __init__(
-        self, instance: Instance, policy: Policy, movement: str, max_states: int, dist: bool,
-        budget: int, scale: float, decisions: dict[tuple[int, int, int], tuple[int, float, float]],
+        self, instance: Instance, policy: Policy, movement: str, limits: ExactLimits,
+        dist: bool, scale: float, decisions: dict[tuple[int, int, int], tuple[int, float, float]],
     ) -> None:
         self.instance = instance
         self.policy = policy
         self.step = HuntStep(instance, policy, movement)
         self.guard = LoopGuard(instance, policy)
-        self.max_states = max_states
+        self.max_states = limits.max_states
         self.done = _DONE if dist else _DONE_NO_DIST
         self.memo: dict[tuple[int, int, int], _Value] = {}
         self.decisions = decisions
-        self.budget = budget
+        self.budget = limits.max_memory
         self.scale = scale
         self.dist_entries = 0
         self.dropped = False
