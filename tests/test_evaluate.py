@@ -448,29 +448,30 @@ def test_cli_refuses_huge_hunt_counts_with_the_flag(tmp_path, capsys, command):
 
 
 def test_costs_near_the_float_limit_give_finite_moments():
-    """Costs of 1e306: the variance's squares overflowed (OverflowError); an exact
-    power-of-two rescaling keeps mean and std finite and exact."""
-    big = Instance.from_matrix([[0, 1e306, 2e306], [1e306, 0, 2e306], [2e306, 2e306, 0]],
+    """Costs of 1e298 (about the largest an instance of 3 nodes accepts): the variance's
+    squares overflowed (OverflowError); an exact power-of-two rescaling keeps mean and std
+    finite and exact."""
+    big = Instance.from_matrix([[0, 1e298, 2e298], [1e298, 0, 2e298], [2e298, 2e298, 0]],
                                {"mug": {"1": 0.3, "2": 0.7}}, name="big")
     small = Instance.from_matrix([[0, 1, 2], [1, 0, 2], [2, 2, 0]],
                                  {"mug": {"1": 0.3, "2": 0.7}})
     for name in ("proximity", "probability", "offline-optimal"):
         b, s = evaluate(big, name), evaluate(small, name)
-        assert b.expected_cost == pytest.approx(s.expected_cost * 1e306, rel=1e-12)
-        assert b.std == pytest.approx(s.std * 1e306, rel=1e-12)
-        assert b.values == pytest.approx(tuple(v * 1e306 for v in s.values), rel=1e-12)
+        assert b.expected_cost == pytest.approx(s.expected_cost * 1e298, rel=1e-12)
+        assert b.std == pytest.approx(s.std * 1e298, rel=1e-12)
+        assert b.values == pytest.approx(tuple(v * 1e298 for v in s.values), rel=1e-12)
     mc = evaluate(big, "proximity", method="monte-carlo", n_hunts=500, seed=1)
     assert math.isfinite(mc.std) and mc.ci95_low < mc.expected_cost < mc.ci95_high
 
 
-def test_an_expected_cost_beyond_the_float_range_is_refused_naming_the_cost():
-    """Two moves of 1.5e308 cannot be added: a LimitError naming the largest cost entry."""
-    from sh_opt.limits import LimitError
+def test_costs_whose_sums_could_overflow_are_refused_when_the_instance_is_built():
+    """Two moves of 1.5e308 cannot be added: the instance is refused, naming the entry, before
+    any evaluation can overflow."""
+    from sh_opt.errors import InstanceError
 
-    inst = Instance.from_matrix([[0, 1.5e308, 1.5e308], [1.5e308, 0, 1.5e308],
-                                 [1.5e308, 1.5e308, 0]], {"mug": {"1": 0.5, "2": 0.5}})
-    with pytest.raises(LimitError, match=r"exceeds the float range .*cost\['0', '1'\] = 1.5e\+308"):
-        evaluate(inst, "proximity")
+    with pytest.raises(InstanceError, match=r"costs.matrix\[0\]\[1\]: cost 1.5e\+308 is too large"):
+        Instance.from_matrix([[0, 1.5e308, 1.5e308], [1.5e308, 0, 1.5e308],
+                              [1.5e308, 1.5e308, 0]], {"mug": {"1": 0.5, "2": 0.5}})
 
 
 # ---------------------------------------------------------------------- vocabulary, --out
