@@ -7,7 +7,7 @@ interface, exact evaluation, the Bayes-optimal policy, a Monte-Carlo simulator a
 """
 
 from . import policies, tpp  # tpp: TPPLIB tools; registers the covering-path MILP
-from .batch import solve_many
+from .batch import BatchConfig, run_batch, solve_many
 from .belief import Belief
 from .errors import (
     FormatError,
@@ -28,6 +28,7 @@ __version__ = "0.1.0"
 
 __all__ = [
     "Arrangement",
+    "BatchConfig",
     "Belief",
     "EnumerationTooLarge",
     "Evaluation",
@@ -53,6 +54,7 @@ __all__ = [
     "read",
     "read_instance",
     "write",
+    "run_batch",
     "run_hunt",
     "simulate",
     "solve_many",

@@ -1,13 +1,17 @@
-"""Batch solving: many instances x many policies, resumable, on local processes or Dask.
+"""Batch solving: many instances x many policies, resumable, isolated per task, on local
+worker processes or Dask.
 
 >>> from sh_opt.batch import COLUMNS
 >>> COLUMNS[:3]
-('instance', 'n_nodes', 'support_size')
+('instance', 'instance_hash', 'n_nodes')
 """
 
-from .executors import EXECUTORS, DaskExecutor, Executor, LocalExecutor, make_executor
+from .config import MAX_HUNTS, BatchConfig
+from .executors import EXECUTORS, DaskExecutor, Executor, LocalExecutor, TaskCrash, make_executor
 from .runner import (
+    BatchInterrupted,
     BatchResult,
+    common_instances,
     expand_inputs,
     policy_names,
     policy_specs,
@@ -15,24 +19,31 @@ from .runner import (
     solve_many,
 )
 from .schema import COLUMNS, DTYPES, KEY
-from .store import ResultStore, SettingsMismatch, read_results
-from .task import Settings, Task, TaskResult, run_task, task_seed
+from .store import JournalError, ResultStore, SettingsMismatch, read_results
+from .task import Settings, Task, TaskResult, instance_hash, run_task, task_seed
 
 __all__ = [
+    "BatchConfig",
+    "BatchInterrupted",
     "BatchResult",
     "COLUMNS",
     "DTYPES",
     "DaskExecutor",
     "EXECUTORS",
     "Executor",
+    "JournalError",
     "KEY",
     "LocalExecutor",
+    "MAX_HUNTS",
     "ResultStore",
     "Settings",
     "SettingsMismatch",
     "Task",
+    "TaskCrash",
     "TaskResult",
+    "common_instances",
     "expand_inputs",
+    "instance_hash",
     "make_executor",
     "policy_names",
     "policy_specs",

@@ -1,9 +1,20 @@
-"""``sh-opt solve PATH... --policy NAME... --out results.parquet``: batch solving.
+"""``sh-opt solve FILE...``: the Bayes-optimal policy of an instance, with certified bounds.
 
-Exit codes: 0 every input and policy succeeded; 1 some input files could not be read (they
-were skipped, the rest completed) or some policy failed on some instance (rows with status
-``failed``); 2 usage error (unknown policy, bad option, results file made with other
-settings); 130 interrupted (what had finished is stored: run the same command to resume).
+    sh-opt solve FILE... [--time-limit S] [--max-states N] [--movement direct|walk] [--json]
+                         [--out RESULT.json] [--save-policy POLICY.json]
+
+Prints, per file, the status (optimal, or the limit reached), the optimal expected cost (the
+exact value of the returned policy), the certified lower bound and gap, the states expanded,
+the solver's peak memory and the run time. ``--json`` prints one JSON object with these keys
+(a JSON array for several files); ``--out FILE`` writes the same JSON to FILE, atomically.
+
+Batch solving is ``sh-opt batch``. Given a batch option (``--policy``, ``--jobs``,
+``--executor``, ``--method``, ``--hunts`` ...), a folder, a glob or an ``--out`` ending in
+``.parquet``/``.csv``, ``sh-opt solve`` still runs the batch, with a deprecation warning: that
+spelling is kept for one release.
+
+Exit codes: 0 solved (at optimality or at a limit, with its bound), 2 usage error or an
+unreadable file.
 """
 
 from __future__ import annotations
@@ -11,94 +22,138 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
+from typing import Any
 
-__all__ = ["add_parser", "run", "EXIT_FAILED"]
+from . import batch as batch_cli
 
-EXIT_FAILED = 1
+__all__ = ["add_parser", "run", "record", "is_batch_call"]
 
 
-def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    """Register ``solve``."""
-    from ..batch.task import MAX_STATES
+def _nonneg(cast):
+    def parse(text: str):
+        try:
+            value = cast(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+        if value < 0:
+            raise argparse.ArgumentTypeError(f"{text!r} is negative")
+        return value
+
+    return parse
+
+
+def _can_save_policy() -> bool:
+    from ..policies.optimal import OptimalPolicy
+
+    return callable(getattr(OptimalPolicy, "save", None))
+
+
+def add_parser(subparsers: Any, name: str = "solve", help_text: str | None = None) -> None:
+    """Register ``solve`` (or its alias ``name``)."""
     p = subparsers.add_parser(
-        "solve",
-        help="evaluate policies on many instance files (resumable, parallel)",
-        description=(
-            "Evaluate every policy on every instance: exact expected cost where the "
-            "enumeration fits (else Monte-Carlo with a 95% CI), lower bound, optimum, gaps, "
-            "times. Results are written as they finish; rerun the same command to resume. "
-            "Exit codes: 0 ok, 1 some inputs or policies failed, 2 usage error."
-        ),
+        name,
+        help=help_text or "Bayes-optimal policy of one instance, with certified bounds",
+        description=__doc__.split("\n\n", 1)[0] + " Batch solving: sh-opt batch.",
     )
-    p.add_argument("paths", nargs="+", metavar="PATH", help="instance files, folders or globs")
-    p.add_argument("--policy", action="append", metavar="NAME",
-                   help="policy name (repeatable; 'all' = every registered policy; default all)")
-    p.add_argument("--out", metavar="FILE", help="results file, .parquet or .csv")
-    p.add_argument("--hunts", type=int, default=1000, help="Monte-Carlo hunts per instance")
-    p.add_argument("--method", choices=("exact", "monte-carlo", "auto"), default="auto",
-                   help="how expected costs are computed (default auto: exact where it fits)")
-    p.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
-    p.add_argument("--movement", choices=("direct", "walk"), default="direct")
-    p.add_argument("--jobs", type=int, default=1, help="parallel workers (default 1)")
-    p.add_argument("--executor", choices=("local", "dask"), default="local")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address")
-    p.add_argument("--time-limit", type=float, default=60.0, metavar="S",
-                   help="exact solver time limit per instance in seconds (default 60)")
-    p.add_argument("--max-states", type=int, default=MAX_STATES,
-                   help="belief-state limit of one exact evaluation (default %(default)s; "
-                   "beyond it, auto simulates)")
-    p.add_argument("--json", action="store_true", help="print the rows as a JSON array")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
-    p.set_defaults(run=run)
+    p.add_argument("paths", nargs="+", metavar="FILE", help="instance file(s)")
+    p.add_argument("--time-limit", type=_nonneg(float), default=None, metavar="S",
+                   help="wall-time limit in seconds (default: none)")
+    p.add_argument("--max-states", type=_nonneg(int), default=None, metavar="N",
+                   help="limit on the state expansions (default: none)")
+    p.add_argument("--movement", choices=("direct", "walk"), default="direct",
+                   help="movement model (the optimum is the same under both)")
+    p.add_argument("--json", action="store_true", help="print one JSON object per file")
+    p.add_argument("--out", metavar="FILE", help="write the JSON result to FILE (atomically)")
+    if _can_save_policy():
+        p.add_argument("--save-policy", metavar="FILE",
+                       help="save the policy found (sh-opt robot / sh_opt.start can load it)")
+    batch_cli.add_arguments(p, hidden=True)  # the deprecated batch spelling
+    p.set_defaults(run=run, prog=f"sh-opt {name}")
 
 
-def _table(frame) -> str:
-    cols = ["instance", "policy", "method", "expected_cost", "ci95_low", "ci95_high",
-            "lower_bound", "gap_to_lower_bound", "ratio_to_offline", "status"]
-    if frame.empty:
-        return "(no rows)"
-    if len(frame) > 60:  # one line per policy instead of one per row
-        summary = frame.groupby("policy", sort=False).agg(
-            instances=("instance", "nunique"),
-            mean_cost=("expected_cost", "mean"),
-            mean_ratio_to_offline=("ratio_to_offline", "mean"),
-            mean_gap_to_lower_bound=("gap_to_lower_bound", "mean"),
-            failed=("status", lambda s: int((s == "failed").sum())),
-        )
-        return summary.to_string(float_format=lambda x: f"{x:.4g}")
-    return frame[cols].to_string(index=False, float_format=lambda x: f"{x:.4g}")
+def record(instance_name: str, res: Any, movement: str) -> dict[str, Any]:
+    """The JSON-ready summary of a solve (the names of ``formulations/vocabulary.md``)."""
+    from ..batch.task import solve_value
+
+    return {
+        "instance": instance_name,
+        "policy": "optimal",
+        "method": "exact",
+        "movement": movement,
+        "status": str(getattr(res.status, "value", res.status)),
+        "expected_cost": solve_value(res),
+        "lower_bound": res.lower_bound,
+        "gap": res.gap,
+        "incumbent": res.incumbent,
+        "states_expanded": res.states_expanded,
+        "states_stored": res.states_stored,
+        "peak_memory_bytes": res.peak_memory_bytes,
+        "runtime_s": res.runtime_s,
+    }
+
+
+def is_batch_call(args: argparse.Namespace) -> str | None:
+    """Why ``args`` are the deprecated batch spelling (the first reason), or ``None``."""
+    defaults = {"task_time_limit": 3600.0}
+    for opt in batch_cli.BATCH_ONLY:
+        value = getattr(args, opt, None)
+        if value not in (None, False, defaults.get(opt)):
+            return f"--{opt.replace('_', '-')}"
+    if args.out and Path(args.out).suffix.lower() in (".parquet", ".csv"):
+        return f"--out {args.out}"
+    for path in args.paths:
+        if any(ch in path for ch in "*?[") or Path(path).is_dir():
+            return f"the folder or glob {path}"
+    return None
+
+
+def _as_batch(args: argparse.Namespace, reason: str) -> int:
+    prog = getattr(args, "prog", "sh-opt solve")
+    print(f"{prog}: warning: batch solving with {prog} ({reason}) is deprecated and will be "
+          "removed in the next release; use sh-opt batch with the same arguments",
+          file=sys.stderr)
+    if args.time_limit is None:
+        args.time_limit = 60.0  # the batch's default
+    elif args.time_limit == 0:
+        args.time_limit = None
+    return batch_cli.run(args, prog=prog)
 
 
 def run(args: argparse.Namespace) -> int:
     """Run ``solve``; returns the exit code."""
-    from ..batch.runner import run_batch
-    from .simulate import _clean
+    from .._io import atomic_write
+    from ..exact.solve import solve
+    from ..formats import read_instance
 
-    result = run_batch(
-        args.paths,
-        args.policy or ["all"],
-        method=args.method,
-        hunts=args.hunts,
-        seed=args.seed,
-        movement=args.movement,
-        time_limit=args.time_limit,
-        max_states=args.max_states,
-        jobs=args.jobs,
-        executor=args.executor,
-        scheduler=args.scheduler,
-        out=args.out,
-        progress=not args.no_progress,
-    )
-    for msg in result.failures:
-        print(f"sh-opt solve: failed: {msg}", file=sys.stderr)
-    if result.n_resumed:
-        print(f"sh-opt solve: {result.n_resumed} rows were already in {args.out}; "
-              f"computed {result.n_tasks} instance(s)", file=sys.stderr)
+    reason = is_batch_call(args)
+    if reason is not None:
+        return _as_batch(args, reason)
+    save = getattr(args, "save_policy", None)
+    if save and len(args.paths) > 1:
+        raise ValueError("--save-policy takes one instance file, not several")
+    records = []
+    for path in args.paths:
+        instance = read_instance(path)
+        res = solve(instance, args.time_limit, max_states=args.max_states,
+                    movement=args.movement)
+        records.append(record(instance.name, res, args.movement))
+        if save:
+            res.policy.save(save)
+    payload = records[0] if len(records) == 1 else records
+    text = json.dumps(payload, indent=None if len(records) == 1 else 2)
+    if args.out:
+        atomic_write(args.out, text + "\n")
     if args.json:
-        records = [{k: _clean(v) for k, v in r.items()} for r in result.frame.to_dict("records")]
-        print(json.dumps(records, indent=2))
-    else:
-        print(_table(result.frame))
-        if args.out:
-            print(f"{len(result.frame)} rows in {args.out}")
-    return EXIT_FAILED if result.failures else 0
+        print(text)
+        return 0
+    for rec in records:
+        width = max(len(k) for k in rec)
+        for key, value in rec.items():
+            shown = f"{value:.6g}" if isinstance(value, float) else str(value)
+            print(f"{key.replace('_', ' '):<{width}}  {shown}")
+        if len(records) > 1:
+            print()
+    if args.out:
+        print(f"wrote {args.out}")
+    return 0
