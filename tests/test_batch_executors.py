@@ -7,9 +7,17 @@ import pandas as pd
 import pytest
 
 import sh_opt
-from sh_opt.batch import LocalExecutor, make_executor, solve_many
+from sh_opt.batch import LocalExecutor, make_executor, run_batch
 
-TIMING = ["decision_time_s", "solve_time_s"]
+TIMING = ["decision_time_s", "runtime_s", "bound_time_s"]
+
+
+def frame(paths, policies="all", **kw):
+    """``run_batch(...).frame`` with the failure messages in ``attrs["failures"]``."""
+    res = run_batch(paths, policies, **kw)
+    res.frame.attrs["failures"] = list(res.failures)
+    res.frame.attrs["skipped"] = list(res.skipped)
+    return res.frame
 POLICIES = ["proximity", "prob-prox", "offline-optimal"]
 
 
@@ -29,7 +37,7 @@ def suite(tmp_path_factory):
 @pytest.fixture(scope="module")
 def local_rows(suite):
     """The reference: Monte-Carlo rows computed in this process, one task after the other."""
-    return solve_many(suite, POLICIES, method="monte-carlo", hunts=300, seed=9)
+    return frame(suite, POLICIES, method="monte-carlo", hunts=300, seed=9)
 
 
 def _same(a: pd.DataFrame, b: pd.DataFrame) -> None:
@@ -56,7 +64,7 @@ def test_unknown_executor_and_bad_jobs_are_refused():
 
 def test_a_process_pool_gives_the_rows_of_the_in_process_run(suite, local_rows):
     """jobs=2 finishes tasks in any order; the frame is the same, row for row."""
-    pooled = solve_many(suite, POLICIES, method="monte-carlo", hunts=300, seed=9, jobs=2)
+    pooled = frame(suite, POLICIES, method="monte-carlo", hunts=300, seed=9, jobs=2)
     _same(pooled, local_rows)
 
 
@@ -70,9 +78,9 @@ def test_a_dask_cluster_gives_the_rows_of_the_local_run(suite, local_rows, tmp_p
         out = tmp_path / "dask.parquet"
         kw = dict(method="monte-carlo", hunts=300, seed=9, executor="dask",
                   scheduler=cluster.scheduler_address, out=out)
-        remote = solve_many(suite, POLICIES, **kw)
+        remote = frame(suite, POLICIES, **kw)
         _same(remote, local_rows)
-        again = solve_many(suite, POLICIES, **kw)  # everything is stored: nothing recomputed
+        again = frame(suite, POLICIES, **kw)  # everything is stored: nothing recomputed
         pd.testing.assert_frame_equal(again, remote)
 
 
@@ -84,7 +92,7 @@ def test_cli_dask_executor_starts_its_own_cluster(suite, local_rows, tmp_path):
     from sh_opt.cli import main
 
     out = tmp_path / "r.csv"
-    code = main(["solve", str(suite), *[a for p in POLICIES for a in ("--policy", p)],
+    code = main(["batch", str(suite), *[a for p in POLICIES for a in ("--policy", p)],
                  "--method", "monte-carlo", "--hunts", "300", "--seed", "9",
                  "--executor", "dask", "--jobs", "1", "--out", str(out), "--no-progress"])
     assert code == 0

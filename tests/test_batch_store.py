@@ -14,16 +14,26 @@ import pandas as pd
 import pytest
 
 import sh_opt
-from sh_opt.batch import ResultStore, SettingsMismatch, read_results, solve_many
+from sh_opt.batch import ResultStore, SettingsMismatch, read_results, run_batch
 from sh_opt.batch.schema import COLUMNS
 
-TIMING = ["decision_time_s", "solve_time_s"]
+TIMING = ["decision_time_s", "runtime_s", "bound_time_s"]
 
 
-def row(instance="a", policy="p", seed=0, cost=1.0, status="not_solved"):
-    """A schema row with the given key, cost and status."""
+def frame(paths, policies="all", **kw):
+    """``run_batch(...).frame`` with the failure messages in ``attrs["failures"]``."""
+    res = run_batch(paths, policies, **kw)
+    res.frame.attrs["failures"] = list(res.failures)
+    res.frame.attrs["skipped"] = list(res.skipped)
+    return res.frame
+
+
+def row(instance="a", policy="p", seed=0, cost=1.0, status="feasible", content=None):
+    """A schema row with the given label, key, cost and status; its content hash is
+    ``h-<content>`` (default: the label)."""
     base = {c: np.nan for c in COLUMNS}
-    base.update(instance=instance, policy=policy, seed=seed, expected_cost=cost,
+    base.update(instance=instance, instance_hash=f"h-{content or instance}", n_hunts=0,
+                bound_method=None, policy=policy, seed=seed, expected_cost=cost,
                 ci95_low=cost, ci95_high=cost, n_nodes=3, support_size=2, n_objects=1,
                 method="exact", status=status, sh_opt_version="0")
     return base
@@ -33,14 +43,14 @@ def row(instance="a", policy="p", seed=0, cost=1.0, status="not_solved"):
 def test_rows_survive_close_and_reopen(tmp_path, suffix):
     """Rows added before close are read back with the schema dtypes; no journal is left."""
     out = tmp_path / f"r{suffix}"
-    with ResultStore(out, {"hunts": 5}) as store:
+    with ResultStore(out, {"n_hunts": 5}) as store:
         store.add([row("a", cost=1.5), row("b", cost=np.inf)])
     assert not (tmp_path / f".r{suffix}.journal").exists()
     df = read_results(out)
     assert df.expected_cost.tolist() == [1.5, np.inf]
     assert df.instance.tolist() == ["a", "b"] and str(df.instance.dtype) == "string"
-    with ResultStore(out, {"hunts": 5}) as again:
-        assert again.done == {("a", "p", 0), ("b", "p", 0)}
+    with ResultStore(out, {"n_hunts": 5}) as again:
+        assert again.done == {("h-a", "p", 0), ("h-b", "p", 0)}
 
 
 def test_journal_rows_count_even_if_the_results_file_was_never_rewritten(tmp_path):
@@ -55,7 +65,7 @@ def test_journal_rows_count_even_if_the_results_file_was_never_rewritten(tmp_pat
     with open(journal, "a", encoding="utf-8") as fh:
         fh.write('{"rows": [{"instance": "c", "pol')  # the write the crash interrupted
     with ResultStore(out, {}) as store2:
-        assert store2.done == {("a", "p", 0), ("b", "p", 0)}
+        assert store2.done == {("h-a", "p", 0), ("h-b", "p", 0)}
         assert store2.torn_lines == 1
     assert read_results(out).instance.tolist() == ["a", "b"]
 
@@ -66,7 +76,7 @@ def test_failed_rows_are_kept_but_retried(tmp_path):
     with ResultStore(out, {}) as store:
         store.add([row("a", status="failed", cost=np.nan), row("b")])
     with ResultStore(out, {}) as store:
-        assert store.done == {("b", "p", 0)}
+        assert store.done == {("h-b", "p", 0)}
         store.add([row("a", cost=2.0)])
     df = read_results(out)
     assert sorted(zip(df.instance, df.expected_cost, strict=True)) == [("a", 2.0), ("b", 1.0)]
@@ -75,23 +85,23 @@ def test_failed_rows_are_kept_but_retried(tmp_path):
 def test_a_run_with_other_settings_is_refused(tmp_path):
     """Resuming with other settings would mix numbers: the store says which setting differs."""
     out = tmp_path / "r.parquet"
-    with ResultStore(out, {"hunts": 10}) as store:
+    with ResultStore(out, {"n_hunts": 10}) as store:
         store.add([row()])
-    with pytest.raises(SettingsMismatch, match="hunts: stored 10, now 20"):
-        ResultStore(out, {"hunts": 20})
+    with pytest.raises(SettingsMismatch, match="n_hunts: stored 10, now 20"):
+        ResultStore(out, {"n_hunts": 20})
     out.unlink()  # no results any more: new settings are fine
-    ResultStore(out, {"hunts": 20}).close()
+    ResultStore(out, {"n_hunts": 20}).close()
 
 
 def test_a_results_file_without_rows_takes_other_settings(tmp_path):
     """A run whose every input failed leaves a file with no rows: nothing to mix, so a run
     with other settings may write there."""
     out = tmp_path / "r.csv"
-    ResultStore(out, {"hunts": 10}).close()
+    ResultStore(out, {"n_hunts": 10}).close()
     assert out.exists() and len(read_results(out)) == 0
-    with ResultStore(out, {"hunts": 20}) as store:
+    with ResultStore(out, {"n_hunts": 20}) as store:
         store.add([row()])
-    assert json.loads((tmp_path / ".r.csv.run.json").read_text()) == {"hunts": 20}
+    assert json.loads((tmp_path / ".r.csv.run.json").read_text()) == {"n_hunts": 20}
 
 
 def test_a_file_that_is_not_a_results_file_is_named_and_left_alone(tmp_path):
@@ -142,7 +152,7 @@ def test_a_run_killed_with_sigkill_resumes_without_repeating_or_losing_rows(tmp_
     an uninterrupted run."""
     suite = _suite(tmp_path)
     out = tmp_path / "res.csv"
-    cmd = [sys.executable, "-m", "sh_opt", "solve", str(suite), "--policy", "proximity",
+    cmd = [sys.executable, "-m", "sh_opt", "batch", str(suite), "--policy", "proximity",
            "--policy", "prob-prox", "--method", "monte-carlo", "--hunts", "3000",
            "--out", str(out), "--no-progress"]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -165,7 +175,7 @@ def test_a_run_killed_with_sigkill_resumes_without_repeating_or_losing_rows(tmp_
     df = read_results(out)
     assert len(df) == 80 and not df.duplicated(["instance", "policy", "seed"]).any()
     assert not journal.exists()
-    fresh = solve_many(suite, ["proximity", "prob-prox"], method="monte-carlo", hunts=3000)
+    fresh = frame(suite, ["proximity", "prob-prox"], method="monte-carlo", hunts=3000)
     pd.testing.assert_frame_equal(
         df.drop(columns=TIMING).sort_values(["instance", "policy"]).reset_index(drop=True),
         fresh.drop(columns=TIMING).sort_values(["instance", "policy"]).reset_index(drop=True),
@@ -177,8 +187,8 @@ def test_runs_with_other_seeds_add_rows_to_the_same_file(tmp_path):
     inst = sh_opt.generate(5, seed=3)
     out = tmp_path / "r.csv"
     kw = dict(method="monte-carlo", hunts=50, out=out)
-    a = solve_many([inst], ["proximity"], seed=1, **kw)
-    b = solve_many([inst], ["proximity"], seed=2, **kw)
+    a = frame([inst], ["proximity"], seed=1, **kw)
+    b = frame([inst], ["proximity"], seed=2, **kw)
     df = read_results(out)
     assert sorted(df.seed.tolist()) == [1, 2]
     assert a.seed.tolist() == [1] and b.seed.tolist() == [2]
@@ -191,7 +201,7 @@ def test_ctrl_c_stores_what_finished_and_exits_130(tmp_path):
     results file (no journal left), and the same command completes the rest."""
     suite = _suite(tmp_path)
     out = tmp_path / "res.parquet"
-    cmd = [sys.executable, "-m", "sh_opt", "solve", str(suite), "--policy", "prob-prox",
+    cmd = [sys.executable, "-m", "sh_opt", "batch", str(suite), "--policy", "prob-prox",
            "--method", "monte-carlo", "--hunts", "3000", "--out", str(out), "--no-progress"]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 60

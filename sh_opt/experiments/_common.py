@@ -57,7 +57,7 @@ class RunOptions:
     quick
         Small parameters for CI (minutes become seconds).
     jobs, executor, scheduler
-        Passed to :func:`sh_opt.solve_many`.
+        Passed to :func:`sh_opt.run_batch` (:meth:`batch_config`).
     method
         ``"auto"`` (exact expected costs where they fit; the default) or ``"monte-carlo"`` (the
         paper's own procedure: the mean of the simulated hunts).
@@ -79,6 +79,14 @@ class RunOptions:
     seed: int = 0
     progress: bool = False
     dqn: bool = False
+
+    def batch_config(self, out: Path, **settings: Any):
+        """The :class:`~sh_opt.batch.BatchConfig` of a batch part writing ``out``."""
+        from ..batch.config import BatchConfig
+
+        return BatchConfig(method=self.method, seed=self.seed, jobs=self.jobs,
+                           executor=self.executor, scheduler=self.scheduler,
+                           progress=self.progress, out=out, **settings)
 
 
 @dataclass

@@ -127,7 +127,7 @@ def paper_sizes_findings(df, tables, sizes, sweep_s: float) -> list[str]:
             if (n, p) in dt.index:
                 row[f"{p} mean decision s"] = dt.loc[(n, p), "mean"]
                 row[f"{p} max decision s"] = dt.loc[(n, p), "max"]
-        st = tables["solve_time_by_size"]
+        st = tables["runtime_by_size"]
         if (n, OPT) in st.index:
             row["optimal mean solve s"] = st.loc[(n, OPT), "mean"]
         rows.append(row)

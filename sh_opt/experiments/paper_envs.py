@@ -71,11 +71,8 @@ def run(out, options: RunOptions | None = None) -> ExperimentResult:
         seed = instance_seed(options.seed, params["n_nodes"], 1_000_000 + e)
         write(generate(params["n_nodes"], seed=seed, name=path.stem), path)
         paths.append(path)
-    batch = run_batch(
-        paths, policies, method=options.method, hunts=params["hunts"], seed=options.seed,
-        jobs=options.jobs, executor=options.executor, scheduler=options.scheduler,
-        out=out / "results.parquet", progress=options.progress,
-    )
+    batch = run_batch(paths, policies,
+                      options.batch_config(out / "results.parquet", n_hunts=params["hunts"]))
     df = batch.frame
     policies = [p if isinstance(p, str) else p.name for p in policies]
     per_env = df.pivot(index="instance", columns="policy", values="ratio_to_offline")

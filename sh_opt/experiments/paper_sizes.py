@@ -108,11 +108,8 @@ def run(out, options: RunOptions | None = None) -> ExperimentResult:
     params = QUICK_PARAMS if options.quick else PARAMS
     policies = paper_policies()
     paths = make_instances(out / "instances", params["sizes"], params["trials"], options.seed)
-    batch = run_batch(
-        paths, policies, method=options.method, hunts=params["hunts"], seed=options.seed,
-        jobs=options.jobs, executor=options.executor, scheduler=options.scheduler,
-        out=out / "results.parquet", progress=options.progress,
-    )
+    batch = run_batch(paths, policies,
+                      options.batch_config(out / "results.parquet", n_hunts=params["hunts"]))
     sweep_s = timer.elapsed
     df = batch.frame
     tables = {
@@ -120,7 +117,7 @@ def run(out, options: RunOptions | None = None) -> ExperimentResult:
         "ratio_to_offline_by_size": analysis.size_table(df, "ratio_to_offline"),
         "gap_to_optimum_by_size": analysis.size_table(df, "gap_to_optimum"),
         "decision_time_by_size": analysis.size_table(df, "decision_time_s"),
-        "solve_time_by_size": analysis.size_table(df, "solve_time_s"),
+        "runtime_by_size": analysis.size_table(df, "runtime_s"),
         "paired_tests_by_size": analysis.paired_tests(df, by="n_nodes"),
         "exhaustive_scaling": exhaustive_scaling(
             [n for n in params["sizes"] if n <= params["brute_max"]], options.seed
@@ -150,7 +147,7 @@ def _figures(df, policies, scaling: pd.DataFrame, folder: Path) -> list[Path]:
                 label="exhaustive, Held-Karp (same instances)")
         ax.legend(fontsize="x-small", loc="upper left")
     analysis.save(ax, paths[1])
-    ax = analysis.plot_time_vs_size(df, policies=policies, value="solve_time_s")
+    ax = analysis.plot_time_vs_size(df, policies=policies, value="runtime_s")
     ax.set_title("Wall time per instance (prepare, solve, evaluate exactly)")
     analysis.save(ax, paths[2])
     return paths

@@ -120,8 +120,8 @@ def run(out, options: RunOptions | None = None, instance: str | Path | None = No
     prior = {}  # the optimum is the same under both movements (formulations/optimal.md)
     for movement in ("walk", "direct"):
         prior[movement] = run_batch(
-            [path], policies, method=options.method, seed=options.seed, movement=movement,
-            out=out / f"results_{movement}.parquet",
+            [path], policies,
+            options.batch_config(out / f"results_{movement}.parquet", movement=movement),
         )
     example = _example_search(inst)
     tables = {
