@@ -22,7 +22,8 @@ def results(rows):
                  method="exact", expected_cost=cost, ci95_low=cost, ci95_high=cost,
                  lower_bound=offline, ratio_to_offline=cost / offline,
                  gap_to_lower_bound=cost / offline - 1, decision_time_s=1e-4 * n,
-                 solve_time_s=1e-3, status=status, seed=0, sh_opt_version="t")
+                 runtime_s=1e-3, status=status, seed=0, sh_opt_version="t",
+                 instance_hash=f"h-{inst}", n_hunts=0)
         out.append(r)
     return to_frame(out)
 
@@ -35,10 +36,10 @@ def df():
     for fam, n in (("a", 4), ("b", 6)):
         for i, base in enumerate((10.0, 12.0, 14.0)):
             inst = f"suite/{fam}-s{i}.json"
-            rows.append((inst, "p", n, base, base / 1.25, "not_solved"))
+            rows.append((inst, "p", n, base, base / 1.25, "feasible"))
             q_fails = fam == "b" and i == 2
             rows.append((inst, "q", n, math.nan if q_fails else base + 1 + 0.5 * i, base / 1.25,
-                         "failed" if q_fails else "not_solved"))
+                         "failed" if q_fails else "feasible"))
     return results(rows)
 
 

@@ -38,6 +38,7 @@ import io
 import json
 import math
 import os
+import stat
 import time
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
@@ -219,7 +220,9 @@ class ResultStore:
     def _open(self, restart: bool) -> None:
         if self.path.is_dir():
             raise ValueError(f"results file {str(self.path)!r} is a folder")
-        if self.path.exists() and not os.access(self.path, os.W_OK):
+        if self.path.exists() and (not os.access(self.path, os.W_OK)
+                                   or not self.path.stat().st_mode & stat.S_IWUSR):
+            # (the mode too: root may write anything, but a file made read-only says "keep")
             raise ValueError(
                 f"results file {str(self.path)!r} is read-only: make it writable "
                 "(chmod u+w) or choose another --out; it was left as it is"
