@@ -139,11 +139,18 @@ def _worker_main(conn: Any, fn: Callable[[Any], Any], memory_limit: int | None, 
         try:
             answer = (index, True, fn(task))
         except BaseException as exc:  # MemoryError, RecursionError, SystemExit ... all reported
-            answer = (index, False, describe(exc))
+            answer = (index, False, describe(exc) + _memory_hint(exc, memory_limit))
         try:
             conn.send(answer)
         except Exception as exc:  # an unpicklable or too large result
             conn.send((index, False, f"its result could not be sent back: {describe(exc)}"))
+
+
+def _memory_hint(exc: BaseException, memory_limit: int | None) -> str:
+    if not isinstance(exc, MemoryError) or not memory_limit:
+        return ""
+    return (f" (the worker's memory limit is {memory_limit / (1 << 30):.3g} GiB: "
+            "--task-memory, task_memory=)")
 
 
 def _death(exitcode: int | None) -> str:
