@@ -4,7 +4,7 @@
 >>> from sh_opt import analysis
 >>> inst = sh_opt.Instance.from_matrix([[0, 1, 10], [1, 0, 10], [10, 10, 0]],
 ...                                    {"mug": {"1": 0.2, "2": 0.8}}, name="near-far-1")
->>> df = sh_opt.solve_many([inst], ["proximity", "offline-optimal"])
+>>> df = sh_opt.run_batch([inst], ["proximity", "offline-optimal"]).frame
 >>> analysis.gap_table(df, "ratio_to_offline")["mean"].round(4).tolist()
 [1.0976, 1.0]
 """

@@ -1,6 +1,6 @@
 """Tables from batch results: loading, instance families, gap tables and paired tests.
 
-Every function takes the tidy frame of :func:`sh_opt.solve_many` (or of a results file read by
+Every function takes the tidy frame of :func:`sh_opt.run_batch` (or of a results file read by
 :func:`load`) and returns a tidy frame. Confidence intervals are Student-t intervals over the
 instances of a group (:func:`sh_opt.stats.mean_ci`); paired tests pair two policies on the
 same instance (and seed), which is what a batch run gives: every policy of a task is
