@@ -210,8 +210,8 @@ def test_ctrl_c_stores_what_finished_and_exits_130(tmp_path):
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
-    assert "interrupted" in err
     done = len(read_results(out))
+    assert f"interrupted: {done} row(s) are kept in {out}; run the same command again" in err
     assert 4 <= done < 40
     assert not (tmp_path / ".res.parquet.journal").exists()
     again = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
