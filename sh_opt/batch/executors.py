@@ -112,9 +112,10 @@ def _exit_with_run(run: int) -> None:
             pass
 
 
-def _worker_main(conn: Any, fn: Callable[[Any], Any], memory_limit: int | None, run: int,
+def _worker_main(conn: Any, memory_limit: int | None, run: int,
                  close_fds: Sequence[int]) -> None:
-    """One worker: run the tasks sent on ``conn`` one after the other, answer each."""
+    """One worker: run the ``(index, function, task)`` sent on ``conn`` one after the other,
+    answer each with ``(index, ok, result or message)``."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the run's to handle
     for fd in close_fds:  # the run's journal (its lock must not outlive the run in a worker)
         try:
@@ -135,7 +136,7 @@ def _worker_main(conn: Any, fn: Callable[[Any], Any], memory_limit: int | None, 
             return
         if msg is None:
             return
-        index, task = msg
+        index, fn, task = msg
         try:
             answer = (index, True, fn(task))
         except BaseException as exc:  # MemoryError, RecursionError, SystemExit ... all reported
@@ -167,15 +168,13 @@ def _death(exitcode: int | None) -> str:
 
 
 class _Worker:
-    def __init__(self, ctx: Any, fn: Callable[[Any], Any], memory_limit: int | None,
-                 close_fds: Sequence[int]) -> None:
+    def __init__(self, ctx: Any, memory_limit: int | None, close_fds: Sequence[int]) -> None:
         self.conn, child = ctx.Pipe()
         fds = tuple(close_fds) if ctx.get_start_method() == "fork" else ()
         self.proc = ctx.Process(target=_worker_main, name="sh-opt-worker", daemon=True,
-                                args=(child, fn, memory_limit, os.getpid(), fds))
+                                args=(child, memory_limit, os.getpid(), fds))
         self.proc.start()
         child.close()
-        self.fn = fn
         self.current: tuple[int, float] | None = None  # (task index, start time)
 
     def stop(self, kill: bool = False) -> None:
@@ -229,8 +228,7 @@ class LocalExecutor(Executor):
         if start_method is None:
             start_method = "fork" if "fork" in mp.get_all_start_methods() else None
         self._ctx = mp.get_context(start_method)
-        self._workers: list[_Worker] = []
-        self._fn: Callable[[Any], Any] | None = None
+        self._workers: list[_Worker] = []  # they live for the executor's life
         #: file descriptors a worker started by ``fork`` closes first (the run's journal)
         self.close_fds: list[int] = []
 
@@ -246,15 +244,10 @@ class LocalExecutor(Executor):
             return
         yield from self._supervised(fn, list(tasks))
 
-    def _worker(self, fn: Callable[[Any], Any]) -> _Worker:
-        return _Worker(self._ctx, fn, self.memory_limit, self.close_fds)
 
     def _supervised(self, fn: Callable[[Any], Any], tasks: list[Any]) -> Iterator[tuple[int, Any]]:
         from multiprocessing.connection import wait
 
-        if self._fn is not fn:  # the workers run one function; another one needs new workers
-            self._shutdown()
-            self._fn = fn
         pending = deque(enumerate(tasks))
         busy: list[_Worker] = []
         idle = [w for w in self._workers if w.proc.is_alive()]
@@ -262,10 +255,10 @@ class LocalExecutor(Executor):
         try:
             while pending or busy:
                 while pending and (idle or len(self._workers) < self.jobs):
-                    w = idle.pop() if idle else self._spawn(fn)
+                    w = idle.pop() if idle else self._spawn()
                     index, task = pending.popleft()
                     try:
-                        w.conn.send((index, task))
+                        w.conn.send((index, fn, task))
                     except Exception as exc:  # an unpicklable task, or a dead worker
                         yield index, TaskCrash(f"the task could not be sent to a worker: "
                                                f"{describe(exc)}")
@@ -317,8 +310,8 @@ class LocalExecutor(Executor):
                     w.stop(kill=True)
                     self._replace(w)
 
-    def _spawn(self, fn: Callable[[Any], Any]) -> _Worker:
-        w = self._worker(fn)
+    def _spawn(self) -> _Worker:
+        w = _Worker(self._ctx, self.memory_limit, self.close_fds)
         self._workers.append(w)
         return w
 

@@ -2,7 +2,7 @@
 
 Runs one of the paper's studies (:mod:`sh_opt.experiments`) and writes its result rows,
 tables, PNG figures and ``summary.md`` into DIR; prints the summary. Exit codes as for
-``solve``: 0 ok, 1 some instance or policy failed, 2 usage error, 130 interrupted (run the
+``batch``: 0 ok, 1 some instance or policy failed, 2 usage error, 130 interrupted (run the
 same command again to resume).
 """
 
@@ -43,13 +43,18 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``experiment``; returns the exit code."""
+    from ..batch.runner import BatchInterrupted
     from ..experiments import run as run_experiment
 
-    result = run_experiment(
-        args.name, args.out, quick=args.quick, method=args.method, seed=args.seed,
-        jobs=args.jobs, executor=args.executor, scheduler=args.scheduler,
-        progress=not args.no_progress, dqn=args.dqn,
-    )
+    try:
+        result = run_experiment(
+            args.name, args.out, quick=args.quick, method=args.method, seed=args.seed,
+            jobs=args.jobs, executor=args.executor, scheduler=args.scheduler,
+            progress=not args.no_progress, dqn=args.dqn,
+        )
+    except BatchInterrupted as exc:
+        print(f"sh-opt experiment: {exc}", file=sys.stderr)
+        return 130
     print(result.summary.read_text(encoding="utf-8"))
     print(f"wrote {result.summary}, {len(result.tables)} tables, {len(result.figures)} "
           f"figures in {result.wall_time_s:.1f} s")
