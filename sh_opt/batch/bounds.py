@@ -58,7 +58,9 @@ class Bounds:
     time_s
         Wall time spent on the bounds (NaN if none was computed).
     messages
-        What went wrong or was cut short.
+        What went wrong (failures).
+    notes
+        What was cut short by the time limit (not failures).
     """
 
     offline: float = math.nan
@@ -66,6 +68,7 @@ class Bounds:
     method: str | None = None
     time_s: float = math.nan
     messages: list[str] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
 
     def offer(self, value: float, method: str) -> None:
         """Keep ``value`` if it is the largest bound so far."""
@@ -142,26 +145,47 @@ def _exact_offline(inst: Instance, s: Settings, end: float | None) -> tuple[floa
     return float(ev.expected_cost), inner
 
 
-def _sampled_offline(inst: Instance, s: Settings, seed: int,
-                     end: float | None) -> tuple[float, int, Policy]:
-    """(mean, hunts done, policy) of the offline optimum on the run's hunts, stopping at
-    ``end`` once at least 2 hunts are done."""
-    from ..simulate import sample_arrangements, simulate
+class _Sample:
+    """The offline optimum on the run's hunts, simulated chunk by chunk until a deadline."""
 
-    arr = sample_arrangements(inst, s.n_hunts, seed)
-    timed = _Timed(get(OFFLINE))
-    costs: list[np.ndarray] = []
-    done, chunk = 0, 8
-    while done < len(arr):
-        if end is not None and done >= 2 and time.perf_counter() >= end:
-            break
-        part = arr[done:done + chunk]
-        frame = simulate(inst, [timed], arrangements=part, movement=s.movement)
-        costs.append(frame["cost"].to_numpy(dtype=float))
-        done += len(part)
-        chunk = min(2 * chunk, 4096)
-    values = np.concatenate(costs)
-    return float(values.mean()), done, timed.inner_
+    def __init__(self, inst: Instance, s: Settings, seed: int) -> None:
+        from ..simulate import sample_arrangements
+
+        self.inst, self.s = inst, s
+        self.arr = sample_arrangements(inst, s.n_hunts, seed)
+        self.timed = _Timed(get(OFFLINE))
+        self.costs: list[np.ndarray] = []
+        self.done = 0
+        self.spent = 0.0
+
+    def run(self, end: float | None, at_most: int | None = None) -> None:
+        """Simulate more hunts until ``end`` (once 2 are done), all, or ``at_most`` more."""
+        from ..simulate import simulate
+
+        chunk = 8
+        stop = len(self.arr) if at_most is None else min(len(self.arr), self.done + at_most)
+        while self.done < stop:
+            if end is not None and self.done >= 2 and time.perf_counter() >= end:
+                break
+            part = self.arr[self.done:min(stop, self.done + chunk)]
+            t0 = time.perf_counter()
+            frame = simulate(self.inst, [self.timed], arrangements=part,
+                             movement=self.s.movement)
+            self.spent += time.perf_counter() - t0
+            self.costs.append(frame["cost"].to_numpy(dtype=float))
+            self.done += len(part)
+            # the next chunk takes about a quarter second (or what is left), so the deadline
+            # is overrun by little even on a loaded machine
+            left = 0.25 if end is None else min(0.25, max(0.0, end - time.perf_counter()))
+            chunk = int(min(4096, max(1, left / max(self.per_hunt_s, 1e-9))))
+
+    @property
+    def mean(self) -> float:
+        return float(np.concatenate(self.costs).mean())
+
+    @property
+    def per_hunt_s(self) -> float:
+        return self.spent / max(1, self.done)
 
 
 def compute_bounds(
@@ -199,24 +223,32 @@ def compute_bounds(
         off_end = end if (end is None or s.bound == "offline") else t0 + 0.5 * (end - t0)
         try:
             policy = None
+            sample = None
             if s.method != "monte-carlo" and inst.n_arrangements <= MAX_ARRANGEMENTS:
-                exact_end = off_end
-                if off_end is not None:  # leave half to the sample if the enumeration is cut
-                    exact_end = t0 + 0.5 * (off_end - t0)
-                got = _exact_offline(inst, s, exact_end)
-                if got is None:
-                    out.messages.append("offline bound: the enumeration did not finish within "
-                                        "its time; sampled instead")
+                if off_end is not None:
+                    # a few sampled hunts tell what one arrangement costs: enumerate only
+                    # where all of them fit in the time (else keep sampling)
+                    sample = _Sample(inst, s, seed)
+                    sample.run(off_end, at_most=8)
+                    fits = (inst.n_arrangements * sample.per_hunt_s
+                            <= 0.8 * (off_end - time.perf_counter()))
                 else:
+                    fits = True
+                got = _exact_offline(inst, s, off_end) if fits else None
+                if got is not None:
                     out.offline, policy = got
                     method = "offline"
+                elif fits:
+                    out.notes.append("offline bound: the enumeration did not finish within "
+                                     "its time; sampled instead")
             if policy is None:
-                mean, done, policy = _sampled_offline(inst, s, seed, off_end)
-                out.offline, method = mean, "offline-sampled"
-                if done < s.n_hunts:
-                    out.messages.append(
-                        f"offline bound: time limit reached after {done} of {s.n_hunts} "
-                        "hunts; the bound is their mean"
+                sample = sample or _Sample(inst, s, seed)
+                sample.run(off_end)
+                out.offline, method, policy = sample.mean, "offline-sampled", sample.timed.inner_
+                if sample.done < s.n_hunts:
+                    out.notes.append(
+                        f"offline bound: time limit reached after {sample.done} of "
+                        f"{s.n_hunts} hunts; the bound is their mean"
                     )
             if _certified(policy):
                 out.offer(out.offline, method)

@@ -396,6 +396,7 @@ def _compute(ex, cfg, settings, specs, names, sources, idents, store, result) ->
                 result.failures.append(outcome.input_error)
             result.failures.extend(outcome.errors)
             result.skipped.extend(outcome.skipped)
+            result.notes.extend(outcome.notes)
             if store is not None:
                 store.add(outcome.rows)
             rows.extend(outcome.rows)

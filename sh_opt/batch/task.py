@@ -97,13 +97,15 @@ class Task:
 @dataclass
 class TaskResult:
     """What a task produced: its rows, its failures (rows with status ``"failed"``), the
-    policies it skipped (no rows), or an input error (the instance could not be read)."""
+    policies it skipped (no rows), or an input error (the instance could not be read), and
+    notes (a bound cut short by the time limit)."""
 
     label: str
     rows: list[dict[str, Any]] = field(default_factory=list)
     errors: list[str] = field(default_factory=list)
     skipped: list[str] = field(default_factory=list)
     input_error: str | None = None
+    notes: list[str] = field(default_factory=list)
 
 
 def instance_hash(instance: Instance) -> str:
@@ -257,6 +259,7 @@ class _Run:
         self.solve_time = math.nan
         self.errors: list[str] = []
         self.skipped: list[str] = []
+        self.notes: list[str] = []
 
     def evaluate_policy(self, timed: _Timed) -> tuple[Any, float, float]:
         """(evaluation, mean decision time, wall time) of one prepared policy."""
@@ -345,6 +348,7 @@ class _Run:
             offline_time=None if offline_row is None else offline_row[2],
         )
         self.errors.extend(f"{task.label}: {m}" for m in bounds.messages)
+        self.notes.extend(f"{task.label}: {m}" for m in bounds.notes)
         if task.solve:
             remaining = None if deadline is None else max(0.0, deadline - time.perf_counter())
             self.solve(remaining)
@@ -393,7 +397,8 @@ class _Run:
                 ratio_to_offline=_ratio(cost, bounds.offline),
             )
             out.append({**base, **row})
-        return TaskResult(task.label, _versioned(out), self.errors, self.skipped)
+        return TaskResult(task.label, _versioned(out), self.errors, self.skipped,
+                          notes=self.notes)
 
     @staticmethod
     def row(name: str, evaluated: tuple[Any, float, float], prepare_s: float) -> dict[str, Any]:
