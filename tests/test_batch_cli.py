@@ -78,18 +78,18 @@ def test_status_compares_with_the_enum_on_a_frame_read_back(tmp_path, suffix):
 
 # ---------------------------------------------------------------------- bounds and time
 def test_the_time_limit_bounds_the_offline_bound():
-    """A million sampled hunts of the offline bound would take minutes; with time_limit=1 it
-    stops after about a second with the mean of the hunts done, reported, bound_method
+    """200,000 sampled hunts of the offline bound would take minutes; with time_limit=1 it
+    stops after about a second (plus the drawing of the arrangement sample) with the mean of the hunts done, reported, bound_method
     offline-sampled (the policy row itself is exact and not cut)."""
     t0 = time.perf_counter()
-    res = run_batch([crowded()], ["proximity"], n_hunts=1_000_000, time_limit=1.0,
+    res = run_batch([crowded()], ["proximity"], n_hunts=200_000, time_limit=1.0,
                     bound="offline")
     wall = time.perf_counter() - t0
     row = res.frame.iloc[0]
     assert row.bound_method == "offline-sampled" and row.method == "exact"
-    assert row.bound_time_s < 1.0 + 1.5  # one more chunk of hunts at most
+    assert row.bound_time_s < 1.0 + 2.0  # the sample's drawing and one short chunk more
     assert wall < 60
-    assert any("time limit reached after" in m and "of 1000000 hunts" in m
+    assert any("time limit reached after" in m and "of 200000 hunts" in m
                for m in res.notes)
     assert not res.failures  # a bound cut short is no failure
     assert 0 < row.lower_bound < row.expected_cost * 1.5

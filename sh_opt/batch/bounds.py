@@ -107,18 +107,22 @@ class _Deadline(Policy):
         return self.inner_.info()
 
 
+def _standalone_fn() -> Any:
+    """:func:`sh_opt.exact.bound` where this sh_opt has it, else ``None``."""
+    from .. import exact
+
+    fn = getattr(exact, "bound", None)
+    if fn is not None and not callable(fn):  # a module of that name: its function
+        fn = getattr(fn, "bound", None)
+    return fn if callable(fn) else None
+
+
 def standalone_bound(instance: Instance, time_limit: float | None,
                      movement: str) -> tuple[float, str] | None:
     """``(lower bound, method)`` of :func:`sh_opt.exact.bound`, or ``None`` where this sh_opt
     has no stand-alone bound (the one place the batch calls it)."""
-    try:
-        from .. import exact
-    except ImportError:  # pragma: no cover
-        return None
-    fn = getattr(exact, "bound", None)
-    if fn is not None and not callable(fn):  # a module of that name: its function
-        fn = getattr(fn, "bound", None)
-    if fn is None or not callable(fn):
+    fn = _standalone_fn()
+    if fn is None:
         return None
     res = fn(instance, time_limit=time_limit, movement=movement)
     value = float(res.lower_bound)
@@ -220,7 +224,8 @@ def compute_bounds(
         out.offer(out.offline, "offline" if offline_ev.method == "exact" else "offline-sampled")
         spent += offline_time or 0.0
     elif s.bound != "none":
-        off_end = end if (end is None or s.bound == "offline") else t0 + 0.5 * (end - t0)
+        alone = s.bound == "offline" or _standalone_fn() is None
+        off_end = end if (end is None or alone) else t0 + 0.5 * (end - t0)
         try:
             policy = None
             sample = None
