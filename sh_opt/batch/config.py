@@ -19,7 +19,7 @@ Decisions written down here:
   that task only (a failed row), instead of the machine swapping or the kernel killing the
   run. The address space counts more than the resident memory (numba's compiler and the
   thread stacks reserve some), so the limit is generous; a worker process (numpy, pandas,
-  numba loaded and compiled) reserves about 1.5 GiB of it.
+  numba loaded, the solver compiled) reserves about 0.7 GiB of it (measured).
 * ``task_time_limit`` (default 3600 s) is the wall time one instance's task may take in its
   worker before the worker is killed and the task's rows are failed rows: far above every
   shipped instance (seconds) and the solver's default 60 s, so only a stuck task meets it.

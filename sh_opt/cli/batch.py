@@ -93,7 +93,8 @@ def add_arguments(p: argparse.ArgumentParser, *, hidden: bool = False) -> None:
                    help=h("parallel workers (default 1; at most the cores available)"))
     p.add_argument("--force-jobs", action="store_true",
                    help=h("allow more --jobs than cores"))
-    p.add_argument("--executor", choices=("local", "dask"), default=None)
+    p.add_argument("--executor", choices=("local", "dask"), default=None,
+                   help=h("where tasks run: local worker processes (default) or dask"))
     p.add_argument("--scheduler", metavar="ADDRESS", help=h("Dask scheduler address"))
     p.add_argument("--task-memory", type=parse_size, default=None, metavar="SIZE",
                    help=h("memory (address space) limit of each worker, e.g. 8G; 0 = none "

@@ -54,7 +54,9 @@ def add_parser(subparsers: Any, name: str = "solve", help_text: str | None = Non
     p = subparsers.add_parser(
         name,
         help=help_text or "Bayes-optimal policy of one instance, with certified bounds",
-        description=__doc__.split("\n\n", 1)[0] + " Batch solving: sh-opt batch.",
+        description="The Bayes-optimal policy of each instance file, with certified bounds: "
+        "status, expected cost, lower bound, gap, states, memory, run time. Batch solving of "
+        "many instances and policies is 'sh-opt batch'.",
     )
     p.add_argument("paths", nargs="+", metavar="FILE", help="instance file(s)")
     p.add_argument("--time-limit", type=_nonneg(float), default=None, metavar="S",
