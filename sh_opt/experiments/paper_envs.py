@@ -15,6 +15,7 @@ from pathlib import PurePosixPath
 import pandas as pd
 
 from .. import analysis
+from ..batch.runner import common_instances
 from ..formats import write
 from ..generate import generate
 from ._common import (
@@ -73,8 +74,8 @@ def run(out, options: RunOptions | None = None) -> ExperimentResult:
         paths.append(path)
     batch = run_batch(paths, policies,
                       options.batch_config(out / "results.parquet", n_hunts=params["hunts"]))
-    df = batch.frame
     policies = [p if isinstance(p, str) else p.name for p in policies]
+    df = common_instances(batch.frame, policies)  # comparable means (see paper_sizes)
     per_env = df.pivot(index="instance", columns="policy", values="ratio_to_offline")
     per_env = per_env[[p for p in policies if p in per_env.columns]]
     per_env.index = pd.Index([PurePosixPath(i).stem for i in per_env.index], name="environment")
@@ -103,7 +104,8 @@ def _summary(df, tables, params, policies, options, wall, failures) -> str:
         f"{params['environments']} environments of {params['n_nodes']} nodes (paper rules), "
         f"method `{options.method}` (rows: {', '.join(sorted(set(df['method'])))}; a "
         f"Monte-Carlo row is the mean of {params['hunts']} hunts), seed {options.seed}; "
-        f"{wall:.1f} s.",
+        f"{wall:.1f} s; compared over the {df.attrs['n_instances']} environments on which every "
+        f"policy has a row ({df.attrs['n_left_out']} left out).",
         "",
         "## Ratio of the expected travel distance to the offline optimum (95% CI over the "
         "environments)",

@@ -23,6 +23,7 @@ import numpy as np
 import pandas as pd
 
 from .. import analysis
+from ..batch.runner import common_instances
 from ..belief import Belief
 from ..formats import write
 from ..generate import generate
@@ -111,7 +112,9 @@ def run(out, options: RunOptions | None = None) -> ExperimentResult:
     batch = run_batch(paths, policies,
                       options.batch_config(out / "results.parquet", n_hunts=params["hunts"]))
     sweep_s = timer.elapsed
-    df = batch.frame
+    # every comparison over the instances on which every policy has a row (a failed or skipped
+    # policy would otherwise make the means of different policies cover different instances)
+    df = common_instances(batch.frame, policies)
     tables = {
         "distance_by_size": analysis.size_table(df, "expected_cost"),
         "ratio_to_offline_by_size": analysis.size_table(df, "ratio_to_offline"),
@@ -162,7 +165,9 @@ def _summary(df, tables, params, policies, options, sweep_s, failures) -> str:
         f"Sizes {sizes[0]}..{sizes[-1]}, {params['trials']} trials per size (paper-rule "
         f"instances, `sh_opt.generate`), method `{options.method}` (rows computed: {methods}; "
         f"a Monte-Carlo row is the mean of {params['hunts']} hunts), seed {options.seed}, "
-        f"policies: {', '.join(policies)}. {len(df)} rows; the batch took {sweep_s:.1f} s "
+        f"policies: {', '.join(policies)}. {len(df)} rows over the {df.attrs['n_instances']} "
+        f"instances on which every policy has a row ({df.attrs['n_left_out']} left out); "
+        f"the batch took {sweep_s:.1f} s "
         f"with {options.jobs} job(s){' (quick)' if options.quick else ''}.",
         "",
         "## Mean expected travel distance per size (mean over trials)",
