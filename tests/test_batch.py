@@ -264,6 +264,7 @@ def test_cli_progress_bar_with_eta_goes_to_stderr(tmp_path, capsys):
     assert main(["batch", str(tmp_path), "--policy", "proximity"]) == 0
     captured = capsys.readouterr()
     assert "2/2" in captured.err and "<" in captured.err  # elapsed<remaining
+    assert "bounds=" in captured.err  # the time spent on the bounds, under the bar
     assert "2/2" not in captured.out and "proximity" in captured.out
 
 

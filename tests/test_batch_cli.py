@@ -79,8 +79,9 @@ def test_status_compares_with_the_enum_on_a_frame_read_back(tmp_path, suffix):
 # ---------------------------------------------------------------------- bounds and time
 def test_the_time_limit_bounds_the_offline_bound():
     """200,000 sampled hunts of the offline bound would take minutes; with time_limit=1 it
-    stops after about a second (plus the drawing of the arrangement sample) with the mean of the hunts done, reported, bound_method
-    offline-sampled (the policy row itself is exact and not cut)."""
+    stops after about a second (plus the drawing of the arrangement sample) with the mean of
+    the hunts done, reported, bound_method offline-sampled (the policy row itself is exact and
+    not cut)."""
     t0 = time.perf_counter()
     res = run_batch([crowded()], ["proximity"], n_hunts=200_000, time_limit=1.0,
                     bound="offline")

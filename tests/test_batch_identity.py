@@ -209,3 +209,21 @@ def test_a_read_only_results_file_is_refused_not_replaced(tmp_path, capsys):
                  "--no-progress"])
     assert code == 2 and "read-only" in capsys.readouterr().err
     assert out.read_bytes() == before
+
+
+def test_rows_of_a_changed_file_whose_old_content_is_still_an_input_are_relabelled(tmp_path):
+    """a.json and b.json hold the same content (stored once, as a.json); a.json then changes:
+    the stored rows now belong to b.json (relabelled, not recomputed), a.json is computed."""
+    inst = sh_opt.generate(5, seed=1)
+    a, b = tmp_path / "a.json", tmp_path / "b.json"
+    sh_opt.write(inst, a)
+    sh_opt.write(inst, b)
+    out = tmp_path / "r.csv"
+    first = run_batch([a, b], ["proximity"], out=out)
+    assert first.n_tasks == 1 and read_results(out).instance.tolist() == [a.as_posix()]
+    sh_opt.write(sh_opt.generate(5, seed=2), a)
+    again = run_batch([a, b], ["proximity"], out=out)
+    assert again.n_tasks == 1 and again.n_resumed == 1
+    df = read_results(out).set_index("instance")
+    assert df.loc[b.as_posix(), "instance_hash"] == instance_hash(inst)
+    assert df.loc[a.as_posix(), "instance_hash"] == instance_hash(sh_opt.read(a))
