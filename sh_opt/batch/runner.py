@@ -288,6 +288,9 @@ class BatchInterrupted(KeyboardInterrupt):
         self.out = out
         if out is None:
             text = "interrupted (no --out: nothing was kept)"
+        elif n_stored is None:
+            text = (f"interrupted before the results file {os.fspath(out)} was opened; "
+                    "nothing was changed there")
         else:
             text = (f"interrupted: {n_stored} row(s) are kept in {os.fspath(out)}; run the "
                     "same command again to resume (finished rows are not recomputed)")
