@@ -228,3 +228,14 @@ def test_failed_rows_of_a_crashed_task_keep_the_schema():
     row = res.frame[res.frame.instance == "bad"].iloc[0]
     assert row.n_nodes == 5 and math.isnan(row.expected_cost) and row.status == "failed"
     assert np.isnan(res.frame.lower_bound[1])
+
+
+def test_an_instance_beyond_the_solver_skips_the_optimal_row():
+    """The solver refuses 13 objects visible at one node (a PolicyError): the optimal policy
+    is skipped there (no row, not a failure); the other policies' rows are computed."""
+    crowd = sh_opt.Instance.from_matrix([[0, 1], [1, 0]],
+                                        {f"o{k}": {"1": 1.0} for k in range(13)}, name="crowd")
+    res = run_batch([crowd], ["optimal", "proximity"])
+    assert res.frame.policy.tolist() == ["proximity"] and not res.failures
+    assert len(res.skipped) == 1 and "'optimal' skipped" in res.skipped[0]
+    assert res.skipped[0].count("policy 'optimal'") == 1

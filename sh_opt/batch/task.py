@@ -257,6 +257,7 @@ class _Run:
         self.seed = task_seed(self.s.seed, task.instance_hash)
         self.solved: Any = None  # the solver's result, if the run solves
         self.solve_time = math.nan
+        self.solver_skipped = False
         self.errors: list[str] = []
         self.skipped: list[str] = []
         self.notes: list[str] = []
@@ -291,6 +292,10 @@ class _Run:
         t0 = time.perf_counter()
         try:
             self.solved = solve(self.inst, time_limit=time_limit, movement=self.s.movement)
+        except PolicyError as exc:  # the solver declares the instance beyond what it handles
+            self.solver_skipped = True
+            self.skipped.append(f"{self.task.label}: policy {OPTIMAL!r} skipped: does not fit "
+                                f"this instance ({_message(exc, OPTIMAL)})")
         except Exception as exc:  # the bound is optional; the optimal row reports the failure
             self.errors.append(f"{self.task.label}: exact solve: {_message(exc)}")
         self.solve_time = time.perf_counter() - t0
@@ -371,6 +376,8 @@ class _Run:
         }
         out = []
         for name in todo:
+            if name == OPTIMAL and self.solver_skipped and name not in prepared:
+                continue  # skipped: no row
             try:
                 if name in failed:
                     raise _Failed(failed.pop(name))
