@@ -24,7 +24,8 @@ def results(rows):
                  method="exact", expected_cost=cost, ci95_low=cost, ci95_high=cost,
                  lower_bound=offline, ratio_to_offline=cost / offline,
                  gap_to_lower_bound=cost / offline - 1, decision_time_s=1e-4 * n,
-                 status=status, seed=0, sh_opt_version="t")
+                 runtime_s=1e-3, status=status, seed=0, sh_opt_version="t",
+                 instance_hash=f"h-{inst}", n_hunts=0)
         out.append(r)
     return to_frame(out)
 

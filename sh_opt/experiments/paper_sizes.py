@@ -23,6 +23,7 @@ import numpy as np
 import pandas as pd
 
 from .. import analysis
+from ..batch.runner import common_instances
 from ..belief import Belief
 from ..formats import write
 from ..generate import generate
@@ -108,19 +109,18 @@ def run(out, options: RunOptions | None = None) -> ExperimentResult:
     params = QUICK_PARAMS if options.quick else PARAMS
     policies = paper_policies()
     paths = make_instances(out / "instances", params["sizes"], params["trials"], options.seed)
-    batch = run_batch(
-        paths, policies, method=options.method, hunts=params["hunts"], seed=options.seed,
-        jobs=options.jobs, executor=options.executor, scheduler=options.scheduler,
-        out=out / "results.parquet", progress=options.progress,
-    )
+    batch = run_batch(paths, policies,
+                      options.batch_config(out / "results.parquet", n_hunts=params["hunts"]))
     sweep_s = timer.elapsed
-    df = batch.frame
+    # every comparison over the instances on which every policy has a row (a failed or skipped
+    # policy would otherwise make the means of different policies cover different instances)
+    df = common_instances(batch.frame, policies)
     tables = {
         "distance_by_size": analysis.size_table(df, "expected_cost"),
         "ratio_to_offline_by_size": analysis.size_table(df, "ratio_to_offline"),
         "gap_to_optimum_by_size": analysis.size_table(df, "gap_to_optimum"),
         "decision_time_by_size": analysis.size_table(df, "decision_time_s"),
-        "solve_time_by_size": analysis.size_table(df, "solve_time_s"),
+        "runtime_by_size": analysis.size_table(df, "runtime_s"),
         "paired_tests_by_size": analysis.paired_tests(df, by="n_nodes"),
         "exhaustive_scaling": exhaustive_scaling(
             [n for n in params["sizes"] if n <= params["brute_max"]], options.seed
@@ -150,7 +150,7 @@ def _figures(df, policies, scaling: pd.DataFrame, folder: Path) -> list[Path]:
                 label="exhaustive, Held-Karp (same instances)")
         ax.legend(fontsize="x-small", loc="upper left")
     analysis.save(ax, paths[1])
-    ax = analysis.plot_time_vs_size(df, policies=policies, value="solve_time_s")
+    ax = analysis.plot_time_vs_size(df, policies=policies, value="runtime_s")
     ax.set_title("Wall time per instance (prepare, solve, evaluate exactly)")
     analysis.save(ax, paths[2])
     return paths
@@ -165,7 +165,9 @@ def _summary(df, tables, params, policies, options, sweep_s, failures) -> str:
         f"Sizes {sizes[0]}..{sizes[-1]}, {params['trials']} trials per size (paper-rule "
         f"instances, `sh_opt.generate`), method `{options.method}` (rows computed: {methods}; "
         f"a Monte-Carlo row is the mean of {params['hunts']} hunts), seed {options.seed}, "
-        f"policies: {', '.join(policies)}. {len(df)} rows; the batch took {sweep_s:.1f} s "
+        f"policies: {', '.join(policies)}. {len(df)} rows over the {df.attrs['n_instances']} "
+        f"instances on which every policy has a row ({df.attrs['n_left_out']} left out); "
+        f"the batch took {sweep_s:.1f} s "
         f"with {options.jobs} job(s){' (quick)' if options.quick else ''}.",
         "",
         "## Mean expected travel distance per size (mean over trials)",
