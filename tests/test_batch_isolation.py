@@ -155,7 +155,7 @@ def test_bad_files_of_any_kind_fail_alone(tmp_path, capsys):
         assert code == 1
         for name in ("bad.json", "huge_quantity.tpp", "huge_dimension.tpp"):
             assert f"failed: {(tmp_path / name).as_posix()}" in err, err
-        assert len(read_results(out)) == 2
+        assert len(read_results(out)) == 2, err
 
 
 def test_jobs_are_capped_at_the_cores_unless_forced(capsys):

@@ -14,12 +14,14 @@ Decisions written down here:
   per policy and instance already take minutes to hours; ``10**12`` is refused at once instead
   of asking numpy for terabytes.
 * ``task_memory`` (default :func:`default_task_memory`: three quarters of the physical memory
-  shared by the workers, 9 GiB each with 2 jobs on a 24 GiB machine) is the address-space
-  limit (``RLIMIT_AS``) of each worker process: an allocation beyond it raises MemoryError in
-  that task only (a failed row), instead of the machine swapping or the kernel killing the
-  run. The address space counts more than the resident memory (numba's compiler and the
-  thread stacks reserve some), so the limit is generous; a worker process (numpy, pandas,
-  numba loaded, the solver compiled) reserves about 0.7 GiB of it (measured).
+  shared by the workers, 9 GiB each with 2 jobs on a 24 GiB machine) is the address space
+  one task may add to what its worker process holds when it starts (``RLIMIT_AS`` set to
+  that plus the worker's own size, so a worker forked from a large process such as a
+  notebook or a test session is not starved by what it inherited): an allocation beyond it
+  raises MemoryError in that task only (a failed row), instead of the machine swapping or
+  the kernel killing the run. The address space counts more than the resident memory
+  (numba's compiler and the thread stacks reserve some), so the limit is generous; a worker
+  process (numpy, pandas, numba loaded, the solver compiled) holds about 0.7 GiB (measured).
 * ``task_time_limit`` (default 3600 s) is the wall time one instance's task may take in its
   worker before the worker is killed and the task's rows are failed rows: far above every
   shipped instance (seconds) and the solver's default 60 s, so only a stuck task meets it.

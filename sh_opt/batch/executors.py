@@ -112,6 +112,15 @@ def _exit_with_run(run: int) -> None:
             pass
 
 
+def _address_space() -> int:
+    """This process's virtual address space in bytes (0 where /proc is not available)."""
+    try:
+        with open("/proc/self/statm") as f:
+            return int(f.read().split()[0]) * os.sysconf("SC_PAGE_SIZE")
+    except (OSError, ValueError, IndexError):
+        return 0
+
+
 def _worker_main(conn: Any, memory_limit: int | None, run: int,
                  close_fds: Sequence[int]) -> None:
     """One worker: run the ``(index, function, task)`` sent on ``conn`` one after the other,
@@ -126,8 +135,11 @@ def _worker_main(conn: Any, memory_limit: int | None, run: int,
     if memory_limit:
         import resource
 
+        # the limit is what a task may add to what this worker already holds: a worker
+        # forked from a large process (a notebook, a test session) inherits its mappings
+        limit = _address_space() + memory_limit
         _, hard = resource.getrlimit(resource.RLIMIT_AS)
-        soft = memory_limit if hard == resource.RLIM_INFINITY else min(memory_limit, hard)
+        soft = limit if hard == resource.RLIM_INFINITY else min(limit, hard)
         resource.setrlimit(resource.RLIMIT_AS, (soft, hard))
     while True:
         try:
