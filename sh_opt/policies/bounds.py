@@ -141,7 +141,7 @@ class Salesman(Policy):
             "optimal": path.optimal,
             "tour_cost": path.cost,
             "tour": [self.instance_.nodes[n] for n in path.order],
-            "solve_time_s": path.solve_time_s,
+            "solve_time_s": path.runtime_s,
         }
 
 
