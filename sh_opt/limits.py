@@ -144,7 +144,7 @@ def check_hunts(n_hunts: int, bytes_per_hunt: int, max_memory: int | None = None
     if need > budget:
         raise LimitError(
             "{n_hunts} hunts need about " + format_bytes(need) + " of memory for their "
-            "arrangements and rows, more than the memory budget {max_memory}"
-            f" ({format_bytes(budget)}); lower {{n_hunts!}}",
-            n_hunts=int(n_hunts), max_memory=budget,
+            f"arrangements and rows, more than the memory budget of {format_bytes(budget)}; "
+            "lower {n_hunts!}",
+            n_hunts=int(n_hunts),
         )

@@ -479,3 +479,16 @@ def test_hunts_and_max_states_defaults_are_one_constant_across_commands():
     assert parser.parse_args(["evaluate", "x"]).max_states == MAX_STATES
     assert sh_opt.evaluate.__kwdefaults__["n_hunts"] == N_HUNTS
     assert sh_opt.evaluate.__kwdefaults__["max_states"] == MAX_STATES
+
+
+def test_limit_errors_name_keywords_in_python_and_flags_on_the_command_line():
+    """One mechanism: the error carries the setting names; str() says keywords, for_cli()
+    says flags (n_hunts is --hunts)."""
+    from sh_opt.limits import LimitError
+
+    e = LimitError("{n_hunts} is too many; lower {n_hunts!} or use {method=monte-carlo} with "
+                   "{max_states}", n_hunts=5, max_states=7)
+    assert str(e) == ("n_hunts=5 is too many; lower n_hunts or use method='monte-carlo' with "
+                      "max_states=7")
+    assert e.for_cli() == ("--hunts 5 is too many; lower --hunts or use --method monte-carlo "
+                           "with --max-states 7")
