@@ -66,7 +66,7 @@ def test_kill_replace_a_file_and_rerun_recomputes_it_and_replaces_its_stale_rows
     file gets the new content's numbers (equal to a fresh run on it), its old rows are gone,
     stderr says so, and the printed count is the file's."""
     suite = tmp_path / "suite"
-    write_suite(suite, n=8, size=6)
+    write_suite(suite, n=24, size=6)  # enough rows that the kill lands mid-run under load
     out = tmp_path / "r.parquet"
     cmd = [sys.executable, "-m", "sh_opt", "batch", str(suite), "--policy", "prob-prox",
            "--policy", "optimal", "--method", "monte-carlo", "--hunts", "1000",
@@ -78,7 +78,7 @@ def test_kill_replace_a_file_and_rerun_recomputes_it_and_replaces_its_stale_rows
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
     done = _rows_on_disk(out)
-    assert 4 <= len(done) < 16, "the kill must land mid-run"
+    assert 4 <= len(done) < 48, "the kill must land mid-run"
     victim = done[0]["instance"]
     old_hash = done[0]["instance_hash"]
     new = sh_opt.generate(6, seed=999, name="replacement")
@@ -88,7 +88,7 @@ def test_kill_replace_a_file_and_rerun_recomputes_it_and_replaces_its_stale_rows
     assert again.returncode == 0, again.stderr
     assert f"{victim}: its content changed since it was stored" in again.stderr
     df = read_results(out)
-    assert len(df) == 16 and not df.duplicated(["instance_hash", "policy", "seed"]).any()
+    assert len(df) == 48 and not df.duplicated(["instance_hash", "policy", "seed"]).any()
     assert old_hash not in set(df.instance_hash)
     mine = df[df.instance == victim].set_index("policy")
     assert set(mine.instance_hash) == {instance_hash(new)}
@@ -96,7 +96,7 @@ def test_kill_replace_a_file_and_rerun_recomputes_it_and_replaces_its_stale_rows
     fresh = fresh.frame.set_index("policy")
     for col in ("expected_cost", "optimum", "lower_bound"):
         assert mine[col].to_dict() == pytest.approx(fresh[col].to_dict())
-    assert again.stdout.strip().endswith(f"16 rows in {out}")
+    assert again.stdout.strip().endswith(f"48 rows in {out}")
 
 
 def test_relative_then_absolute_path_on_the_same_out_is_found_not_recomputed(

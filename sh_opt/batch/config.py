@@ -36,13 +36,16 @@ import os
 from dataclasses import asdict, dataclass, fields, replace
 from typing import Any
 
+from .. import defaults as _defaults
+
 __all__ = ["BatchConfig", "MAX_HUNTS", "MAX_STATES", "BOUNDS", "default_task_memory",
            "available_cores"]
 
-MAX_STATES = 100_000
-"""Default belief-state limit of one exact evaluation in a batch. The paper-rule and 6-8 x 3
-instances need at most ~15,000 states; an instance far beyond (TPP-converted hunts of 50 nodes)
-costs about 10 s per policy to find out, then ``auto`` simulates instead."""
+MAX_STATES = _defaults.MAX_STATES
+"""Default belief-state limit of one exact evaluation: the one default of every command
+(:mod:`sh_opt.defaults`). The evaluator estimates the enumeration before it starts, so an
+instance far beyond (TPP-converted hunts of 50 nodes) is refused at once and ``auto``
+simulates instead."""
 
 MAX_HUNTS = 10_000_000
 """Largest ``n_hunts`` accepted (see the module docstring)."""
@@ -148,7 +151,7 @@ class BatchConfig:
     """
 
     method: str = "auto"
-    n_hunts: int = 1000
+    n_hunts: int = _defaults.N_HUNTS
     seed: int = 0
     movement: str = "direct"
     time_limit: float | None = 60.0

@@ -38,7 +38,7 @@ from typing import Any
 import pandas as pd
 
 from ..instance import Instance
-from ..policies.base import Policy, available, get
+from ..policies.base import Policy, get, resolve_specs
 from . import schema
 from .config import BatchConfig
 from .executors import TaskCrash, make_executor
@@ -172,18 +172,7 @@ def policy_specs(policies: str | Policy | Iterable[str | Policy]) -> list[str | 
     ValueError
         If no policy is given, or two policies have the same name.
     """
-    if isinstance(policies, (str, Policy)):
-        policies = [policies]
-    specs: dict[str, str | Policy] = {}
-    for p in policies:
-        for spec in available() if p == "all" else [p]:
-            name = spec.name if isinstance(spec, Policy) else get(spec).name
-            if name in specs and (isinstance(spec, Policy) or isinstance(specs[name], Policy)):
-                raise ValueError(f"policy {name!r} is given twice")
-            specs.setdefault(name, spec)
-    if not specs:
-        raise ValueError("no policy given")
-    return list(specs.values())
+    return resolve_specs(policies)
 
 
 def policy_names(policies: str | Policy | Iterable[str | Policy]) -> list[str]:

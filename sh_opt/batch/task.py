@@ -31,7 +31,9 @@ from typing import Any
 
 import numpy as np
 
+from .. import defaults as _defaults
 from ..errors import PolicyError, ShOptError
+from ..hunt import policy_rng
 from ..instance import Instance
 from ..policies.base import Policy, get
 from ..status import SolveStatus
@@ -49,7 +51,7 @@ class Settings:
     """The settings of a run that decide its numbers (see :class:`BatchConfig`)."""
 
     method: str = "auto"
-    n_hunts: int = 1000
+    n_hunts: int = _defaults.N_HUNTS
     seed: int = 0
     movement: str = "direct"
     time_limit: float | None = 60.0
@@ -158,12 +160,6 @@ def task_seed(base_seed: int, key: str) -> int:
     return int(state[0]) | (int(state[1]) << 32)
 
 
-def _policy_rng(seed: int, name: str) -> np.random.Generator:
-    """The generator a policy is prepared with: from the task seed and the policy's name."""
-    digest = int.from_bytes(hashlib.sha256(name.encode("utf-8")).digest()[:8], "little")
-    return np.random.default_rng(np.random.SeedSequence([seed, digest]))
-
-
 class _Timed(Policy):
     """A policy wrapper that times every call of ``choose`` (and changes nothing else)."""
 
@@ -184,6 +180,10 @@ class _Timed(Policy):
 
     def reveal(self, arrangement: tuple[int, ...]) -> None:
         self.inner_.reveal(arrangement)
+
+    def warm_up(self, belief: Any) -> None:
+        # the inner policy's one-off set-up (numba compiling) is not a decision: untimed
+        self.inner_.warm_up(belief)
 
     def choose(self, belief: Any) -> int:
         t0 = time.perf_counter()
@@ -277,7 +277,7 @@ class _Run:
         timed = _Timed(get(spec))
         t0 = time.perf_counter()
         try:
-            timed.prepare(self.inst, _policy_rng(self.seed, timed.name))
+            timed.prepare(self.inst, policy_rng(self.seed, timed.name))
         except PolicyError as exc:
             self.skipped.append(
                 f"{self.task.label}: policy {timed.name!r} skipped: does not fit this "

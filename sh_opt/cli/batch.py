@@ -71,6 +71,7 @@ def _policy_param(text: str) -> tuple[str, str, Any]:
 def add_arguments(p: argparse.ArgumentParser, *, hidden: bool = False) -> None:
     """The batch's own options (``hidden``: not in the help, for the deprecated spelling)."""
     from ..batch.config import MAX_HUNTS
+    from ..defaults import N_HUNTS
 
     def h(text: str) -> str:
         return argparse.SUPPRESS if hidden else text
@@ -81,7 +82,8 @@ def add_arguments(p: argparse.ArgumentParser, *, hidden: bool = False) -> None:
     p.add_argument("--policy-param", action="append", type=_policy_param, metavar="NAME.KEY=V",
                    help=h("a policy setting, e.g. bayes-open-loop.max_nodes=24 (repeatable)"))
     p.add_argument("--hunts", type=int, default=None,
-                   help=h(f"Monte-Carlo hunts per instance (default 1000, at most {MAX_HUNTS:,})"))
+                   help=h(f"Monte-Carlo hunts per instance (default {N_HUNTS:,}, "
+                          f"at most {MAX_HUNTS:,})"))
     p.add_argument("--method", choices=("exact", "monte-carlo", "auto"), default=None,
                    help=h("how expected costs are computed (default auto: exact where it fits)"))
     p.add_argument("--seed", type=int, default=None, help=h("base seed (default 0)"))

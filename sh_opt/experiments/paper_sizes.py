@@ -27,6 +27,7 @@ from ..batch.runner import common_instances
 from ..belief import Belief
 from ..formats import write
 from ..generate import generate
+from ..hunt import policy_rng, prepare_policy
 from ..policies.base import get
 from ._common import (
     ExperimentResult,
@@ -79,7 +80,7 @@ def exhaustive_scaling(sizes, seed: int = 0, repeats: int = 3) -> pd.DataFrame:
         times = {}
         for name in ("bayes-open-loop-brute", "bayes-open-loop"):
             policy = get(name)
-            policy.prepare(inst)
+            prepare_policy(policy, inst, policy_rng(seed, name))
             runs = []
             for _ in range(repeats):
                 t0 = time.perf_counter()

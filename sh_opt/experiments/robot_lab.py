@@ -22,7 +22,7 @@ import numpy as np
 import pandas as pd
 
 from ..formats import read
-from ..hunt import run_hunt
+from ..hunt import policy_rng, prepare_policy, run_hunt
 from ..instance import Instance
 from ..policies.base import get
 from ..simulate import simulate
@@ -87,7 +87,7 @@ def _paths(inst: Instance, policies, arrangements) -> pd.DataFrame:
     rows = []
     for name in policies:
         policy = get(name)
-        policy.prepare(inst)
+        prepare_policy(policy, inst, policy_rng(0, name))
         for arr in arrangements:
             rec = run_hunt(inst, policy, arr.placement, "walk")
             rows.append({"arrangement": arr.name, "policy": name, "cost_m": rec.cost,
