@@ -1,6 +1,19 @@
-"""The TPP MILP on HiGHS: variables, rows, subtour-cut separation, MIP-start vectors.
+"""The TPP MILP on HiGHS: variables, rows, the separation of every cut family, MIP starts.
 
-See :mod:`sh_opt.tpp._milp` for the solve loop and ``formulations/tpp.md`` for the maths.
+See :mod:`sh_opt.tpp._milp` for the solve loop and ``formulations/tpp.md`` for the maths and
+the validity proof of each family. The families (``Model.separate``):
+
+``link``
+    ``x_e <= y_v`` for an edge ``e`` at ``v`` (neither end the root).
+``gsec``
+    ``x(delta(T)) >= 2 y_i`` for ``T`` without the root and ``i in T``: connected components
+    of the support graph, and exact minimum cuts (max-flow) from the root to each ``i``.
+``conn``
+    ``x(delta(T)) >= 2`` for ``T`` without the root whose complement cannot supply some
+    product ``k`` (``sum_{i not in T} u_ik < d_k``): max-flow from the root to a cover of ``k``.
+``cover``
+    ``y(C) >= 1`` for a product ``k`` and a market set ``C`` whose complement cannot supply
+    ``k``; separated exactly by a knapsack dynamic programme on the LP values ``y``.
 """
 
 from __future__ import annotations
@@ -12,13 +25,12 @@ import sys
 import highspy
 import numpy as np
 from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import connected_components, maximum_flow
-
-from .model import greedy_purchase
+from scipy.sparse.csgraph import breadth_first_order, connected_components, maximum_flow
 
 __all__ = ["Model", "new_highs"]
 
 _EPS = 1e-6
+_VIOL = 1e-4  # a cut is added if violated by more than this (absolute, rows are O(1))
 _FLOW_SCALE = 1_000_000
 
 _quiet = False
@@ -41,74 +53,110 @@ def new_highs() -> highspy.Highs:
         _quiet = True
 
 
+Row = tuple[float, float, np.ndarray, np.ndarray]
+
+
 class Model:
-    """One TPP as a HiGHS model (open paths through a dummy node), with its cut pool."""
+    """One TPP as a HiGHS model (open paths through a dummy node), with its cut pool.
+
+    Columns: ``x_e`` for the edges ``i < j`` (``0 .. ne-1``), ``y_v`` (``yoff + v``), ``z``
+    for the offers (``zoff + t``), and optionally the flow arcs (``foff ..``).
+    """
 
     def __init__(self, d, root, price, quantity, demand, open_path):
+        d = np.asarray(d, dtype=float)
+        quantity = np.asarray(quantity)
+        demand = np.asarray(demand)
         n = len(d)
         self.n_real, self.root, self.open = n, root, open_path
         self.dummy = n if open_path else None
-        self.n = n + 1 if open_path else n
-        dd = np.zeros((self.n, self.n))
+        self.n = nn = n + 1 if open_path else n
+        dd = np.zeros((nn, nn))
         dd[:n, :n] = d
         self.d = dd
-        iu, ju = np.triu_indices(self.n, 1)
+        iu, ju = np.triu_indices(nn, 1)
+        self.ei, self.ej = iu.astype(np.int64), ju.astype(np.int64)
         self.edges = list(zip(iu.tolist(), ju.tolist(), strict=True))
-        self.eidx = {e: k for k, e in enumerate(self.edges)}
-        self.ne = len(self.edges)
-        self.yoff = self.ne
-        self.offers = [(int(i), int(k)) for i, k in zip(*np.nonzero(quantity > 0), strict=True)
-                       if demand[k] > 0]
-        self.offer_index = {o: t for t, o in enumerate(self.offers)}
-        self.zoff = self.ne + self.n
+        self.ne = ne = len(iu)
+        self.eid = np.full((nn, nn), -1, dtype=np.int64)
+        self.eid[iu, ju] = np.arange(ne)
+        self.eid[ju, iu] = np.arange(ne)
+        self.yoff = ne
+        oi, ok = np.nonzero((quantity > 0) & (demand[None, :] > 0))
+        self.oi, self.ok = oi.astype(np.int64), ok.astype(np.int64)
+        self.offers = list(zip(oi.tolist(), ok.tolist(), strict=True))
+        self.zoff = ne + nn
         self.price, self.quantity, self.demand = price, quantity, demand
+        u = (np.minimum(quantity, demand[None, :]) * (quantity > 0)).astype(float)
+        self.u = u
+        self.products = np.flatnonzero(demand > 0)
         self.h = h = new_highs()
         h.setOptionValue("output_flag", False)
         h.setOptionValue("random_seed", 0)
         h.setOptionValue("threads", 1)
-        cost = np.concatenate([dd[iu, ju], np.zeros(self.n),
-                               [price[i, k] for i, k in self.offers]])
+        cost = np.concatenate([dd[iu, ju], np.zeros(nn), np.asarray(price, float)[oi, ok]])
         lb = np.zeros(len(cost))
         ub = np.ones(len(cost))
-        for e, (i, j) in enumerate(self.edges):
-            if open_path:
-                if (i, j) == (min(root, n), max(root, n)):
-                    lb[e], ub[e] = 1.0, 2.0
-            elif root in (i, j):
-                ub[e] = 2.0
+        at_root = (iu == root) | (ju == root)
+        if open_path:
+            e_rt = self.eid[root, self.dummy]
+            lb[e_rt], ub[e_rt] = 1.0, 2.0
+        else:
+            ub[:ne][at_root] = 2.0
         lb[self.yoff + root] = 1.0
-        u = np.minimum(quantity, demand[None, :]) * (quantity > 0)
-        short = u.sum(axis=0)[None, :] - u < demand[None, :]  # i is the only way to meet k
-        for i in np.flatnonzero((short & (u > 0)).any(axis=1)):
-            lb[self.yoff + int(i)] = 1.0
+        total = u.sum(axis=0)
+        short = total[None, :] - u < demand[None, :]  # i is the only way to meet k
+        self.forced = np.flatnonzero((short & (u > 0)).any(axis=1))
+        lb[self.yoff + self.forced] = 1.0
         if open_path:
             lb[self.yoff + self.dummy] = 1.0
-        for t, (i, k) in enumerate(self.offers):
-            ub[self.zoff + t] = float(min(quantity[i, k], demand[k]))
+        ub[self.zoff :] = u[oi, ok]
+        self.col_lb, self.col_ub = lb, ub
         h.addCols(len(cost), cost, lb, ub, 0, np.zeros(1, np.int32), np.zeros(0, np.int32),
                   np.zeros(0))
-        rows: list[tuple[float, float, list[int], list[float]]] = []
-        for v in range(self.n):  # degree
-            idx = [self.eidx[(min(v, w), max(v, w))] for w in range(self.n) if w != v]
-            rows.append((0.0, 0.0, idx + [self.yoff + v], [1.0] * len(idx) + [-2.0]))
-        by_product: dict[int, list[int]] = {}
-        for t, (i, k) in enumerate(self.offers):
-            by_product.setdefault(k, []).append(t)
-            rows.append((-math.inf, 0.0, [self.zoff + t, self.yoff + i],
-                         [1.0, -float(min(quantity[i, k], demand[k]))]))
-        for k, ts in sorted(by_product.items()):
-            dk = float(demand[k])
-            rows.append((dk, dk, [self.zoff + t for t in ts], [1.0] * len(ts)))
+        # degree rows: x(delta(v)) - 2 y_v = 0
+        rows_v = np.concatenate([iu, ju, np.arange(nn)])
+        cols_v = np.concatenate([np.arange(ne), np.arange(ne), self.yoff + np.arange(nn)])
+        vals_v = np.concatenate([np.ones(2 * ne), np.full(nn, -2.0)])
+        self._add_matrix(np.zeros(nn), np.zeros(nn), rows_v, cols_v, vals_v, nn)
+        # buy only where visited: z_t - u_t y_i <= 0
+        no = len(oi)
+        t = np.arange(no)
+        self._add_matrix(np.full(no, -math.inf), np.zeros(no), np.concatenate([t, t]),
+                         np.concatenate([self.zoff + t, self.yoff + oi]),
+                         np.concatenate([np.ones(no), -u[oi, ok]]), no)
+        # demand: sum_t z_t = d_k; product k's row index = position in self.products
+        pos = np.full(len(demand), -1)
+        pos[self.products] = np.arange(len(self.products))
+        dk = demand[self.products].astype(float)
+        self._add_matrix(dk, dk, pos[ok], self.zoff + t, np.ones(no), len(self.products))
+        # knapsack rows sum_i u_ik y_i >= d_k for the capacitated products (implied by the
+        # LP; written out so that HiGHS's own cover separator sees them)
+        self.capacitated = [k for k in self.products
+                            if np.any((u[:, k] > 0) & (u[:, k] < demand[k]))]
+        rows = []
+        for k in self.capacitated:
+            idx = np.flatnonzero(u[:, k] > 0)
+            rows.append((float(demand[k]), math.inf, self.yoff + idx, u[idx, k]))
         self.add_rows(rows)
         self.foff = None
-        self.cut_keys: set[tuple[frozenset[int], int]] = set()
+        self.cut_keys: set = set()
         self.n_cuts = 0
+        self.family_counts = {"link": 0, "gsec": 0, "conn": 0, "cover": 0}
 
-    def add_rows(self, rows):
+    # ------------------------------------------------------------------ rows
+    def _add_matrix(self, lo, hi, r, c, v, nrows) -> None:
+        a = csr_matrix((v, (r, c)), shape=(nrows, self.h.getNumCol()))
+        a.sort_indices()
+        self.h.addRows(nrows, lo, hi, a.nnz, a.indptr[:-1].astype(np.int32),
+                       a.indices.astype(np.int32), a.data)
+
+    def add_rows(self, rows: list[Row]) -> None:
+        """Add rows ``(lower, upper, column indices, values)``."""
         if not rows:
             return
-        lo = np.array([r[0] for r in rows])
-        hi = np.array([r[1] for r in rows])
+        lo = np.array([r[0] for r in rows], dtype=float)
+        hi = np.array([r[1] for r in rows], dtype=float)
         starts = np.cumsum([0] + [len(r[2]) for r in rows[:-1]]).astype(np.int32)
         idx = np.concatenate([np.asarray(r[2], np.int32) for r in rows])
         val = np.concatenate([np.asarray(r[3], float) for r in rows])
@@ -125,8 +173,8 @@ class Model:
                        np.zeros(0, np.int32), np.zeros(0))
         rows = []
         for e in range(self.ne):
-            rows.append((-math.inf, 0.0, [self.foff + e, self.foff + self.ne + e, e],
-                         [1.0, 1.0, -big]))
+            rows.append((-math.inf, 0.0, np.array([self.foff + e, self.foff + self.ne + e, e]),
+                         np.array([1.0, 1.0, -big])))
         out: dict[int, list[int]] = {v: [] for v in range(n)}
         inn: dict[int, list[int]] = {v: [] for v in range(n)}
         for a, (i, j) in enumerate(arcs):
@@ -136,99 +184,242 @@ class Model:
             if v == root:
                 continue
             idx = [self.foff + a for a in inn[v]] + [self.foff + a for a in out[v]]
-            rows.append((0.0, 0.0, idx + [self.yoff + v],
-                         [1.0] * len(inn[v]) + [-1.0] * len(out[v]) + [-1.0]))
+            rows.append((0.0, 0.0, np.array(idx + [self.yoff + v]),
+                         np.array([1.0] * len(inn[v]) + [-1.0] * len(out[v]) + [-1.0])))
         self.add_rows(rows)
 
-    # ------------------------------------------------------------------ cuts
-    def _gsec(self, s: set[int], i: int):
-        key = (frozenset(s), i)
+    # ------------------------------------------------------------------ cut rows
+    def delta(self, t_mask: np.ndarray) -> np.ndarray:
+        """Edge indices of ``delta(T)`` for a node mask ``T``, without the edges fixed at 0
+        (by reduced cost: no solution below the incumbent uses them, see ``_milp``)."""
+        return np.flatnonzero((t_mask[self.ei] != t_mask[self.ej]) & (self.col_ub[: self.ne] > 0))
+
+    def gsec_row(self, t_mask: np.ndarray, i: int) -> Row | None:
+        """``x(delta(T)) - 2 y_i >= 0`` (``None`` if already in the pool)."""
+        key = ("g", t_mask.tobytes(), int(i))
         if key in self.cut_keys:
             return None
         self.cut_keys.add(key)
-        idx = [self.eidx[(min(a, b), max(a, b))] for a in s for b in range(self.n) if b not in s]
-        return (0.0, math.inf, idx + [self.yoff + i], [1.0] * len(idx) + [-2.0])
+        idx = self.delta(t_mask)
+        return (0.0, math.inf, np.append(idx, self.yoff + i),
+                np.append(np.ones(len(idx)), -2.0))
 
-    def separate(self, x: np.ndarray, y: np.ndarray, integral: bool) -> int:
-        cuts = []
+    def conn_row(self, t_mask: np.ndarray) -> Row | None:
+        """``x(delta(T)) >= 2`` (``None`` if already in the pool)."""
+        key = ("c", t_mask.tobytes())
+        if key in self.cut_keys:
+            return None
+        self.cut_keys.add(key)
+        idx = self.delta(t_mask)
+        return (2.0, math.inf, idx, np.ones(len(idx)))
+
+    def cover_row(self, c_mask: np.ndarray) -> Row | None:
+        """``y(C) >= 1`` (``None`` if already in the pool)."""
+        key = ("v", c_mask.tobytes())
+        if key in self.cut_keys:
+            return None
+        self.cut_keys.add(key)
+        idx = np.flatnonzero(c_mask)
+        return (1.0, math.inf, self.yoff + idx, np.ones(len(idx)))
+
+    def short_products(self, s_mask: np.ndarray) -> np.ndarray:
+        """Products that the markets of ``S`` (a node mask) cannot supply."""
+        cap = (self.u[: self.n_real][s_mask[: self.n_real]]).sum(axis=0)
+        return self.products[cap[self.products] < self.demand[self.products]]
+
+    # ------------------------------------------------------------------ separation
+    def separate(self, x: np.ndarray, y: np.ndarray, integral: bool,
+                 families: tuple[str, ...] = ("link", "gsec", "conn", "cover"),
+                 max_flow_nodes: int | None = None) -> int:
+        """Add the violated cuts of ``families`` at the point ``(x, y)``; return how many.
+
+        ``integral``: the point is a MILP solution (every root-free component of the support
+        gets cut off). Otherwise an LP point: components first, then exact max-flow
+        separation of ``gsec`` (to each node) and ``conn`` (to a cover of each product),
+        and the knapsack separation of ``cover``.
+        """
+        cuts: list[tuple[str, Row]] = []
         n, root = self.n, self.root
-        plain = [v for v in range(n) if v not in (root, self.dummy)]
-        for e, (i, j) in enumerate(self.edges):  # x_ij <= y_i for nodes other than the root
-            if self.open and self.dummy in (i, j):
-                continue
-            if root in (i, j):
-                continue
-            for v in (i, j):
-                if x[e] > y[v] + _EPS and (("e", e, v) not in self.cut_keys):
-                    self.cut_keys.add(("e", e, v))  # type: ignore[arg-type]
-                    cuts.append((-math.inf, 0.0, [e, self.yoff + v], [1.0, -1.0]))
-        ii = np.array([i for i, _ in self.edges])
-        jj = np.array([j for _, j in self.edges])
+        if "link" in families and not integral:
+            ok = (self.ei != root) & (self.ej != root)
+            if self.open:
+                ok &= (self.ei != self.dummy) & (self.ej != self.dummy)
+            for end in (self.ei, self.ej):
+                viol = np.flatnonzero(ok & (x > y[end] + _VIOL))
+                for e in viol.tolist():
+                    key = ("e", e, int(end[e]))
+                    if key not in self.cut_keys:
+                        self.cut_keys.add(key)
+                        cuts.append(("link", (-math.inf, 0.0, np.array([e, self.yoff + end[e]]),
+                                              np.array([1.0, -1.0]))))
         on = x > _EPS
-        g = csr_matrix((np.ones(on.sum()), (ii[on], jj[on])), shape=(n, n))
+        g = csr_matrix((np.ones(int(on.sum())), (self.ei[on], self.ej[on])), shape=(n, n))
         ncomp, label = connected_components(g, directed=False)
-        found: set[int] = set()
+        in_cut = np.zeros(n, bool)
         if ncomp > 1:
+            root_side = label == label[root]
             for c in range(ncomp):
-                comp = set(np.flatnonzero(label == c).tolist())
-                if root in comp:
+                t_mask = label == c
+                if t_mask[root]:
                     continue
-                members = sorted(comp, key=lambda v: (-y[v], v))
-                for v in members[: len(members) if integral else 3]:
-                    if y[v] > _EPS:
-                        cut = self._gsec(comp, v)
-                        if cut:
-                            cuts.append(cut)
-                found |= comp
-        if not cuts and not integral:
-            cap = np.rint(x * _FLOW_SCALE).astype(np.int64)
-            keep = cap > 0
-            rr = np.concatenate([ii[keep], jj[keep]])
-            cc = np.concatenate([jj[keep], ii[keep]])
-            vv = np.concatenate([cap[keep], cap[keep]]).astype(np.int32)
-            graph = csr_matrix((vv, (rr, cc)), shape=(n, n))
-            dense = graph.toarray()
-            for v in sorted(plain, key=lambda v: (-y[v], v)):
-                if y[v] <= 1e-3 or v in found or label[v] != label[root]:
+                members = np.flatnonzero(t_mask)
+                if y[members].max() <= _VIOL:
+                    continue
+                order = members[np.argsort(-y[members], kind="stable")]
+                for v in order[: (len(order) if integral else 3)]:
+                    if y[v] > _VIOL:
+                        row = self.gsec_row(t_mask, int(v))
+                        if row is not None:
+                            cuts.append(("gsec", row))
+                in_cut |= t_mask
+            # the root's component cannot supply a product: the rest must be reached
+            if "conn" in families and len(self.short_products(root_side)):
+                row = self.conn_row(~root_side)
+                if row is not None:
+                    cuts.append(("conn", row))
+        if not integral:
+            gsec_flow = "gsec" in families and not cuts
+            fams = tuple(f for f in families if f != "gsec" or gsec_flow)
+            cuts += self._separate_flow(x, y, fams, max_flow_nodes)
+        rows = [r for _, r in cuts]
+        self.add_rows(rows)
+        for fam, _ in cuts:
+            self.family_counts[fam] += 1
+        self.n_cuts += len(rows)
+        return len(rows)
+
+    def _capacity_graph(self, x: np.ndarray, extra_sink: np.ndarray | None = None):
+        n = self.n
+        cap = np.rint(x * _FLOW_SCALE).astype(np.int64)
+        keep = cap > 0
+        rr = np.concatenate([self.ei[keep], self.ej[keep]])
+        cc = np.concatenate([self.ej[keep], self.ei[keep]])
+        vv = np.concatenate([cap[keep], cap[keep]])
+        size = n
+        if extra_sink is not None:
+            src = np.flatnonzero(extra_sink)
+            rr = np.concatenate([rr, src])
+            cc = np.concatenate([cc, np.full(len(src), n)])
+            vv = np.concatenate([vv, np.full(len(src), 4 * _FLOW_SCALE)])
+            size = n + 1
+        return csr_matrix((vv.astype(np.int32), (rr, cc)), shape=(size, size))
+
+    def _sink_side(self, graph, flow, sink: int) -> np.ndarray:
+        """The smallest sink side of a minimum cut: the nodes that reach ``sink`` in the
+        residual graph (small sides give sparse cut rows)."""
+        resid = (graph - flow).tocsr()
+        resid.data[resid.data < 0] = 0
+        resid.eliminate_zeros()
+        reach = breadth_first_order(resid.T.tocsr(), sink, directed=True,
+                                    return_predecessors=False)
+        t = np.zeros(graph.shape[0], bool)
+        t[reach] = True
+        return t
+
+    def _separate_flow(self, x, y, families, max_flow_nodes) -> list[tuple[str, Row]]:
+        cuts: list[tuple[str, Row]] = []
+        n, root = self.n, self.root
+        if "conn" in families or "cover" in families:
+            graph = None
+            for k in self.products.tolist():
+                cmask = self._min_cover(k, y)
+                if cmask is None:
+                    continue
+                if "cover" in families and y[: self.n_real][cmask].sum() < 1.0 - _VIOL:
+                    full = np.zeros(n, bool)
+                    full[: self.n_real] = cmask
+                    row = self.cover_row(full)
+                    if row is not None:
+                        cuts.append(("cover", row))
+                if "conn" not in families:
+                    continue
+                sink = np.zeros(n, bool)
+                sink[: self.n_real] = cmask
+                if graph is None:
+                    graph = self._capacity_graph(x)
+                g2 = self._capacity_graph(x, extra_sink=sink)
+                res = maximum_flow(g2, root, n, method="dinic")
+                if res.flow_value >= (2.0 - _VIOL) * _FLOW_SCALE:
+                    continue
+                t_mask = self._sink_side(g2, res.flow, n)[:n]
+                row = self.conn_row(t_mask)
+                if row is not None:
+                    cuts.append(("conn", row))
+        if "gsec" in families:
+            graph = self._capacity_graph(x)
+            covered = np.zeros(n, bool)
+            cand = [v for v in np.argsort(-y, kind="stable").tolist()
+                    if v not in (root, self.dummy) and y[v] > 1e-3]
+            if max_flow_nodes is not None:
+                cand = cand[:max_flow_nodes]
+            for v in cand:
+                if covered[v]:
                     continue
                 res = maximum_flow(graph, root, v, method="dinic")
-                if res.flow_value >= (2 * y[v] - 1e-4) * _FLOW_SCALE:
+                if res.flow_value >= (2 * y[v] - _VIOL) * _FLOW_SCALE:
                     continue
-                resid = dense - res.flow.toarray()
-                seen = np.zeros(n, bool)
-                seen[root] = True
-                stack = [root]
-                while stack:
-                    u = stack.pop()
-                    for w in np.flatnonzero((resid[u] > 0) & ~seen):
-                        seen[w] = True
-                        stack.append(int(w))
-                s = set(np.flatnonzero(~seen).tolist())
-                for w in sorted(s, key=lambda w: (-y[w], w))[:3]:
-                    cut = self._gsec(s, w)
-                    if cut:
-                        cuts.append(cut)
-                found |= s
-        self.add_rows(cuts)
-        self.n_cuts += len(cuts)
-        return len(cuts)
+                t_mask = self._sink_side(graph, res.flow, v)
+                members = np.flatnonzero(t_mask)
+                for w in members[np.argsort(-y[members], kind="stable")][:2].tolist():
+                    if 2 * y[w] > x[self.delta(t_mask)].sum() + _VIOL:
+                        row = self.gsec_row(t_mask, w)
+                        if row is not None:
+                            cuts.append(("gsec", row))
+                covered |= t_mask
+        return cuts
+
+    def _min_cover(self, k: int, y: np.ndarray) -> np.ndarray | None:
+        """The market set ``C`` of least ``y(C)`` whose complement cannot supply ``k``.
+
+        ``C`` must hold capacity ``>= U_k - d_k + 1`` (``U_k = sum_i u_ik``): a 0-1 knapsack
+        with integer weights, solved exactly by dynamic programming over the capacity.
+        Returns a mask over the real nodes (``None`` if ``k`` has no offer).
+        """
+        col = self.u[:, k]
+        idx = np.flatnonzero(col > 0)
+        if len(idx) == 0:
+            return None
+        w = col[idx].astype(np.int64)
+        need = int(w.sum() - int(self.demand[k]) + 1)
+        mask = np.zeros(self.n_real, bool)
+        if np.all(w >= int(self.demand[k])):  # uncapacitated product: every market of k
+            mask[idx] = True
+            return mask
+        yy = np.clip(y[idx], 0.0, 1.0)
+        m = len(idx)
+        table = np.full((m + 1, need + 1), math.inf)  # table[t, c]: least y, first t items,
+        table[0, 0] = 0.0  # capacity min(sum, need) == c
+        for t in range(m):
+            prev, wt = table[t], int(w[t])
+            cur = prev.copy()
+            if wt < need:
+                cur[wt:need] = np.minimum(cur[wt:need], prev[: need - wt] + yy[t])
+            lo = max(0, need - wt)
+            cur[need] = min(cur[need], float(prev[lo:].min()) + yy[t])
+            table[t + 1] = cur
+        if not math.isfinite(table[m, need]):
+            return None
+        c = need
+        for t in range(m - 1, -1, -1):  # backtrack
+            if c == 0:
+                break
+            if table[t + 1, c] == table[t, c]:
+                continue
+            mask[idx[t]] = True
+            wt = int(w[t])
+            if c < need:
+                c -= wt
+            else:
+                lo = max(0, need - wt)
+                c = lo + int(np.argmin(table[t, lo:]))
+        return mask
 
     # ------------------------------------------------------------------ solutions
     def split(self, col: np.ndarray):
         return col[: self.ne], col[self.yoff : self.yoff + self.n], col[self.zoff :]
 
-    def purchase(self, visited: list[int]) -> tuple[float, np.ndarray] | None:
-        """Greedy purchase at ``visited`` (:func:`~sh_opt.tpp.model.greedy_purchase`): its cost
-        and its ``z`` vector, or ``None`` if some demand cannot be met there."""
-        plan, unmet = greedy_purchase(self.price, self.quantity, self.demand, visited)
-        if unmet:
-            return None
-        z = np.zeros(len(self.offers))
-        for key, units in plan.items():
-            z[self.offer_index[key]] = units
-        return float(sum(u * float(self.price[i, k]) for (i, k), u in plan.items())), z
-
-    def start_vector(self, route: list[int], z: np.ndarray) -> np.ndarray:
+    def start_vector(self, route: list[int], plan: np.ndarray) -> np.ndarray:
+        """The full column vector of a tour and its purchase plan (``(n, K)`` units)."""
         col = np.zeros(self.h.getNumCol())
         legs = list(zip(route[:-1], route[1:], strict=True))
         if self.open:
@@ -236,16 +427,15 @@ class Model:
         elif len(route) > 1:
             legs.append((route[-1], route[0]))
         for a, b in legs:
-            col[self.eidx[(min(a, b), max(a, b))]] += 1.0
-        for v in route:
-            col[self.yoff + v] = 1.0
+            col[self.eid[a, b]] += 1.0
+        col[self.yoff + np.asarray(route)] = 1.0
         if self.open:
             col[self.yoff + self.dummy] = 1.0
-        col[self.zoff : self.zoff + len(z)] = z
+        col[self.zoff : self.zoff + len(self.oi)] = plan[self.oi, self.ok]
         if self.foff is not None:
             seq = route + ([self.dummy] if self.open else [])
             k = len(seq) - 1
             for t, (a, b) in enumerate(zip(seq[:-1], seq[1:], strict=True)):
-                e = self.eidx[(min(a, b), max(a, b))]
+                e = self.eid[a, b]
                 col[self.foff + e + (0 if a < b else self.ne)] = k - t
         return col

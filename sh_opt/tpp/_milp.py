@@ -4,10 +4,24 @@ Variables (symmetric formulation of Laporte, Riera-Ledesma and Salazar-Gonzalez,
 ``x_e`` edge use (``{0,1}``; ``{0,1,2}`` on edges at the root, for two-node tours), ``y_i``
 node visited (``y_root = 1``), ``z_ik >= 0`` units of product ``k`` bought at ``i``.
 An open path is a closed tour through a dummy node joined to every node at cost 0 whose edge
-to the root is forced. Subtour cuts ``x(delta(S)) >= 2 y_i`` (``root not in S``, ``i in S``)
-are separated lazily: on LP points at the root (connected components, then exact min cuts),
-and on every integer point of the MILP, which is re-solved until its optimum is one tour.
-See ``formulations/tpp.md``. Set ``SH_OPT_TPP_DEBUG=1`` to log the bounds of each phase on
+to the root is forced.
+
+The loop (see ``formulations/tpp.md``, which also says why a cut loop around HiGHS's MIP and
+not a callback: HiGHS 1.16 has no lazy-constraint or user-cut callback):
+
+1. an incumbent by local search (every market, then drop/add moves);
+2. root cutting planes on the LP (linking, GSEC, connectivity, cover cuts, separated on
+   fractional points by max-flow and a knapsack DP) until nothing is violated or the bound
+   stalls; LP rounding and local search from the LP's ``y``;
+3. reduced-cost fixing against the incumbent (edges and nodes that cannot be in a better
+   solution get upper bound 0);
+4. HiGHS branch-and-bound on the relaxation; a callback interrupts it as soon as it finds an
+   integer point with a subtour, whose components become cuts (and whose visited set seeds
+   the local search); re-solved until its optimum is one tour or the time runs out.
+
+Every HiGHS run gets the remaining time as its limit and a callback that interrupts it at
+the deadline; the deadline is checked between rounds; the best tour is kept (never replaced
+by a worse one) and its history returned. Set ``SH_OPT_TPP_DEBUG=1`` to log each phase on
 stderr.
 """
 
@@ -17,20 +31,35 @@ import math
 import os
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import highspy
 import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import connected_components
 
 from ._formulation import Model
-from ._tour import cycle_from_edges, improve_route, route_length
+from ._tour import PurchaseTable, _nearest_neighbour, cycle_from_edges, improve_tpp, route_length
 
 __all__ = ["RawResult", "solve_arrays"]
+
+CONNECTIVITY = ("auto", "flow", "cuts")
+_MIP_OPTIONS: dict[str, bool | float] = {
+    "mip_allow_restart": False,
+    "mip_heuristic_effort": 0.0,
+    "mip_heuristic_run_rins": False,
+    "mip_heuristic_run_rens": False,
+    "mip_heuristic_run_feasibility_jump": False,
+}
 
 
 @dataclass
 class RawResult:
-    """What the solve loop returns (indices are those of the input arrays)."""
+    """What the solve loop returns (indices are those of the input arrays).
+
+    ``history`` lists ``(seconds, cost)`` each time the incumbent improved (strictly
+    decreasing costs); ``cut_counts`` the cuts added per family.
+    """
 
     route: list[int]
     routing_cost: float
@@ -40,152 +69,267 @@ class RawResult:
     solve_time_s: float
     iterations: int
     cuts: int
+    history: list[tuple[float, float]] = field(default_factory=list)
+    cut_counts: dict[str, int] = field(default_factory=dict)
+    fixed: int = 0
+
+
+class _Incumbent:
+    """The best tour found so far; :meth:`offer` never lets it get worse."""
+
+    def __init__(self, t0: float):
+        self.t0 = t0
+        self.cost = math.inf
+        self.route: list[int] = []
+        self.rc = self.pc = math.inf
+        self.history: list[tuple[float, float]] = []
+
+    def offer(self, route: list[int], rc: float, pc: float) -> bool:
+        total = rc + pc
+        if not total < self.cost - 1e-9 * max(1.0, abs(total)):
+            return False
+        self.cost, self.route, self.rc, self.pc = total, list(route), rc, pc
+        self.history.append((time.perf_counter() - self.t0, total))
+        return True
 
 
 def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None,
-                 integral=False, connectivity="auto", max_root_rounds=200) -> RawResult:
+                 integral=False, connectivity="auto", max_root_rounds=300) -> RawResult:
     """Solve one TPP given as arrays (see :func:`sh_opt.tpp.solve` for the meaning).
 
-    ``connectivity``: ``"flow"`` adds single-commodity flow rows before branching, so that
-    every integer point is one tour and one MILP solve suffices; ``"cuts"`` relies on the
-    subtour cuts alone and re-solves the MILP after cutting off each integer subtour point;
-    ``"auto"`` starts as ``cuts`` and adds the flow rows after the first subtour point (at
-    most two solves). All are exact; ``benchmarks/bench_tpp.py`` measures them.
+    ``connectivity``: ``"auto"`` and ``"cuts"`` re-solve the MILP after cutting off each
+    integer subtour point (``auto`` interrupts HiGHS at the first such point, ``cuts`` lets
+    it finish); ``"flow"`` adds single-commodity flow rows before branching, so that every
+    integer point is one tour. All are exact; ``benchmarks/bench_tpp.py`` measures them.
     """
-    if connectivity not in ("auto", "flow", "cuts"):
+    if connectivity not in CONNECTIVITY:
         raise ValueError(
             f"connectivity={connectivity!r} not understood; expected auto, flow or cuts"
         )
     t0 = time.perf_counter()
     deadline = t0 + (time_limit if time_limit is not None else math.inf)
+    demand = np.asarray(demand)
     if not np.any(demand > 0):
-        return RawResult([root], 0.0, 0.0, 0.0, "OPTIMAL", time.perf_counter() - t0, 0, 0)
+        return RawResult([root], 0.0, 0.0, 0.0, "OPTIMAL", time.perf_counter() - t0, 0, 0,
+                         [(0.0, 0.0)])
     m = Model(np.asarray(d, float), root, price, quantity, demand, open_path)
     h = m.h
     closed = not open_path
-    best: tuple[float, list[int], float, float] | None = None
+    n = m.n_real
+    dist = m.d[:n, :n]
+    table = PurchaseTable(np.asarray(price, float), np.asarray(quantity), demand)
+    inc = _Incumbent(t0)
+    tol_int = integral
 
-    def consider(visited: list[int]):
-        nonlocal best
-        got = m.purchase(visited)
-        if got is None:
+    def left() -> float:
+        return deadline - time.perf_counter()
+
+    def search_from(visited, cand=None, budget: float = 1.0) -> None:
+        """Local search from a visited set (root first) for at most ``budget`` of the time
+        left; offer the result."""
+        if left() <= 0:
             return
-        route = improve_route([root] + [v for v in visited if v != root], m.d, closed)
-        rc = route_length(route, m.d, closed)
-        route, rc, pc, z = _drop_nodes(m, route, rc, got[0], got[1], closed)
-        if best is None or rc + pc < best[0] - 1e-9:
-            best = (rc + pc, route, rc, pc, z)
+        start = [root] + [int(v) for v in visited if v != root]
+        stop = deadline if budget >= 1 else time.perf_counter() + budget * min(left(), 60.0)
+        route, rc, pc = improve_tpp(start, dist, table, closed, candidates=cand,
+                                    deadline=stop)
+        if math.isfinite(pc):
+            inc.offer(route, rc, pc)
 
-    def push_start():
-        if best is not None:
-            col = m.start_vector(best[1], best[4])
-            h.setSolution(len(col), np.arange(len(col), dtype=np.int32), col)
+    # bound before any LP: the cheapest purchase with every market open (routing >= 0)
+    everything = np.ones((1, n), bool)
+    lb = float(table.cost(everything)[0])
+    if not math.isfinite(lb):
+        return RawResult([], math.nan, math.nan, math.inf, "INFEASIBLE",
+                         time.perf_counter() - t0, 0, 0)
+    # 1. a first incumbent: every market, improved by drop/add moves (a bounded share of
+    # the time: the LP rounding below usually does much better)
+    order = _nearest_neighbour([root] + [v for v in range(n) if v != root], dist)
+    inc.offer(order, route_length(order, dist, closed), lb)  # feasible whatever the time
+    search_from(order, budget=0.01)
+    _log(f"start: lb={lb:.3f} incumbent={inc.cost:.3f} t={time.perf_counter() - t0:.2f}")
 
-    everything = m.purchase(list(range(m.n_real)))  # every market: feasible by construction
-    consider(list(range(m.n_real)))
-    y_lp = None
-    # the cheapest purchase with every market open, routing 0: a bound before any LP is solved
-    lb, stall, last = everything[0], 0, -math.inf
-    for _ in range(max_root_rounds):  # root LP cut loop
-        if time.perf_counter() > deadline:
-            break
+    def proven() -> bool:
+        bound = math.ceil(lb - 1e-6) if tol_int else lb
+        return bound >= inc.cost - 1e-9 * max(1.0, abs(inc.cost))
+
+    # 2. root cutting planes, with LP rounding and reduced-cost fixing along the way
+    rounds, last, stall, fixed = 0, -math.inf, 0, 0
+    heur_rounds = {2, 5, 10, 20, 40, 80, 160}
+    while rounds < max_root_rounds and left() > 0:
+        h.setOptionValue("time_limit", float(min(max(left(), 1e-3), 1e7)))
         h.run()
+        rounds += 1
+        if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
+            break
         col = np.asarray(h.getSolution().col_value)
         obj = h.getInfo().objective_function_value
         lb = max(lb, obj)
         x, y, _ = m.split(col)
-        y_lp = y
-        if m.separate(x, y, integral=False) == 0:
+        if proven():
             break
-        stall = stall + 1 if obj < last + 1e-7 * max(1.0, abs(obj)) else 0
+        if rounds in heur_rounds:
+            _round(search_from, y[:n])
+        if math.isfinite(inc.cost):  # duals of this LP: fix before new rows are added
+            fixed += _fix_by_reduced_cost(m, h, inc.cost, tol_int)
+        ta = time.perf_counter()
+        added = m.separate(x, y, integral=False)
+        _log(f"  round {rounds}: lp={obj:.3f} cuts={added} sep={time.perf_counter() - ta:.2f}s "
+             f"fixed={fixed} t={ta - t0:.2f}")
+        if added == 0 and rounds not in heur_rounds:
+            _round(search_from, y[:n])
+        if added == 0 or proven():
+            break
+        stall = stall + 1 if obj < last + 1e-6 * max(1.0, abs(obj)) else 0
         last = obj
-        if stall >= 8:
+        if stall >= 10:
             break
-    _log(f"root: lb={lb:.3f} cuts={m.n_cuts} t={time.perf_counter() - t0:.2f} "
-         f"incumbent={best[0] if best else None}")
-    if y_lp is not None:  # LP rounding: nodes by decreasing y until the demand is met
-        ranked = sorted(range(m.n_real), key=lambda v: (-y_lp[v], v))
-        chosen: list[int] = []
-        for v in ranked:
-            chosen.append(v)
-            if y_lp[v] < 0.5 - 1e-9 and m.purchase(chosen) is not None:
-                break
-        consider(chosen)
-    ints = np.concatenate([np.arange(m.ne), m.yoff + np.arange(m.n)]).astype(np.int32)
-    h.changeColsIntegrality(len(ints), ints, np.ones(len(ints), np.uint8))
-    if connectivity == "flow":
-        m.add_flow()
-    h.setOptionValue("mip_rel_gap", 0.0)
-    h.setOptionValue("mip_abs_gap", 1.0 - 1e-6 if integral else 1e-7)
+    _log(f"root: lb={lb:.3f} rounds={rounds} cuts={m.family_counts} fixed={fixed} "
+         f"t={time.perf_counter() - t0:.2f} incumbent={inc.cost:.3f}")
+
+    # 4. MILP rounds
     status, iterations = "TIME_LIMIT", 0
-    while True:
-        remaining = deadline - time.perf_counter()
-        if remaining <= 0:
-            break
-        h.setOptionValue("time_limit", float(min(remaining, 1e7)))
-        push_start()
-        h.run()
-        iterations += 1
-        info = h.getInfo()
-        _log(f"mip {iterations}: {h.getModelStatus()} obj={info.objective_function_value:.3f} "
-             f"bound={info.mip_dual_bound:.3f} nodes={info.mip_node_count} "
-             f"t={time.perf_counter() - t0:.2f}")
-        ms = h.getModelStatus()
-        if info.mip_dual_bound > -math.inf and math.isfinite(info.mip_dual_bound):
-            lb = max(lb, info.mip_dual_bound)
-        if info.primal_solution_status != 2:  # no integer point at all
+    if proven():
+        status = "OPTIMAL"
+    else:
+        ints = np.concatenate([np.arange(m.ne), m.yoff + np.arange(m.n)]).astype(np.int32)
+        h.changeColsIntegrality(len(ints), ints, np.ones(len(ints), np.uint8))
+        if connectivity == "flow":
+            m.add_flow()
+        if os.environ.get("SH_OPT_TPP_DEBUG") == "2":
+            h.setOptionValue("output_flag", True)
+        # measured (formulations/tpp.md): HiGHS's restarts redo the root cut loop, and its
+        # sub-MIP heuristics cost more than they give once our incumbent is good
+        for key, value in _MIP_OPTIONS.items():
+            h.setOptionValue(key, value)
+        for opt in os.environ.get("SH_OPT_TPP_HOPT", "").split(","):
+            if opt:
+                k, v = opt.split("=")
+                h.setOptionValue(k, float(v) if "." in v else (int(v) if v.isdigit() else v))
+        h.setOptionValue("mip_rel_gap", 0.0)
+        h.setOptionValue("mip_abs_gap", 1.0 - 1e-6 if tol_int else 1e-7)
+        found: list[np.ndarray] = []
+        state = {"stop": False}
+
+        def on_solution(e) -> None:
+            sol = np.asarray(e.data_out.mip_solution)
+            if len(sol) < m.zoff:
+                return
+            if _components(m, sol[: m.ne]) > 1:
+                found.append(sol.copy())
+                if connectivity == "auto":
+                    state["stop"] = True
+
+        def on_interrupt(e) -> None:
+            if state["stop"] or time.perf_counter() > deadline:
+                e.interrupt()
+
+        h.cbMipImprovingSolution.subscribe(on_solution)
+        h.cbMipInterrupt.subscribe(on_interrupt)
+        while left() > 0:
+            found.clear()
+            state["stop"] = False
+            cutoff = inc.cost + (0.5 if tol_int else 1e-7 * max(1.0, abs(inc.cost)))
+            h.setOptionValue("objective_bound", float(cutoff))
+            h.setOptionValue("time_limit", float(min(max(left(), 1e-3), 1e7)))
+            h.run()
+            iterations += 1
+            info = h.getInfo()
+            ms = h.getModelStatus()
+            _log(f"mip {iterations}: {ms} obj={info.objective_function_value:.3f} "
+                 f"bound={info.mip_dual_bound:.3f} nodes={info.mip_node_count} "
+                 f"subtours={len(found)} t={time.perf_counter() - t0:.2f}")
+            finished = ms in (highspy.HighsModelStatus.kOptimal,
+                              highspy.HighsModelStatus.kInfeasible)
+            run_ub = inc.cost  # every solution cheaper than this was in the run's domain
             if ms == highspy.HighsModelStatus.kInfeasible:
-                status = "INFEASIBLE"
-            break
-        col = np.asarray(h.getSolution().col_value)
-        x, y, _ = m.split(col)
-        xr = np.rint(x).astype(int)
-        visited = [v for v in range(m.n_real) if y[v] > 0.5]
-        if m.separate(xr.astype(float), np.rint(y), integral=True) == 0:
-            route = cycle_from_edges(root, {e: int(xr[k]) for k, e in enumerate(m.edges) if xr[k]})
-            if open_path:
-                route = _orient_open(route, root, m.dummy)
-            rc = route_length(route, m.d, closed)
-            pc = float(sum(m.price[i, k] * col[m.zoff + t] for t, (i, k) in enumerate(m.offers)))
-            if best is None or rc + pc < best[0] - 1e-9:
-                best = (rc + pc, route, rc, pc, np.asarray(col[m.zoff : m.zoff + len(m.offers)]))
-            if ms == highspy.HighsModelStatus.kOptimal:
+                lb = max(lb, run_ub)  # nothing below the cutoff: the incumbent is optimal
+            elif finished and math.isfinite(info.mip_dual_bound):
+                lb = max(lb, min(info.mip_dual_bound, run_ub))
+            new_cuts = 0
+            for sol in found:
+                x, y, _ = m.split(sol)
+                new_cuts += m.separate(np.rint(x), np.rint(y), integral=True)
+                search_from([v for v in range(n) if y[v] > 0.5])
+            if info.primal_solution_status == 2:
+                col = np.asarray(h.getSolution().col_value)
+                x, y, _ = m.split(col)
+                xr = np.rint(x).astype(int)
+                if _components(m, xr) == 1:
+                    route = cycle_from_edges(root, {m.edges[k]: int(xr[k])
+                                                    for k in np.flatnonzero(xr).tolist()})
+                    if open_path:
+                        route = _orient_open(route, root, m.dummy)
+                    mask = np.zeros(n, bool)
+                    mask[route] = True
+                    inc.offer(route, route_length(route, dist, closed),
+                              float(table.cost(mask[None, :])[0]))
+                else:
+                    new_cuts += m.separate(xr.astype(float), np.rint(y), integral=True)
+                    search_from([v for v in range(n) if y[v] > 0.5])
+            if proven():
                 status = "OPTIMAL"
                 break
-            if ms == highspy.HighsModelStatus.kTimeLimit:
+            if left() <= 0 or ms == highspy.HighsModelStatus.kTimeLimit:
                 break
-        else:
-            consider(visited)
-            if connectivity == "auto" and m.foff is None:
-                m.add_flow()  # a subtour point: close the loop in one more solve
-    if best is None:
+            if new_cuts == 0:  # pragma: no cover - a finished run without a new cut is proven
+                _log("mip: no new cut and not proven; stopping")
+                break
+    if not inc.route:
         return RawResult([], math.nan, math.nan, lb, status, time.perf_counter() - t0,
-                         iterations, m.n_cuts)
-    total, route, rc, pc, _ = best
-    if integral:  # integer data: the objective is an integer, so is the best bound
+                         iterations, m.n_cuts, inc.history, dict(m.family_counts), fixed)
+    total, rc, pc = inc.cost, inc.rc, inc.pc
+    if tol_int:  # integer data: the objective is an integer, so is the best bound
         total, rc, pc = float(round(total)), float(round(rc)), float(round(pc))
         lb = math.ceil(lb - 1e-6) if math.isfinite(lb) else lb
-        if status == "OPTIMAL":
-            lb = total
-    return RawResult(route, rc, pc, float(min(lb, total)), status,
-                     time.perf_counter() - t0, iterations, m.n_cuts)
+    if status == "OPTIMAL":
+        lb = total
+    return RawResult(inc.route, rc, pc, float(min(lb, total)), status,
+                     time.perf_counter() - t0, iterations, m.n_cuts, inc.history,
+                     dict(m.family_counts), fixed)
 
 
-def _drop_nodes(m: Model, route, rc, pc, z, closed):
-    """Greedy improvement: remove a visited node (shortcut) while the total cost decreases."""
-    improved = True
-    while improved and len(route) > 2:
-        improved = False
-        for pos in range(len(route) - 1, 0, -1):
-            trial = route[:pos] + route[pos + 1 :]
-            got = m.purchase(trial)
-            if got is None:
-                continue
-            trc = route_length(trial, m.d, closed)
-            if trc + got[0] < rc + pc - 1e-9:
-                route, rc, pc, z, improved = trial, trc, got[0], got[1], True
-                break
-    return route, rc, pc, z
+def _round(search_from, y: np.ndarray) -> None:
+    """LP rounding: local search from the nodes with ``y > 1/2``, then from all with
+    ``y > 0`` (by decreasing ``y``)."""
+    order = np.argsort(-y, kind="stable").tolist()
+    search_from([v for v in order if y[v] > 0.5])
+    search_from([v for v in order if y[v] > 1e-3])
+
+
+def _components(m: Model, x: np.ndarray) -> int:
+    """Number of connected components (with at least one edge) of the support of ``x``,
+    counting the root's component even if the root is isolated."""
+    on = x > 0.5
+    g = csr_matrix((np.ones(int(on.sum())), (m.ei[on], m.ej[on])), shape=(m.n, m.n))
+    _, label = connected_components(g, directed=False)
+    used = np.zeros(m.n, bool)
+    used[m.ei[on]] = True
+    used[m.ej[on]] = True
+    used[m.root] = True
+    return len(np.unique(label[used]))
+
+
+def _fix_by_reduced_cost(m: Model, h, ub: float, integral: bool) -> int:
+    """Set to 0 the edge and node columns at 0 in the last LP whose reduced cost shows that
+    no solution cheaper than ``ub`` (by 1 on integer data) uses them; return how many."""
+    sol = h.getSolution()
+    if not sol.dual_valid:
+        return 0
+    lp = h.getInfo().objective_function_value
+    rc = np.asarray(sol.col_dual)
+    val = np.asarray(sol.col_value)
+    limit = ub - (1.0 - 1e-6) if integral else ub
+    slack = 1e-6 * max(1.0, abs(ub))
+    cols = np.arange(m.zoff)  # x and y columns
+    lb = m.col_lb[cols]
+    can = (val[cols] <= lb + 1e-9) & (lb == 0) & (rc[cols] > 0) & (m.col_ub[cols] > 0)
+    can &= lp + rc[cols] > limit + slack
+    idx = cols[can].astype(np.int32)
+    if len(idx):
+        h.changeColsBounds(len(idx), idx, np.zeros(len(idx)), np.zeros(len(idx)))
+        m.col_ub[idx] = 0.0
+    return int(len(idx))
 
 
 def _log(msg: str) -> None:

@@ -1,34 +1,53 @@
-"""Tour helpers for the TPP solver: local search for incumbents and cycle extraction.
+"""Tour helpers for the TPP solver: incumbents by local search, and cycle extraction.
 
 These give upper bounds only; optimality always comes from the MILP in :mod:`._milp`.
+
+Every loop here is bounded twice (issue 8): it checks a ``deadline`` (a
+:func:`time.perf_counter` value) between moves, and a move is taken only if it improves by
+more than a relative tolerance (:data:`REL_TOL` times the size of the quantities compared),
+so rounding noise on huge costs (a coordinate of ``1e20``) can never make two moves undo
+each other forever: each accepted move lowers the exact (real-valued) length, of which there
+are finitely many values.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-__all__ = ["improve_route", "route_length", "cycle_from_edges"]
+__all__ = ["REL_TOL", "PurchaseTable", "cycle_from_edges", "improve_route", "improve_tpp",
+           "route_length"]
+
+REL_TOL = 1e-9
+"""A move must gain more than ``REL_TOL * max(1, |old|, |new|)`` to be taken."""
+
+
+def _better(new: float, old: float) -> bool:
+    """Whether ``new`` is smaller than ``old`` by more than the relative tolerance."""
+    return new < old - REL_TOL * max(1.0, abs(old), abs(new))
 
 
 def route_length(route: list[int], d: np.ndarray, closed: bool) -> float:
     """Length of ``route`` under the matrix ``d`` (closing leg included if ``closed``)."""
-    total = float(sum(d[a, b] for a, b in zip(route[:-1], route[1:], strict=True)))
+    r = np.asarray(route, dtype=np.int64)
+    total = math.fsum(d[r[:-1], r[1:]].tolist())
     if closed and len(route) > 1:
         total += float(d[route[-1], route[0]])
     return total
 
 
 def _nearest_neighbour(nodes: list[int], d: np.ndarray) -> list[int]:
-    route, rest = [nodes[0]], set(nodes[1:])
+    route, rest = [nodes[0]], list(nodes[1:])
     while rest:
-        last = route[-1]
-        nxt = min(rest, key=lambda j: (d[last, j], j))
-        route.append(nxt)
-        rest.remove(nxt)
+        row = d[route[-1], rest]
+        k = int(np.argmin(row))
+        route.append(rest.pop(k))
     return route
 
 
-def improve_route(nodes: list[int], d: np.ndarray, closed: bool) -> list[int]:
+def improve_route(nodes: list[int], d: np.ndarray, closed: bool, *,
+                  deadline: float = math.inf, keep_order: bool = False) -> list[int]:
     """A good route through ``nodes`` from ``nodes[0]`` (2-opt and or-opt, local optimum).
 
     Parameters
@@ -39,39 +58,74 @@ def improve_route(nodes: list[int], d: np.ndarray, closed: bool) -> list[int]:
         Symmetric distance matrix.
     closed : bool
         Closed tour (return to ``nodes[0]``) or open path (free end).
+    deadline : float
+        :func:`time.perf_counter` time after which the current route is returned as is.
+    keep_order : bool
+        Start from ``nodes`` in the given order instead of a nearest-neighbour route.
+
+    Returns
+    -------
+    list of int
+        A permutation of the distinct ``nodes`` starting at ``nodes[0]``; unless the deadline
+        passed, no 2-opt reversal and no single-node move shortens it by more than the
+        relative tolerance :data:`REL_TOL`.
     """
-    route = _nearest_neighbour(list(dict.fromkeys(nodes)), d)
+    import time
+
+    uniq = list(dict.fromkeys(int(v) for v in nodes))
+    route = uniq if keep_order else _nearest_neighbour(uniq, d)
     m = len(route)
     if m <= 2:
         return route
     improved = True
-    while improved:
+    while improved and time.perf_counter() < deadline:
         improved = False
-        # 2-opt: reverse route[i..j]
+        r = np.asarray(route, dtype=np.int64)
+        # 2-opt: reverse r[i..j] (j over a vector); next of j wraps on a closed tour
         for i in range(1, m - 1):
-            for j in range(i + 1, m):
-                a, b = route[i - 1], route[i]
-                c = route[j]
-                nxt = route[(j + 1) % m] if (closed or j + 1 < m) else None
-                old = d[a, b] + (d[c, nxt] if nxt is not None else 0.0)
-                new = d[a, c] + (d[b, nxt] if nxt is not None else 0.0)
-                if new < old - 1e-9:
-                    route[i : j + 1] = route[i : j + 1][::-1]
-                    improved = True
-        # or-opt: move one node elsewhere (length change computed from the legs touched)
+            j = np.arange(i + 1, m)
+            a, b = r[i - 1], r[i]
+            c = r[j]
+            if closed:
+                nx = r[(j + 1) % m]
+                old = d[a, b] + d[c, nx]
+                new = d[a, c] + d[b, nx]
+            else:
+                nx = r[np.minimum(j + 1, m - 1)]
+                end = j == m - 1
+                old = d[a, b] + np.where(end, 0.0, d[c, nx])
+                new = d[a, c] + np.where(end, 0.0, d[b, nx])
+            k = int(np.argmin(new - old))
+            if _better(float(new[k]), float(old[k])):
+                jj = int(j[k])
+                r[i : jj + 1] = r[i : jj + 1][::-1].copy()
+                improved = True
+        route = r.tolist()
+        if time.perf_counter() >= deadline:
+            break
+        # or-opt: move one node to its best other position
         for i in range(1, m):
             node = route[i]
             trial = route[:i] + route[i + 1 :]
             prev, nxt = trial[i - 1], _after(trial, i - 1, closed)
-            gain = d[prev, node] + (d[node, nxt] - d[prev, nxt] if nxt is not None else 0.0)
-            for k in range(1, m):
-                if k == i:
-                    continue
-                a, b = trial[k - 1], _after(trial, k - 1, closed)
-                add = d[a, node] + (d[node, b] - d[a, b] if b is not None else 0.0)
-                if add < gain - 1e-9:
-                    route, improved = trial[:k] + [node] + trial[k:], True
-                    break
+            a = np.asarray(trial, dtype=np.int64)  # insert between a[p-1] and a[p], p >= 1
+            pos = np.arange(1, m)
+            left = a[pos - 1]
+            if closed:
+                right = a[pos % (m - 1)]
+                add = d[left, node] + d[node, right] - d[left, right]
+            else:
+                right = a[np.minimum(pos, m - 2)]
+                end = pos == m - 1
+                add = d[left, node] + np.where(end, 0.0, d[node, right] - d[left, right])
+            add[pos == i] = np.inf
+            k = int(np.argmin(add))
+            old = d[prev, node] + (d[node, nxt] if nxt is not None else 0.0)
+            if _better(float(add[k]) + (float(d[prev, nxt]) if nxt is not None else 0.0), old):
+                p = int(pos[k])
+                route, improved = trial[:p] + [node] + trial[p:], True
+            if time.perf_counter() >= deadline:
+                break
     return route
 
 
@@ -80,6 +134,151 @@ def _after(route: list[int], pos: int, closed: bool) -> int | None:
     if pos + 1 < len(route):
         return route[pos + 1]
     return route[0] if closed else None
+
+
+class PurchaseTable:
+    """Vectorised cheapest purchase: the cost of buying every demand at a set of markets.
+
+    For a visited set the purchase is a fractional knapsack per product with integer data,
+    solved by buying at the cheapest visited market first
+    (:func:`sh_opt.tpp.model.greedy_purchase`); here it is computed for many visited sets at
+    once with numpy (markets sorted once by price per product).
+
+    Parameters
+    ----------
+    price, quantity : numpy.ndarray
+        ``(n, K)`` prices (``inf`` where not offered) and quantities.
+    demand : numpy.ndarray
+        ``(K,)`` demands.
+    """
+
+    def __init__(self, price: np.ndarray, quantity: np.ndarray, demand: np.ndarray):
+        self.n, self.k = price.shape
+        keep = np.flatnonzero(np.asarray(demand) > 0)
+        q = np.asarray(quantity, dtype=float)[:, keep]
+        d = np.asarray(demand, dtype=float)[keep]
+        u = np.minimum(q, d[None, :]) * (q > 0)
+        p = np.where(u > 0, np.asarray(price, dtype=float)[:, keep], 0.0)
+        sort_key = np.where(u > 0, p, np.inf)
+        self.order = np.argsort(sort_key, axis=0, kind="stable").T  # (K', n)
+        self.u = np.take_along_axis(u.T, self.order, axis=1)  # (K', n) sorted by price
+        self.p = np.take_along_axis(p.T, self.order, axis=1)
+        self.d = d
+        self.products = keep
+
+    def cost(self, masks: np.ndarray) -> np.ndarray:
+        """Purchase cost of each visited set (rows of a bool ``(B, n)`` array; ``inf`` if some
+        demand cannot be met)."""
+        masks = np.atleast_2d(masks)
+        if len(self.d) == 0:
+            return np.zeros(len(masks))
+        avail = self.u[None, :, :] * masks[:, self.order]  # (B, K', n)
+        cum = np.cumsum(avail, axis=2)
+        take = np.clip(self.d[None, :, None] - (cum - avail), 0.0, avail)
+        out = np.einsum("bkn,kn->b", take, self.p)
+        short = cum[:, :, -1] < self.d[None, :] - 1e-9
+        out[short.any(axis=1)] = np.inf
+        return out
+
+    def plan(self, mask: np.ndarray) -> np.ndarray | None:
+        """Units bought, ``(n, K)`` in the original product order, or ``None`` if infeasible."""
+        avail = self.u * mask[self.order]
+        cum = np.cumsum(avail, axis=1)
+        if np.any(cum[:, -1] < self.d - 1e-9):
+            return None
+        take = np.clip(self.d[:, None] - (cum - avail), 0.0, avail)
+        out = np.zeros((self.n, self.k))
+        rows = np.zeros_like(take)
+        np.put_along_axis(rows, self.order, take, axis=1)
+        out[:, self.products] = rows.T
+        return out
+
+
+def _insertion(route: list[int], w: np.ndarray, d: np.ndarray,
+               closed: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Cheapest insertion cost of each node of ``w`` into ``route`` (not at the front)."""
+    r = np.asarray(route, dtype=np.int64)
+    left = r
+    if closed:
+        right = np.roll(r, -1)
+        delta = d[left][:, w] + d[w][:, right].T - d[left, right][:, None]
+    else:
+        right = np.append(r[1:], -1)
+        base = d[left][:, w]  # (m, |w|): append after route[k]
+        inner = np.where((right >= 0)[:, None],
+                         d[w][:, np.maximum(right, 0)].T - d[left, np.maximum(right, 0)][:, None],
+                         0.0)
+        delta = base + inner
+    return delta.min(axis=0), delta.argmin(axis=0)
+
+
+def improve_tpp(route: list[int], d: np.ndarray, table: PurchaseTable, closed: bool, *,
+                candidates: np.ndarray | None = None, deadline: float = math.inf,
+                max_moves: int = 10_000) -> tuple[list[int], float, float]:
+    """Local search on the visited set: drop and add markets while the total cost falls.
+
+    Starting from ``route`` (``route[0]`` the depot), repeatedly takes the best of: dropping
+    a visited market (shortcut) and inserting an unvisited one at its cheapest position;
+    the purchase cost of each candidate set comes from :meth:`PurchaseTable.cost`. The
+    route is re-optimised (2-opt, or-opt) after each move.
+
+    Returns
+    -------
+    route, routing_cost, purchase_cost
+        The improved route and its two costs (``inf`` purchase if no feasible set was seen).
+    """
+    import time
+
+    n = len(d)
+    cand = np.ones(n, bool) if candidates is None else np.asarray(candidates, bool).copy()
+    route = improve_route(route, d, closed, deadline=deadline, keep_order=True)
+    mask = np.zeros(n, bool)
+    mask[route] = True
+    pc = float(table.cost(mask[None, :])[0])
+    rc = route_length(route, d, closed)
+    for _ in range(max_moves):
+        if time.perf_counter() >= deadline:
+            break
+        total = rc + pc
+        best_total, best_move = total, None
+        m = len(route)
+        if m > 1:  # drop route[p], p >= 1
+            r = np.asarray(route, dtype=np.int64)
+            p = np.arange(1, m)
+            prev = r[p - 1]
+            nxt = r[(p + 1) % m] if closed else r[np.minimum(p + 1, m - 1)]
+            save = d[prev, r[p]] + d[r[p], nxt] - d[prev, nxt]
+            if not closed:
+                end = p == m - 1
+                save = np.where(end, d[prev, r[p]], save)
+            masks = np.repeat(mask[None, :], m - 1, axis=0)
+            masks[np.arange(m - 1), r[p]] = False
+            tot = rc - save + table.cost(masks)
+            k = int(np.argmin(tot))
+            if _better(float(tot[k]), best_total):
+                best_total, best_move = float(tot[k]), ("drop", int(p[k]))
+        w = np.flatnonzero(cand & ~mask)
+        if len(w):
+            ins, at = _insertion(route, w, d, closed)
+            masks = np.repeat(mask[None, :], len(w), axis=0)
+            masks[np.arange(len(w)), w] = True
+            tot = rc + ins + table.cost(masks)
+            k = int(np.argmin(tot))
+            if _better(float(tot[k]), best_total):
+                best_total, best_move = float(tot[k]), ("add", int(w[k]), int(at[k]))
+        if best_move is None:
+            break
+        if best_move[0] == "drop":
+            v = route.pop(best_move[1])
+            mask[v] = False
+        else:
+            _, v, after = best_move
+            route.insert(after + 1, v)
+            mask[v] = True
+        route = improve_route(route, d, closed, deadline=deadline, keep_order=True)
+        rc = route_length(route, d, closed)
+        pc = float(table.cost(mask[None, :])[0])
+    return route, rc, pc
 
 
 def cycle_from_edges(root: int, edges: dict[tuple[int, int], int]) -> list[int]:
