@@ -1,116 +1,198 @@
-"""Benchmark: the TPP branch-and-cut on the shared TPPLIB files against the published optima.
+"""Benchmark: the TPP branch-and-cut on every TPPLIB file against the published optima.
 
-    .venv/bin/python benchmarks/bench_tpp.py [--dir /work/shared/tpplib] [--time-limit 60]
-        [--time-limit-100 600] [--connectivity auto flow cuts] [--repeat 1] [--only REGEX]
+    .venv/bin/python benchmarks/bench_tpp.py [--dir /work/shared/tpplib] [--only REGEX]
+        [--time-limit S] [--time-limit-100 S] [--baseline REGEX] [--no-baseline]
+        [--connectivity auto] [--jsonl FILE]
 
-Prints one Markdown row per (file, connectivity): instance, published OPT (Baseline_*.csv),
-our objective, lower bound, status, median wall time over ``--repeat`` runs. ``flow`` and
-``cuts``, ``auto`` are the connectivity modes of :func:`sh_opt.tpp.solve` (the baseline of the
-choice is measured in the same run); ``--cpsat`` adds OR-Tools CP-SAT on the same file.
+Runs every ``*.tpp`` of ``--dir`` and of ``--dir/bench`` (119 files) whose name matches
+``--only``, with the time limit of its size (``--time-limit`` for 50 nodes, default 30 s;
+``--time-limit-100`` for 100 nodes, default 240 s: above the targets of 10 s and 120 s, so
+that a miss is measured rather than cut off), and compares with OPT of the Baseline tables.
+
+* One Markdown row per file: published OPT, our cost, lower bound, status, seconds; then the
+  README table: per class (EEuclideo 50, EEuclideo 100, CapEuclideo 50x50, 50x100, 100x50)
+  solved / count, within the target (10 s / 120 s), median and worst time.
+* **MISMATCH**: a proven optimum that differs from the published one, or a lower bound above
+  it, is printed loudly (stdout and stderr) and the exit code is 1. (The tables' rows with
+  ``Sec >= 18000`` are best known values, not proven; a cost below one is reported as
+  ``BETTER`` and is not a mismatch.)
+* **Baseline in the same run**: the current ``main``'s solver (``git show main:...`` of
+  ``sh_opt/tpp/{_milp,_formulation,_tour}.py`` into a temporary package, nothing committed)
+  on the files matching ``--baseline`` (default: the 15 files of ``--dir`` itself), same
+  limits, same process, interleaved with ours file by file.
+* The machine's load (``os.getloadavg``) is printed at the start and the end.
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import importlib
+import json
+import os
 import re
 import statistics
+import subprocess
 import sys
+import tempfile
+import time
 from pathlib import Path
 
 from sh_opt.tpp import read_tpp, solve
 
+CLASSES = [
+    ("EEuclideo 50", r"^EEuclideo\.50\."),
+    ("EEuclideo 100", r"^EEuclideo\.100\."),
+    ("CapEuclideo 50×50", r"^CapEuclideo\.50\.50\."),
+    ("CapEuclideo 50×100", r"^CapEuclideo\.50\.100\."),
+    ("CapEuclideo 100×50", r"^CapEuclideo\.100\.50\."),
+]
+TARGET = {50: 10.0, 100: 120.0}
 
-def published(folder: Path) -> dict[str, int]:
-    """Instance name -> OPT from the two baseline tables."""
-    out: dict[str, int] = {}
+
+def published(folder: Path) -> dict[str, tuple[int, float]]:
+    """Instance name -> (OPT, Sec) from the two baseline tables."""
+    out: dict[str, tuple[int, float]] = {}
     for name in ("Baseline_EEuclideo.csv", "Baseline_CapEuclideo.csv"):
         path = folder / name
         if path.exists():
             with path.open() as fh:
                 for row in csv.DictReader(fh):
-                    out[row["Instance"]] = int(row["OPT"])
+                    out[row["Instance"]] = (int(row["OPT"]), float(row["Sec"]))
     return out
 
 
-def cpsat_baseline(tpp, time_limit: float) -> tuple[float, float, str, float]:
-    """The alternative we measured against: OR-Tools CP-SAT, ``AddCircuit`` with optional
-    markets (self-loop literals), integer purchases; one worker like HiGHS. Returns
-    (objective, bound, status, seconds)."""
-    from ortools.sat.python import cp_model
+def class_of(name: str) -> str:
+    for label, pattern in CLASSES:
+        if re.search(pattern, name):
+            return label
+    return "other"
 
-    n, k = tpp.n_nodes, tpp.n_products
-    d = tpp.dist.astype(int)
-    m = cp_model.CpModel()
-    arcs, visit, obj = [], {}, []
-    for i in range(n):
-        if i != tpp.depot:
-            visit[i] = m.NewBoolVar(f"y{i}")
-            arcs.append((i, i, visit[i].Not()))
-        for j in range(n):
-            if i != j:
-                lit = m.NewBoolVar(f"x{i}_{j}")
-                arcs.append((i, j, lit))
-                obj.append(int(d[i, j]) * lit)
-    m.AddCircuit(arcs)
-    for p in range(k):
-        need = int(tpp.demand[p])
-        if need == 0:
+
+def load_baseline(ref: str = "main"):
+    """``solve_arrays`` of ``ref``'s solver, from ``git show`` into a temporary package."""
+    root = Path(__file__).resolve().parents[1]
+    tmp = Path(tempfile.mkdtemp(prefix="tpp-base-"))
+    pkg = tmp / "tpp_base"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text("")
+    for mod in ("_milp", "_formulation", "_tour"):
+        src = subprocess.run(["git", "show", f"{ref}:sh_opt/tpp/{mod}.py"], cwd=root,
+                             check=True, capture_output=True, text=True).stdout
+        src = src.replace("from .model import", "from sh_opt.tpp.model import")
+        (pkg / f"{mod}.py").write_text(src)
+    sys.path.insert(0, str(tmp))
+    return importlib.import_module("tpp_base._milp").solve_arrays
+
+
+def run_baseline(solve_arrays, tpp, limit: float) -> tuple[float, float, str, float]:
+    t0 = time.perf_counter()
+    raw = solve_arrays(tpp.dist, tpp.depot, tpp.price, tpp.quantity, tpp.demand,
+                       open_path=False, time_limit=limit, integral=True, connectivity="auto")
+    wall = time.perf_counter() - t0
+    status = "optimal" if raw.status == "OPTIMAL" else "time-limit"
+    return raw.routing_cost + raw.purchase_cost, raw.lower_bound, status, wall
+
+
+def summary(rows: list[dict], key_time: str, key_status: str) -> list[str]:
+    lines = ["| class | solved / count | within target | median time (s) | worst time (s) |",
+             "|---|---|---|---|---|"]
+    for label, _ in CLASSES:
+        sel = [r for r in rows if r["class"] == label and r.get(key_status)]
+        if not sel:
             continue
-        buys = []
-        for i in tpp.markets_of(p):
-            i = int(i)
-            z = m.NewIntVar(0, int(min(tpp.quantity[i, p], need)), f"z{i}_{p}")
-            m.Add(z <= int(min(tpp.quantity[i, p], need)) * visit[i])
-            buys.append(z)
-            obj.append(int(tpp.price[i, p]) * z)
-        m.Add(sum(buys) == need)
-    m.Minimize(sum(obj))
-    solver = cp_model.CpSolver()
-    solver.parameters.max_time_in_seconds = time_limit
-    solver.parameters.num_workers = 1
-    status = solver.Solve(m)
-    name = {cp_model.OPTIMAL: "optimal", cp_model.FEASIBLE: "time-limit"}.get(status, "none")
-    value = solver.ObjectiveValue() if name != "none" else float("nan")
-    return value, solver.BestObjectiveBound(), name, solver.WallTime()
+        times = [r[key_time] for r in sel]
+        solved = sum(r[key_status] == "optimal" for r in sel)
+        within = sum(r[key_status] == "optimal" and r[key_time] <= TARGET[r["nodes"]]
+                     for r in sel)
+        target = TARGET[sel[0]["nodes"]]
+        lines.append(f"| {label} | {solved} / {len(sel)} | {within} (≤ {target:g} s) | "
+                     f"{statistics.median(times):.1f} | {max(times):.1f} |")
+    return lines
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--dir", default="/work/shared/tpplib")
-    ap.add_argument("--time-limit", type=float, default=60.0, help="seconds, 50-node files")
-    ap.add_argument("--time-limit-100", type=float, default=600.0, help="seconds, larger files")
-    ap.add_argument("--connectivity", nargs="+", default=["auto"], choices=["auto", "flow", "cuts"])
-    ap.add_argument("--repeat", type=int, default=1)
-    ap.add_argument("--cpsat", action="store_true",
-                    help="also run the CP-SAT baseline (same time limit, one worker)")
     ap.add_argument("--only", default="", help="regular expression on file names")
+    ap.add_argument("--time-limit", type=float, default=30.0, help="seconds, 50-node files")
+    ap.add_argument("--time-limit-100", type=float, default=240.0,
+                    help="seconds, 100-node files")
+    ap.add_argument("--baseline", default=None, metavar="REGEX",
+                    help="files on which main's solver runs too (default: those of --dir)")
+    ap.add_argument("--no-baseline", action="store_true")
+    ap.add_argument("--connectivity", default="auto", choices=["auto", "flow", "cuts"])
+    ap.add_argument("--jsonl", default=None, help="also append one JSON object per file here")
     args = ap.parse_args(argv)
     folder = Path(args.dir)
     opt = published(folder)
-    files = sorted(folder.glob("*.tpp"), key=lambda p: (read_tpp(p).n_nodes, p.name))
-    print("| instance | nodes | products | published OPT | ours | lower bound | status | "
-          "connectivity | time (s) |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    files = sorted(list(folder.glob("*.tpp")) + list((folder / "bench").glob("*.tpp")),
+                   key=lambda p: (class_of(p.stem), p.name))
+    files = [p for p in files if re.search(args.only, p.name)]
+    base = None if args.no_baseline else load_baseline()
+    top = {p.name for p in folder.glob("*.tpp")}
+    print(f"load average at start: {' '.join(f'{v:.2f}' for v in os.getloadavg())} "
+          f"({os.cpu_count()} cores); {len(files)} files", flush=True)
+    print("| instance | nodes | K | published OPT | ours | lower bound | status | time (s) "
+          "| main: status | main: time (s) |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    rows: list[dict] = []
+    mismatches: list[str] = []
     for path in files:
-        if not re.search(args.only, path.name):
-            continue
         tpp = read_tpp(path)
         limit = args.time_limit if tpp.n_nodes <= 50 else args.time_limit_100
-        for mode in args.connectivity:
-            times, res = [], None
-            for _ in range(args.repeat):
-                res = solve(tpp, time_limit=limit, connectivity=mode)
-                times.append(res.solve_time_s)
-            assert res is not None
-            print(f"| {tpp.name} | {tpp.n_nodes} | {tpp.n_products} | {opt.get(tpp.name, '?')} "
-                  f"| {res.objective:g} | {res.lower_bound:g} | {res.status.value} | {mode} "
-                  f"| {statistics.median(times):.1f} |", flush=True)
-        if args.cpsat:
-            value, bound, status, secs = cpsat_baseline(tpp, limit)
-            print(f"| {tpp.name} | {tpp.n_nodes} | {tpp.n_products} | {opt.get(tpp.name, '?')} "
-                  f"| {value:g} | {bound:g} | {status} | CP-SAT baseline | {secs:.1f} |",
-                  flush=True)
+        pub, sec = opt.get(tpp.name, (None, None))
+        res = solve(tpp, time_limit=limit, connectivity=args.connectivity)
+        row = {"instance": tpp.name, "class": class_of(tpp.name), "nodes": tpp.n_nodes,
+               "products": tpp.n_products, "published": pub, "cost": res.cost,
+               "lower_bound": res.lower_bound, "status": res.status.value,
+               "runtime_s": res.runtime_s, "cuts": res.cuts}
+        flag = ""
+        if pub is not None:
+            if res.status.value == "optimal" and res.cost != pub:
+                flag = "MISMATCH"
+            elif res.lower_bound > pub + 1e-6:
+                flag = "MISMATCH (bound above the published optimum)"
+            elif res.cost < pub - 1e-6:
+                flag = "BETTER than published" + (" (best known)" if sec >= 18000 else "")
+        if flag.startswith("MISMATCH"):
+            msg = f"MISMATCH: {tpp.name}: ours {res.cost:g} ({res.status.value}, bound " \
+                  f"{res.lower_bound:g}), published {pub}"
+            mismatches.append(msg)
+            print(f"!!!!!! {msg}", file=sys.stderr, flush=True)
+        b_cell = " | "
+        with_base = base is not None and (
+            bool(re.search(args.baseline, path.name)) if args.baseline else path.name in top)
+        if with_base:
+            bc, blb, bstatus, btime = run_baseline(base, tpp, limit)
+            row.update(base_status=bstatus, base_time=btime, base_cost=bc, base_lb=blb)
+            b_cell = f"{bstatus} | {btime:.1f}"
+        rows.append(row)
+        print(f"| {tpp.name} | {tpp.n_nodes} | {tpp.n_products} | {pub} | {res.cost:g} | "
+              f"{res.lower_bound:g} | {res.status.value} | {res.runtime_s:.1f} | {b_cell} |"
+              f"{' **' + flag + '**' if flag else ''}", flush=True)
+        if args.jsonl:
+            with open(args.jsonl, "a") as fh:
+                fh.write(json.dumps(row) + "\n")
+    print()
+    print("Ours (every file):")
+    print("\n".join(summary(rows, "runtime_s", "status")))
+    based = [r for r in rows if "base_status" in r]
+    if based:
+        print()
+        print(f"Same run, the {len(based)} files on which main's solver also ran:")
+        print("| solver | solved / count | median time (s) | worst time (s) |")
+        print("|---|---|---|---|")
+        for label, kt, ks in (("this branch", "runtime_s", "status"),
+                              ("main", "base_time", "base_status")):
+            times = [r[kt] for r in based]
+            print(f"| {label} | {sum(r[ks] == 'optimal' for r in based)} / {len(based)} | "
+                  f"{statistics.median(times):.1f} | {max(times):.1f} |")
+    print(f"\nload average at end: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
+    if mismatches:
+        print("\n" + "\n".join(f"!!!!!! {m}" for m in mismatches))
+        print(f"{len(mismatches)} MISMATCH(ES) against the published optima", file=sys.stderr)
+        return 1
     return 0
 
 

@@ -1,12 +1,15 @@
 """``sh-opt tpp``: traveling purchaser problems (TPPLIB files).
 
     sh-opt tpp solve X.tpp [X2.tpp ...] [--time-limit S] [--open] [--distance RULE] [--json]
+        [--out FILE.json]
     sh-opt tpp info X.tpp [--json]
 
 ``solve`` runs the exact branch-and-cut (:func:`sh_opt.tpp.solve`) and prints one table row
-per file (or, with ``--json``, one JSON object per file: instance, objective, lower_bound,
-gap, status, routing_cost, purchase_cost, tour (0-based), tour_ids (TPPLIB ids),
-solve_time_s, ...). ``info`` summarises a file. The TPP options of ``sh-opt convert`` (rule,
+per file (or, with ``--json``, one JSON object per file: instance, status, cost, lower_bound,
+gap, routing_cost, purchase_cost, tour (0-based), tour_ids (TPPLIB ids), runtime_s, ...: the
+names of ``formulations/vocabulary.md``, :meth:`TPPResult.to_dict`). ``--out FILE`` also
+writes the JSON list of those objects, one per file in the order given, atomically (all of it
+or, on an error, nothing). ``info`` summarises a file. The TPP options of ``sh-opt convert`` (rule,
 beta, markets, products, seed) are defined here too (:func:`convert_options`).
 """
 
@@ -35,6 +38,8 @@ def add_parser(subparsers: Any) -> None:
     s.add_argument("--distance", choices=DISTANCE_RULES, default="floor",
                    help="distance rule (default floor: the published TPPLIB optima)")
     s.add_argument("--json", action="store_true", help="one JSON object per file")
+    s.add_argument("--out", default=None, metavar="FILE",
+                   help="also write the results as one JSON list to FILE (atomic)")
     s.set_defaults(run=run)
     i = sub.add_parser("info", help="summarise .tpp files")
     i.add_argument("files", nargs="+", metavar="X.tpp")
@@ -64,7 +69,23 @@ def _info(tpp: TPPInstance) -> dict[str, Any]:
     }
 
 
+def _check_out(path: str) -> None:
+    """Refuse an output path that cannot be written before any (long) solve starts."""
+    from pathlib import Path
+
+    p = Path(path)
+    if p.is_dir():
+        raise ValueError(f"--out {path!r}: it is a folder")
+    folder = p.parent if str(p.parent) else Path(".")
+    if not folder.is_dir():
+        raise ValueError(f"--out {path!r}: no folder {str(folder)!r}")
+
+
 def run(args: argparse.Namespace) -> int:
+    out = getattr(args, "out", None)
+    if out is not None:
+        _check_out(out)
+    results: list[dict[str, Any]] = []
     for path in args.files:
         tpp = read_tpp(path, distance=args.distance)
         if args.tpp_command == "info":
@@ -75,13 +96,19 @@ def run(args: argparse.Namespace) -> int:
                 print(" ".join(f"{k}={v}" for k, v in row.items()), flush=True)
             continue
         res = solve(tpp, open_path=args.open, time_limit=args.time_limit)
+        row = res.to_dict()
+        results.append(row)
         if args.json:
-            print(json.dumps(res.to_dict()), flush=True)
+            print(json.dumps(row, allow_nan=False), flush=True)
         else:
-            print(f"{res.instance:28s} objective={res.objective:g} lower_bound="
+            print(f"{res.instance:28s} cost={res.cost:g} lower_bound="
                   f"{res.lower_bound:g} gap={res.gap:.4%} status={res.status.value} "
                   f"routing={res.routing_cost:g} purchase={res.purchase_cost:g} "
-                  f"visits={len(res.tour)} time={res.solve_time_s:.2f}s", flush=True)
+                  f"visits={len(res.tour)} time={res.runtime_s:.2f}s", flush=True)
+    if out is not None and args.tpp_command == "solve":
+        from .._io import atomic_write
+
+        atomic_write(out, json.dumps(results, indent=1, allow_nan=False) + "\n")
     return 0
 
 

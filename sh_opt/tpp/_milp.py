@@ -66,7 +66,7 @@ class RawResult:
     purchase_cost: float
     lower_bound: float
     status: str
-    solve_time_s: float
+    runtime_s: float
     iterations: int
     cuts: int
     history: list[tuple[float, float]] = field(default_factory=list)

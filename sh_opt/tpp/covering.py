@@ -40,15 +40,24 @@ class CoveringResult:
         Proven lower bound (equals ``cost`` when optimal).
     status : SolveStatus
         ``OPTIMAL`` or ``TIME_LIMIT``.
-    solve_time_s : float
-        Wall time.
+    runtime_s : float
+        Wall time (``solve_time_s`` is its deprecated alias).
     """
 
     order: tuple[int, ...]
     cost: float
     lower_bound: float
     status: SolveStatus
-    solve_time_s: float
+    runtime_s: float
+
+    @property
+    def solve_time_s(self) -> float:
+        """Deprecated alias of :attr:`runtime_s` (kept for one release)."""
+        import warnings
+
+        warnings.warn("CoveringResult.solve_time_s is deprecated; use runtime_s",
+                      DeprecationWarning, stacklevel=2)
+        return self.runtime_s
 
     @property
     def optimal(self) -> bool:
@@ -80,8 +89,7 @@ def covering_path(
     time_limit : float, optional
         Seconds; on expiry the best route is returned with a certified lower bound.
     connectivity : str
-        As in :func:`sh_opt.tpp.solve`; default ``"cuts"`` (7.9 s against 15-17 s for
-        ``"flow"`` on a 100-node TSP path, see ``formulations/tpp.md``).
+        As in :func:`sh_opt.tpp.solve`; default ``"cuts"`` (see ``formulations/tpp.md``).
 
     Raises
     ------
@@ -125,7 +133,7 @@ def covering_path(
     cost = math.fsum(c[a, b] for a, b in legs) + (c[order[-1], start] if not open else 0.0)
     status = SolveStatus.OPTIMAL if raw.status == "OPTIMAL" else SolveStatus.TIME_LIMIT
     lb = cost if status == SolveStatus.OPTIMAL else min(raw.lower_bound, cost)
-    return CoveringResult(order, cost, lb, status, raw.solve_time_s)
+    return CoveringResult(order, cost, lb, status, raw.runtime_s)
 
 
 def _routing_solver(cost, start, groups, *, time_limit: float | None = None,
@@ -138,4 +146,4 @@ def _routing_solver(cost, start, groups, *, time_limit: float | None = None,
         res = covering_path(cost, start, groups, open=True, time_limit=limit)
     except ValueError as err:  # e.g. a one-way map: the routing hook's error type
         raise RoutingError(f"covering solver 'tpp-milp': {err}") from err
-    return PathResult(res.order, res.cost, "tpp-milp", res.optimal, res.solve_time_s)
+    return PathResult(res.order, res.cost, "tpp-milp", res.optimal, res.runtime_s)

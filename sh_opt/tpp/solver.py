@@ -7,28 +7,26 @@ The MILP and its branch-and-cut loop live in :mod:`sh_opt.tpp._milp` (HiGHS thro
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field
-from enum import StrEnum
 from typing import Any
 
 import numpy as np
 
+from ..status import SolveStatus
 from .model import TPPInstance
 
 __all__ = ["SolveStatus", "TPPResult", "solve"]
 
 
-class SolveStatus(StrEnum):
-    """How good a :class:`TPPResult` is."""
-
-    OPTIMAL = "optimal"
-    TIME_LIMIT = "time-limit"
-    INFEASIBLE = "infeasible"
+def _deprecated(old: str, new: str) -> None:
+    warnings.warn(f"TPPResult.{old} is deprecated; use TPPResult.{new} "
+                  "(formulations/vocabulary.md)", DeprecationWarning, stacklevel=3)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class TPPResult:
-    """A TPP solution with its certificate.
+    """A TPP solution with its certificate (names of ``formulations/vocabulary.md``).
 
     Attributes
     ----------
@@ -38,20 +36,25 @@ class TPPResult:
         Node indices in visiting order, starting at the depot/start; a closed tour returns
         to ``tour[0]`` (the return leg is not repeated), an open path ends at ``tour[-1]``.
     routing_cost, purchase_cost : float
-        The two parts of :attr:`objective` (routing under the instance's raw distances).
+        The two parts of :attr:`cost` (routing under the instance's raw distances).
     lower_bound : float
-        A proven lower bound on the optimum (equal to :attr:`objective` when optimal).
+        A proven lower bound on the optimum (equal to :attr:`cost` when optimal).
     status : SolveStatus
         ``OPTIMAL`` (proven), ``TIME_LIMIT`` (best tour found, certified bound) or
-        ``INFEASIBLE``.
-    solve_time_s : float
-        Wall time.
+        ``INFEASIBLE`` (:class:`sh_opt.status.SolveStatus`, the one status enum).
+    runtime_s : float
+        Wall time of the solve, in seconds.
     open : bool
         Open path (scavenger hunt) or closed tour (TPPLIB).
     purchases : dict
         ``{(node, product): units}`` bought (greedy: cheapest visited market first).
     iterations, cuts : int
-        MILP solves and subtour/linking cuts added.
+        MILP solves and cuts added (every family).
+    history : tuple of (float, float)
+        ``(seconds, cost)`` each time the incumbent improved: strictly decreasing costs,
+        the last one equal to :attr:`cost` (the incumbent never gets worse).
+    cut_counts : dict
+        Cuts added per family (``link``, ``gsec``, ``conn``, ``cover``).
     """
 
     instance: str
@@ -60,48 +63,71 @@ class TPPResult:
     purchase_cost: float
     lower_bound: float
     status: SolveStatus
-    solve_time_s: float
+    runtime_s: float
     open: bool = False
     purchases: dict[tuple[int, int], int] = field(default_factory=dict)
     iterations: int = 0
     cuts: int = 0
+    history: tuple[tuple[float, float], ...] = ()
+    cut_counts: dict[str, int] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        if self.solve_time_s < 0:
-            raise ValueError(f"solve_time_s {self.solve_time_s!r} < 0 not understood")
-        if self.status != SolveStatus.INFEASIBLE and self.lower_bound > self.objective + 1e-6:
-            raise ValueError(
-                f"lower bound {self.lower_bound} exceeds the objective {self.objective}"
-            )
+        if not self.runtime_s >= 0:
+            raise ValueError(f"runtime_s {self.runtime_s!r} < 0 not understood")
+        if self.status != SolveStatus.INFEASIBLE and self.lower_bound > self.cost + 1e-6:
+            raise ValueError(f"lower bound {self.lower_bound} exceeds the cost {self.cost}")
 
     @property
-    def objective(self) -> float:
+    def cost(self) -> float:
         """Routing plus purchase cost."""
         return self.routing_cost + self.purchase_cost
 
     @property
+    def objective(self) -> float:
+        """Deprecated alias of :attr:`cost` (kept for one release)."""
+        _deprecated("objective", "cost")
+        return self.cost
+
+    @property
+    def solve_time_s(self) -> float:
+        """Deprecated alias of :attr:`runtime_s` (kept for one release)."""
+        _deprecated("solve_time_s", "runtime_s")
+        return self.runtime_s
+
+    @property
     def gap(self) -> float:
-        """Relative gap ``(objective - lower_bound) / objective`` (0 when optimal)."""
-        if not math.isfinite(self.objective) or self.objective == 0:
-            return 0.0 if self.objective == self.lower_bound else math.inf
-        return max(0.0, (self.objective - self.lower_bound) / abs(self.objective))
+        """Relative gap ``(cost - lower_bound) / cost`` (0 when optimal)."""
+        if not math.isfinite(self.cost) or self.cost == 0:
+            return 0.0 if self.cost == self.lower_bound else math.inf
+        return max(0.0, (self.cost - self.lower_bound) / abs(self.cost))
+
+    def __repr__(self) -> str:
+        return (f"TPPResult({self.instance!r}, status={self.status.value}, cost={self.cost:g}, "
+                f"lower_bound={self.lower_bound:g}, visits={len(self.tour)}, "
+                f"runtime_s={self.runtime_s:.3g})")
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain structure for JSON (nodes 1-based as in TPPLIB files, as ``tour_ids``)."""
+        """Plain structure for JSON (nodes 0-based as ``tour``, 1-based TPPLIB ids as
+        ``tour_ids``); NaN/inf (an infeasible instance) become ``None``."""
+
+        def num(v: float) -> float | None:
+            return float(v) if math.isfinite(v) else None
+
         return {
             "instance": self.instance,
-            "objective": self.objective,
-            "lower_bound": self.lower_bound,
-            "gap": self.gap,
             "status": self.status.value,
-            "routing_cost": self.routing_cost,
-            "purchase_cost": self.purchase_cost,
+            "cost": num(self.cost),
+            "lower_bound": num(self.lower_bound),
+            "gap": num(self.gap),
+            "routing_cost": num(self.routing_cost),
+            "purchase_cost": num(self.purchase_cost),
             "open": self.open,
             "tour": [int(v) for v in self.tour],
             "tour_ids": [int(v) + 1 for v in self.tour],
-            "solve_time_s": self.solve_time_s,
+            "runtime_s": self.runtime_s,
             "iterations": self.iterations,
             "cuts": self.cuts,
+            "cut_counts": dict(self.cut_counts),
         }
 
 
@@ -136,10 +162,10 @@ def solve(
         Seconds; on expiry the best tour found is returned with status ``TIME_LIMIT`` and
         the best proven lower bound.
     connectivity : str
-        ``"flow"``: subtour cuts at the root, then single-commodity flow rows so one MILP
-        solve gives a tour; ``"cuts"``: subtour cuts only, the MILP re-solved after each
-        integer point with a subtour; ``"auto"`` (default): ``cuts`` first, flow rows added
-        after the first subtour point. All exact (see ``formulations/tpp.md``).
+        ``"auto"`` (default): the MILP is interrupted at its first integer point with a
+        subtour, which is cut off, and re-solved; ``"cuts"``: the same but each MILP runs to
+        its end before the subtours are cut; ``"flow"``: single-commodity flow rows before
+        branching so that one MILP solve gives a tour. All exact (``formulations/tpp.md``).
 
     Returns
     -------
@@ -149,7 +175,7 @@ def solve(
     --------
     >>> from sh_opt.tpp import read_tpp, solve
     >>> res = solve(read_tpp("/work/shared/tpplib/EEuclideo.50.50.2.tpp"))  # doctest: +SKIP
-    >>> res.objective, res.status.value  # doctest: +SKIP
+    >>> res.cost, res.status.value  # doctest: +SKIP
     (1070.0, 'optimal')
     """
     from ._milp import solve_arrays
@@ -160,15 +186,15 @@ def solve(
     raw = solve_arrays(tpp.dist, tpp.depot, tpp.price, tpp.quantity, tpp.demand,
                        open_path=open_path, time_limit=time_limit, integral=integral,
                        connectivity=connectivity)
+    extra = dict(history=tuple(raw.history), cut_counts=dict(raw.cut_counts))
     if raw.status == "INFEASIBLE" or not raw.route:
         return TPPResult(tpp.name, (), math.nan, math.nan, raw.lower_bound,
-                         SolveStatus.INFEASIBLE, raw.solve_time_s, open_path, {},
-                         raw.iterations, raw.cuts)
+                         SolveStatus.INFEASIBLE, raw.runtime_s, open_path, {},
+                         raw.iterations, raw.cuts, **extra)
     status = SolveStatus.OPTIMAL if raw.status == "OPTIMAL" else SolveStatus.TIME_LIMIT
     route = tuple(int(v) for v in raw.route)
     routing = tpp.tour_cost(route, closed=not open_path)
     purchase = tpp.purchase_cost(route)
     return TPPResult(tpp.name, route, routing, purchase, float(raw.lower_bound), status,
-                     raw.solve_time_s, open_path, tpp.purchases(route), raw.iterations,
-                     raw.cuts)
-
+                     raw.runtime_s, open_path, tpp.purchases(route), raw.iterations,
+                     raw.cuts, **extra)
