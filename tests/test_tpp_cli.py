@@ -11,23 +11,23 @@ DATA = Path(__file__).parent / "data" / "tpp"
 
 
 def test_solve_json_has_the_documented_keys_and_the_optimum(capsys):
-    """--json prints one object per file with objective, bound, status, costs, tour, time."""
+    """--json prints one object per file with cost, bound, status, costs, tour, time."""
     assert main(["tpp", "solve", "--json", str(DATA / "tiny.tpp"), str(DATA / "tiny_cap.tpp")]) == 0
     rows = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
     assert [r["instance"] for r in rows] == ["tiny", "tiny_cap"]
-    for key in ("instance", "objective", "lower_bound", "status", "routing_cost",
-                "purchase_cost", "tour", "solve_time_s", "gap", "tour_ids"):
+    for key in ("instance", "cost", "lower_bound", "status", "routing_cost",
+                "purchase_cost", "tour", "runtime_s", "gap", "tour_ids"):
         assert key in rows[0]
-    assert rows[0]["objective"] == 17 and rows[0]["status"] == "optimal"
+    assert rows[0]["cost"] == 17 and rows[0]["status"] == "optimal"
     assert rows[0]["tour"] == [0, 2] and rows[0]["tour_ids"] == [1, 3]
-    assert rows[1]["objective"] == 20 and rows[1]["lower_bound"] == 20
+    assert rows[1]["cost"] == 20 and rows[1]["lower_bound"] == 20
 
 
 def test_solve_open_path_and_text_table(capsys):
     """--open solves the scavenger-hunt variant: tiny costs 11 (depot -> market 3)."""
     assert main(["tpp", "solve", "--open", str(DATA / "tiny.tpp")]) == 0
     out = capsys.readouterr().out
-    assert "objective=11 " in out and "status=optimal" in out
+    assert "cost=11 " in out and "status=optimal" in out
 
 
 def test_info_counts_triangle_violations(capsys):

@@ -31,7 +31,7 @@ def test_hand_computed_optimum(name, open_path, objective, routing, tour):
     """The 4-node files solve to their hand-computed optima (see the comments)."""
     res = solve(read_tpp(DATA / f"{name}.tpp"), open_path=open_path)
     assert res.status == SolveStatus.OPTIMAL
-    assert res.objective == objective and res.lower_bound == objective
+    assert res.cost == objective and res.lower_bound == objective
     assert res.routing_cost == routing and res.gap == 0
     if tour is not None:
         assert res.tour == tour
@@ -106,8 +106,8 @@ def test_branch_and_cut_matches_brute_force(cap, open_path):
         t = _random_tpp(rng, int(rng.integers(5, 8)), int(rng.integers(1, 5)), cap)
         res = solve(t, open_path=open_path)
         assert res.status == SolveStatus.OPTIMAL
-        assert res.objective == pytest.approx(_brute_force(t, open_path))
-        assert res.objective == pytest.approx(
+        assert res.cost == pytest.approx(_brute_force(t, open_path))
+        assert res.cost == pytest.approx(
             t.tour_cost(res.tour, closed=not open_path) + t.purchase_cost(res.tour)
         )
 
@@ -132,16 +132,16 @@ def test_published_optimum_is_reproduced(name, opt):
     t = read_tpp(SHARED / f"{name}.tpp")
     res = solve(t)
     assert res.status == SolveStatus.OPTIMAL
-    assert res.objective == opt and res.lower_bound == opt
+    assert res.cost == opt and res.lower_bound == opt
     assert res.tour[0] == 0 and len(set(res.tour)) == len(res.tour)
-    assert res.objective == t.tour_cost(res.tour) + t.purchase_cost(res.tour)
+    assert res.cost == t.tour_cost(res.tour) + t.purchase_cost(res.tour)
 
 
 @pytest.mark.skipif(not SHARED.is_dir(), reason="shared TPPLIB files not present")
 def test_nint_distances_change_the_optimum():
     """EEuclideo.50.50.2 under TSPLIB nint rounding: 1073 (floor gives the published 1070)."""
     res = solve(read_tpp(SHARED / "EEuclideo.50.50.2.tpp", distance="nint"))
-    assert res.status == SolveStatus.OPTIMAL and res.objective == 1073
+    assert res.status == SolveStatus.OPTIMAL and res.cost == 1073
 
 
 @pytest.mark.skipif(not SHARED.is_dir(), reason="shared TPPLIB files not present")
@@ -150,8 +150,8 @@ def test_time_limit_returns_a_feasible_tour_and_a_valid_bound():
     t = read_tpp(SHARED / "EEuclideo.50.50.3.tpp")
     res = solve(t, time_limit=0.5)
     assert res.status in (SolveStatus.TIME_LIMIT, SolveStatus.OPTIMAL)
-    assert res.lower_bound <= 1553 <= res.objective
-    assert res.objective == t.tour_cost(res.tour) + t.purchase_cost(res.tour)
+    assert res.lower_bound <= 1553 <= res.cost
+    assert res.cost == t.tour_cost(res.tour) + t.purchase_cost(res.tour)
     assert 0 <= res.gap < 1
 
 
@@ -167,7 +167,7 @@ def test_no_demand_gives_the_empty_tour():
     t0 = TPPInstance("z", t.coords.copy(), 0, t.price.copy(), t.quantity.copy(),
                      np.zeros(2, dtype=np.int64))
     res = solve(t0)
-    assert res.tour == (0,) and res.objective == 0 and res.status == SolveStatus.OPTIMAL
+    assert res.tour == (0,) and res.cost == 0 and res.status == SolveStatus.OPTIMAL
 
 
 def test_time_limit_before_any_lp_still_gives_a_finite_bound():
@@ -181,7 +181,7 @@ def test_time_limit_before_any_lp_still_gives_a_finite_bound():
     res = solve(t, time_limit=1e-3)
     purchase_only = t.purchase_cost(range(t.n_nodes))
     assert res.status == SolveStatus.TIME_LIMIT
-    assert res.lower_bound == purchase_only <= res.objective
+    assert res.lower_bound == purchase_only <= res.cost
     assert res.gap < 1
     json.dumps(res.to_dict(), allow_nan=False)
 

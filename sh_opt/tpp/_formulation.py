@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 import os
 import sys
+import time
 
 import highspy
 import numpy as np
@@ -230,13 +231,14 @@ class Model:
     # ------------------------------------------------------------------ separation
     def separate(self, x: np.ndarray, y: np.ndarray, integral: bool,
                  families: tuple[str, ...] = ("link", "gsec", "conn", "cover"),
-                 max_flow_nodes: int | None = None) -> int:
+                 max_flow_nodes: int | None = None, deadline: float = math.inf) -> int:
         """Add the violated cuts of ``families`` at the point ``(x, y)``; return how many.
 
         ``integral``: the point is a MILP solution (every root-free component of the support
         gets cut off). Otherwise an LP point: components first, then exact max-flow
         separation of ``gsec`` (to each node) and ``conn`` (to a cover of each product),
-        and the knapsack separation of ``cover``.
+        and the knapsack separation of ``cover``; the max-flow loops stop at ``deadline``
+        (a :func:`time.perf_counter` value).
         """
         cuts: list[tuple[str, Row]] = []
         n, root = self.n, self.root
@@ -280,7 +282,7 @@ class Model:
         if not integral:
             gsec_flow = "gsec" in families and not cuts
             fams = tuple(f for f in families if f != "gsec" or gsec_flow)
-            cuts += self._separate_flow(x, y, fams, max_flow_nodes)
+            cuts += self._separate_flow(x, y, fams, max_flow_nodes, deadline)
         rows = [r for _, r in cuts]
         self.add_rows(rows)
         for fam, _ in cuts:
@@ -316,12 +318,15 @@ class Model:
         t[reach] = True
         return t
 
-    def _separate_flow(self, x, y, families, max_flow_nodes) -> list[tuple[str, Row]]:
+    def _separate_flow(self, x, y, families, max_flow_nodes,
+                       deadline: float) -> list[tuple[str, Row]]:
         cuts: list[tuple[str, Row]] = []
         n, root = self.n, self.root
         if "conn" in families or "cover" in families:
             graph = None
             for k in self.products.tolist():
+                if time.perf_counter() > deadline:
+                    return cuts
                 cmask = self._min_cover(k, y)
                 if cmask is None:
                     continue
@@ -355,6 +360,8 @@ class Model:
             for v in cand:
                 if covered[v]:
                     continue
+                if time.perf_counter() > deadline:
+                    break
                 res = maximum_flow(graph, root, v, method="dinic")
                 if res.flow_value >= (2 * y[v] - _VIOL) * _FLOW_SCALE:
                     continue

@@ -112,12 +112,29 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
     if not np.any(demand > 0):
         return RawResult([root], 0.0, 0.0, 0.0, "OPTIMAL", time.perf_counter() - t0, 0, 0,
                          [(0.0, 0.0)])
-    m = Model(np.asarray(d, float), root, price, quantity, demand, open_path)
+    d = d0 = np.asarray(d, float)
+    price = price0 = np.asarray(price, float)
+    # HiGHS reads |c| >= 1e20 as infinite and loses precision long before: costs beyond 1e9
+    # are scaled by a power of two (exact) so that the largest is about 1e6; the data is then
+    # not integral any more and "optimal" needs the bound within 1e-9 of the original units
+    big = max([float(np.max(a[np.isfinite(a)], initial=0.0)) for a in (d, price)])
+    scale = 1.0
+    if big > 1e9:
+        scale = 2.0 ** -math.ceil(math.log2(big / 1e6))
+        d, price, integral = d * scale, price * scale, False
+    m = Model(d, root, price, quantity, demand, open_path)
     h = m.h
     closed = not open_path
     n = m.n_real
-    dist = m.d[:n, :n]
-    table = PurchaseTable(np.asarray(price, float), np.asarray(quantity), demand)
+    dist = d0  # heuristics and the incumbent work in the original units
+    table = PurchaseTable(price0, np.asarray(quantity), demand)
+
+    def bound(v: float) -> float:
+        """A HiGHS bound (scaled units) in the original units; on scaled data it loses a
+        margin of 1e-6 scaled units (HiGHS's tolerances), so it stays valid."""
+        if scale == 1.0:
+            return v
+        return (v - 1e-6 * max(1.0, abs(v))) / scale
     inc = _Incumbent(t0)
     tol_int = integral
 
@@ -164,16 +181,16 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
             break
         col = np.asarray(h.getSolution().col_value)
         obj = h.getInfo().objective_function_value
-        lb = max(lb, obj)
+        lb = max(lb, bound(obj))
         x, y, _ = m.split(col)
         if proven():
             break
         if rounds in heur_rounds:
             _round(search_from, y[:n])
         if math.isfinite(inc.cost):  # duals of this LP: fix before new rows are added
-            fixed += _fix_by_reduced_cost(m, h, inc.cost, tol_int)
+            fixed += _fix_by_reduced_cost(m, h, inc.cost * scale, tol_int)
         ta = time.perf_counter()
-        added = m.separate(x, y, integral=False)
+        added = m.separate(x, y, integral=False, deadline=deadline)
         _log(f"  round {rounds}: lp={obj:.3f} cuts={added} sep={time.perf_counter() - ta:.2f}s "
              f"fixed={fixed} t={ta - t0:.2f}")
         if added == 0 and rounds not in heur_rounds:
@@ -220,16 +237,15 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
                 if connectivity == "auto":
                     state["stop"] = True
 
-        def on_interrupt(e) -> None:
-            if state["stop"] or time.perf_counter() > deadline:
-                e.interrupt()
+        def on_interrupt(e) -> None:  # the flag persists in HiGHS: set it both ways
+            e.interrupt(bool(state["stop"] or time.perf_counter() > deadline))
 
         h.cbMipImprovingSolution.subscribe(on_solution)
         h.cbMipInterrupt.subscribe(on_interrupt)
         while left() > 0:
             found.clear()
             state["stop"] = False
-            cutoff = inc.cost + (0.5 if tol_int else 1e-7 * max(1.0, abs(inc.cost)))
+            cutoff = scale * (inc.cost + (0.5 if tol_int else 1e-7 * max(1.0, abs(inc.cost))))
             h.setOptionValue("objective_bound", float(cutoff))
             h.setOptionValue("time_limit", float(min(max(left(), 1e-3), 1e7)))
             h.run()
@@ -242,10 +258,10 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
             finished = ms in (highspy.HighsModelStatus.kOptimal,
                               highspy.HighsModelStatus.kInfeasible)
             run_ub = inc.cost  # every solution cheaper than this was in the run's domain
-            if ms == highspy.HighsModelStatus.kInfeasible:
+            if ms == highspy.HighsModelStatus.kInfeasible and scale == 1.0:
                 lb = max(lb, run_ub)  # nothing below the cutoff: the incumbent is optimal
             elif finished and math.isfinite(info.mip_dual_bound):
-                lb = max(lb, min(info.mip_dual_bound, run_ub))
+                lb = max(lb, min(bound(info.mip_dual_bound), run_ub))
             new_cuts = 0
             for sol in found:
                 x, y, _ = m.split(sol)
@@ -255,6 +271,7 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
                 col = np.asarray(h.getSolution().col_value)
                 x, y, _ = m.split(col)
                 xr = np.rint(x).astype(int)
+                _log(f"  final point: components={_components(m, xr)}")
                 if _components(m, xr) == 1:
                     route = cycle_from_edges(root, {m.edges[k]: int(xr[k])
                                                     for k in np.flatnonzero(xr).tolist()})

@@ -20,12 +20,12 @@ __all__ = ["REL_TOL", "PurchaseTable", "cycle_from_edges", "improve_route", "imp
            "route_length"]
 
 REL_TOL = 1e-9
-"""A move must gain more than ``REL_TOL * max(1, |old|, |new|)`` to be taken."""
+"""A move must gain more than ``REL_TOL * max(|old|, |new|)`` to be taken."""
 
 
 def _better(new: float, old: float) -> bool:
     """Whether ``new`` is smaller than ``old`` by more than the relative tolerance."""
-    return new < old - REL_TOL * max(1.0, abs(old), abs(new))
+    return new < old - REL_TOL * max(abs(old), abs(new))
 
 
 def route_length(route: list[int], d: np.ndarray, closed: bool) -> float:
@@ -219,8 +219,10 @@ def improve_tpp(route: list[int], d: np.ndarray, table: PurchaseTable, closed: b
 
     Starting from ``route`` (``route[0]`` the depot), repeatedly takes the best of: dropping
     a visited market (shortcut) and inserting an unvisited one at its cheapest position;
-    the purchase cost of each candidate set comes from :meth:`PurchaseTable.cost`. The
-    route is re-optimised (2-opt, or-opt) after each move.
+    the purchase cost of each candidate set comes from :meth:`PurchaseTable.cost`. When no
+    move improves, the route is re-optimised (2-opt, or-opt) and the search goes on if that
+    shortened it. Every step checks ``deadline``; every move must improve by more than the
+    relative tolerance, so the number of moves is finite.
 
     Returns
     -------
@@ -266,8 +268,13 @@ def improve_tpp(route: list[int], d: np.ndarray, table: PurchaseTable, closed: b
             k = int(np.argmin(tot))
             if _better(float(tot[k]), best_total):
                 best_total, best_move = float(tot[k]), ("add", int(w[k]), int(at[k]))
-        if best_move is None:
-            break
+        if best_move is None:  # stuck: re-optimise the route, go on if it got shorter
+            new_route = improve_route(route, d, closed, deadline=deadline, keep_order=True)
+            new_rc = route_length(new_route, d, closed)
+            if not _better(new_rc, rc):
+                break
+            route, rc = new_route, new_rc
+            continue
         if best_move[0] == "drop":
             v = route.pop(best_move[1])
             mask[v] = False
@@ -275,7 +282,6 @@ def improve_tpp(route: list[int], d: np.ndarray, table: PurchaseTable, closed: b
             _, v, after = best_move
             route.insert(after + 1, v)
             mask[v] = True
-        route = improve_route(route, d, closed, deadline=deadline, keep_order=True)
         rc = route_length(route, d, closed)
         pc = float(table.cost(mask[None, :])[0])
     return route, rc, pc
