@@ -205,3 +205,251 @@ def test_incumbent_route_is_a_local_optimum_of_single_node_moves(closed):
             for k in range(1, n):
                 moved = rest[:k] + [route[i]] + rest[k:]
                 assert route_length(moved, d, closed) >= length - 1e-9
+
+
+# --------------------------------------------------------------------------- cut validity
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+def _feasible_points(t: TPPInstance, open_path: bool, model) -> list[np.ndarray]:
+    """The (x, y) column vector of EVERY feasible tour of a tiny TPP (each visited set that
+    can supply the demand, every visiting order), built with the model's own layout."""
+    from sh_opt.tpp._tour import PurchaseTable
+
+    table = PurchaseTable(t.price, t.quantity, t.demand)
+    out = []
+    markets = range(1, t.n_nodes)
+    for r in range(0, t.n_nodes):
+        for subset in itertools.combinations(markets, r):
+            mask = np.zeros(t.n_nodes, bool)
+            mask[[0, *subset]] = True
+            plan = table.plan(mask)
+            if plan is None:
+                continue
+            for perm in itertools.permutations(subset):
+                if not open_path and len(perm) > 1 and perm[0] > perm[-1]:
+                    continue  # a closed tour and its reverse have the same edges
+                out.append(model.start_vector([0, *perm], plan)[: model.zoff])
+    return out
+
+
+@st.composite
+def tiny_tpps(draw):
+    n = draw(st.integers(3, 6))
+    k = draw(st.integers(1, 3))
+    cap = draw(st.booleans())
+    seed = draw(st.integers(0, 2**31 - 1))
+    return _random_tpp(np.random.default_rng(seed), n, k, cap), draw(st.booleans()), seed
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(tiny_tpps())
+def test_every_cut_family_is_valid_for_every_feasible_tour(case):
+    """Every cut the separation adds (link, gsec, conn, cover; on random fractional points, on
+    random 0/1 points and on the LP points of the root loop) holds at every feasible tour of
+    random 3-6 node TPPs (capacitated or not, closed or open), so none cuts off an optimum."""
+    from sh_opt.tpp._formulation import Model
+
+    t, open_path, seed = case
+    m = Model(t.dist, 0, t.price, t.quantity, t.demand, open_path)
+    m.record = []
+    rng = np.random.default_rng(seed)
+    for _ in range(6):
+        x = rng.random(m.ne) * (rng.random(m.ne) < 0.6)
+        y = np.clip(rng.random(m.n) + 0.2, 0, 1)
+        y[0] = 1.0
+        m.separate(x, y, integral=False)
+        xb = (rng.random(m.ne) < 0.3).astype(float)
+        yb = np.zeros(m.n)
+        yb[m.ei[xb > 0]] = 1.0
+        yb[m.ej[xb > 0]] = 1.0
+        yb[0] = 1.0
+        m.separate(xb, yb, integral=True)
+    for _ in range(10):  # the root loop's LP points
+        m.h.run()
+        col = np.asarray(m.h.getSolution().col_value)
+        x, y, _ = m.split(col)
+        if m.separate(x, y, integral=False) == 0:
+            break
+    points = _feasible_points(t, open_path, m)
+    assert points, "the generator makes every product available"
+    families = {fam for fam, _ in m.record}
+    for fam, (lo, hi, idx, val) in m.record:
+        for col in points:
+            act = float(np.dot(col[idx], val))
+            assert lo - 1e-9 <= act <= hi + 1e-9, (fam, lo, act, hi)
+    assert families <= {"link", "gsec", "conn", "cover"}
+
+
+def test_the_cut_families_are_all_exercised_on_a_capacitated_file():
+    """CapEuclideo.50.50.95.2 (uncapacitated-like, small demands) and a random capacitated
+    instance: the root loop adds cuts of every family, so the validity test above is not
+    vacuous for any of them."""
+    from sh_opt.tpp import random_tpp
+
+    counts = {"link": 0, "gsec": 0, "conn": 0, "cover": 0}
+    for seed in range(4):
+        t = _random_tpp(np.random.default_rng(100 + seed), 9, 4, True)
+        res = solve(t)
+        assert res.status == SolveStatus.OPTIMAL
+        for k, v in res.cut_counts.items():
+            counts[k] += v
+    res = solve(random_tpp(25, 10, seed=3))
+    for k, v in res.cut_counts.items():
+        counts[k] += v
+    assert all(v > 0 for v in counts.values()), counts
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(tiny_tpps())
+def test_optimum_equals_brute_force_property(case):
+    """Hypothesis: on random 3-6 node TPPs the proven optimum equals full enumeration (every
+    cut, the reduced-cost fixing and the cutoff included), and the tour costs what it says."""
+    t, open_path, _ = case
+    res = solve(t, open_path=open_path)
+    assert res.status == SolveStatus.OPTIMAL
+    assert res.cost == pytest.approx(_brute_force(t, open_path))
+    assert res.lower_bound == res.cost
+    assert res.cost == pytest.approx(
+        t.tour_cost(res.tour, closed=not open_path) + t.purchase_cost(res.tour))
+
+
+def test_min_cover_is_the_least_y_cover():
+    """The knapsack DP of the cover separation returns, for a capacitated product, the market
+    set of least y whose complement cannot supply the demand (checked by enumeration)."""
+    from sh_opt.tpp._formulation import Model
+
+    rng = np.random.default_rng(5)
+    for _ in range(30):
+        t = _random_tpp(rng, 7, 2, True)
+        m = Model(t.dist, 0, t.price, t.quantity, t.demand, False)
+        y = rng.random(t.n_nodes)
+        for k in range(t.n_products):
+            mask = m._min_cover(k, y)
+            u = m.u[:, k]
+            markets = np.flatnonzero(u > 0)
+            best = math.inf
+            for r in range(len(markets) + 1):
+                for c in itertools.combinations(markets, r):
+                    if u.sum() - u[list(c)].sum() < t.demand[k]:
+                        best = min(best, y[list(c)].sum())
+            assert mask is not None
+            assert u.sum() - u[mask].sum() < t.demand[k]
+            assert y[mask].sum() == pytest.approx(best)
+
+
+# --------------------------------------------------------------------------- limits
+def test_time_limit_holds_on_250_nodes():
+    """A 0.5 s limit on a 250-node, 50-product instance returns within generous margins
+    (runtime_s < 2.5 s, wall < 3.5 s; the old loop took 1 s), with a valid certificate."""
+    import time
+
+    from sh_opt.tpp import random_tpp
+
+    t = random_tpp(250, 50, seed=11)
+    t0 = time.perf_counter()
+    res = solve(t, time_limit=0.5)
+    wall = time.perf_counter() - t0
+    assert res.runtime_s < 2.5 and wall < 3.5, (res.runtime_s, wall)
+    assert res.status in (SolveStatus.TIME_LIMIT, SolveStatus.OPTIMAL)
+    assert res.lower_bound <= res.cost
+    assert res.cost == pytest.approx(t.tour_cost(res.tour) + t.purchase_cost(res.tour))
+
+
+def test_incumbent_never_gets_worse():
+    """Within a run the incumbent history strictly decreases and ends at the returned cost;
+    across runs, more time (0.3 s -> 3 s, then unlimited) never returns a worse tour."""
+    from sh_opt.tpp import random_tpp
+
+    t = random_tpp(60, 30, seed=8)
+    costs = []
+    for limit in (0.3, 3.0, None):
+        res = solve(t, time_limit=limit)
+        hist = [c for _, c in res.history]
+        assert hist and all(b < a for a, b in zip(hist, hist[1:], strict=False))
+        assert hist[-1] == pytest.approx(res.cost)
+        assert all(0 <= s <= res.runtime_s + 1e-6 for s, _ in res.history)
+        costs.append(res.cost)
+    assert costs[0] >= costs[1] >= costs[2]
+    assert res.status == SolveStatus.OPTIMAL
+
+
+def _huge_file(path: Path, n: int) -> None:
+    """A TPPLIB file with one coordinate of 1e20 (issue 8: or-opt looped on rounding noise)."""
+    rng = np.random.default_rng(1)
+    lines = ["NAME : huge", "TYPE : TPP", "COMMENT : one coordinate 1e20", f"DIMENSION : {n}",
+             "EDGE_WEIGHT_TYPE : EUC_2D", "DISPLAY_DATA_TYPE : COORD_DISPLAY",
+             "NODE_COORD_SECTION :"]
+    for i in range(n):
+        x, y = (int(v) for v in rng.integers(0, 1000, 2))
+        lines.append(f"{i + 1} {'1e20' if i == 3 else x} {y}")
+    lines += ["DEMAND_SECTION :", "4"] + [f"{p + 1} 1" for p in range(4)]
+    lines += ["OFFER_SECTION :", "1 0"]
+    for i in range(1, n):
+        offers = [(p + 1, int(rng.integers(1, 10))) for p in range(4)
+                  if rng.random() < 0.5 or i == 3]
+        lines.append(f"{i + 1} {len(offers)} " + "  ".join(f"{p} {c} 1" for p, c in offers))
+    path.write_text("\n".join(lines + ["EOF"]) + "\n")
+
+
+def test_a_coordinate_of_1e20_returns_within_the_limit(tmp_path, capsys):
+    """``sh-opt tpp solve --time-limit 10`` on a 60-node file with a coordinate of 1e20
+    returns within the limit (margin 5 s) with a tour and a bound not above its cost."""
+    import json
+    import time
+
+    from sh_opt.cli import main
+
+    f = tmp_path / "huge.tpp"
+    _huge_file(f, 60)
+    t0 = time.perf_counter()
+    assert main(["tpp", "solve", "--time-limit", "10", "--json", str(f)]) == 0
+    assert time.perf_counter() - t0 < 15
+    row = json.loads(capsys.readouterr().out)
+    assert row["status"] in ("optimal", "time-limit")
+    assert row["lower_bound"] <= row["cost"] and row["tour"][0] == 0
+
+
+def test_local_search_terminates_on_rounding_noise():
+    """2-opt/or-opt on a map with one point at 1e20: terminates (no deadline needed) with a
+    permutation, and no single-node move improves it by more than the relative tolerance."""
+    from sh_opt.tpp import distance_matrix
+    from sh_opt.tpp._tour import REL_TOL, improve_route, route_length
+
+    rng = np.random.default_rng(2)
+    xy = rng.integers(0, 1000, (40, 2)).astype(float)
+    xy[5, 0] = 1e20
+    d = distance_matrix(xy, "floor")
+    for closed in (True, False):
+        route = improve_route(list(range(40)), d, closed)
+        assert sorted(route) == list(range(40)) and route[0] == 0
+        length = route_length(route, d, closed)
+        for i in range(1, 40, 7):
+            rest = route[:i] + route[i + 1 :]
+            for k in range(1, 40):
+                moved = rest[:k] + [route[i]] + rest[k:]
+                assert route_length(moved, d, closed) >= length * (1 - 4 * REL_TOL)
+
+
+# --------------------------------------------------------------------------- vocabulary
+def test_result_speaks_the_vocabulary():
+    """TPPResult: the one SolveStatus, ``cost``/``runtime_s`` with deprecated aliases that
+    warn, ``to_dict`` with those names (strict JSON), a short repr."""
+    import json
+
+    import sh_opt.status
+    import sh_opt.tpp
+
+    assert sh_opt.tpp.SolveStatus is sh_opt.status.SolveStatus
+    res = solve(read_tpp(DATA / "tiny.tpp"))
+    d = res.to_dict()
+    assert d["cost"] == 17 and d["status"] == "optimal" and d["runtime_s"] == res.runtime_s
+    assert "objective" not in d and "solve_time_s" not in d
+    json.dumps(d, allow_nan=False)
+    with pytest.warns(DeprecationWarning, match="cost"):
+        assert res.objective == 17
+    with pytest.warns(DeprecationWarning, match="runtime_s"):
+        assert res.solve_time_s == res.runtime_s
+    r = repr(res)
+    assert r.startswith("TPPResult('tiny', status=optimal, cost=17") and len(r) < 120

@@ -144,6 +144,7 @@ class Model:
         self.cut_keys: set = set()
         self.n_cuts = 0
         self.family_counts = {"link": 0, "gsec": 0, "conn": 0, "cover": 0}
+        self.record: list[tuple[str, Row]] | None = None
 
     # ------------------------------------------------------------------ rows
     def _add_matrix(self, lo, hi, r, c, v, nrows) -> None:
@@ -284,6 +285,8 @@ class Model:
             fams = tuple(f for f in families if f != "gsec" or gsec_flow)
             cuts += self._separate_flow(x, y, fams, max_flow_nodes, deadline)
         rows = [r for _, r in cuts]
+        if self.record is not None:  # tests check every cut against brute force
+            self.record.extend(cuts)
         self.add_rows(rows)
         for fam, _ in cuts:
             self.family_counts[fam] += 1

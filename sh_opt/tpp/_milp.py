@@ -141,15 +141,15 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
     def left() -> float:
         return deadline - time.perf_counter()
 
-    def search_from(visited, cand=None, budget: float = 1.0) -> None:
-        """Local search from a visited set (root first) for at most ``budget`` of the time
-        left; offer the result."""
+    def search_from(visited, cand=None, max_moves: int = 10_000) -> None:
+        """Local search from a visited set (root first); offer the result. Bounded by moves,
+        not by a share of the time, so that the run is the same whatever the time limit up
+        to where the limit cuts it (more time never gives a worse incumbent)."""
         if left() <= 0:
             return
         start = [root] + [int(v) for v in visited if v != root]
-        stop = deadline if budget >= 1 else time.perf_counter() + budget * min(left(), 60.0)
         route, rc, pc = improve_tpp(start, dist, table, closed, candidates=cand,
-                                    deadline=stop)
+                                    deadline=deadline, max_moves=max_moves)
         if math.isfinite(pc):
             inc.offer(route, rc, pc)
 
@@ -159,11 +159,11 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
     if not math.isfinite(lb):
         return RawResult([], math.nan, math.nan, math.inf, "INFEASIBLE",
                          time.perf_counter() - t0, 0, 0)
-    # 1. a first incumbent: every market, improved by drop/add moves (a bounded share of
-    # the time: the LP rounding below usually does much better)
+    # 1. a first incumbent: every market, improved by at most n/2 drop/add moves (the LP
+    # rounding below usually does much better)
     order = _nearest_neighbour([root] + [v for v in range(n) if v != root], dist)
     inc.offer(order, route_length(order, dist, closed), lb)  # feasible whatever the time
-    search_from(order, budget=0.01)
+    search_from(order, max_moves=n // 2)
     _log(f"start: lb={lb:.3f} incumbent={inc.cost:.3f} t={time.perf_counter() - t0:.2f}")
 
     def proven() -> bool:

@@ -111,17 +111,21 @@ def improve_route(nodes: list[int], d: np.ndarray, closed: bool, *,
             a = np.asarray(trial, dtype=np.int64)  # insert between a[p-1] and a[p], p >= 1
             pos = np.arange(1, m)
             left = a[pos - 1]
+            # compare whole sums (new legs vs old legs), never differences of huge terms
+            stay = d[prev, nxt] if nxt is not None else 0.0
             if closed:
                 right = a[pos % (m - 1)]
-                add = d[left, node] + d[node, right] - d[left, right]
+                new = d[left, node] + d[node, right] + stay
+                old = d[left, right] + d[prev, node] + (d[node, nxt] if nxt is not None else 0.0)
             else:
                 right = a[np.minimum(pos, m - 2)]
                 end = pos == m - 1
-                add = d[left, node] + np.where(end, 0.0, d[node, right] - d[left, right])
-            add[pos == i] = np.inf
-            k = int(np.argmin(add))
-            old = d[prev, node] + (d[node, nxt] if nxt is not None else 0.0)
-            if _better(float(add[k]) + (float(d[prev, nxt]) if nxt is not None else 0.0), old):
+                new = d[left, node] + np.where(end, 0.0, d[node, right]) + stay
+                old = (np.where(end, 0.0, d[left, right]) + d[prev, node]
+                       + (d[node, nxt] if nxt is not None else 0.0))
+            new = np.where(pos == i, np.inf, new)
+            k = int(np.argmin(new - old))
+            if _better(float(new[k]), float(old[k])):
                 p = int(pos[k])
                 route, improved = trial[:p] + [node] + trial[p:], True
             if time.perf_counter() >= deadline:
