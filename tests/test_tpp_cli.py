@@ -49,3 +49,21 @@ def test_bad_time_limit_is_a_usage_error(capsys):
     """--time-limit 0 is rejected with the value named."""
     assert main(["tpp", "solve", "--time-limit", "0", str(DATA / "tiny.tpp")]) == 2
     assert "time_limit=0.0 not understood" in capsys.readouterr().err
+
+
+def test_solve_out_writes_the_json_list_atomically(tmp_path, capsys):
+    """--out FILE holds one object per file (the to_dict names); an unwritable --out is
+    refused before solving (exit 2, one line) and leaves nothing behind."""
+    out = tmp_path / "r.json"
+    assert main(["tpp", "solve", str(DATA / "tiny.tpp"), str(DATA / "tiny_cap.tpp"),
+                 "--out", str(out)]) == 0
+    rows = json.loads(out.read_text())
+    assert [r["instance"] for r in rows] == ["tiny", "tiny_cap"]
+    assert rows[0]["cost"] == 17 and rows[0]["status"] == "optimal" and "runtime_s" in rows[0]
+    assert [p.name for p in tmp_path.iterdir()] == ["r.json"]  # no temporary file left
+    capsys.readouterr()
+    bad = tmp_path / "missing" / "r.json"
+    assert main(["tpp", "solve", str(DATA / "tiny.tpp"), "--out", str(bad)]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == "" and captured.err.count("\n") == 1 and "--out" in captured.err
+    assert not bad.parent.exists()
