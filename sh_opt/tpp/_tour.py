@@ -170,12 +170,26 @@ class PurchaseTable:
         self.d = d
         self.products = keep
 
-    def cost(self, masks: np.ndarray) -> np.ndarray:
+    def cost(self, masks: np.ndarray, deadline: float = math.inf) -> np.ndarray:
         """Purchase cost of each visited set (rows of a bool ``(B, n)`` array; ``inf`` if some
-        demand cannot be met)."""
+        demand cannot be met). Computed in chunks of about 1e5 numbers (cache-sized, no huge
+        temporaries); rows not reached by ``deadline`` come back as ``inf``."""
+        import time
+
         masks = np.atleast_2d(masks)
         if len(self.d) == 0:
             return np.zeros(len(masks))
+        step = max(1, 100_000 // max(1, self.u.size))
+        if len(masks) <= step:
+            return self._cost(masks)
+        out = np.full(len(masks), np.inf)
+        for s in range(0, len(masks), step):
+            if time.perf_counter() > deadline:
+                break
+            out[s : s + step] = self._cost(masks[s : s + step])
+        return out
+
+    def _cost(self, masks: np.ndarray) -> np.ndarray:
         avail = self.u[None, :, :] * masks[:, self.order]  # (B, K', n)
         cum = np.cumsum(avail, axis=2)
         take = np.clip(self.d[None, :, None] - (cum - avail), 0.0, avail)
@@ -259,7 +273,7 @@ def improve_tpp(route: list[int], d: np.ndarray, table: PurchaseTable, closed: b
                 save = np.where(end, d[prev, r[p]], save)
             masks = np.repeat(mask[None, :], m - 1, axis=0)
             masks[np.arange(m - 1), r[p]] = False
-            tot = rc - save + table.cost(masks)
+            tot = rc - save + table.cost(masks, deadline)
             k = int(np.argmin(tot))
             if _better(float(tot[k]), best_total):
                 best_total, best_move = float(tot[k]), ("drop", int(p[k]))
@@ -268,7 +282,7 @@ def improve_tpp(route: list[int], d: np.ndarray, table: PurchaseTable, closed: b
             ins, at = _insertion(route, w, d, closed)
             masks = np.repeat(mask[None, :], len(w), axis=0)
             masks[np.arange(len(w)), w] = True
-            tot = rc + ins + table.cost(masks)
+            tot = rc + ins + table.cost(masks, deadline)
             k = int(np.argmin(tot))
             if _better(float(tot[k]), best_total):
                 best_total, best_move = float(tot[k]), ("add", int(w[k]), int(at[k]))
