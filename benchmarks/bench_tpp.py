@@ -2,7 +2,7 @@
 
     .venv/bin/python benchmarks/bench_tpp.py [--dir /work/shared/tpplib] [--only REGEX]
         [--time-limit S] [--time-limit-100 S] [--baseline REGEX] [--no-baseline]
-        [--connectivity auto] [--jsonl FILE]
+        [--connectivity auto] [--jsonl FILE] [--no-bench]
 
 Runs every ``*.tpp`` of ``--dir`` and of ``--dir/bench`` (119 files) whose name matches
 ``--only``, with the time limit of its size (``--time-limit`` for 50 nodes, default 30 s;
@@ -20,7 +20,10 @@ that a miss is measured rather than cut off), and compares with OPT of the Basel
   ``sh_opt/tpp/{_milp,_formulation,_tour}.py`` into a temporary package, nothing committed)
   on the files matching ``--baseline`` (default: the 15 files of ``--dir`` itself), same
   limits, same process, interleaved with ours file by file.
-* The machine's load (``os.getloadavg``) is printed at the start and the end.
+* The machine's load (``os.getloadavg``) is printed at the start and the end, and every time
+  comes with the process CPU time of the call (HiGHS runs on one thread in this process):
+  on a shared, overloaded machine the wall time mostly measures the others' load, the CPU
+  time what the solver needed.
 """
 
 from __future__ import annotations
@@ -85,18 +88,20 @@ def load_baseline(ref: str = "main"):
     return importlib.import_module("tpp_base._milp").solve_arrays
 
 
-def run_baseline(solve_arrays, tpp, limit: float) -> tuple[float, float, str, float]:
-    t0 = time.perf_counter()
+def run_baseline(solve_arrays, tpp, limit: float) -> tuple[float, float, str, float, float]:
+    t0, c0 = time.perf_counter(), time.process_time()
     raw = solve_arrays(tpp.dist, tpp.depot, tpp.price, tpp.quantity, tpp.demand,
                        open_path=False, time_limit=limit, integral=True, connectivity="auto")
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     status = "optimal" if raw.status == "OPTIMAL" else "time-limit"
-    return raw.routing_cost + raw.purchase_cost, raw.lower_bound, status, wall
+    return raw.routing_cost + raw.purchase_cost, raw.lower_bound, status, wall, cpu
 
 
-def summary(rows: list[dict], key_time: str, key_status: str) -> list[str]:
-    lines = ["| class | solved / count | within target | median time (s) | worst time (s) |",
-             "|---|---|---|---|---|"]
+def summary(rows: list[dict], key_time: str, key_status: str,
+            key_cpu: str = "cpu_s") -> list[str]:
+    lines = ["| class | solved / count | within target | median time (s) | worst time (s) "
+             "| median CPU (s) | worst CPU (s) |",
+             "|---|---|---|---|---|---|---|"]
     for label, _ in CLASSES:
         sel = [r for r in rows if r["class"] == label and r.get(key_status)]
         if not sel:
@@ -106,8 +111,10 @@ def summary(rows: list[dict], key_time: str, key_status: str) -> list[str]:
         within = sum(r[key_status] == "optimal" and r[key_time] <= TARGET[r["nodes"]]
                      for r in sel)
         target = TARGET[sel[0]["nodes"]]
+        cpus = [r[key_cpu] for r in sel]
         lines.append(f"| {label} | {solved} / {len(sel)} | {within} (≤ {target:g} s) | "
-                     f"{statistics.median(times):.1f} | {max(times):.1f} |")
+                     f"{statistics.median(times):.1f} | {max(times):.1f} | "
+                     f"{statistics.median(cpus):.1f} | {max(cpus):.1f} |")
     return lines
 
 
@@ -123,10 +130,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-baseline", action="store_true")
     ap.add_argument("--connectivity", default="auto", choices=["auto", "flow", "cuts"])
     ap.add_argument("--jsonl", default=None, help="also append one JSON object per file here")
+    ap.add_argument("--no-bench", action="store_true",
+                    help="only the files of --dir itself, not those of --dir/bench")
     args = ap.parse_args(argv)
     folder = Path(args.dir)
     opt = published(folder)
-    files = sorted(list(folder.glob("*.tpp")) + list((folder / "bench").glob("*.tpp")),
+    extra = [] if args.no_bench else list((folder / "bench").glob("*.tpp"))
+    files = sorted(list(folder.glob("*.tpp")) + extra,
                    key=lambda p: (class_of(p.stem), p.name))
     files = [p for p in files if re.search(args.only, p.name)]
     base = None if args.no_baseline else load_baseline()
@@ -134,19 +144,21 @@ def main(argv: list[str] | None = None) -> int:
     print(f"load average at start: {' '.join(f'{v:.2f}' for v in os.getloadavg())} "
           f"({os.cpu_count()} cores); {len(files)} files", flush=True)
     print("| instance | nodes | K | published OPT | ours | lower bound | status | time (s) "
-          "| main: status | main: time (s) |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+          "| CPU (s) | main: status | main: time (s) | main: CPU (s) |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     rows: list[dict] = []
     mismatches: list[str] = []
     for path in files:
         tpp = read_tpp(path)
         limit = args.time_limit if tpp.n_nodes <= 50 else args.time_limit_100
         pub, sec = opt.get(tpp.name, (None, None))
+        c0 = time.process_time()
         res = solve(tpp, time_limit=limit, connectivity=args.connectivity)
+        cpu = time.process_time() - c0
         row = {"instance": tpp.name, "class": class_of(tpp.name), "nodes": tpp.n_nodes,
                "products": tpp.n_products, "published": pub, "cost": res.cost,
                "lower_bound": res.lower_bound, "status": res.status.value,
-               "runtime_s": res.runtime_s, "cuts": res.cuts}
+               "runtime_s": res.runtime_s, "cpu_s": cpu, "cuts": res.cuts}
         flag = ""
         if pub is not None:
             if res.status.value == "optimal" and res.cost != pub:
@@ -160,16 +172,18 @@ def main(argv: list[str] | None = None) -> int:
                   f"{res.lower_bound:g}), published {pub}"
             mismatches.append(msg)
             print(f"!!!!!! {msg}", file=sys.stderr, flush=True)
-        b_cell = " | "
+        b_cell = " |  | "
         with_base = base is not None and (
             bool(re.search(args.baseline, path.name)) if args.baseline else path.name in top)
         if with_base:
-            bc, blb, bstatus, btime = run_baseline(base, tpp, limit)
-            row.update(base_status=bstatus, base_time=btime, base_cost=bc, base_lb=blb)
-            b_cell = f"{bstatus} | {btime:.1f}"
+            bc, blb, bstatus, btime, bcpu = run_baseline(base, tpp, limit)
+            row.update(base_status=bstatus, base_time=btime, base_cpu=bcpu, base_cost=bc,
+                       base_lb=blb)
+            b_cell = f"{bstatus} | {btime:.1f} | {bcpu:.1f}"
         rows.append(row)
         print(f"| {tpp.name} | {tpp.n_nodes} | {tpp.n_products} | {pub} | {res.cost:g} | "
-              f"{res.lower_bound:g} | {res.status.value} | {res.runtime_s:.1f} | {b_cell} |"
+              f"{res.lower_bound:g} | {res.status.value} | {res.runtime_s:.1f} | {cpu:.1f} | "
+              f"{b_cell} |"
               f"{' **' + flag + '**' if flag else ''}", flush=True)
         if args.jsonl:
             with open(args.jsonl, "a") as fh:
@@ -181,13 +195,14 @@ def main(argv: list[str] | None = None) -> int:
     if based:
         print()
         print(f"Same run, the {len(based)} files on which main's solver also ran:")
-        print("| solver | solved / count | median time (s) | worst time (s) |")
-        print("|---|---|---|---|")
-        for label, kt, ks in (("this branch", "runtime_s", "status"),
-                              ("main", "base_time", "base_status")):
+        print("| solver | solved / count | median time (s) | worst time (s) | total CPU (s) |")
+        print("|---|---|---|---|---|")
+        for label, kt, ks, kc in (("this branch", "runtime_s", "status", "cpu_s"),
+                                  ("main", "base_time", "base_status", "base_cpu")):
             times = [r[kt] for r in based]
             print(f"| {label} | {sum(r[ks] == 'optimal' for r in based)} / {len(based)} | "
-                  f"{statistics.median(times):.1f} | {max(times):.1f} |")
+                  f"{statistics.median(times):.1f} | {max(times):.1f} | "
+                  f"{sum(r[kc] for r in based):.1f} |")
     print(f"\nload average at end: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
     if mismatches:
         print("\n" + "\n".join(f"!!!!!! {m}" for m in mismatches))
