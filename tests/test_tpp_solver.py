@@ -453,3 +453,16 @@ def test_result_speaks_the_vocabulary():
         assert res.solve_time_s == res.runtime_s
     r = repr(res)
     assert r.startswith("TPPResult('tiny', status=optimal, cost=17") and len(r) < 120
+
+
+@pytest.mark.parametrize("mode", ["auto", "cuts", "flow"])
+def test_every_connectivity_mode_is_exact(mode):
+    """The three MILP loops (interrupt at subtours, finish then cut, flow rows) all reach the
+    brute-force optimum on 8 random 4-6 node instances, closed and open."""
+    rng = np.random.default_rng(3)
+    for i in range(8):
+        t = _random_tpp(rng, int(rng.integers(4, 7)), 3, bool(i % 2))
+        for open_path in (False, True):
+            res = solve(t, open_path=open_path, connectivity=mode)
+            assert res.status == SolveStatus.OPTIMAL
+            assert res.cost == pytest.approx(_brute_force(t, open_path))
