@@ -32,6 +32,7 @@ __all__ = [
     "start_hunt", "finish_hunt", "abort_hunt",
     "add_proof", "find_idempotent", "get_proof", "check_proof_access", "proof_dict",
     "list_proofs", "pending_proofs", "set_verdict", "list_verdicts", "iso",
+    "create_user", "set_password", "list_robots", "list_users",
 ]
 
 NAME_MAX = 200
@@ -290,9 +291,12 @@ def hunt_dict(hunt: Hunt, *, with_instance: bool = True) -> dict[str, Any]:
 def hunt_summary(s: Session, hunt: Hunt) -> dict[str, Any]:
     """The hunt with its proof counts and the offline optimum of what it found.
 
-    ``offline_optimum`` is the shortest open path from the start that reveals every object at
-    the node of its verified proof (the perfect-information cost of this hunt,
-    :func:`sh_opt.routing.covering_path`), ``None`` until every object has a verified proof.
+    ``offline_optimum`` is the realised offline optimum: the length of the shortest open path
+    from the start, on the metric closure of the hunt's instance, that reveals every object at
+    the node of its *verified* proof (unverified and rejected proofs do not count; an object
+    visible from several nodes may be revealed from any node of its placement), computed
+    exactly by :func:`sh_opt.routing.covering_path`. It is ``None`` until every object of the
+    hunt has a verified proof. ``travelled`` is what the robot reported at finish.
     """
     from ..routing import covering_path
 
@@ -475,3 +479,31 @@ def list_verdicts(s: Session, proof_id: int | None = None) -> list[dict[str, Any
         q = q.where(Verdict.proof_id == proof_id)
     return [{"id": v.id, "proof": v.proof_id, "user": v.user.name, "from": v.from_state,
              "to": v.to_state, "at": iso(v.created_at)} for v in s.scalars(q)]
+
+
+# ---------------------------------------------------------------------------- users
+def create_user(s: Session, name: str, role: str, password: str | None = None) -> User:
+    """Create a user (or robot), or set the password of an existing one with that role.
+
+    See :func:`sh_opt.service.accounts.add_user` (argon2id hash; robots get no password).
+    """
+    from .accounts import add_user
+
+    return add_user(s, name, role, password)
+
+
+def set_password(s: Session, user: User, password: str) -> User:
+    """Give a person a new password (stored as argon2id)."""
+    from .accounts import add_user
+
+    return add_user(s, user.name, user.role, password)
+
+
+def list_robots(s: Session) -> list[User]:
+    """Every robot (users of role ``robot``), by name."""
+    return list(s.scalars(select(User).where(User.role == "robot").order_by(User.name)))
+
+
+def list_users(s: Session) -> list[User]:
+    """Every user and robot, by name."""
+    return list(s.scalars(select(User).order_by(User.name)))
