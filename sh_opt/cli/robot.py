@@ -1,0 +1,71 @@
+"""``sh-opt robot``: a simulated robot that runs a hunt against the hunt service.
+
+    sh-opt robot --server URL --token T --hunt ID --policy P [--seed S] [--movement M]
+                 [--wait-verdicts SECONDS] [--json]
+
+It downloads the hunt, samples a true arrangement from the hunt's instance (``--seed``),
+drives the policy through a stepping session, uploads a synthetic PNG as proof for every
+object it finds and finishes the hunt with the distance travelled. With ``--wait-verdicts``
+it then polls the proofs until every one is judged (or the time is up). The token may also
+come from the environment variable ``SH_OPT_TOKEN`` (kept out of the process list).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+from typing import Any
+
+__all__ = ["add_parser", "run"]
+
+
+def add_parser(subparsers: Any) -> None:
+    p = subparsers.add_parser("robot", help="run a hunt as a simulated robot against a server",
+                              description=__doc__.split("\n\n", 1)[0].replace("``", ""))
+    p.add_argument("--server", required=True, metavar="URL", help="e.g. http://127.0.0.1:8000")
+    p.add_argument("--token", default=None, metavar="T",
+                   help="the robot's API token (default: $SH_OPT_TOKEN)")
+    p.add_argument("--hunt", required=True, type=int, metavar="ID")
+    p.add_argument("--policy", default="proximity", metavar="P",
+                   help="a registered policy (default proximity)")
+    p.add_argument("--seed", type=int, default=None, metavar="S",
+                   help="seed of the sampled true arrangement")
+    p.add_argument("--movement", default="direct", choices=["direct", "walk"])
+    p.add_argument("--wait-verdicts", type=float, default=0.0, metavar="SECONDS",
+                   help="poll the proofs until judged, at most this long")
+    p.add_argument("--json", action="store_true", help="print the run as JSON")
+    p.set_defaults(run=run)
+
+
+def run(args: Any) -> int:
+    from ..client import Client, ClientError, run_simulated_hunt
+    from ..policies import get
+
+    token = args.token or os.environ.get("SH_OPT_TOKEN")
+    if not token:
+        raise ValueError("give --token or set SH_OPT_TOKEN")
+    get(args.policy)  # an unknown policy fails before anything is sent
+    client = Client(args.server, token)
+    try:
+        result = run_simulated_hunt(client, args.hunt, args.policy, seed=args.seed,
+                                    movement=args.movement)
+        verdicts = None
+        if args.wait_verdicts > 0 and result.proofs:
+            verdicts = client.wait_verdicts([p["id"] for p in result.proofs],
+                                            timeout=args.wait_verdicts)
+    except ClientError as exc:
+        raise ValueError(str(exc)) from None
+    out = result.to_dict()
+    if verdicts is not None:
+        out["verdicts"] = {str(k): v for k, v in verdicts.items()}
+    if args.json:
+        print(json.dumps(out, indent=1))
+    else:
+        print(f"hunt {result.hunt}: policy {result.policy}, travelled {result.travelled:.4g}, "
+              f"path {' -> '.join(result.path)}")
+        for p in result.proofs:
+            state = (verdicts or {}).get(p["id"], p["state"])
+            print(f"  proof {p['id']}: {p['object']} at {p['node']} ({state})")
+    sys.stdout.flush()
+    return 0
