@@ -276,7 +276,7 @@ def _start_session(inst: Any, policy: str, movement: str, rng: np.random.Generat
 
 def run_simulated_hunt(client: Client, hunt_id: int, policy: str = "proximity", *,
                        seed: int | None = None, movement: str = "direct",
-                       finish: bool = True) -> RobotRun:
+                       world: Any = None, finish: bool = True) -> RobotRun:
     """Run one hunt as a simulated robot against the server (stages C-G of the paper).
 
     Downloads the hunt, samples where each object really is from the hunt's instance
@@ -284,6 +284,10 @@ def run_simulated_hunt(client: Client, hunt_id: int, policy: str = "proximity", 
     ``policy``: at every node it sees the objects whose true placement contains the node and
     uploads one synthetic PNG per object found (``Idempotency-Key`` from :func:`proof_key`),
     then finishes the hunt with the distance travelled and the path.
+
+    ``world`` (an :class:`sh_opt.Instance` on the same map) is where the objects really are
+    drawn from instead of the hunt's instance: the world differs from the robot's belief, as
+    when the knowledge base is still learning. Every object of the hunt must be in it.
     """
     from .instance import Instance
 
@@ -291,10 +295,18 @@ def run_simulated_hunt(client: Client, hunt_id: int, policy: str = "proximity", 
     inst = Instance.from_dict(data["instance"])
     rng = np.random.default_rng(seed)
     truth: dict[str, frozenset[int]] = {}
-    for obj in inst.objects:
+    source = inst if world is None else world
+    for name in (o.name for o in inst.objects):
+        if name not in source.object_index:
+            raise ValueError(f"object {name!r} of hunt {hunt_id} is not in the world instance")
+        obj = source.objects[source.object_index[name]]
         p = np.array([pl.prob for pl in obj.placements])
         j = int(rng.choice(len(p), p=p / p.sum()))
-        truth[obj.name] = frozenset(obj.placements[j].nodes)
+        nodes = [source.nodes[i] for i in obj.placements[j].nodes]
+        unknown = [v for v in nodes if v not in inst.node_index]
+        if unknown:
+            raise ValueError(f"world node {unknown[0]!r} is not a node of hunt {hunt_id}")
+        truth[name] = frozenset(inst.node_index[v] for v in nodes)
     run = RobotRun(hunt_id, policy, seed,
                    {o: ",".join(inst.nodes[i] for i in sorted(ns)) for o, ns in truth.items()})
     if data["state"] == "assigned":

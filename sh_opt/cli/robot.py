@@ -1,11 +1,11 @@
 """``sh-opt robot``: a simulated robot that runs a hunt against the hunt service.
 
     sh-opt robot --server URL --token T --hunt ID --policy P [--seed S] [--movement M]
-                 [--wait-verdicts SECONDS] [--json]
+                 [--world FILE] [--wait-verdicts SECONDS] [--json]
 
-It downloads the hunt, samples a true arrangement from the hunt's instance (``--seed``),
-drives the policy through a stepping session, uploads a synthetic PNG as proof for every
-object it finds and finishes the hunt with the distance travelled. With ``--wait-verdicts``
+It downloads the hunt, samples a true arrangement (``--seed``) from the hunt's instance (or
+from ``--world FILE``), drives the policy through a stepping session, uploads a synthetic PNG
+as proof for every object it finds and finishes the hunt with the distance travelled. With ``--wait-verdicts``
 it then polls the proofs until every one is judged (or the time is up). The token may also
 come from the environment variable ``SH_OPT_TOKEN`` (kept out of the process list).
 """
@@ -32,6 +32,9 @@ def add_parser(subparsers: Any) -> None:
     p.add_argument("--seed", type=int, default=None, metavar="S",
                    help="seed of the sampled true arrangement")
     p.add_argument("--movement", default="direct", choices=["direct", "walk"])
+    p.add_argument("--world", default=None, metavar="PATH",
+                   help="instance file whose priors the true arrangement is drawn from "
+                        "(default: the hunt's own instance)")
     p.add_argument("--wait-verdicts", type=float, default=0.0, metavar="SECONDS",
                    help="poll the proofs until judged, at most this long")
     p.add_argument("--json", action="store_true", help="print the run as JSON")
@@ -46,10 +49,15 @@ def run(args: Any) -> int:
     if not token:
         raise ValueError("give --token or set SH_OPT_TOKEN")
     get(args.policy)  # an unknown policy fails before anything is sent
+    world = None
+    if args.world:
+        from ..formats import read_instance
+
+        world = read_instance(args.world)
     client = Client(args.server, token)
     try:
         result = run_simulated_hunt(client, args.hunt, args.policy, seed=args.seed,
-                                    movement=args.movement)
+                                    movement=args.movement, world=world)
         verdicts = None
         if args.wait_verdicts > 0 and result.proofs:
             verdicts = client.wait_verdicts([p["id"] for p in result.proofs],

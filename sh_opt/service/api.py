@@ -8,12 +8,13 @@ from __future__ import annotations
 
 from typing import Any, Literal
 
-from fastapi import APIRouter, Body, Depends, Header, Query, Request
+from fastapi import APIRouter, Body, Depends, Header, Query, Request, Response
 from fastapi.responses import FileResponse, JSONResponse
 from pydantic import BaseModel, ConfigDict, Field
 from sqlalchemy.orm import Session
 from starlette.concurrency import run_in_threadpool
 
+from . import csrf, websession
 from . import services as sv
 from .deps import api_user, get_session, require_role, user_from_request
 from .errors import ApiError
@@ -79,7 +80,37 @@ def _env_dict(s: Session, env: Any) -> dict[str, Any]:
             "created_at": sv.iso(env.created_at)}
 
 
+class LoginIn(_Body):
+    name: str
+    password: str
+
+
 # ---------------------------------------------------------------------------- who am I
+@router.post("/session", tags=["users"])
+def login(body: LoginIn, request: Request, response: Response,
+          s: Session = Depends(get_session)) -> dict[str, Any]:
+    """Log in with a password (JSON only): sets the session and CSRF cookies.
+
+    Rate-limited per (user, client address): 429 after too many failures in a minute.
+    Unsafe ``/api`` calls with the cookie then need the header ``X-CSRF-Token`` (the value of
+    ``csrf_token`` in this answer).
+    """
+    user = websession.login(s, request, body.name, body.password)
+    websession.start(s, request, response, user)
+    s.commit()
+    return {"id": user.id, "name": user.name, "role": user.role,
+            "csrf_token": csrf.token(request)}
+
+
+@router.delete("/session", tags=["users"])
+def logout(request: Request, response: Response, user: User = Depends(api_user),
+           s: Session = Depends(get_session)) -> dict[str, Any]:
+    """Log out (session cookie and ``X-CSRF-Token``): the session ends on the server."""
+    websession.end(s, request, response)
+    s.commit()
+    return {"status": "logged out"}
+
+
 @router.get("/me", tags=["users"])
 def me(user: User = Depends(api_user)) -> dict[str, Any]:
     """The user or robot the token belongs to."""

@@ -16,6 +16,8 @@ import hmac
 import secrets
 from typing import Any
 
+from starlette.requests import Request
+
 from .errors import ApiError
 
 __all__ = ["COOKIE", "FIELD", "HEADER", "token", "new_token", "valid", "protect",
@@ -77,7 +79,7 @@ def check_request(request: Any, submitted: str | None) -> None:
                        field=FIELD)
 
 
-async def protect(request: Any) -> None:
+async def protect(request: Request) -> None:
     """FastAPI dependency: refuse an unsafe request without the right CSRF token."""
     if request.method in SAFE_METHODS:
         return

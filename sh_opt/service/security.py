@@ -17,7 +17,7 @@ import hashlib
 import secrets
 import threading
 import time
-from collections import defaultdict, deque
+from collections import deque
 
 __all__ = [
     "new_token", "token_hash", "hash_password", "verify_password", "RateLimiter",
@@ -71,17 +71,21 @@ class RateLimiter:
     is enough for one server process; behind several workers put it in front (a proxy).
     """
 
-    def __init__(self, limit: int, window: float = 60.0, clock=time.monotonic) -> None:
+    def __init__(self, limit: int, window: float = 60.0, clock=time.monotonic,
+                 max_keys: int = 10_000) -> None:
         self.limit = limit
         self.window = window
         self.clock = clock
-        self._events: dict[object, deque[float]] = defaultdict(deque)
+        self.max_keys = max_keys
+        self._events: dict[object, deque[float]] = {}
         self._lock = threading.Lock()
 
     def _trim(self, key: object, now: float) -> deque[float]:
-        q = self._events[key]
+        q = self._events.get(key, deque())
         while q and now - q[0] >= self.window:
             q.popleft()
+        if not q:
+            self._events.pop(key, None)
         return q
 
     def blocked(self, key: object) -> float:
@@ -97,7 +101,12 @@ class RateLimiter:
         """Record one event (a failed login) for ``key``."""
         with self._lock:
             now = self.clock()
-            self._trim(key, now).append(now)
+            if len(self._events) >= self.max_keys:  # forget keys whose window has passed
+                for k in list(self._events):
+                    self._trim(k, now)
+            q = self._trim(key, now)
+            q.append(now)
+            self._events[key] = q
 
     def reset(self, key: object) -> None:
         """Forget ``key`` (after a successful login)."""
