@@ -5,9 +5,10 @@
 
 It downloads the hunt, samples a true arrangement (``--seed``) from the hunt's instance (or
 from ``--world FILE``), drives the policy through a stepping session, uploads a synthetic PNG
-as proof for every object it finds and finishes the hunt with the distance travelled. With ``--wait-verdicts``
-it then polls the proofs until every one is judged (or the time is up). The token may also
-come from the environment variable ``SH_OPT_TOKEN`` (kept out of the process list).
+as proof for every object it finds and finishes the hunt with the distance travelled. With
+``--wait-verdicts`` it then polls the proofs until every one is judged (or the time is up).
+The token may also come from the environment variable ``SH_OPT_TOKEN`` (kept out of the
+process list).
 """
 
 from __future__ import annotations

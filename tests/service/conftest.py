@@ -26,9 +26,9 @@ import pytest
 
 pytest.importorskip("fastapi")
 
-from sh_opt.service.config import Settings  # noqa: E402
-
 from _svc import make_token  # noqa: E402
+
+from sh_opt.service.config import Settings  # noqa: E402
 
 PG_USER = "shopt"
 _counter = itertools.count()
