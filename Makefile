@@ -20,7 +20,16 @@ $(VENV)/.stamp-test: pyproject.toml $(CONSTRAINTS) $(VENV)/.stamp-base
 demo: $(VENV)/.stamp-base
 	$(VENV)/bin/sh-opt demo
 
-test: $(VENV)/.stamp-test
+# The web pages' browser test (tests/service/test_browser.py) needs Debian's Chromium; install
+# it once when it is missing (as root, as CI runs; otherwise say so: the test then skips outside
+# CI and fails under CI).
+CHROMIUM := /usr/bin/chromium
+$(CHROMIUM):
+	@if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	  apt-get update -q && DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium chromium-driver; \
+	else echo "make: $(CHROMIUM) missing and not root: apt-get install chromium chromium-driver"; fi
+
+test: $(VENV)/.stamp-test $(CHROMIUM)
 	$(PY) -m ruff check sh_opt tests benchmarks
 	$(PY) -m pytest
 

@@ -10,7 +10,6 @@ import json
 import re
 import struct
 import zlib
-from pathlib import Path
 
 import pytest
 
@@ -42,9 +41,13 @@ def png(seed: int = 0, size: int = 4) -> bytes:
 
 
 @pytest.fixture
-def site(tmp_path: Path):
-    """An app with an admin, a verifier, a robot (token), the lab and one hunt."""
-    app = create_app(Settings(data_dir=tmp_path / "data"))
+def site(service_settings: Settings):
+    """An app with an admin, a verifier, a robot (token), the lab and one hunt.
+
+    ``service_settings`` (tests/service/conftest.py) runs each page test on SQLite and on
+    PostgreSQL.
+    """
+    app = create_app(service_settings)
     with app.state.db.session() as s:
         accounts.add_user(s, "ada", "admin", PASSWORDS["ada"])
         accounts.add_user(s, "vera", "verifier", PASSWORDS["vera"])

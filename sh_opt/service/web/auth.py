@@ -52,6 +52,7 @@ def login(
         )
     response = RedirectResponse(safe_next(next), status_code=303)
     websession.start(s, request, response, user)
+    s.commit()  # the session row is durable before the browser follows the redirect
     return response
 
 
@@ -63,6 +64,7 @@ def logout(
     """End the session and go back to the login form."""
     response = RedirectResponse("/login?flash=logout", status_code=303)
     websession.end(s, request, response)
+    s.commit()
     return response
 
 

@@ -92,8 +92,9 @@ async def add_environment(
             request, "environments.html", user, s, status=status,
             environments=services.list_environments(s), flash=exc.message, flash_kind="error",
         )
-    s.flush()
-    return RedirectResponse(f"/environments/{env.id}?flash=environment", status_code=303)
+    target = f"/environments/{env.id}?flash=environment"
+    s.commit()  # durable before the redirect is followed
+    return RedirectResponse(target, status_code=303)
 
 
 @router.get("/environments/{env_id}", response_class=HTMLResponse)
@@ -135,7 +136,9 @@ def add_task(
             request, "environment.html", user, s, status=exc.status, env=env,
             tasks=services.list_tasks(s, env.id), flash=exc.message, flash_kind="error", **ctx,
         )
-    return RedirectResponse(f"/environments/{env.id}?flash=task", status_code=303)
+    target = f"/environments/{env.id}?flash=task"
+    s.commit()
+    return RedirectResponse(target, status_code=303)
 
 
 @router.get("/hunts/new", response_class=HTMLResponse)
@@ -192,5 +195,6 @@ async def create_hunt(
     except ApiError as exc:
         return _hunt_form(request, user, s, env_id, status=exc.status, selected=objects,
                           flash=exc.message, flash_kind="error")
-    s.flush()
-    return RedirectResponse(f"/hunts/{hunt.id}?flash=hunt", status_code=303)
+    target = f"/hunts/{hunt.id}?flash=hunt"
+    s.commit()
+    return RedirectResponse(target, status_code=303)

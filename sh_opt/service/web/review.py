@@ -112,4 +112,6 @@ def verdict(
             request, "proof.html", user, s, status=exc.status, proof=p, trail=audit_trail(s, p.id),
             can_judge=True, flash=exc.message, flash_kind="error",
         )
-    return RedirectResponse(f"/proofs/{p.id}?flash={verdict}", status_code=303)
+    target = f"/proofs/{p.id}?flash={verdict}"
+    s.commit()  # the verdict and its audit row are durable before the page shows them
+    return RedirectResponse(target, status_code=303)
