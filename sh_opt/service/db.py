@@ -6,11 +6,16 @@ or the machine), foreign keys on and a busy timeout. Reads and writes use two en
 same file: a read transaction is a plain deferred ``BEGIN`` (WAL readers never wait for the
 writer), a write transaction starts with ``BEGIN IMMEDIATE``, so it takes the write lock at
 its start and waits for it under the busy timeout instead of failing with ``SQLITE_BUSY`` when
-its snapshot went stale. PostgreSQL (psycopg 3) uses one engine for both.
+its snapshot went stale. Within one process the write transactions on SQLite also take a lock
+first: SQLite's busy handler waits by sleeping (up to 100 ms a try), so writers of one server
+queueing on the file lock would each lose tens of milliseconds; queueing on a lock they are
+woken at once. The busy timeout still covers other processes (``sh-opt token add`` while the
+server runs). PostgreSQL (psycopg 3) uses one engine for both and its own row locks.
 """
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -68,6 +73,7 @@ class Database:
         else:
             self.engine = create_engine(url, pool_size=16, max_overflow=16, pool_pre_ping=True)
             self.read_engine = self.engine
+        self._write_lock = threading.Lock() if self.is_sqlite else None
         self._write = sessionmaker(self.engine, expire_on_commit=False)
         self._read = sessionmaker(self.read_engine, expire_on_commit=False)
 
@@ -77,6 +83,9 @@ class Database:
 
         ``write=False`` opens a read transaction (on SQLite it does not take the write lock).
         """
+        lock = self._write_lock if write else None
+        if lock is not None:  # a Lock, not an RLock: FastAPI may exit in another thread
+            lock.acquire()
         s = (self._write if write else self._read)()
         try:
             yield s
@@ -86,6 +95,8 @@ class Database:
             raise
         finally:
             s.close()
+            if lock is not None:
+                lock.release()
 
     def dispose(self) -> None:
         """Close every pooled connection."""

@@ -195,3 +195,13 @@ def tokens(app) -> dict[str, str]:
             "verifier": make_token(app, "vera", "verifier"),
             "r1": make_token(app, "r1", "robot"),
             "r2": make_token(app, "r2", "robot")}
+
+
+@pytest.fixture
+def live_server(tmp_path: Path, db_url: str | None):
+    """A real server subprocess (SQLite in tmp_path/data, or the test's PostgreSQL database)."""
+    from _svc import LiveServer
+
+    server = LiveServer(tmp_path / "data", db_url).start()
+    yield server
+    server.stop()
