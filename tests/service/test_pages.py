@@ -417,3 +417,26 @@ def test_map_svg_has_one_node_per_place_sized_by_probability():
     assert radii["whiteboard"] > radii["gc_2"] > radii["kitchen"]
     assert radii["gc_2"] == radii["gc_3"]
     assert svg.count('class="proof proof-unverified"') == 1
+
+
+def test_pages_ignore_bearer_tokens(site):
+    """A page takes only the browser session: an API token (even an admin's) logs no one in."""
+    with site["app"].state.db.session() as s:
+        _, admin_token = accounts.add_token(s, "ada", "admin")
+    r = site["client"].get("/", headers={"Authorization": f"Bearer {admin_token}"},
+                           follow_redirects=False)
+    assert r.status_code == 303 and r.headers["location"].startswith("/login")
+
+
+def test_robots_page_lists_each_robots_hunts_only(site):
+    """A second robot's hunt appears under that robot, not under the first."""
+    with site["app"].state.db.session() as s:
+        accounts.add_token(s, "rover", "robot")
+        other = services.create_hunt(s, site["env"], ["bear"], "rover").id
+    c = site["client"]
+    login(c, "vera")
+    html = c.get("/robots").text
+    robby, rover = html.index('id="robot-robby"'), html.index('id="robot-rover"')
+    mine = html.index(f'data-hunt="{site["hunt"]}"')
+    theirs = html.index(f'data-hunt="{other}"')
+    assert robby < mine < rover < theirs  # robots by name, each followed by its own hunts

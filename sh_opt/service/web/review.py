@@ -84,6 +84,8 @@ def proof_image(
 
     p = get_proof(s, proof_id)
     path = image_path(request.app.state.settings.proofs_dir, p.image_sha256, p.image_type)
+    if not path.is_file():
+        raise PageError(404, f"the picture of proof {p.id} is not in the store")
     media = {"png": "image/png", "jpeg": "image/jpeg"}[p.image_type]
     return FileResponse(
         path, media_type=media,

@@ -16,6 +16,10 @@ from .render import as_page, render
 
 router = APIRouter(include_in_schema=False)
 
+HUNTS_PER_ROBOT = 50
+"""The robots page shows each robot's latest hunts, at most this many (each costs an offline
+optimum)."""
+
 
 def _row(
     s: Session,
@@ -45,7 +49,10 @@ def robots_page(
     sections = []
     for robot in all_robots(s):
         hunts = sorted(services.list_hunts(s, robot_id=robot.id), key=lambda h: -h.id)
-        sections.append({"robot": robot, "rows": [_row(s, h) for h in hunts]})
+        sections.append({
+            "robot": robot, "rows": [_row(s, h) for h in hunts[:HUNTS_PER_ROBOT]],
+            "n_hunts": len(hunts),
+        })
     return render(request, "robots.html", user, s, sections=sections)
 
 
