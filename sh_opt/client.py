@@ -287,7 +287,9 @@ def run_simulated_hunt(client: Client, hunt_id: int, policy: str = "proximity", 
 
     ``world`` (an :class:`sh_opt.Instance` on the same map) is where the objects really are
     drawn from instead of the hunt's instance: the world differs from the robot's belief, as
-    when the knowledge base is still learning. Every object of the hunt must be in it.
+    when the knowledge base is still learning. Every object of the hunt must be in it. If the
+    world puts an object where the hunt's instance gives it probability zero, the belief
+    meets a contradiction: the hunt is aborted and :class:`ClientError` raised.
     """
     from .instance import Instance
 
@@ -311,13 +313,21 @@ def run_simulated_hunt(client: Client, hunt_id: int, policy: str = "proximity", 
                    {o: ",".join(inst.nodes[i] for i in sorted(ns)) for o, ns in truth.items()})
     if data["state"] == "assigned":
         client.start_hunt(hunt_id)
+    from .errors import ObservationError
+
     session = _start_session(inst, policy, movement, rng)
     found: set[str] = set()
     node = session.next_node()
     while node is not None:
         v = inst.node_index[node]
         seen = [o for o, ns in truth.items() if v in ns and o not in found]
-        session.observe(node, seen)
+        try:
+            session.observe(node, seen)
+        except ObservationError as exc:  # the world has an object where the plan says never
+            client.abort_hunt(hunt_id)
+            raise ClientError(0, "world_disagrees",
+                              f"hunt {hunt_id} aborted: the world contradicts the hunt's "
+                              f"instance ({exc}); give such places a positive prior") from None
         for o in seen:
             found.add(o)
             proof = client.upload_proof(hunt_id, o, node, synthetic_png(f"{hunt_id}/{o}/{node}"),

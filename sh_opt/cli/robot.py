@@ -38,6 +38,8 @@ def add_parser(subparsers: Any) -> None:
                         "(default: the hunt's own instance)")
     p.add_argument("--wait-verdicts", type=float, default=0.0, metavar="SECONDS",
                    help="poll the proofs until judged, at most this long")
+    p.add_argument("--retries", type=int, default=5, metavar="N",
+                   help="tries after the first of a download or upload that failed (default 5)")
     p.add_argument("--json", action="store_true", help="print the run as JSON")
     p.set_defaults(run=run)
 
@@ -55,7 +57,9 @@ def run(args: Any) -> int:
         from ..formats import read_instance
 
         world = read_instance(args.world)
-    client = Client(args.server, token)
+    if args.retries < 0:
+        raise ValueError(f"--retries must be >= 0, got {args.retries}")
+    client = Client(args.server, token, retries=args.retries)
     try:
         result = run_simulated_hunt(client, args.hunt, args.policy, seed=args.seed,
                                     movement=args.movement, world=world)

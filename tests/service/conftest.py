@@ -197,11 +197,25 @@ def tokens(app) -> dict[str, str]:
             "r2": make_token(app, "r2", "robot")}
 
 
-@pytest.fixture
-def live_server(tmp_path: Path, db_url: str | None):
-    """A real server subprocess (SQLite in tmp_path/data, or the test's PostgreSQL database)."""
+@pytest.fixture(scope="session", params=["sqlite", "postgresql"])
+def live_server(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory):
+    """A real server subprocess per database kind, shared by the tests that need one (it
+    takes seconds to start on a loaded machine); tests use their own names in it."""
     from _svc import LiveServer
 
-    server = LiveServer(tmp_path / "data", db_url).start()
+    db = None
+    if request.param == "postgresql":
+        dbs = request.getfixturevalue("pg_databases")
+        if dbs is None:
+            pytest.skip("PostgreSQL tests need initdb and pg_ctl (on PATH or under "
+                        "/usr/lib/postgresql/*/bin); neither was found")
+        db = dbs.new()
+    server = LiveServer(tmp_path_factory.mktemp(f"live-{request.param}") / "data", db).start()
     yield server
     server.stop()
+
+
+@pytest.fixture
+def uniq() -> str:
+    """A prefix that makes user and robot names unique in a shared server."""
+    return f"t{next(_counter)}-"

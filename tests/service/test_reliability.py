@@ -17,23 +17,23 @@ N_ROBOTS = 8
 N_UPLOADS = 20
 
 
-def _setup(server, n_robots: int) -> tuple[Client, list[tuple[Client, int]]]:
-    admin = Client(server.url, make_token_db(server, "admin", "admin"))
+def _setup(server, n_robots: int, uniq: str = "") -> tuple[Client, list[tuple[Client, int]]]:
+    admin = Client(server.url, make_token_db(server, uniq + "admin", "admin"))
     env = admin.post("/api/environments", LAB)["id"]
     robots = []
     for i in range(n_robots):
-        c = Client(server.url, make_token_db(server, f"robot{i}", "robot"), retries=8)
+        c = Client(server.url, make_token_db(server, f"{uniq}robot{i}", "robot"), retries=8)
         hunt = admin.post("/api/hunts", {"environment": env, "objects": [
-            "plant", "bear", "umbrella", "ball"], "robot": f"robot{i}"})["id"]
+            "plant", "bear", "umbrella", "ball"], "robot": f"{uniq}robot{i}"})["id"]
         robots.append((c, hunt))
     return admin, robots
 
 
-def test_eight_robots_uploading_at_once_lose_and_duplicate_nothing(live_server):
+def test_eight_robots_uploading_at_once_lose_and_duplicate_nothing(live_server, uniq):
     """8 robot threads upload 20 proofs each at once, every 4th sent twice with the same
     Idempotency-Key (a lost answer retried): the server has exactly 160 proofs, each
     acknowledged id once, the retries answered with the first proof."""
-    admin, robots = _setup(live_server, N_ROBOTS)
+    admin, robots = _setup(live_server, N_ROBOTS, uniq)
     acked: dict[int, list[dict]] = {h: [] for _, h in robots}
     errors: list[BaseException] = []
     barrier = threading.Barrier(N_ROBOTS)
