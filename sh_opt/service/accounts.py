@@ -96,7 +96,8 @@ def revoke_token(s: Session, prefix: str) -> int:
 
 def list_tokens(s: Session) -> list[tuple[ApiToken, User]]:
     """Every token with its user (only the prefix of a token is known)."""
-    return list(s.execute(select(ApiToken, User).join(User).order_by(ApiToken.id)).tuples())
+    rows = s.execute(select(ApiToken, User).join(User).order_by(ApiToken.id))
+    return [(t, u) for t, u in rows]
 
 
 def user_by_token(s: Session, token: str) -> User | None:
