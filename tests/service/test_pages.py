@@ -40,12 +40,36 @@ def png(seed: int = 0, size: int = 4) -> bytes:
             + chunk(b"IEND", b""))
 
 
+BOTH_DATABASES = pytest.mark.parametrize("db_kind", ["sqlite", "postgresql"], indirect=True)
+"""Run a page test on PostgreSQL too (the tests whose pages run their own queries)."""
+
+
+@pytest.fixture
+def db_kind(request: pytest.FixtureRequest) -> str:
+    """SQLite unless a test asks for both (:data:`BOTH_DATABASES`): the pages' own SQL is a few
+    read-only SELECTs, checked on PostgreSQL by the tests that exercise them; the backend's
+    suite runs everything on both."""
+    return getattr(request, "param", "sqlite")
+
+
+@pytest.fixture(autouse=True)
+def cheap_password_hashes(monkeypatch: pytest.MonkeyPatch) -> None:
+    """argon2id with small parameters in these tests (~1 ms instead of ~0.1-0.8 s a hash):
+    the pages' tests are about the pages; the real parameters are the backend's tests'."""
+    from argon2 import PasswordHasher
+
+    from sh_opt.service import security
+
+    monkeypatch.setattr(
+        security, "_hasher", lambda: PasswordHasher(time_cost=1, memory_cost=1024, parallelism=1)
+    )
+
+
 @pytest.fixture
 def site(service_settings: Settings):
     """An app with an admin, a verifier, a robot (token), the lab and one hunt.
 
-    ``service_settings`` (tests/service/conftest.py) runs each page test on SQLite and on
-    PostgreSQL.
+    ``service_settings`` comes from tests/service/conftest.py (a fresh database per test).
     """
     app = create_app(service_settings)
     with app.state.db.session() as s:
@@ -106,6 +130,7 @@ def test_pages_redirect_to_login_without_a_session(site):
     assert c.get("/login").status_code == 200
 
 
+@BOTH_DATABASES
 def test_login_sets_a_session_and_logout_ends_it(site):
     """A right password logs in (303 to next, HttpOnly session cookie); logout ends it."""
     c = site["client"]
@@ -189,6 +214,7 @@ def test_unknown_ids_are_404_pages(site):
 
 
 # --------------------------------------------------------------------------- compose
+@BOTH_DATABASES
 def test_admin_composes_a_task_and_a_hunt(site):
     """Add a task for a new object, then a hunt for it and the plant, assigned to the robot."""
     c = site["client"]
@@ -272,6 +298,7 @@ def test_every_form_post_is_refused_without_the_csrf_token(site, path, data):
 
 
 # --------------------------------------------------------------------------- review
+@BOTH_DATABASES
 def test_review_shows_the_proof_and_approving_changes_the_map(site):
     """The verifier sees the picture, object, node, robot; approving writes the audit row and
     raises the node's probability on the map to the Dirichlet posterior mean."""
@@ -334,6 +361,7 @@ def test_page_text_is_escaped(site):
 
 
 # --------------------------------------------------------------------------- robots page
+@BOTH_DATABASES
 def test_robots_page_shows_travelled_against_the_realised_offline_optimum(site):
     """After both objects are found and verified the hunt shows the walk through the proofs
     (a lower bound, marked), the realised offline optimum and their ratio; the expected
@@ -428,6 +456,7 @@ def test_pages_ignore_bearer_tokens(site):
     assert r.status_code == 303 and r.headers["location"].startswith("/login")
 
 
+@BOTH_DATABASES
 def test_robots_page_lists_each_robots_hunts_only(site):
     """A second robot's hunt appears under that robot, not under the first."""
     with site["app"].state.db.session() as s:
