@@ -168,6 +168,8 @@ def test_log_in_compose_approve_and_see_the_map_change(server, browser, tmp_path
     page = ctx.new_page()
     errors: list[str] = []
     page.on("pageerror", lambda e: errors.append(str(e)))
+    # a console error would be a blocked resource or script (the pages' CSP) or a failed load
+    page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
     try:
         _walk(page, server, tmp_path)
     except Exception:

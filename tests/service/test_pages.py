@@ -469,3 +469,42 @@ def test_robots_page_lists_each_robots_hunts_only(site):
     mine = html.index(f'data-hunt="{site["hunt"]}"')
     theirs = html.index(f'data-hunt="{other}"')
     assert robby < mine < rover < theirs  # robots by name, each followed by its own hunts
+
+
+def test_pages_send_security_headers_and_the_api_is_left_alone(site):
+    """Pages forbid framing (clickjacking of Approve) and foreign scripts; /api is untouched."""
+    c = site["client"]
+    page = c.get("/login")
+    csp = page.headers["content-security-policy"]
+    assert "frame-ancestors 'none'" in csp and "script-src 'self'" in csp
+    assert page.headers["x-frame-options"] == "DENY"
+    assert c.get("/static/style.css").headers["x-content-type-options"] == "nosniff"
+    assert "content-security-policy" not in c.get("/health").headers
+
+
+def test_admin_sets_the_prior_strength_and_the_map_follows(site):
+    """With strength 8 one verified find at gc_2 gives (8 * 0.1 + 1) / 9 = 0.2."""
+    proof = upload(site, "plant", "gc_2")
+    c = site["client"]
+    login(c, "ada")
+    page = c.get(f"/proofs/{proof}")
+    c.post(f"/proofs/{proof}/verdict", data={"csrf_token": csrf_of(page.text),
+                                             "verdict": "verified"})
+    env_page = c.get(f"/environments/{site['env']}")
+    assert kb_p(env_page.text, "gc_2") == pytest.approx(0.4)
+    r = c.post(f"/environments/{site['env']}/strength",
+               data={"csrf_token": csrf_of(env_page.text), "strength": "8"},
+               follow_redirects=False)
+    assert r.status_code == 303
+    assert kb_p(c.get(f"/environments/{site['env']}").text, "gc_2") == pytest.approx(0.2)
+    bad = c.post(f"/environments/{site['env']}/strength",
+                 data={"csrf_token": csrf_of(env_page.text), "strength": "-1"})
+    assert bad.status_code == 422 and "positive" in bad.text
+    login_as_verifier = TestClient(site["app"])
+    login(login_as_verifier, "vera")
+    vera_page = login_as_verifier.get(f"/environments/{site['env']}")
+    assert 'id="strength-form"' not in vera_page.text
+    refused = login_as_verifier.post(f"/environments/{site['env']}/strength",
+                                     data={"csrf_token": csrf_of(vera_page.text),
+                                           "strength": "1"})
+    assert refused.status_code == 403

@@ -72,7 +72,7 @@ async def add_environment(
     user: Admin,
     s: DB,
     name: Annotated[str, Form()] = "",
-    strength: Annotated[float, Form()] = 2.0,
+    strength: Annotated[str, Form()] = "2",
 ) -> Response:
     """Add an environment from an uploaded sh_opt JSON instance."""
     from .. import services
@@ -85,7 +85,11 @@ async def add_environment(
             data = json.loads(raw)
         except (UnicodeDecodeError, json.JSONDecodeError) as exc:
             raise PageError(422, f"instance: not JSON ({exc})") from exc
-        env = services.create_environment(s, data, name=name.strip() or None, strength=strength)
+        try:
+            value = float(strength)
+        except ValueError as exc:
+            raise PageError(422, f"strength must be a positive number, got {strength!r}") from exc
+        env = services.create_environment(s, data, name=name.strip() or None, strength=value)
     except (PageError, ApiError) as exc:
         status = exc.status
         return render(
@@ -137,6 +141,36 @@ def add_task(
             tasks=services.list_tasks(s, env.id), flash=exc.message, flash_kind="error", **ctx,
         )
     target = f"/environments/{env.id}?flash=task"
+    s.commit()
+    return RedirectResponse(target, status_code=303)
+
+
+@router.post("/environments/{env_id}/strength", dependencies=CSRF)
+def set_strength(
+    request: Request,
+    env_id: int,
+    user: Admin,
+    s: DB,
+    strength: Annotated[str, Form()] = "",
+) -> Response:
+    """Set the Dirichlet prior strength of an environment (it changes every exported prior)."""
+    from .. import services
+
+    env = get_environment(s, env_id)
+    try:
+        value = float(strength)
+        services.set_strength(s, env.id, value)
+    except (ValueError, ApiError) as exc:
+        s.rollback()
+        env = get_environment(s, env_id)
+        message = exc.message if isinstance(exc, ApiError) else (
+            f"strength must be a positive number, got {strength!r}")
+        return render(
+            request, "environment.html", user, s, status=422, env=env,
+            tasks=services.list_tasks(s, env.id), flash=message, flash_kind="error",
+            **map_context(s, env, None),
+        )
+    target = f"/environments/{env.id}?flash=strength"
     s.commit()
     return RedirectResponse(target, status_code=303)
 

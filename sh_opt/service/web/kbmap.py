@@ -11,7 +11,7 @@ from sqlalchemy.orm import Session
 
 from ...instance import Instance
 from ..models import Environment, Hunt, Proof
-from .mapsvg import PROOF_COLOURS, node_probabilities, render_map
+from .mapsvg import node_probabilities, render_map
 from .render import PageError
 
 __all__ = ["map_context", "proof_counts"]
@@ -81,5 +81,4 @@ def map_context(s: Session, env: Environment, obj: str | None) -> dict[str, Any]
         "svg": Markup(svg),  # built by render_map, every text in it escaped
         "rows": rows,
         "n_verified": sum(r["verified"] for r in rows),
-        "colours": PROOF_COLOURS,
     }

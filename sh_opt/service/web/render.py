@@ -25,6 +25,7 @@ FLASHES = {
     "rejected": ("Proof rejected: it counts nothing.", "ok"),
     "hunt": ("Hunt created and assigned.", "ok"),
     "task": ("Task added.", "ok"),
+    "strength": ("Prior strength set: every exported prior uses it from now on.", "ok"),
     "environment": ("Environment added.", "ok"),
     "logout": ("Logged out.", "ok"),
 }
