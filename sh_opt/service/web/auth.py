@@ -16,11 +16,7 @@ router = APIRouter(include_in_schema=False)
 
 
 @router.get("/login", response_class=HTMLResponse)
-def login_form(
-    request: Request,
-    user: MaybeUser,
-    next: str = "/",
-) -> Response:
+def login_form(request: Request, user: MaybeUser, next: str = "/") -> Response:
     """The login form (a logged-in user goes straight on)."""
     if user is not None:
         return RedirectResponse(safe_next(next), status_code=303)
@@ -57,10 +53,7 @@ def login(
 
 
 @router.post("/logout", dependencies=CSRF)
-def logout(
-    request: Request,
-    s: DB,
-) -> Response:
+def logout(request: Request, s: DB) -> Response:
     """End the session and go back to the login form."""
     response = RedirectResponse("/login?flash=logout", status_code=303)
     websession.end(s, request, response)
@@ -69,11 +62,7 @@ def logout(
 
 
 @router.get("/", response_class=HTMLResponse)
-def overview(
-    request: Request,
-    user: Reader,
-    s: DB,
-) -> Response:
+def overview(request: Request, user: Reader, s: DB) -> Response:
     """Pending proofs, recent hunts and the environments."""
     from .. import services
 

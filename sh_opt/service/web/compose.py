@@ -7,11 +7,10 @@ from typing import Annotated, Any
 
 from fastapi import APIRouter, File, Form, Request, UploadFile
 from fastapi.responses import HTMLResponse, RedirectResponse, Response
-from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from ..errors import ApiError
-from ..models import Environment, User
+from ..models import Environment
 from .access import CSRF, DB, Admin, Reader
 from .kbmap import map_context
 from .render import PageError, as_page, render
@@ -22,43 +21,15 @@ MAX_INSTANCE_BYTES = 5 * 1024 * 1024
 """Largest instance file the form accepts (the REST API has its own limit)."""
 
 
-def get_environment(
-    s: Session,
-    env_id: int,
-) -> Environment:
+def get_environment(s: Session, env_id: int) -> Environment:
     """The environment ``env_id`` or a 404 page."""
     from .. import services
 
     return as_page(services.get_environment, s, env_id)
 
 
-def robots(
-    s: Session,
-) -> list[User]:
-    """Every robot, by name (read only)."""
-    from .. import services
-
-    if hasattr(services, "list_robots"):
-        return list(services.list_robots(s))
-    return list(s.scalars(select(User).where(User.role == "robot").order_by(User.name)))
-
-
-def env_objects(
-    s: Session,
-    env: Environment,
-) -> list[str]:
-    """Objects a hunt in ``env`` may ask for: the instance's, then those of tasks added later."""
-    from .. import services
-
-    return services.environment_objects(s, env)
-
-
 @router.get("/environments", response_class=HTMLResponse)
-def environments(
-    request: Request,
-    user: Reader,
-    s: DB,
-) -> Response:
+def environments(request: Request, user: Reader, s: DB) -> Response:
     """The environments; an admin can add one."""
     from .. import services
 
@@ -91,9 +62,9 @@ async def add_environment(
             raise PageError(422, f"strength must be a positive number, got {strength!r}") from exc
         env = services.create_environment(s, data, name=name.strip() or None, strength=value)
     except (PageError, ApiError) as exc:
-        status = exc.status
+        s.rollback()
         return render(
-            request, "environments.html", user, s, status=status,
+            request, "environments.html", user, s, status=exc.status,
             environments=services.list_environments(s), flash=exc.message, flash_kind="error",
         )
     target = f"/environments/{env.id}?flash=environment"
@@ -135,6 +106,8 @@ def add_task(
     try:
         services.add_task(s, env.id, object.strip(), description.strip() or None)
     except ApiError as exc:
+        s.rollback()
+        env = get_environment(s, env_id)
         ctx = map_context(s, env, None)
         return render(
             request, "environment.html", user, s, status=exc.status, env=env,
@@ -176,41 +149,30 @@ def set_strength(
 
 
 @router.get("/hunts/new", response_class=HTMLResponse)
-def new_hunt(
-    request: Request,
-    user: Admin,
-    s: DB,
-    environment: int | None = None,
-) -> Response:
+def new_hunt(request: Request, user: Admin, s: DB, environment: int | None = None) -> Response:
     """Compose a hunt: choose the environment, then its objects and the robot."""
     return _hunt_form(request, user, s, environment)
 
 
 def _hunt_form(
-    request: Request,
-    user: Any,
-    s: Session,
-    env_id: int | None,
-    status: int = 200,
+    request: Request, user: Any, s: Session, env_id: int | None, status: int = 200,
     **extra: Any,
 ) -> Response:
+    """The compose form; an unknown environment id just leaves the choice open."""
     from .. import services
 
-    envs = services.list_environments(s)
-    env = get_environment(s, env_id) if env_id is not None else None
+    env = s.get(Environment, env_id) if env_id is not None else None
     return render(
-        request, "hunt_new.html", user, s, status=status, environments=envs, env=env,
-        objects=env_objects(s, env) if env is not None else [], robots=robots(s), **extra,
+        request, "hunt_new.html", user, s, status=status,
+        environments=services.list_environments(s), env=env,
+        objects=services.environment_objects(s, env) if env is not None else [],
+        robots=services.list_robots(s), **extra,
     )
 
 
 @router.post("/hunts", dependencies=CSRF)
-async def create_hunt(
-    request: Request,
-    user: Admin,
-    s: DB,
-) -> Response:
-    """Create the hunt and assign it to the robot (the form's ``objects`` may repeat)."""
+async def create_hunt(request: Request, user: Admin, s: DB) -> Response:
+    """Create the hunt and assign it to the robot (``objects``: one form field per object)."""
     from .. import services
 
     form = await request.form()
@@ -227,6 +189,7 @@ async def create_hunt(
     try:
         hunt = services.create_hunt(s, env_id, objects, robot)
     except ApiError as exc:
+        s.rollback()
         return _hunt_form(request, user, s, env_id, status=exc.status, selected=objects,
                           flash=exc.message, flash_kind="error")
     target = f"/hunts/{hunt.id}?flash=hunt"

@@ -11,7 +11,7 @@ from sqlalchemy.orm import Session
 
 from ...instance import Instance
 from ..models import Environment, Hunt, Proof
-from .mapsvg import node_probabilities, render_map
+from .mapsvg import render_map
 from .render import PageError
 
 __all__ = ["map_context", "proof_counts"]
@@ -36,26 +36,30 @@ def proof_counts(s: Session, env_id: int, obj: str) -> dict[str, dict[str, int]]
 def map_context(s: Session, env: Environment, obj: str | None) -> dict[str, Any]:
     """Template context of the map: the chosen object, the SVG and one table row per node.
 
-    The probabilities are those of :func:`sh_opt.service.services.knowledge_instance` (the
-    prior every planner gets); the typed-in column is the environment's own prior (uniform
-    over the nodes for an object that only a task names).
+    The numbers are the backend's knowledge base (:func:`sh_opt.service.services.knowledge`):
+    ``p now`` is the prior every planner gets (the Dirichlet posterior mean, per node: a
+    placement's nodes share its probability), ``typed-in`` the environment's own prior
+    (``pseudo-count / strength``; uniform for an object that only a task names), and the proof
+    columns count pictures by state (several verified pictures of one object at one node in one
+    hunt are one find for the knowledge base).
     """
     from .. import services
 
-    typed = Instance.from_dict(json.loads(env.instance_json))
-    kb = services.knowledge_instance(s, env.id)
-    names = [o.name for o in kb.objects]
-    if not names:
+    kb = services.knowledge(s, env.id)
+    by_name = {o["name"]: o for o in kb["objects"]}
+    if not by_name:
         return {"objects": [], "chosen": None, "svg": None, "rows": []}
     if obj is None or obj == "":
-        obj = names[0]
-    elif obj not in names:
+        obj = next(iter(by_name))
+    elif obj not in by_name:
         raise PageError(404, f"environment {env.name!r} has no object {obj!r}")
-    probs = node_probabilities(kb, obj)
-    if obj in typed.object_index:
-        prior = node_probabilities(typed, obj)
-    else:
-        prior = {n: 1.0 / typed.n_nodes for n in typed.nodes}
+    k = by_name[obj]
+    strength = float(kb["strength"])
+    prior: dict[str, float] = {}
+    for cat, alpha in zip(k["categories"], k["pseudo"], strict=True):
+        for v in cat:
+            prior[v] = prior.get(v, 0.0) + alpha / strength
+    probs = {v: float(p) for v, p in k["nodes"].items()}
     counts = proof_counts(s, env.id, obj)
     markers = {
         node: max(states, key=lambda st: _RANK.get(st, -1)) for node, states in counts.items()
@@ -68,17 +72,16 @@ def map_context(s: Session, env: Environment, obj: str | None) -> dict[str, Any]
             "verified": counts.get(n, {}).get("verified", 0),
             "unverified": counts.get(n, {}).get("unverified", 0),
             "rejected": counts.get(n, {}).get("rejected", 0),
-            "start": i == typed.start,
+            "start": n == kb["start"],
         }
-        for i, n in enumerate(typed.nodes)
+        for n in kb["nodes"]
     ]
-    svg = render_map(
-        typed, probs, proofs=markers, title=f"{env.name}: where is the {obj}?"
-    )
+    typed = Instance.from_dict(json.loads(env.instance_json))
+    svg = render_map(typed, probs, proofs=markers, title=f"{env.name}: where is the {obj}?")
     return {
-        "objects": names,
+        "objects": list(by_name),
         "chosen": obj,
         "svg": Markup(svg),  # built by render_map, every text in it escaped
         "rows": rows,
-        "n_verified": sum(r["verified"] for r in rows),
+        "n_finds": round(sum(k["counts"])),
     }

@@ -8,9 +8,9 @@ Decisions (written down here, once):
   (signs fixed so that each axis's largest-magnitude entry is positive), needs no seed, and,
   unlike a spring layout, places nodes at distances that reflect travel costs. Where the
   distances are degenerate (one node, all costs zero) the nodes go on a circle in node order.
-* **Per-node probability** of an object is the probability that the object is visible from the
-  node: the sum of the probabilities of the object's placements that contain the node (a
-  placement may span several nodes, so the numbers of one object can sum to more than 1).
+* **Per-node probability** of an object (given by the caller: the knowledge base's) is the
+  probability that the object is visible from the node; a placement spanning several nodes
+  gives each of them its probability, so one object's numbers can sum to more than 1.
 * **Drawing.** Area proportional to the probability (radius ∝ sqrt p), colour on a light-to-dark
   blue-green ramp by p; a ring marks the start; edges are drawn for maps given as edges
   (a complete graph would only be clutter). Proofs mark their node with a dot coloured as in the
@@ -30,7 +30,7 @@ import numpy as np
 
 from ...instance import Instance
 
-__all__ = ["node_positions", "node_probabilities", "render_map", "MapStyle", "PROOF_COLOURS"]
+__all__ = ["node_positions", "render_map", "MapStyle", "PROOF_COLOURS"]
 
 PROOF_COLOURS = {"unverified": "#1f6fd1", "verified": "#1a9e3f", "rejected": "#9a9a9a"}
 
@@ -104,25 +104,6 @@ def node_positions(instance: Instance) -> dict[str, tuple[float, float]]:
         name: (round(float(x), 6), round(float(y), 6))
         for name, (x, y) in zip(instance.nodes, unit, strict=True)
     }
-
-
-def node_probabilities(instance: Instance, obj: str) -> dict[str, float]:
-    """Probability that ``obj`` is visible from each node (sum over placements containing it).
-
-    Raises
-    ------
-    KeyError
-        If the instance has no object ``obj`` (the message names it and the known ones).
-    """
-    if obj not in instance.object_index:
-        known = ", ".join(o.name for o in instance.objects)
-        raise KeyError(f"unknown object {obj!r}; expected one of {known}")
-    o = instance.objects[instance.object_index[obj]]
-    p = [0.0] * instance.n_nodes
-    for pl in o.placements:
-        for i in pl.nodes:
-            p[i] += pl.prob
-    return {n: min(1.0, v) for n, v in zip(instance.nodes, p, strict=True)}
 
 
 def _colour(p: float) -> str:

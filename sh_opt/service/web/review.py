@@ -19,20 +19,14 @@ router = APIRouter(include_in_schema=False)
 VERDICTS = ("verified", "rejected")
 
 
-def get_proof(
-    s: Session,
-    proof_id: int,
-) -> Proof:
+def get_proof(s: Session, proof_id: int) -> Proof:
     """The proof ``proof_id`` or a 404 page."""
     from .. import services
 
     return as_page(services.get_proof, s, proof_id)
 
 
-def audit_trail(
-    s: Session,
-    proof_id: int,
-) -> list[dict[str, Any]]:
+def audit_trail(s: Session, proof_id: int) -> list[dict[str, Any]]:
     """The verdicts given on a proof, oldest first (``user``, ``from``, ``to``, ``at``)."""
     from .. import services
 
@@ -40,11 +34,7 @@ def audit_trail(
 
 
 @router.get("/proofs", response_class=HTMLResponse)
-def proofs(
-    request: Request,
-    user: Reader,
-    s: DB,
-) -> Response:
+def proofs(request: Request, user: Reader, s: DB) -> Response:
     """Proofs awaiting a verdict (oldest first) and the latest judged ones."""
     from .. import services
 
@@ -58,12 +48,7 @@ def proofs(
 
 
 @router.get("/proofs/{proof_id}", response_class=HTMLResponse)
-def proof(
-    request: Request,
-    proof_id: int,
-    user: Reader,
-    s: DB,
-) -> Response:
+def proof(request: Request, proof_id: int, user: Reader, s: DB) -> Response:
     """One proof with its picture, its verdict buttons and its audit trail."""
     p = get_proof(s, proof_id)
     return render(
@@ -73,12 +58,7 @@ def proof(
 
 
 @router.get("/proofs/{proof_id}/image")
-def proof_image(
-    request: Request,
-    proof_id: int,
-    user: Reader,
-    s: DB,
-) -> Response:
+def proof_image(request: Request, proof_id: int, user: Reader, s: DB) -> Response:
     """The stored picture (its content type from the server's own check, never the client's)."""
     from ..storage import image_path
 

@@ -10,7 +10,6 @@ from sqlalchemy.orm import Session
 
 from ..models import Hunt
 from .access import DB, Reader
-from .compose import robots as all_robots
 from .distances import hunt_distances
 from .render import as_page, render
 
@@ -21,10 +20,7 @@ HUNTS_PER_ROBOT = 50
 optimum)."""
 
 
-def _row(
-    s: Session,
-    hunt: Hunt,
-) -> dict[str, Any]:
+def _row(s: Session, hunt: Hunt) -> dict[str, Any]:
     from .. import services
 
     proofs = services.list_proofs(s, hunt.id)
@@ -32,22 +28,18 @@ def _row(
     return {
         "hunt": hunt,
         "proofs": proofs,
-        "n_verified": sum(p.state == "verified" for p in proofs),
+        "n_found": len({p.object for p in proofs if p.state == "verified"}),
         "d": hunt_distances(hunt, proofs, summary),
     }
 
 
 @router.get("/robots", response_class=HTMLResponse)
-def robots_page(
-    request: Request,
-    user: Reader,
-    s: DB,
-) -> Response:
+def robots_page(request: Request, user: Reader, s: DB) -> Response:
     """Every robot with its hunts, newest first."""
     from .. import services
 
     sections = []
-    for robot in all_robots(s):
+    for robot in services.list_robots(s):
         hunts = sorted(services.list_hunts(s, robot_id=robot.id), key=lambda h: -h.id)
         sections.append({
             "robot": robot, "rows": [_row(s, h) for h in hunts[:HUNTS_PER_ROBOT]],
@@ -57,12 +49,7 @@ def robots_page(
 
 
 @router.get("/hunts/{hunt_id}", response_class=HTMLResponse)
-def hunt_page(
-    request: Request,
-    hunt_id: int,
-    user: Reader,
-    s: DB,
-) -> Response:
+def hunt_page(request: Request, hunt_id: int, user: Reader, s: DB) -> Response:
     """One hunt: its objects, state, proofs and distances."""
     from .. import services
 
