@@ -508,3 +508,15 @@ def test_admin_sets_the_prior_strength_and_the_map_follows(site):
                                      data={"csrf_token": csrf_of(vera_page.text),
                                            "strength": "1"})
     assert refused.status_code == 403
+
+
+def test_the_proof_page_links_the_next_proof_awaiting_a_verdict(site):
+    """A verifier goes through the queue: each proof page links the next unverified one."""
+    first, second = upload(site, "plant", "gc_3", 1), upload(site, "ball", "kitchen", 2)
+    c = site["client"]
+    login(c, "vera")
+    page = c.get(f"/proofs/{first}")
+    assert f'href="/proofs/{second}" id="next-pending"' in page.text
+    c.post(f"/proofs/{second}/verdict", data={"csrf_token": csrf_of(page.text),
+                                              "verdict": "rejected"})
+    assert 'id="next-pending"' not in c.get(f"/proofs/{first}").text

@@ -53,8 +53,16 @@ def proof(request: Request, proof_id: int, user: Reader, s: DB) -> Response:
     p = get_proof(s, proof_id)
     return render(
         request, "proof.html", user, s, proof=p, trail=audit_trail(s, p.id),
-        can_judge=user.role in ("admin", "verifier"),
+        can_judge=user.role in ("admin", "verifier"), next_pending=next_pending(s, p.id),
     )
+
+
+def next_pending(s: Session, after: int) -> int | None:
+    """The id of the next proof awaiting a verdict (after ``after``, else the oldest)."""
+    ids = list(s.scalars(select(Proof.id).where(Proof.state == "unverified", Proof.id != after)
+                         .order_by(Proof.id)))
+    later = [i for i in ids if i > after]
+    return (later or ids or [None])[0]
 
 
 @router.get("/proofs/{proof_id}/image")
@@ -92,7 +100,8 @@ def verdict(
     except ApiError as exc:
         return render(
             request, "proof.html", user, s, status=exc.status, proof=p, trail=audit_trail(s, p.id),
-            can_judge=True, flash=exc.message, flash_kind="error",
+            can_judge=True, next_pending=next_pending(s, p.id), flash=exc.message,
+            flash_kind="error",
         )
     target = f"/proofs/{p.id}?flash={verdict}"
     s.commit()  # the verdict and its audit row are durable before the page shows them
