@@ -520,3 +520,18 @@ def test_the_proof_page_links_the_next_proof_awaiting_a_verdict(site):
     c.post(f"/proofs/{second}/verdict", data={"csrf_token": csrf_of(page.text),
                                               "verdict": "rejected"})
     assert 'id="next-pending"' not in c.get(f"/proofs/{first}").text
+
+
+def test_map_layout_of_degenerate_maps():
+    """All costs zero: the nodes go on a circle (distinct points); a line stays a line and is
+    drawn centred, with no division by a zero extent."""
+    flat = Instance.from_matrix([[0, 0, 0], [0, 0, 0], [0, 0, 0]], {"m": {"1": 1.0}})
+    pos = node_positions(flat)
+    assert len(set(pos.values())) == 3
+    line = Instance.from_matrix([[0, 1, 2], [1, 0, 1], [2, 1, 0]], {"m": {"1": 1.0}})
+    pos = node_positions(line)
+    assert {y for _, y in pos.values()} == {0.0}
+    assert sorted(x for x, _ in pos.values()) == [0.0, 0.5, 1.0]
+    svg = render_map(line, {"1": 1.0})
+    ys = set(re.findall(r'<circle cx="[0-9.]+" cy="([0-9.]+)"', svg))
+    assert ys == {"210.0"}  # the middle of the 420-unit-high drawing
