@@ -5,7 +5,7 @@ PY     := $(VENV)/bin/python
 PIP    := $(PY) -m pip
 CONSTRAINTS := .ci/constraints.txt
 
-.PHONY: demo test lint bench clean
+.PHONY: demo test lint bench clean serve
 
 $(VENV)/.stamp-base: pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -16,6 +16,14 @@ $(VENV)/.stamp-base: pyproject.toml
 $(VENV)/.stamp-test: pyproject.toml $(CONSTRAINTS) $(VENV)/.stamp-base
 	$(PIP) install -q -c $(CONSTRAINTS) -e '.[test]'
 	touch $@
+
+$(VENV)/.stamp-service: pyproject.toml $(CONSTRAINTS) $(VENV)/.stamp-base
+	$(PIP) install -q -c $(CONSTRAINTS) -e '.[service]'
+	touch $@
+
+# the hunt service with the paper's lab as a sample environment (sh_opt/service/README.md)
+serve: $(VENV)/.stamp-service
+	$(VENV)/bin/sh-opt serve --data hunt-data --sample-lab
 
 demo: $(VENV)/.stamp-base
 	$(VENV)/bin/sh-opt demo

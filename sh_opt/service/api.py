@@ -6,6 +6,7 @@ A write is acknowledged only after its transaction committed.
 
 from __future__ import annotations
 
+import json
 from typing import Any, Literal
 
 from fastapi import APIRouter, Body, Depends, Header, Query, Request, Response
@@ -228,9 +229,13 @@ def _hunt_for(s: Session, hunt_id: int, user: User) -> Any:
 
 @router.get("/hunts/{hunt_id}", tags=["hunts"])
 def get_hunt(hunt_id: int, user: User = Depends(api_user),
-             s: Session = Depends(get_session)) -> dict[str, Any]:
+             s: Session = Depends(get_session)) -> Response:
     """The hunt with the instance to plan on (its robot, admins, verifiers)."""
-    return sv.hunt_dict(_hunt_for(s, hunt_id, user))
+    hunt = _hunt_for(s, hunt_id, user)
+    # the stored instance JSON is spliced in as it is: no parse and re-encode per download
+    head = json.dumps(sv.hunt_dict(hunt, with_instance=False))
+    return Response(head[:-1] + ', "instance": ' + hunt.instance_json + "}",
+                    media_type="application/json")
 
 
 @router.get("/hunts/{hunt_id}/summary", tags=["hunts"])
@@ -317,17 +322,16 @@ async def upload_proof(
         return JSONResponse(first, status_code=200)
     upload = await read_proof_upload(request, settings.proofs_dir, settings.max_upload_bytes)
 
-    def _write() -> tuple[dict[str, Any], bool]:
-        with db.session() as s:
-            hunt = sv.get_hunt(s, hunt_id)
-            robot = s.get(User, robot_id)
-            proof, created = sv.add_proof(s, hunt, robot, upload.fields.get("object"),
-                                          upload.fields.get("node"), upload.image,
-                                          idempotency_key)
-            s.commit()  # durable before it is acknowledged
-            return sv.proof_dict(proof), created
+    def _write(s: Session) -> tuple[dict[str, Any], bool]:
+        hunt = sv.get_hunt(s, hunt_id)
+        robot = s.get(User, robot_id)
+        proof, created = sv.add_proof(s, hunt, robot, upload.fields.get("object"),
+                                      upload.fields.get("node"), upload.image, idempotency_key)
+        s.flush()
+        return sv.proof_dict(proof), created
 
-    body, created = await run_in_threadpool(_write)
+    # committed (with the folder of the new file fsync'd) before it is acknowledged
+    body, created = await request.app.state.committer.run(_write)
     return JSONResponse(body, status_code=201 if created else 200)
 
 

@@ -67,6 +67,7 @@ def create_app(settings: Settings, *, database: Database | None = None,
 
     from .. import __version__
     from . import api
+    from .commit import GroupCommitter
     from .csrf import CSRFCookieMiddleware
     from .errors import install_handlers
     from .security import RateLimiter
@@ -75,9 +76,12 @@ def create_app(settings: Settings, *, database: Database | None = None,
     db = database or Database(settings.url)
     migrate(db)
 
+    committer = GroupCommitter(db)
+
     @asynccontextmanager
     async def lifespan(app: Any):
         yield
+        committer.close()
         db.dispose()
 
     app = FastAPI(title="sh_opt hunt service", version=__version__, lifespan=lifespan,
@@ -86,6 +90,7 @@ def create_app(settings: Settings, *, database: Database | None = None,
                   "verify proofs; verified finds become the priors (see sh_opt/service/README.md).")
     app.state.settings = settings
     app.state.db = db
+    app.state.committer = committer
     app.state.secret = load_secret(settings.data_dir)
     app.state.login_limiter = RateLimiter(settings.login_attempts_per_minute, 60.0)
     install_handlers(app)

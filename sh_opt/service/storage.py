@@ -3,8 +3,8 @@
 An upload is streamed into a temporary file in the proofs folder while its SHA-256 and size
 are computed; over the limit it is refused (413) as soon as the limit is passed, without
 reading the rest. Its first bytes must be a PNG or JPEG signature (415). The file is fsync'd and
-renamed to ``proofs/<aa>/<sha256>.<png|jpg>`` (and the folder fsync'd), so the file is durable
-before the database row that points to it is committed, and no client-given name or path ever
+renamed to ``proofs/<sha256>.<png|jpg>`` (and the folder fsync'd — by the group commit, once per
+batch — before the database row that points to it is committed), so the file is durable first, and no client-given name or path ever
 reaches the disk. Two uploads of the same picture share one file.
 """
 
@@ -44,10 +44,10 @@ def image_type(head: bytes) -> str | None:
 
 
 def image_path(proofs_dir: Path, sha256: str, kind: str) -> Path:
-    """Where the image with this hash and type is stored."""
+    """Where the image with this hash and type is stored: ``proofs/<sha256>.<png|jpg>``."""
     if len(sha256) != 64 or any(c not in "0123456789abcdef" for c in sha256):
         raise ValueError(f"not a hex SHA-256: {sha256!r}")
-    return Path(proofs_dir) / sha256[:2] / f"{sha256}.{_EXT[kind]}"
+    return Path(proofs_dir) / f"{sha256}.{_EXT[kind]}"
 
 
 def _fsync_dir(path: Path) -> None:
@@ -97,8 +97,12 @@ class ImageWriter:
         self._digest.update(chunk)
         self._file.write(chunk)
 
-    def finish(self) -> StoredImage:
-        """Make the file durable under its hash; return what was stored."""
+    def finish(self, *, sync_dir: bool = True) -> StoredImage:
+        """Make the file durable under its hash; return what was stored.
+
+        ``sync_dir=False`` leaves the fsync of the folder (which makes the rename durable) to
+        the caller: the group commit does it once per batch, before the commit.
+        """
         try:
             if self.size == 0:
                 raise ApiError(422, "empty_image", "the image is empty", field="image")
@@ -110,9 +114,9 @@ class ImageWriter:
             self._file.close()
             sha = self._digest.hexdigest()
             final = image_path(self.proofs_dir, sha, kind)
-            final.parent.mkdir(exist_ok=True)
             os.replace(self._tmp, final)
-            _fsync_dir(final.parent)
+            if sync_dir:
+                _fsync_dir(final.parent)
             return StoredImage(sha, kind, self.size)
         except BaseException:
             self.abort()

@@ -116,7 +116,7 @@ def test_sigkill_loses_no_acknowledged_proof(tmp_path, db_url):
             assert (got["hunt"], got["object"], got["node"], got["image_sha256"]) == (
                 hunt, "plant", "gc_2", hashlib.sha256(img).hexdigest())
         sha = acked[-1][1]["image_sha256"]
-        path = tmp_path / "data" / "proofs" / sha[:2] / f"{sha}.png"
+        path = tmp_path / "data" / "proofs" / f"{sha}.png"
         assert hashlib.sha256(path.read_bytes()).hexdigest() == sha
         # the upload each robot had in flight is retried with its key after the restart:
         # stored once whether or not the killed server had committed it

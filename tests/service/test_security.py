@@ -138,7 +138,7 @@ def test_upload_over_the_limit_is_refused_before_it_is_read(tmp_path, db_url):
 
 def test_files_are_stored_under_their_sha256_only(client, tokens, hunt, app):
     """A client file name with a path (../../x) never reaches the disk: the only file is
-    proofs/<aa>/<sha256>.png, inside the proofs folder, with the uploaded bytes."""
+    proofs/<sha256>.png, inside the proofs folder, with the uploaded bytes."""
     img = png("stored")
     r = upload(client, tokens["r1"], hunt, "plant", "gc_2", image=img,
                filename="../../../etc/evil.png")
@@ -147,7 +147,7 @@ def test_files_are_stored_under_their_sha256_only(client, tokens, hunt, app):
     assert r.json()["image_sha256"] == sha
     root: Path = app.state.settings.proofs_dir
     files = [p for p in root.rglob("*") if p.is_file()]
-    assert files == [root / sha[:2] / f"{sha}.png"]
+    assert files == [root / f"{sha}.png"]
     assert files[0].read_bytes() == img
     data_dir = app.state.settings.data_dir
     assert not any("evil" in p.name for p in data_dir.parent.rglob("*"))

@@ -1,0 +1,212 @@
+"""Benchmark: the hunt service on loopback with SQLite — proofs per second, download latency.
+
+    .venv/bin/python benchmarks/bench_service.py [--runs 3] [--robots 8] [--proofs 50]
+
+Each run starts ``sh-opt serve`` (a real uvicorn subprocess, SQLite in a fresh temporary
+folder, WAL + ``synchronous=FULL``: every acknowledged proof is fsync'd, file and row), makes
+one hunt per robot, then:
+
+* **proofs/s**: ``--robots`` robot processes (forked, each with :class:`sh_opt.client.Client`,
+  one new HTTP connection per request as the robot client makes them) upload ``--proofs``
+  synthetic PNG proofs each, all at once; throughput = proofs / wall time from the first
+  start to the last acknowledgement;
+* **download p50/p99**: 200 sequential ``GET /api/hunts/{id}`` (the lab instance) on the
+  idle server, and 200 more while the robots upload;
+* **baseline** in the same run: ``GET /health`` (no database, no auth) — the floor of one
+  HTTP round trip through uvicorn and FastAPI — sequential p50, and its throughput with the
+  same number of concurrent processes.
+
+Printed: the median over the runs of each number, the targets (>= 200 proofs/s, p99 < 50 ms)
+and the machine's load (``uptime``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing as mp
+import os
+import shutil
+import signal
+import socket
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+import urllib.request
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+LAB = json.loads((ROOT / "sh_opt" / "service" / "data" / "lab.json").read_text())
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def start_server(data: Path) -> tuple[subprocess.Popen, str]:
+    port = free_port()
+    proc = subprocess.Popen([sys.executable, "-m", "sh_opt", "serve", "--data", str(data),
+                             "--port", str(port), "--log-level", "warning"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    url = f"http://127.0.0.1:{port}"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:
+        try:
+            with urllib.request.urlopen(url + "/health", timeout=2):
+                return proc, url
+        except OSError:
+            time.sleep(0.1)
+    proc.kill()
+    raise RuntimeError("server did not start")
+
+
+def token(data: Path, name: str, role: str) -> str:
+    from sh_opt.service import accounts
+    from sh_opt.service.config import Settings
+    from sh_opt.service.db import Database, migrate
+
+    db = Database(Settings(data_dir=data).url)
+    migrate(db)
+    with db.session() as s:
+        _, tok = accounts.add_token(s, name, role)
+    db.dispose()
+    return tok
+
+
+def percentile(xs: list[float], q: float) -> float:
+    xs = sorted(xs)
+    k = min(len(xs) - 1, max(0, int(round(q / 100 * (len(xs) - 1)))))
+    return xs[k]
+
+
+def latencies(fn, n: int) -> list[float]:
+    out = []
+    for _ in range(n):
+        t0 = time.perf_counter()
+        fn()
+        out.append(1000 * (time.perf_counter() - t0))
+    return out
+
+
+def _robot(args: tuple[str, str, int, int, float, str]) -> tuple[float, float, int]:
+    from sh_opt.client import Client, synthetic_png
+
+    url, tok, hunt, n, t_start, kind = args
+    client = Client(url, tok, retries=3)
+    while time.time() < t_start:
+        time.sleep(0.001)
+    t0 = time.time()
+    done = 0
+    for j in range(n):
+        if kind == "health":
+            client.get("/health")
+        else:
+            client.upload_proof(hunt, "plant", "gc_2", synthetic_png(f"{hunt}-{j}-{t0}"),
+                                key=f"{hunt}-{j}")
+        done += 1
+    return t0, time.time(), done
+
+
+def concurrent(url: str, robots: list[tuple[str, int]], n: int, kind: str) -> float:
+    """Requests per second of ``len(robots)`` processes doing ``n`` requests each at once."""
+    ctx = mp.get_context("fork")
+    t_start = time.time() + 1.0
+    with ctx.Pool(len(robots)) as pool:
+        res = pool.map(_robot, [(url, tok, hunt, n, t_start, kind) for tok, hunt in robots])
+    first = min(r[0] for r in res)
+    last = max(r[1] for r in res)
+    return sum(r[2] for r in res) / (last - first)
+
+
+def one_run(n_robots: int, n_proofs: int) -> dict[str, float]:
+    from sh_opt.client import Client
+
+    tmp = Path(tempfile.mkdtemp(prefix="bench-service-"))
+    data = tmp / "data"
+    data.mkdir()
+    admin_tok = token(data, "admin", "admin")
+    robots_tok = [token(data, f"robot{i}", "robot") for i in range(n_robots)]
+    proc, url = start_server(data)
+    try:
+        admin = Client(url, admin_tok)
+        env = admin.post("/api/environments", LAB)["id"]
+        robots = []
+        for i, tok in enumerate(robots_tok):
+            h = admin.post("/api/hunts", {"environment": env, "objects": ["plant", "bear",
+                                          "umbrella", "ball"], "robot": f"robot{i}"})["id"]
+            robots.append((tok, h))
+        r0 = Client(url, robots[0][0])
+        hunt0 = robots[0][1]
+        for _ in range(20):  # warm up (first requests compile/caches)
+            r0.hunt(hunt0)
+            r0.get("/health")
+        health = latencies(lambda: r0.get("/health"), 200)
+        idle = latencies(lambda: r0.hunt(hunt0), 200)
+        health_rps = concurrent(url, robots, n_proofs, "health")
+        # download latency while the robots upload: a background pool uploads
+        ctx = mp.get_context("fork")
+        t_start = time.time() + 1.0
+        with ctx.Pool(n_robots) as pool:
+            res = pool.map_async(_robot, [(url, tok, hunt, n_proofs, t_start, "proof")
+                                          for tok, hunt in robots])
+            while time.time() < t_start:
+                time.sleep(0.001)
+            busy = []
+            while not res.ready():
+                busy += latencies(lambda: r0.hunt(hunt0), 1)
+            out = res.get()
+        proofs_rps = sum(r[2] for r in out) / (max(r[1] for r in out) - min(r[0] for r in out))
+        stored = sum(len(admin.get(f"/api/hunts/{h}/proofs")) for _, h in robots)
+        assert stored == n_robots * n_proofs, (stored, n_robots * n_proofs)
+        return {
+            "proofs_per_s": proofs_rps,
+            "download_p50_ms": percentile(idle, 50), "download_p99_ms": percentile(idle, 99),
+            "busy_download_p50_ms": percentile(busy, 50),
+            "busy_download_p99_ms": percentile(busy, 99),
+            "health_p50_ms": percentile(health, 50), "health_per_s": health_rps,
+        }
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        try:
+            proc.wait(timeout=15)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--runs", type=int, default=3)
+    ap.add_argument("--robots", type=int, default=8)
+    ap.add_argument("--proofs", type=int, default=50, help="proofs per robot per run")
+    args = ap.parse_args()
+    load_before = os.getloadavg()
+    runs = [one_run(args.robots, args.proofs) for _ in range(args.runs)]
+    med = {k: statistics.median(r[k] for r in runs) for k in runs[0]}
+    uptime = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
+    print(f"hunt service, SQLite (WAL, synchronous=FULL), {args.robots} robot processes x "
+          f"{args.proofs} proofs, median of {args.runs} runs")
+    print(f"load average before: {load_before[0]:.2f}; after: {uptime}")
+    print()
+    print(f"| {'measure':<44} | {'median':>9} | {'runs':<26} | target |")
+    print(f"|{'-' * 46}|{'-' * 11}|{'-' * 28}|--------|")
+    rows = [
+        ("proofs/s, 8 robots uploading at once", "proofs_per_s", ">= 200"),
+        ("hunt download p50, idle (ms)", "download_p50_ms", ""),
+        ("hunt download p99, idle (ms)", "download_p99_ms", "< 50"),
+        ("hunt download p50, during uploads (ms)", "busy_download_p50_ms", ""),
+        ("hunt download p99, during uploads (ms)", "busy_download_p99_ms", ""),
+        ("baseline: GET /health p50 (ms)", "health_p50_ms", ""),
+        ("baseline: GET /health/s, 8 processes", "health_per_s", ""),
+    ]
+    for label, key, target in rows:
+        each = ", ".join(f"{r[key]:.1f}" for r in runs)
+        print(f"| {label:<44} | {med[key]:>9.1f} | {each:<26} | {target:<6} |")
+
+
+if __name__ == "__main__":
+    main()
