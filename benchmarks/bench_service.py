@@ -12,6 +12,9 @@ one hunt per robot, then:
   start to the last acknowledgement;
 * **download p50/p99**: 200 sequential ``GET /api/hunts/{id}`` (the lab instance) on the
   idle server, and 200 more while the robots upload;
+* **server CPU per proof**: the server process's user + system time during the upload
+  phase (it also serves the concurrent downloads) over the proofs: the load-independent cost,
+  ``1000 / ms`` the proofs per second one free core would give;
 * **baseline** in the same run: ``GET /health`` (no database, no auth) — the floor of one
   HTTP round trip through uvicorn and FastAPI — sequential p50, and its throughput with the
   same number of concurrent processes.
@@ -75,6 +78,12 @@ def token(data: Path, name: str, role: str) -> str:
         _, tok = accounts.add_token(s, name, role)
     db.dispose()
     return tok
+
+
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time of a process and its threads (Linux /proc)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def percentile(xs: list[float], q: float) -> float:
@@ -150,6 +159,7 @@ def one_run(n_robots: int, n_proofs: int) -> dict[str, float]:
         # download latency while the robots upload: a background pool uploads
         ctx = mp.get_context("fork")
         t_start = time.time() + 1.0
+        cpu0 = cpu_seconds(proc.pid)
         with ctx.Pool(n_robots) as pool:
             res = pool.map_async(_robot, [(url, tok, hunt, n_proofs, t_start, "proof")
                                           for tok, hunt in robots])
@@ -159,11 +169,12 @@ def one_run(n_robots: int, n_proofs: int) -> dict[str, float]:
             while not res.ready():
                 busy += latencies(lambda: r0.hunt(hunt0), 1)
             out = res.get()
+        cpu_per_proof = 1000 * (cpu_seconds(proc.pid) - cpu0) / (n_robots * n_proofs)
         proofs_rps = sum(r[2] for r in out) / (max(r[1] for r in out) - min(r[0] for r in out))
         stored = sum(len(admin.get(f"/api/hunts/{h}/proofs")) for _, h in robots)
         assert stored == n_robots * n_proofs, (stored, n_robots * n_proofs)
         return {
-            "proofs_per_s": proofs_rps,
+            "proofs_per_s": proofs_rps, "server_cpu_ms_per_proof": cpu_per_proof,
             "download_p50_ms": percentile(idle, 50), "download_p99_ms": percentile(idle, 99),
             "busy_download_p50_ms": percentile(busy, 50),
             "busy_download_p99_ms": percentile(busy, 99),
@@ -196,6 +207,7 @@ def main() -> None:
     print(f"|{'-' * 46}|{'-' * 11}|{'-' * 28}|--------|")
     rows = [
         ("proofs/s, 8 robots uploading at once", "proofs_per_s", ">= 200"),
+        ("server CPU per proof (ms; incl. downloads)", "server_cpu_ms_per_proof", ""),
         ("hunt download p50, idle (ms)", "download_p50_ms", ""),
         ("hunt download p99, idle (ms)", "download_p99_ms", "< 50"),
         ("hunt download p50, during uploads (ms)", "busy_download_p50_ms", ""),

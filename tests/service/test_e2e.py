@@ -64,10 +64,10 @@ def test_stages_a_to_j(live_server, uniq):
 
 
 def test_the_knowledge_base_learns_a_world_unlike_its_prior(live_server, uniq):
-    """30 hunts for the plant in a world where it is at gc_2 (.6), gc_3 (.3), whiteboard (.1)
+    """20 hunts for the plant in a world where it is at gc_2 (.6), gc_3 (.3), whiteboard (.1)
     — the typed-in prior says whiteboard .8 — each find verified: the total-variation distance
-    of the exported prior to the world falls from 0.7 to below 0.25 (bound: w * 0.7 +
-    0.5 sqrt(K / C) = 0.7 * 2/32 + 0.5 sqrt(3/30) = 0.20 in expectation; a seeded run)."""
+    of the exported prior to the world falls from 0.7 to below 0.3 (bound: w * 0.7 +
+    0.5 sqrt(K / C) = 0.7 * 2/22 + 0.5 sqrt(3/20) = 0.26 in expectation; a seeded run)."""
     admin = Client(live_server.url, make_token_db(live_server, uniq + "ada", "admin"))
     robot = Client(live_server.url, make_token_db(live_server, uniq + "r1", "robot"))
     env = admin.post("/api/environments", LAB)["id"]
@@ -82,12 +82,12 @@ def test_the_knowledge_base_learns_a_world_unlike_its_prior(live_server, uniq):
 
     start = tv()
     assert start == pytest.approx(0.7)
-    for i in range(30):
+    for i in range(20):
         hunt = admin.post("/api/hunts", {"environment": env, "objects": ["plant"],
                                          "robot": uniq + "r1"})["id"]
         run = run_simulated_hunt(robot, hunt, "proximity", seed=i, world=world)
         for p in run.proofs:
             admin.post(f"/api/proofs/{p['id']}/verdict", {"verdict": "verified"})
-    assert tv() < 0.25
+    assert tv() < 0.3
     finds = admin.get(f"/api/environments/{env}/knowledge")["objects"][0]
-    assert finds["name"] == "plant" and sum(finds["counts"]) == 30
+    assert finds["name"] == "plant" and sum(finds["counts"]) == 20

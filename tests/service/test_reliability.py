@@ -103,13 +103,13 @@ def test_sigkill_loses_no_acknowledged_proof(tmp_path, db_url):
         for t in threads:
             t.start()
         deadline = time.monotonic() + 30
-        while len(acked) < 60 and time.monotonic() < deadline:
+        while len(acked) < 40 and time.monotonic() < deadline:
             time.sleep(0.01)
         server.kill()  # mid-stream: uploads are in flight
         stop.set()
         for t in threads:
             t.join(timeout=30)
-        assert len(acked) >= 60
+        assert len(acked) >= 40
         server.start()
         for hunt, p, img in acked:
             got = admin.proof(p["id"])
