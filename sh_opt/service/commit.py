@@ -5,7 +5,8 @@ SQLite with ``synchronous=FULL`` each commit costs an fsync of the WAL (about 4 
 on a busy disk) and commits are serialised, which would cap uploads near 1 / fsync. A single
 writer thread therefore takes every upload waiting in its queue (up to ``max_batch``), runs
 each in its own SAVEPOINT (one upload's refusal rolls back only its own part), fsyncs the
-folders the new image files were renamed into, commits once, and only then resolves each
+folders its jobs name (the upload path names none: each upload has fsync'd its file and its
+folder itself, in parallel, before queueing), commits once, and only then resolves each
 upload's future — so an answer still follows its commit, and under load 8 robots cost one
 fsync instead of eight. An upload that is alone in the queue is committed at once (no waiting
 for a batch to fill).

@@ -2,10 +2,10 @@
 
 An upload is streamed into a temporary file in the proofs folder while its SHA-256 and size
 are computed; over the limit it is refused (413) as soon as the limit is passed, without
-reading the rest. Its first bytes must be a PNG or JPEG signature (415). The file is fsync'd and
-renamed to ``proofs/<sha256>.<png|jpg>`` (and the folder fsync'd — by the group commit, once per
-batch — before the database row that points to it is committed), so the file is durable first, and no client-given name or path ever
-reaches the disk. Two uploads of the same picture share one file.
+reading the rest. Its first bytes must be a PNG or JPEG signature (415). The file is fsync'd,
+renamed to ``proofs/<sha256>.<png|jpg>`` and the folder fsync'd, all before the database row
+that points to it is committed, and no client-given name or path ever reaches the disk. Two
+uploads of the same picture share one file.
 """
 
 from __future__ import annotations
