@@ -26,9 +26,9 @@ import pytest
 
 pytest.importorskip("fastapi")
 
-from _svc import make_token  # noqa: E402
-
 from sh_opt.service.config import Settings  # noqa: E402
+
+from ._svc import make_token  # noqa: E402
 
 PG_USER = "shopt"
 _counter = itertools.count()
@@ -201,7 +201,7 @@ def tokens(app) -> dict[str, str]:
 def live_server(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory):
     """A real server subprocess per database kind, shared by the tests that need one (it
     takes seconds to start on a loaded machine); tests use their own names in it."""
-    from _svc import LiveServer
+    from ._svc import LiveServer
 
     db = None
     if request.param == "postgresql":

@@ -5,10 +5,11 @@ from __future__ import annotations
 import copy
 
 import pytest
-from _svc import JPEG, LAB, assert_error, bearer, png, upload
 
 from sh_opt import Instance
 from sh_opt.routing import covering_path
+
+from ._svc import JPEG, LAB, assert_error, bearer, png, upload
 
 
 @pytest.fixture
@@ -157,11 +158,12 @@ def test_upload_type_checked_by_content_415(client, tokens, hunt):
 
 def test_upload_over_the_limit_is_413(tmp_path, db_url):
     """An image one byte over the limit is refused with 413; one at the limit is stored."""
-    from _svc import make_token
     from fastapi.testclient import TestClient
 
     from sh_opt.service.app import create_app
     from sh_opt.service.config import Settings
+
+    from ._svc import make_token
 
     app = create_app(Settings(data_dir=tmp_path, db_url=db_url, max_upload_bytes=2000),
                      pages=False)

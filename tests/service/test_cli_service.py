@@ -110,11 +110,12 @@ def test_robot_json_against_an_in_process_server(tmp_path, capsys, monkeypatch):
     through a patched urlopen), prints the run, and the hunt is done with its proofs."""
     import urllib.request
 
-    from _svc import LAB
     from fastapi.testclient import TestClient
 
     from sh_opt.service import accounts, services
     from sh_opt.service.app import create_app
+
+    from ._svc import LAB
 
     app = create_app(Settings(data_dir=tmp_path), pages=False)
     with app.state.db.session() as s:

@@ -8,10 +8,11 @@ import subprocess
 import sys
 
 import pytest
-from _svc import LAB, make_token_db
 
 from sh_opt import Instance
 from sh_opt.client import Client, run_simulated_hunt
+
+from ._svc import LAB, make_token_db
 
 
 def _prior(client: Client, env: int, obj: str) -> dict[str, float]:

@@ -6,12 +6,13 @@ import math
 
 import numpy as np
 import pytest
-from _svc import LAB
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from sh_opt import Instance
 from sh_opt.service.knowledge import object_knowledge, posterior_instance
+
+from ._svc import LAB
 
 NODES = ["a", "b", "c"]
 

@@ -9,9 +9,9 @@ import hashlib
 import threading
 import time
 
-from _svc import LAB, LiveServer, make_token_db
-
 from sh_opt.client import Client, ClientError, synthetic_png
+
+from ._svc import LAB, LiveServer, make_token_db
 
 N_ROBOTS = 8
 N_UPLOADS = 20

@@ -8,13 +8,14 @@ import logging
 from pathlib import Path
 
 import pytest
-from _svc import LAB, assert_error, bearer, png, upload
 from fastapi import Depends, FastAPI, Form, Request
 from fastapi.testclient import TestClient
 
 from sh_opt.service import accounts, csrf, services
 from sh_opt.service.errors import install_handlers
 from sh_opt.service.security import RateLimiter, token_hash
+
+from ._svc import LAB, assert_error, bearer, png, upload
 
 
 @pytest.fixture

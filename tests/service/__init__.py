@@ -1,0 +1,1 @@
+"""The hunt-service tests: a package, so its ``conftest`` does not shadow ``tests/conftest``."""
