@@ -128,6 +128,7 @@ class Client:
         self.retries = retries
         self.backoff = backoff
         self._sleep = sleep
+        self._limit: int | None = None
 
     def __repr__(self) -> str:  # never show the token
         return f"Client({self.url!r})"
@@ -225,6 +226,13 @@ class Client:
         Returns the server's proof ``{"id", "state", "object", "node", "hunt", ...}``.
         """
         key = key or secrets.token_urlsafe(16)
+        if len(image) > 1024 * 1024:  # the server closes on an oversized body: check first
+            if self._limit is None:
+                self._limit = int(self.get("/api/limits")["max_upload_bytes"])
+            if len(image) > self._limit:
+                raise ClientError(413, "image_too_large", f"the image ({len(image)} bytes) is "
+                                  f"larger than the server's limit of {self._limit} bytes",
+                                  "image")
         data, ctype = _multipart({"object": obj, "node": node}, "image", "proof.png", image,
                                  content_type)
         return self.request("POST", f"/api/hunts/{int(hunt_id)}/proofs", data=data,

@@ -112,6 +112,15 @@ def logout(request: Request, response: Response, user: User = Depends(api_user),
     return {"status": "logged out"}
 
 
+@router.get("/limits", tags=["service"])
+def limits(request: Request, user: User = Depends(api_user)) -> dict[str, Any]:
+    """The upload limit, so a client can refuse an oversized picture before sending it
+    (an oversized upload is answered 413 at once and the connection closed, which a client
+    that does not send ``Expect: 100-continue`` may see only as a reset connection)."""
+    return {"max_upload_bytes": request.app.state.settings.max_upload_bytes,
+            "image_types": ["png", "jpeg"]}
+
+
 @router.get("/me", tags=["users"])
 def me(user: User = Depends(api_user)) -> dict[str, Any]:
     """The user or robot the token belongs to."""

@@ -369,3 +369,10 @@ def test_unknown_route_and_method_use_the_error_shape(client, tokens):
     assert_error(client.get("/api/nothing", headers=bearer(tokens["admin"])), 404)
     assert_error(client.delete("/api/hunts", headers=bearer(tokens["admin"])), 405)
     assert_error(client.get("/api/hunts/abc", headers=bearer(tokens["admin"])), 422)
+
+
+def test_limits_tell_the_client_the_upload_limit(client, tokens):
+    """GET /api/limits (any token): the image size limit and types."""
+    r = client.get("/api/limits", headers=bearer(tokens["r1"]))
+    assert r.json() == {"max_upload_bytes": 10 * 1024 * 1024, "image_types": ["png", "jpeg"]}
+    assert_error(client.get("/api/limits"), 401)

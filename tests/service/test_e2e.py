@@ -92,3 +92,23 @@ def test_the_knowledge_base_learns_a_world_unlike_its_prior(live_server, uniq):
     assert tv() < 0.3
     finds = admin.get(f"/api/environments/{env}/knowledge")["objects"][0]
     assert finds["name"] == "plant" and sum(finds["counts"]) == 20
+
+
+def test_client_refuses_an_oversized_picture_before_sending_it(live_server, uniq):
+    """Over the real socket the server answers an oversized upload with 413 and closes; the
+    client asks /api/limits first and raises the 413 itself, without sending the body."""
+    from sh_opt.client import ClientError, synthetic_png
+
+    admin = Client(live_server.url, make_token_db(live_server, uniq + "ada", "admin"))
+    robot = Client(live_server.url, make_token_db(live_server, uniq + "r1", "robot"))
+    env = admin.post("/api/environments", LAB)["id"]
+    hunt = admin.post("/api/hunts", {"environment": env, "objects": ["plant"],
+                                     "robot": uniq + "r1"})["id"]
+    big = synthetic_png("big") + b"\0" * (10 * 1024 * 1024)
+    with pytest.raises(ClientError) as err:
+        robot.upload_proof(hunt, "plant", "gc_2", big)
+    assert (err.value.status, err.value.code, err.value.field) == (413, "image_too_large",
+                                                                    "image")
+    assert admin.get(f"/api/hunts/{hunt}/proofs") == []
+    ok = robot.upload_proof(hunt, "plant", "gc_2", synthetic_png("small") + b"\0" * 2_000_000)
+    assert ok["state"] == "unverified" and ok["image_size"] > 2_000_000
