@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from fastapi import Depends, Request
+from fastapi import Depends
 from sqlalchemy.orm import Session
 
 from .. import csrf, deps
@@ -18,7 +18,7 @@ from ..models import User
 from .render import require_role
 
 __all__ = [
-    "READERS", "DB", "MaybeUser", "Reader", "Admin", "reader", "admin", "csrf_protect", "CSRF",
+    "READERS", "DB", "MaybeUser", "Reader", "Admin", "reader", "admin", "CSRF",
 ]
 
 READERS = ("admin", "verifier")
@@ -45,11 +45,6 @@ def admin(user: MaybeUser) -> User:
 Reader = Annotated[User, Depends(reader)]
 Admin = Annotated[User, Depends(admin)]
 
-
-async def csrf_protect(request: Request) -> None:
-    """The backend's CSRF check (:func:`sh_opt.service.csrf.protect`) as a page dependency."""
-    await csrf.protect(request)
-
-
-CSRF = [Depends(csrf_protect)]
-"""``dependencies=CSRF`` on every state-changing page route."""
+CSRF = [Depends(csrf.protect)]
+"""``dependencies=CSRF`` on every state-changing page route (the backend's signed
+double-submit check, :func:`sh_opt.service.csrf.protect`)."""
