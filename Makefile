@@ -5,7 +5,7 @@ PY     := $(VENV)/bin/python
 PIP    := $(PY) -m pip
 CONSTRAINTS := .ci/constraints.txt
 
-.PHONY: demo test lint bench clean
+.PHONY: demo test lint bench clean serve
 
 $(VENV)/.stamp-base: pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -17,10 +17,27 @@ $(VENV)/.stamp-test: pyproject.toml $(CONSTRAINTS) $(VENV)/.stamp-base
 	$(PIP) install -q -c $(CONSTRAINTS) -e '.[test]'
 	touch $@
 
+$(VENV)/.stamp-service: pyproject.toml $(CONSTRAINTS) $(VENV)/.stamp-base
+	$(PIP) install -q -c $(CONSTRAINTS) -e '.[service]'
+	touch $@
+
+# the hunt service with the paper's lab as a sample environment (sh_opt/service/README.md)
+serve: $(VENV)/.stamp-service
+	$(VENV)/bin/sh-opt serve --data hunt-data --sample-lab
+
 demo: $(VENV)/.stamp-base
 	$(VENV)/bin/sh-opt demo
 
-test: $(VENV)/.stamp-test
+# The web pages' browser test (tests/service/test_browser.py) needs Debian's Chromium; install
+# it once when it is missing (as root, as CI runs; otherwise say so: the test then skips outside
+# CI and fails under CI).
+CHROMIUM := /usr/bin/chromium
+$(CHROMIUM):
+	@if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	  apt-get update -q && DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium chromium-driver; \
+	else echo "make: $(CHROMIUM) missing and not root: apt-get install chromium chromium-driver"; fi
+
+test: $(VENV)/.stamp-test $(CHROMIUM)
 	$(PY) -m ruff check sh_opt tests benchmarks
 	$(PY) -m pytest
 

@@ -99,10 +99,12 @@ def _address_space() -> int:
 
 @pytest.mark.skipif(not os.path.exists("/proc/self/status"), reason="needs /proc")
 def test_the_task_memory_limit_turns_a_huge_allocation_into_a_failed_row():
-    """Workers run under RLIMIT_AS = task_memory: 3 GiB asked for beyond a limit of this
-    process's address space + 1 GiB is a MemoryError in that task; the worker goes on."""
-    limit = _address_space() + (1 << 30)
-    res = run_batch(suite(), [Trap("allocate"), "proximity"], task_memory=limit)
+    """A task may add task_memory to its worker's own address space (RLIMIT_AS = the worker's
+    size + task_memory): 3 GiB asked for under a task memory of 1 GiB is a MemoryError in that
+    task, however large the process the worker was forked from (this test session); the
+    worker goes on."""
+    assert _address_space() > 0
+    res = run_batch(suite(), [Trap("allocate"), "proximity"], task_memory=1 << 30)
     df = res.frame
     assert df[df.policy == "trap"].status.tolist() == ["feasible", "failed", "feasible"]
     assert any("MemoryError" in m for m in res.failures)
