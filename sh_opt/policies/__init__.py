@@ -10,6 +10,9 @@ from . import bounds  # noqa: F401  (registers salesman and offline-optimal)
 from . import bayes  # noqa: F401  (registers bayes-open-loop and its brute-force twin)
 from . import optimal  # noqa: F401  (registers the Bayes-optimal policy)
 from . import dqn  # noqa: F401  (registers dqn and dqn-nomap; PyTorch imported lazily)
+from . import replan  # noqa: F401  (registers salesman-replan)
+from . import rollout  # noqa: F401  (registers rollout)
+from . import mcts  # noqa: F401  (registers mcts)
 from .base import TIE_RTOL, Policy, available, get, register, select
 
 __all__ = ["Policy", "available", "get", "register", "select", "TIE_RTOL"]

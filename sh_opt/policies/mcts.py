@@ -1,0 +1,309 @@
+"""``mcts``: Monte-Carlo tree search on the exact belief (no particles).
+
+The tree alternates decision nodes (a belief, identified by ``belief.key``; equal keys are one
+node, so the tree is a DAG of transpositions) and chance nodes (a move to a candidate node),
+whose children are *all* the outcomes of looking there, with their exact probabilities
+(:func:`sh_opt.belief.outcome_distribution`). One simulation:
+
+1. **select**: from the root, at each decision node with ``N`` visits, if fewer than
+   ``ceil(widening * N ** widening_exponent)`` actions are open (progressive widening), open
+   the next one in a fixed order (the rollout policy's choice first, then by travel cost over
+   ``p_any``) and stop; else take the action minimising the lower confidence bound
+   :math:`Q(b, a) - c \\, V(b) \\sqrt{\\ln N / n_a}` (UCB1 for costs, scaled by the node's
+   value so ``c`` has no unit) and descend into one outcome drawn with its exact probability;
+2. **evaluate**: every outcome of an opened action becomes a node whose value is the rollout
+   policy's cost-to-go (:class:`~sh_opt.policies._lookahead.CostToGo`, by default the fast
+   ``open-loop`` estimate of ``salesman-replan``'s path);
+3. **back up** along the path with full Bellman backups (DP-UCT, Keller & Helmert 2013):
+   :math:`Q(b, a) = e_{n a} + \\sum_m p_m V(b \\oplus m)`, :math:`V(b) = \\min_a Q(b, a)` over
+   the open actions. Exact chance nodes make these expectations exact, so no sampling noise
+   enters the values from the outcomes; only the choice of which outcome to refine is random.
+
+The decision is the open action of least ``Q`` at the root (ties: more visits, then shorter
+travel, then node order).
+
+Determinism: with a simulation budget (``time_budget_s=None``) the random stream of a search
+is ``key_stream(seed, root key)`` and a fresh tree is built from the root, so the decision is
+a function of the belief key and ``sh_opt.evaluate`` scores it exactly. With ``reuse=True``
+the subtree of the reached belief is kept between decisions (a stepping session, a hunt): the
+decision then depends on the hunt so far, and with a time budget on the machine's speed; in
+both cases ``deterministic`` is ``False`` and evaluation is by Monte-Carlo. Key-determined
+work (the cost-to-go of a belief, the rollout policy's decisions) is memoised across
+decisions in every mode. ``prepare`` starts afresh; a belief of another instance is refused.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any, ClassVar
+
+import numpy as np
+
+from ..belief import Belief, outcome_distribution
+from ..errors import PolicyError
+from ..instance import Instance
+from ._lookahead import ESTIMATORS, CostToGo, key_stream
+from .base import Policy, get, register, select
+from .rollout import check_base, too_slow
+
+__all__ = ["MCTS"]
+
+
+class _Action:
+    __slots__ = ("a", "cost", "outcomes", "n", "q")
+
+    def __init__(self, a: int, cost: float, outcomes: list) -> None:
+        self.a = a
+        self.cost = cost
+        self.outcomes = outcomes  # [(p, child _Node or None if done)]
+        self.n = 0
+        self.q = math.inf
+
+
+class _Node:
+    __slots__ = ("belief", "order", "actions", "n", "value")
+
+    def __init__(self, belief: Belief, order: list[int], value: float) -> None:
+        self.belief = belief
+        self.order = order
+        self.actions: list[_Action] = []
+        self.n = 0
+        self.value = value
+
+
+@register
+class MCTS(Policy):
+    """UCT with Bellman backups and progressive widening on the exact belief.
+
+    Parameters
+    ----------
+    n_simulations
+        Simulations per decision (the budget when ``time_budget_s`` is ``None``).
+    time_budget_s
+        Wall time per decision instead (then not deterministic; at least one simulation).
+    rollout
+        Registry name of the deterministic policy whose cost-to-go values new nodes.
+    rollout_params
+        Its settings.
+    estimator
+        How that cost-to-go is computed: ``"open-loop"`` (default, fast), ``"exact"``,
+        ``"sample"`` or ``"auto"`` (see :class:`~sh_opt.policies._lookahead.CostToGo`).
+    exact_max_arrangements, n_samples
+        Settings of the ``auto``/``sample`` estimators.
+    exploration
+        The UCB constant ``c`` (relative to the node's value).
+    widening, widening_exponent
+        Progressive widening: ``ceil(widening * N ** widening_exponent)`` open actions.
+    reuse
+        Keep the subtree of the reached belief between decisions (not deterministic).
+    seed
+        Seed of the search streams (combined with the belief key).
+    """
+
+    name = "mcts"
+    expensive: ClassVar[bool] = True
+
+    def __init__(self, n_simulations: int = 200, time_budget_s: float | None = None,
+                 rollout: str = "salesman-replan", rollout_params: dict | None = None,
+                 estimator: str = "open-loop", exact_max_arrangements: int = 64,
+                 n_samples: int = 8, exploration: float = 0.3, widening: float = 2.0,
+                 widening_exponent: float = 0.5, reuse: bool = False, seed: int = 0) -> None:
+        if not (isinstance(n_simulations, int) and n_simulations >= 1):
+            raise ValueError(f"n_simulations={n_simulations!r} not understood; expected >= 1")
+        if time_budget_s is not None and not time_budget_s > 0:
+            raise ValueError(f"time_budget_s={time_budget_s!r} not understood; expected > 0")
+        if estimator not in ESTIMATORS:
+            raise ValueError(f"estimator={estimator!r} not understood; expected one of "
+                             f"{', '.join(ESTIMATORS)}")
+        if not exploration >= 0:
+            raise ValueError(f"exploration={exploration!r} not understood; expected >= 0")
+        if not (widening > 0 and 0 <= widening_exponent <= 1):
+            raise ValueError(f"widening={widening!r}, widening_exponent={widening_exponent!r}"
+                             " not understood; expected widening > 0, exponent in [0, 1]")
+        if not (isinstance(seed, int) and seed >= 0):
+            raise ValueError(f"seed={seed!r} not understood; expected an integer >= 0")
+        self.n_simulations = n_simulations
+        self.time_budget_s = time_budget_s
+        self.rollout = rollout
+        self.rollout_params = dict(rollout_params or {})
+        self.estimator = estimator
+        self.exact_max_arrangements = exact_max_arrangements
+        self.n_samples = n_samples
+        self.exploration = exploration
+        self.widening = widening
+        self.widening_exponent = widening_exponent
+        self.reuse = reuse
+        self.seed = seed
+
+    @property
+    def deterministic(self) -> bool:  # type: ignore[override]
+        """A function of the belief key: simulation budget and no tree reuse."""
+        return self.time_budget_s is None and not self.reuse
+
+    # ------------------------------------------------------------------ lifecycle
+    def prepare(self, instance: Instance, rng: np.random.Generator | None = None) -> None:
+        super().prepare(instance, rng)
+        base = get(self.rollout, **self.rollout_params)
+        check_base(self.name, base)
+        base.prepare(instance)
+        self.ctg_ = CostToGo(instance, base, self.exact_max_arrangements)
+        self.tree_: dict[tuple[int, int, int], _Node] = {}
+        self.rng_ = rng if rng is not None else np.random.default_rng(self.seed)
+        self.stats_ = {"decisions": 0, "simulations": 0, "reused_nodes": 0}
+        self.decisions_: dict[tuple[int, int, int], int] = {}
+
+    def _check(self, belief: Belief) -> CostToGo:
+        ctg = getattr(self, "ctg_", None)
+        if ctg is None:
+            raise PolicyError(f"policy {self.name!r} is not prepared; call prepare first")
+        if belief.instance is not self.instance_:
+            raise PolicyError(f"policy {self.name!r} was prepared for {self.instance_.name!r}, "
+                              f"not for {belief.instance.name!r}")
+        return ctg
+
+    # ------------------------------------------------------------------ search
+    def _new_node(self, belief: Belief, u: np.ndarray | None) -> _Node:
+        ctg = self.ctg_
+        cand = belief.candidates
+        first = ctg.decide(belief)
+        cost = belief.instance.cost[belief.node, cand]
+        p = belief.p_any[cand]
+        with np.errstate(divide="ignore"):
+            score = np.where(p > 0, cost / np.where(p > 0, p, 1.0), np.inf)
+        order = [first] + [int(cand[i]) for i in np.lexsort((cand, cost, score))
+                           if int(cand[i]) != first]
+        return _Node(belief, order, ctg.value(belief, self.estimator, u))
+
+    def _node(self, belief: Belief, u: np.ndarray | None) -> _Node | None:
+        if belief.done:
+            return None
+        node = self.tree_.get(belief.key)
+        if node is None:
+            node = self.tree_[belief.key] = self._new_node(belief, u)
+        return node
+
+    def _open(self, node: _Node, u: np.ndarray | None) -> _Action:
+        b = node.belief
+        a = node.order[len(node.actions)]
+        outs = [(p, self._node(b.observe_mask(a, m), u)) for p, m in outcome_distribution(b, a)]
+        act = _Action(a, float(b.instance.cost[b.node, a]), outs)
+        node.actions.append(act)
+        return act
+
+    @staticmethod
+    def _backup(act: _Action) -> None:
+        act.q = act.cost + sum(p * (0.0 if c is None else c.value) for p, c in act.outcomes)
+
+    def _simulate(self, root: _Node, rng: np.random.Generator, u: np.ndarray | None) -> None:
+        path: list[tuple[_Node, _Action]] = []
+        node: _Node | None = root
+        while node is not None:
+            allowed = math.ceil(self.widening * max(node.n, 1) ** self.widening_exponent)
+            if len(node.actions) < min(allowed, len(node.order)):
+                path.append((node, self._open(node, u)))
+                break
+            act = self._select(node)
+            path.append((node, act))
+            r = rng.random()
+            nxt = None
+            for p, child in act.outcomes:
+                r -= p
+                nxt = child
+                if r < 0:
+                    break
+            node = nxt
+        for nd, act in reversed(path):
+            self._backup(act)
+            act.n += 1
+            nd.n += 1
+            nd.value = min(a.q for a in nd.actions)
+
+    def _select(self, node: _Node) -> _Action:
+        log_n = math.log(max(node.n, 1))
+        scale = self.exploration * max(node.value, 1e-12)
+        best, best_s = node.actions[0], math.inf
+        for act in node.actions:
+            s = act.q - scale * math.sqrt(log_n / act.n) if act.n else -math.inf
+            if s < best_s:
+                best, best_s = act, s
+        return best
+
+    def search(self, belief: Belief) -> _Node:
+        """Run the search from ``belief``; the root node with its open actions."""
+        self._check(belief)
+        if belief.done:
+            raise PolicyError("the hunt is over: nothing to search")
+        if self.reuse and belief.key in self.tree_:
+            self._keep_subtree(belief.key)
+        else:
+            self.tree_ = {}
+        if self.deterministic:
+            rng = key_stream(self.seed, belief.key)
+        else:
+            rng = self.rng_
+        u = None
+        if self.estimator in ("auto", "sample"):
+            u = key_stream(self.seed, belief.key, salt=1).random(
+                (self.n_samples, self.instance_.n_objects))
+        root = self._node(belief, u)
+        if self.time_budget_s is None:
+            for _ in range(self.n_simulations):
+                self._simulate(root, rng, u)
+            self.stats_["simulations"] += self.n_simulations
+        else:
+            end = time.perf_counter() + self.time_budget_s
+            while True:
+                self._simulate(root, rng, u)
+                self.stats_["simulations"] += 1
+                if time.perf_counter() >= end:
+                    break
+        self.stats_["decisions"] += 1
+        return root
+
+    def _keep_subtree(self, key: tuple[int, int, int]) -> None:
+        keep: dict[tuple[int, int, int], _Node] = {}
+        stack = [self.tree_[key]]
+        while stack:
+            nd = stack.pop()
+            k = nd.belief.key
+            if k in keep:
+                continue
+            keep[k] = nd
+            for act in nd.actions:
+                stack.extend(c for _, c in act.outcomes if c is not None)
+        self.stats_["reused_nodes"] += len(keep)
+        self.tree_ = keep
+
+    def choose(self, belief: Belief) -> int:
+        if self.deterministic:  # a function of the key: decide each key once
+            hit = self.decisions_.get(belief.key) if self.instance_ is belief.instance else None
+            if hit is None:
+                hit = self.decisions_[belief.key] = self._decide(belief)
+            return hit
+        return self._decide(belief)
+
+    def _decide(self, belief: Belief) -> int:
+        root = self.search(belief)
+        acts = root.actions
+        cand = np.array([a.a for a in acts], dtype=np.int64)
+        order = np.argsort(cand, kind="stable")
+        q = np.array([a.q for a in acts])[order]
+        n = np.array([-a.n for a in acts], dtype=float)[order]
+        cand = cand[order]
+        return select(cand, q, n, belief.instance.cost[belief.node, cand])
+
+    def info(self) -> dict[str, Any]:
+        stats = getattr(self, "stats_", None)
+        if stats is None:
+            return {}
+        out: dict[str, Any] = {
+            "method": "UCT with Bellman backups on the exact belief",
+            "budget": (f"{self.time_budget_s} s per decision" if self.time_budget_s
+                       else f"{self.n_simulations} simulations per decision"),
+            **stats, "estimates": dict(self.ctg_.counts), "tree_nodes": len(self.tree_),
+        }
+        slow = too_slow(self, self.instance_)
+        if slow:
+            out["too_slow"] = slow
+        return out
