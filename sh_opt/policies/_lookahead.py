@@ -163,6 +163,9 @@ class CostToGo:
             lo = int(t.first[k])
             hi = lo + len(inst.objects[k].placements)
             cum = np.cumsum(post[lo:hi])
+            if not cum[-1] > 0:
+                raise PolicyError(f"object {inst.objects[k].name!r} is unfound but has no "
+                                  "live placement: the belief is inconsistent")
             idx = np.searchsorted(cum, u[:, k] * cum[-1], side="right")
             idx = np.minimum(idx, hi - lo - 1)
             while True:  # a zero-probability placement at the end of the cumsum: step back

@@ -45,6 +45,7 @@ from ..errors import PolicyError
 from ..instance import Instance
 from ._lookahead import ESTIMATORS, CostToGo, key_stream
 from .base import Policy, get, register, select
+from .replan import same_instance
 from .rollout import check_base, too_slow
 
 __all__ = ["MCTS"]
@@ -157,7 +158,7 @@ class MCTS(Policy):
         ctg = getattr(self, "ctg_", None)
         if ctg is None:
             raise PolicyError(f"policy {self.name!r} is not prepared; call prepare first")
-        if belief.instance is not self.instance_:
+        if not same_instance(belief.instance, self.instance_):
             raise PolicyError(f"policy {self.name!r} was prepared for {self.instance_.name!r}, "
                               f"not for {belief.instance.name!r}")
         return ctg
@@ -277,7 +278,8 @@ class MCTS(Policy):
 
     def choose(self, belief: Belief) -> int:
         if self.deterministic:  # a function of the key: decide each key once
-            hit = self.decisions_.get(belief.key) if self.instance_ is belief.instance else None
+            self._check(belief)
+            hit = self.decisions_.get(belief.key)
             if hit is None:
                 hit = self.decisions_[belief.key] = self._decide(belief)
             return hit

@@ -36,6 +36,11 @@ from ..instance import Instance
 from ..routing import HELD_KARP_LIMIT, RoutingError, open_path
 from .base import Policy, register
 
+
+def same_instance(a: Instance, b: Instance | None) -> bool:
+    """Whether a belief's instance is the one a policy was prepared for (equal counts)."""
+    return a is b or (b is not None and a == b)
+
 __all__ = ["SalesmanReplan", "BEYOND"]
 
 BEYOND = ("local", "or-tools")
@@ -107,7 +112,7 @@ class SalesmanReplan(Policy):
         inst = self.instance_
         if inst is None:
             raise PolicyError(f"policy {self.name!r} is not prepared; call prepare first")
-        if belief.instance is not inst:
+        if not same_instance(belief.instance, inst):
             raise PolicyError(f"policy {self.name!r} was prepared for {inst.name!r}, not for "
                               f"{belief.instance.name!r}")
         cand = belief.candidates

@@ -33,6 +33,7 @@ from ..errors import PolicyError
 from ..instance import Instance
 from ._lookahead import ESTIMATORS, CostToGo, key_stream
 from .base import Policy, get, register, select
+from .replan import same_instance
 
 __all__ = ["Rollout", "too_slow"]
 
@@ -146,7 +147,7 @@ class Rollout(Policy):
         ctg = getattr(self, "ctg_", None)
         if ctg is None:
             raise PolicyError(f"policy {self.name!r} is not prepared; call prepare first")
-        if belief.instance is not self.instance_:
+        if not same_instance(belief.instance, self.instance_):
             raise PolicyError(f"policy {self.name!r} was prepared for {self.instance_.name!r}, "
                               f"not for {belief.instance.name!r}")
         return ctg
