@@ -12,10 +12,13 @@ deterministic base policy from ``b`` (direct moves), in one of three ways:
     inverse CDF from a matrix of uniforms ``U`` (``n`` rows, one column per object) that the
     caller draws once per decision: every successor of that decision meets the *same* ``U``
     (common random numbers), so differences between candidates are not sampling noise;
-``open-loop``
+``path``
     the expected cost of visiting the base policy's planned path (``plan(belief)``, e.g.
-    ``salesman-replan``) open loop until every object is found, first improved by insertion
-    moves on that expected cost (compiled; an estimate, not a policy's cost).
+    ``salesman-replan``) open loop until every object is found (compiled; an estimate, not a
+    policy's cost: the path is not re-planned on what is seen);
+``open-loop``
+    the same, after insertion moves that lower that expected cost (a heuristic value of the
+    best open-loop order, the objective of ``bayes-open-loop``).
 
 Base decisions are memoised on ``belief.key`` (a deterministic base's choice is a function of
 it). No Bayes' rule here: every posterior comes from :class:`~sh_opt.belief.Belief`.
@@ -32,7 +35,7 @@ from .base import Policy
 
 __all__ = ["CostToGo", "key_stream", "n_live_arrangements", "ESTIMATORS"]
 
-ESTIMATORS = ("auto", "exact", "sample", "open-loop")
+ESTIMATORS = ("auto", "exact", "sample", "open-loop", "path")
 
 #: Entries kept in each memo before it starts afresh (bounded memory on large instances).
 MEMO_LIMIT = 500_000
@@ -85,9 +88,9 @@ class CostToGo:
         self.cost = instance.cost
         self.decisions: dict[tuple[int, int, int], int] = {}
         self.exact_memo: dict[tuple[int, int, int], float] = {}
-        self.ol_memo: dict[tuple[int, int, int], float] = {}
+        self.ol_memo: dict[tuple[int, int, int, bool], float] = {}
         self.max_moves = instance.n_nodes * (instance.n_nodes + 1)
-        self.counts = {"exact": 0, "sample": 0, "open-loop": 0}
+        self.counts = {"exact": 0, "sample": 0, "open-loop": 0, "path": 0}
 
     # ------------------------------------------------------------------ base decisions
     def decide(self, belief: Belief) -> int:
@@ -120,8 +123,8 @@ class CostToGo:
                 raise ValueError("the sample estimator needs the decision's uniforms u")
             self.counts["sample"] += 1
             return self.sampled(belief, u)
-        self.counts["open-loop"] += 1
-        return self.open_loop(belief)
+        self.counts[estimator] += 1
+        return self.open_loop(belief, improve=estimator == "open-loop")
 
     def exact(self, belief: Belief) -> float:
         """Exact expected cost of the base policy from ``belief`` (memoised on the key)."""
@@ -198,9 +201,9 @@ class CostToGo:
                 raise PolicyError(f"base policy {self.base.name!r} does not finish")
         return cost
 
-    def open_loop(self, belief: Belief) -> float:
-        """Expected cost of the base's planned path, improved open loop (memoised)."""
-        key = belief.key
+    def open_loop(self, belief: Belief, improve: bool = True) -> float:
+        """Expected cost of the base's planned path, improved open loop or not (memoised)."""
+        key = (*belief.key, improve)
         hit = self.ol_memo.get(key)
         if hit is not None:
             return hit
@@ -212,7 +215,10 @@ class CostToGo:
 
         view = BeliefView(belief)
         order = view.positions(plan(belief))
-        _, value = kern.improve_open_loop(order, *view.arrays(), 50)
+        if improve:
+            _, value = kern.improve_open_loop(order, *view.arrays(), 50)
+        else:
+            value = kern.open_loop_cost(order, *view.arrays())
         if len(self.ol_memo) >= MEMO_LIMIT:
             self.ol_memo.clear()
         self.ol_memo[key] = float(value)
