@@ -81,7 +81,7 @@ def anytime_policies(support: int) -> dict[str, dict]:
     """Settings of the anytime policies by size (written in formulations/anytime.md)."""
     if support <= 24:
         return {"salesman-replan": {}, "rollout": {"estimator": "open-loop", "prune": 6},
-                "mcts": {"n_simulations": 200}}
+                "mcts": {"n_simulations": 200 if support <= 15 else 100}}
     return {"salesman-replan": {},
             "rollout": {"estimator": "open-loop", "prune": 6},
             "mcts": {"n_simulations": 50 if support <= 40 else 20}}
@@ -275,7 +275,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--families", nargs="+", default=["paper10", "kx3", "big", "tpp"])
     ap.add_argument("--hunts", type=int, default=None,
                     help="Monte-Carlo hunts (30 quick / 100 full; a sixth above 24 support)")
-    ap.add_argument("--exact-support", type=int, default=18,
+    ap.add_argument("--pouct-max-support", type=int, default=50,
+                    help="run POUCT only up to this many support nodes")
+    ap.add_argument("--exact-support", type=int, default=15,
                     help="exact evaluation up to this many support nodes")
     ap.add_argument("--solve-limit", type=float, default=None,
                     help="time limit of sh_opt.solve in s (default 20 quick / 60 full)")
@@ -321,7 +323,7 @@ def main(argv: list[str] | None = None) -> int:
                 ref = float(np.mean(lbs))
                 ref_txt = "LB"
                 rows.append(("offline-optimal (LB, same hunts)", ref, 0.0, lbs, math.nan))
-            if not args.no_pouct:
+            if not args.no_pouct and support <= args.pouct_max_support:
                 mcts_ms = next(r[4] for r in rows if r[0].startswith("mcts"))
                 costs, t = pouct_costs(inst, arrs, mcts_ms / 1e3, args.seed)
                 mean, _, _, lo, hi = mean_ci(costs)

@@ -33,9 +33,22 @@ from ..errors import PolicyError
 from ..instance import Instance
 from .base import Policy
 
-__all__ = ["CostToGo", "key_stream", "n_live_arrangements", "ESTIMATORS"]
+__all__ = ["CostToGo", "key_stream", "n_live_arrangements", "base_settings", "ESTIMATORS"]
 
 ESTIMATORS = ("auto", "exact", "sample", "open-loop", "path")
+
+#: Settings of a base policy given by name without settings: ``salesman-replan`` plans exactly
+#: only up to 8 candidates (its path just seeds the estimate; Held–Karp at 12 nodes made 80%
+#: of an ``mcts`` decision's time, measured with cProfile on a 5 x 3 hunt).
+DEFAULT_BASE_SETTINGS: dict[str, dict] = {"salesman-replan": {"exact_max_nodes": 8}}
+
+
+def base_settings(name: str, params: dict | None) -> dict:
+    """The settings a base/rollout policy is built with: ``params``, or the defaults above."""
+    if params is None:
+        return dict(DEFAULT_BASE_SETTINGS.get(name, {}))
+    return dict(params)
+
 
 #: Entries kept in each memo before it starts afresh (bounded memory on large instances).
 MEMO_LIMIT = 500_000

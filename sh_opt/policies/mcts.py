@@ -43,7 +43,7 @@ import numpy as np
 from ..belief import Belief, outcome_distribution
 from ..errors import PolicyError
 from ..instance import Instance
-from ._lookahead import ESTIMATORS, CostToGo, key_stream
+from ._lookahead import ESTIMATORS, MEMO_LIMIT, CostToGo, base_settings, key_stream
 from .base import Policy, get, register, select
 from .replan import same_instance
 from .rollout import check_base, too_slow
@@ -86,7 +86,7 @@ class MCTS(Policy):
     rollout
         Registry name of the deterministic policy whose cost-to-go values new nodes.
     rollout_params
-        Its settings.
+        Its settings (``None``: ``{"exact_max_nodes": 8}`` for ``salesman-replan``).
     estimator
         How that cost-to-go is computed: ``"open-loop"`` (default, fast), ``"exact"``,
         ``"sample"`` or ``"auto"`` (see :class:`~sh_opt.policies._lookahead.CostToGo`).
@@ -127,7 +127,7 @@ class MCTS(Policy):
         self.n_simulations = n_simulations
         self.time_budget_s = time_budget_s
         self.rollout = rollout
-        self.rollout_params = dict(rollout_params or {})
+        self.rollout_params = None if rollout_params is None else dict(rollout_params)
         self.estimator = estimator
         self.exact_max_arrangements = exact_max_arrangements
         self.n_samples = n_samples
@@ -145,7 +145,7 @@ class MCTS(Policy):
     # ------------------------------------------------------------------ lifecycle
     def prepare(self, instance: Instance, rng: np.random.Generator | None = None) -> None:
         super().prepare(instance, rng)
-        base = get(self.rollout, **self.rollout_params)
+        base = get(self.rollout, **base_settings(self.rollout, self.rollout_params))
         check_base(self.name, base)
         base.prepare(instance)
         self.ctg_ = CostToGo(instance, base, self.exact_max_arrangements)
@@ -281,6 +281,8 @@ class MCTS(Policy):
             self._check(belief)
             hit = self.decisions_.get(belief.key)
             if hit is None:
+                if len(self.decisions_) >= MEMO_LIMIT:
+                    self.decisions_.clear()
                 hit = self.decisions_[belief.key] = self._decide(belief)
             return hit
         return self._decide(belief)

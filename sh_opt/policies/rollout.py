@@ -31,7 +31,7 @@ import numpy as np
 from ..belief import Belief, outcome_distribution
 from ..errors import PolicyError
 from ..instance import Instance
-from ._lookahead import ESTIMATORS, CostToGo, key_stream
+from ._lookahead import ESTIMATORS, MEMO_LIMIT, CostToGo, base_settings, key_stream
 from .base import Policy, get, register, select
 from .replan import same_instance
 
@@ -92,7 +92,8 @@ class Rollout(Policy):
     base
         Registry name of a deterministic base policy (default ``salesman-replan``).
     base_params
-        Settings of the base policy.
+        Settings of the base policy (``None``: ``{"exact_max_nodes": 8}`` for
+        ``salesman-replan``, see :data:`~sh_opt.policies._lookahead.DEFAULT_BASE_SETTINGS`).
     depth
         Lookahead depth ``k`` (1: one step, the classical rollout).
     prune
@@ -126,7 +127,7 @@ class Rollout(Policy):
         if not (isinstance(seed, int) and seed >= 0):
             raise ValueError(f"seed={seed!r} not understood; expected an integer >= 0")
         self.base = base
-        self.base_params = dict(base_params or {})
+        self.base_params = None if base_params is None else dict(base_params)
         self.depth = depth
         self.prune = prune
         self.estimator = estimator
@@ -136,7 +137,7 @@ class Rollout(Policy):
 
     def prepare(self, instance: Instance, rng: np.random.Generator | None = None) -> None:
         super().prepare(instance, rng)
-        base = get(self.base, **self.base_params)
+        base = get(self.base, **base_settings(self.base, self.base_params))
         check_base(self.name, base)
         base.prepare(instance)
         self.base_ = base
@@ -180,6 +181,8 @@ class Rollout(Policy):
         self._check(belief)
         hit = self.decisions_.get(belief.key)  # a function of the key: decide each key once
         if hit is None:
+            if len(self.decisions_) >= MEMO_LIMIT:
+                self.decisions_.clear()
             cand, q = self.q_values(belief)
             hit = self.decisions_[belief.key] = select(cand, q,
                                                        belief.instance.cost[belief.node, cand])
