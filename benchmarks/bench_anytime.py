@@ -12,9 +12,11 @@ Families: ``paper10`` (paper rule, 10 nodes, ``instances/generated/paper-n10-s*`
 
 Cost: exact (``sh_opt.evaluate``) where the instance has at most ``--exact-support`` support
 nodes, else the mean over the same ``--hunts`` arrangements for every policy (common random
-numbers) with a 95% interval, and the paired difference to the best paper policy. Time per
-decision: ``decision_time_s / visits`` of ``sh_opt.simulate`` over those hunts (each distinct
-decision timed once, compile time excluded by a warm-up). Optimum: ``sh_opt.solve`` (exact,
+numbers) with a 95% interval, and the paired difference to the best paper policy. Where the
+cost is Monte-Carlo, "vs optimum" gives the ratio to the solver's exact value and, in brackets,
+the 95% interval of the paired difference to the solver's policy simulated on the same hunts.
+Time per decision: ``decision_time_s / visits`` of ``sh_opt.simulate`` over those hunts (each
+distinct decision timed once, compile time excluded by a warm-up). Optimum: ``sh_opt.solve`` (exact,
 or its incumbent and bound at ``--solve-limit`` seconds). Lower bound on the large families:
 the mean perfect-information optimum (``offline-optimal``, covering paths) over the same
 arrangements.
@@ -313,8 +315,13 @@ def main(argv: list[str] | None = None) -> int:
                 status = res.status.value
                 ref = res.value
                 ref_txt = "optimum" if status == "optimal" else f"incumbent ({status})"
+                took = time.perf_counter() - t0
+                ref_costs = None
+                if not exact:  # the solver's policy on the same hunts: paired comparisons
+                    ref_costs = sh_opt.simulate(inst, [res.policy], arrangements=arrs
+                                                ).cost.to_numpy()
                 rows.append((f"Bayes optimum: {ref_txt}, bound {res.lower_bound:.1f}, "
-                             f"{time.perf_counter() - t0:.1f} s", ref, 0.0, None, math.nan))
+                             f"{took:.1f} s", ref, 0.0, ref_costs, math.nan))
             else:
                 sys.path.insert(0, str(HERE))
                 from bench_tpp_hunts import lower_bound
@@ -342,6 +349,11 @@ def main(argv: list[str] | None = None) -> int:
                     d, lo, hi, _, _ = paired_difference(costs, best[3])
                     vs_best += f" [{lo / best[1]:+.1%}, {hi / best[1]:+.1%}]"
                 vs_ref = f"{cost_ / ref - 1:+.2%}" if ref and np.isfinite(cost_) else "—"
+                opt_row = rows[-2] if rows[-1][0].startswith("POUCT") else rows[-1]
+                if (not exact and costs is not None and opt_row[3] is not None
+                        and label != opt_row[0] and opt_row[0].startswith("Bayes")):
+                    _, lo, hi, _, _ = paired_difference(costs, opt_row[3])
+                    vs_ref += f" [{lo / ref:+.1%}, {hi / ref:+.1%}]"
                 ci = "exact" if exact and "POUCT" not in label else (
                     f"{half:.0f}" if np.isfinite(half) else "—")
                 print(f"| {family} | {inst.name} | {support} | {label} | "
