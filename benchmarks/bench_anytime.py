@@ -4,6 +4,7 @@ policies, the Bayes optimum and pomdp-py's POUCT, side by side in one run.
     .venv/bin/python benchmarks/bench_anytime.py            # quick run (the README table)
     .venv/bin/python benchmarks/bench_anytime.py --full     # more instances, hunts, sizes
     .venv/bin/python benchmarks/bench_anytime.py --families kx3 --hunts 20 --no-pouct
+    .venv/bin/python benchmarks/bench_anytime.py --first-decision   # cold decision times
 
 Families: ``paper10`` (paper rule, 10 nodes, ``instances/generated/paper-n10-s*``); ``kx3``
 (K objects x 3 places, K = 4..8, 12-24 support, generated like ``hard-KxS``); ``big``
@@ -271,6 +272,32 @@ def warm_up() -> None:
     sh_opt.solve(inst)
 
 
+def first_decisions(sizes=(4, 5, 6, 8), runs: int = 5) -> None:
+    """Cold first decision (fresh ``prepare`` each run), median of ``runs``, K x 3 hunts."""
+    import statistics
+
+    specs = [("bayes-open-loop", {}), ("salesman-replan", {}),
+             ("rollout", {"estimator": "open-loop", "prune": 6}),
+             ("mcts", {"n_simulations": 100}), ("mcts", {"n_simulations": 200})]
+    print("| support | policy | first decision, median (ms) |\n|---:|---|---:|")
+    for k in sizes:
+        inst = kx3(k, 0)
+        b = Belief.prior(inst).observe_mask(inst.start, 0)
+        for name, kw in specs:
+            ts: list[float] = []
+            try:
+                for _ in range(runs):
+                    pol = get(name, **kw)
+                    pol.prepare(inst)
+                    t0 = time.perf_counter()
+                    pol.choose(b)
+                    ts.append(time.perf_counter() - t0)
+                txt = f"{1e3 * statistics.median(ts):.1f}"
+            except PolicyError:
+                txt = "refused"
+            print(f"| {3 * k} | {name} {kw or ''} | {txt} |", flush=True)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--full", action="store_true", help="more instances, hunts and sizes")
@@ -286,7 +313,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--lb-time-limit", type=float, default=30.0)
     ap.add_argument("--no-pouct", action="store_true")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--first-decision", action="store_true",
+                    help="only time the cold first decision on K x 3 hunts (K = 4, 5, 6, 8)")
     args = ap.parse_args(argv)
+    if args.first_decision:
+        warm_up()
+        first_decisions()
+        return 0
     hunts = args.hunts or (100 if args.full else 30)
     solve_limit = args.solve_limit or (60.0 if args.full else 20.0)
     warm_up()
