@@ -362,3 +362,14 @@ def test_an_offline_cost_not_proven_optimal_is_not_used_as_a_lower_bound(monkeyp
     df = frame([near_far()], ["proximity", "optimal"]).set_index("policy")
     # the bound is then the solver's: the proven optimum, 9 (proximity's cost, see near_far)
     assert df.lower_bound.tolist() == pytest.approx([9.0, 9.0])
+
+
+def test_an_expensive_policy_too_slow_for_an_instance_is_skipped_with_its_reason():
+    """rollout/mcts declare a support size beyond which they take seconds per decision: the
+    batch skips them there (a reason naming the way out), computes the rest, exits 0."""
+    inst = sh_opt.generate(6, seed=3, name="six")
+    small = sh_opt.policies.get("mcts", max_support=2)
+    res = sh_opt.run_batch([inst], [small, "proximity"])
+    assert res.frame.policy.tolist() == ["proximity"]
+    assert any("'mcts' skipped: too slow" in m and "mcts.max_support" in m for m in res.skipped)
+    assert not res.failures

@@ -227,6 +227,16 @@ def _gap(cost: float, reference: float) -> float:
     return 0.0 if abs(g) <= 1e-9 else g
 
 
+def _too_slow(policy: Policy, instance: Instance) -> str | None:
+    """Why an ``expensive`` policy (``rollout``, ``mcts``) is too slow for ``instance`` with
+    its settings, or ``None`` (see :func:`sh_opt.policies.rollout.too_slow`)."""
+    if not getattr(policy, "expensive", False):
+        return None
+    from ..policies.rollout import too_slow
+
+    return too_slow(policy, instance)
+
+
 def _message(exc: BaseException, policy: str | None = None) -> str:
     """An exception as one line; a policy's own ``policy 'x': `` prefix is not repeated."""
     text = str(exc.args[0]) if isinstance(exc, KeyError) and exc.args else str(exc)
@@ -275,6 +285,12 @@ class _Run:
         """The policy prepared on the instance (timed), or ``None`` if it declared that it
         does not fit (skipped); other errors propagate."""
         timed = _Timed(get(spec))
+        slow = _too_slow(timed.inner_, self.inst)
+        if slow:
+            self.skipped.append(f"{self.task.label}: policy {timed.name!r} skipped: too slow "
+                                f"at this size ({slow}; raise its max_support with "
+                                f"--policy-param {timed.name}.max_support=N)")
+            return None, 0.0
         t0 = time.perf_counter()
         try:
             timed.prepare(self.inst, policy_rng(self.seed, timed.name))

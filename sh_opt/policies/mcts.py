@@ -100,6 +100,10 @@ class MCTS(Policy):
         Keep the subtree of the reached belief between decisions (not deterministic).
     seed
         Seed of the search streams (combined with the belief key).
+    max_support
+        Support size beyond which a batch skips the policy as too slow (``None``:
+        :data:`sh_opt.policies.rollout.EXPENSIVE_SUPPORT`, 120); it still runs when asked
+        for directly through ``simulate``, ``evaluate`` or a session.
     """
 
     name = "mcts"
@@ -109,7 +113,8 @@ class MCTS(Policy):
                  rollout: str = "salesman-replan", rollout_params: dict | None = None,
                  estimator: str = "open-loop", exact_max_arrangements: int = 64,
                  n_samples: int = 8, exploration: float = 0.3, widening: float = 2.0,
-                 widening_exponent: float = 0.5, reuse: bool = False, seed: int = 0) -> None:
+                 widening_exponent: float = 0.5, reuse: bool = False, seed: int = 0,
+                 max_support: int | None = None) -> None:
         if not (isinstance(n_simulations, int) and n_simulations >= 1):
             raise ValueError(f"n_simulations={n_simulations!r} not understood; expected >= 1")
         if time_budget_s is not None and not time_budget_s > 0:
@@ -124,6 +129,9 @@ class MCTS(Policy):
                              " not understood; expected widening > 0, exponent in [0, 1]")
         if not (isinstance(seed, int) and seed >= 0):
             raise ValueError(f"seed={seed!r} not understood; expected an integer >= 0")
+        if max_support is not None and not (isinstance(max_support, int) and max_support >= 1):
+            raise ValueError(f"max_support={max_support!r} not understood; expected >= 1")
+        self.max_support = max_support
         self.n_simulations = n_simulations
         self.time_budget_s = time_budget_s
         self.rollout = rollout

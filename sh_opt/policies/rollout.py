@@ -107,6 +107,10 @@ class Rollout(Policy):
         Common-random-number samples per decision for the sampled estimate.
     seed
         Seed of the per-decision sample streams (combined with the belief key).
+    max_support
+        Support size beyond which a batch skips the policy as too slow (``None``:
+        :data:`sh_opt.policies.rollout.EXPENSIVE_SUPPORT`, 120); it still runs when asked
+        for directly through ``simulate``, ``evaluate`` or a session.
     """
 
     name = "rollout"
@@ -114,7 +118,8 @@ class Rollout(Policy):
 
     def __init__(self, base: str = "salesman-replan", base_params: dict | None = None,
                  depth: int = 1, prune: int | None = None, estimator: str = "auto",
-                 exact_max_arrangements: int = 64, n_samples: int = 16, seed: int = 0) -> None:
+                 exact_max_arrangements: int = 64, n_samples: int = 16, seed: int = 0,
+                 max_support: int | None = None) -> None:
         if estimator not in ESTIMATORS:
             raise ValueError(f"estimator={estimator!r} not understood; expected one of "
                              f"{', '.join(ESTIMATORS)}")
@@ -126,6 +131,9 @@ class Rollout(Policy):
             raise ValueError(f"n_samples={n_samples!r} not understood; expected >= 1")
         if not (isinstance(seed, int) and seed >= 0):
             raise ValueError(f"seed={seed!r} not understood; expected an integer >= 0")
+        if max_support is not None and not (isinstance(max_support, int) and max_support >= 1):
+            raise ValueError(f"max_support={max_support!r} not understood; expected >= 1")
+        self.max_support = max_support
         self.base = base
         self.base_params = None if base_params is None else dict(base_params)
         self.depth = depth
