@@ -41,8 +41,11 @@ test: $(VENV)/.stamp-test $(CHROMIUM)
 	$(PY) -m ruff check sh_opt tests benchmarks
 	$(PY) -m pytest
 
+# the quick benchmarks; every other script and its command is in the README's Performance section
 bench: $(VENV)/.stamp-test
-	$(PY) benchmarks/run_all.py
+	$(PY) benchmarks/bench_policies.py --runs 5
+	$(PY) benchmarks/bench_formats.py --runs 5
+	$(PY) benchmarks/bench_tsp.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache .hypothesis
