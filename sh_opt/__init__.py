@@ -16,6 +16,7 @@ from .errors import (
     PolicyError,
     ShOptError,
 )
+from .exact import BoundResult, bound
 from .exact import EnumerationTooLarge, Evaluation, SolveResult, SolveStatus, evaluate, solve
 from .formats import read, read_instance, write
 from .generate import generate
@@ -29,6 +30,8 @@ __version__ = "0.1.0"
 __all__ = [
     "Arrangement",
     "Belief",
+    "BoundResult",
+    "bound",
     "EnumerationTooLarge",
     "Evaluation",
     "FormatError",

@@ -284,13 +284,15 @@ def test_state_bounds_never_exceed_the_optimum(inst, seed):
     belief = _after_start(inst)[int(rng.integers(len(_after_start(inst))))][1]
     while not belief.done:
         cur, visited, found = prob.state(belief.node, belief.visited, belief.found)
-        post = np.zeros(len(pb[2]))
-        mask_posterior(pb[2], pb[3], pb[4], visited, found, np.zeros(inst.n_objects), post)
+        post = np.zeros(len(pb.pl_obj))
+        mask_posterior(pb.pl_obj, pb.pl_prob, pb.pl_mask, visited, found,
+                       np.zeros(inst.n_objects), post)
         opt = brute_force_value(inst, belief)
         for h in (
             state_bound(cur, post, found, pb, sc),
-            distance_bound(cur, post, pb[2], pb[8], found, inst.n_objects, sc[16], sc[17]),
-            pair_bound(cur, post, pb[10], pb[11], pb[9], found, inst.n_objects),
+            distance_bound(cur, post, pb.pl_obj, pb.pl_dist, found, inst.n_objects,
+                           sc.sort_buf, sc.cdf),
+            pair_bound(cur, post, pb.obj_first, pb.obj_count, pb.pair_path, found, inst.n_objects),
         ):
             assert h <= opt * (1 + 1e-9) + 1e-12
         m = int(rng.choice(belief.candidates))
@@ -307,8 +309,8 @@ def test_mask_posterior_is_the_belief_posterior(inst, seed):
     belief = _after_start(inst)[0][1]
     while not belief.done:
         _, visited, found = prob.state(belief.node, belief.visited, belief.found)
-        post = np.zeros(len(prob.pb[2]))
-        mask_posterior(prob.pb[2], prob.pb[3], prob.pb[4], visited, found,
+        post = np.zeros(len(prob.pb.pl_obj))
+        mask_posterior(prob.pb.pl_obj, prob.pb.pl_prob, prob.pb.pl_mask, visited, found,
                        np.zeros(inst.n_objects), post)
         np.testing.assert_allclose(post, belief.placement_posterior, rtol=1e-12, atol=1e-15)
         m = int(rng.choice(belief.candidates))

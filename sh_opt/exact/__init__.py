@@ -6,10 +6,11 @@
 1.0
 """
 
+from .bound import BoundResult, bound
 from .evaluate import METHODS, EnumerationTooLarge, Evaluation, evaluate
 from .solve import SolveResult, SolveStatus, solve
 
 __all__ = [
-    "Evaluation", "EnumerationTooLarge", "METHODS",
+    "BoundResult", "bound", "Evaluation", "EnumerationTooLarge", "METHODS",
     "SolveResult", "SolveStatus", "evaluate", "solve",
 ]

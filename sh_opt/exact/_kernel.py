@@ -12,22 +12,11 @@ bound ``lb`` (``lb >= beta`` unless the search was stopped by its expansion budg
 entries are either exact values with their optimal action or lower bounds. See
 ``formulations/optimal.md``.
 
-Data are passed as tuples of arrays:
-
-``pb`` (problem, built by :class:`sh_opt.exact._problem.Problem`)
-    ``dims`` (n_obj, n_nodes, full mask, arrangement cap of the offline bound, store child
-    bounds), ``cost``, ``pl_obj``, ``pl_prob``, ``pl_mask``, ``obj_support``, ``node_ptr``,
-    ``node_pl``, ``pl_dist``, ``pair_path``, ``obj_first``, ``obj_count``, ``hk`` (Held–Karp
-    table), ``stride`` (its mixed radix), ``pl_node`` (node of a single-node placement);
-``tb`` (a hash table)
-    ``keys`` (-1 = empty), ``vals``, ``exact`` (int8), ``acts`` (int64);
-``sc`` (scratch, one slice per recursion depth)
-    ``post``, ``n_act``, ``a_node``, ``a_cost``, ``a_q``, ``a_nout``, ``o_p``, ``o_f``,
-    ``o_lb``, ``o_ex``, ``order``, and flat buffers ``hit``, ``nhit``, ``nlive``, ``mass``,
-    ``hpost``, ``sort_buf``, ``cdf``, ``lst``, ``cnt``, ``idx``, ``pos`` (offline bound),
-    ``order``, ``best_order`` (one-object case);
-``ctr`` (int64 counters)
-    see the ``C_*`` constants.
+Data are passed as NamedTuples of arrays (numba compiles them), defined in
+:mod:`sh_opt.exact._problem`: ``pb`` (:class:`~sh_opt.exact._problem.ProblemData`, the
+instance), ``tb`` (:class:`~sh_opt.exact._problem.HashTable`, a memo table), ``sc``
+(:class:`~sh_opt.exact._problem.Scratch`, one slice per recursion depth and flat buffers), and
+``ctr`` (an ``int64`` array of counters, the ``C_*`` constants).
 """
 
 from __future__ import annotations
@@ -52,8 +41,8 @@ _NO = np.bool_(False)
 @njit(cache=True)
 def canonical_key(cur, visited, found, pb):  # pragma: no cover
     """The memo key of a state (see the module docstring)."""
-    dims, obj_support = pb[0], pb[5]
-    n_obj, n_nodes = dims[0], dims[1]
+    obj_support = pb.obj_support
+    n_obj, n_nodes = pb.n_obj, pb.n_nodes
     union = np.int64(0)
     for k in range(n_obj):
         if not (found >> k) & 1:
@@ -76,7 +65,7 @@ def _slot(keys, key):  # pragma: no cover
 
 @njit(cache=True)
 def _store(tb, ctr, key, value, exact, act):  # pragma: no cover
-    keys, vals, flags, acts = tb
+    keys, vals, flags, acts = tb.keys, tb.vals, tb.flags, tb.acts
     i = _slot(keys, key)
     if keys[i] == _EMPTY:
         if ctr[C_ENTRIES] >= ctr[C_MAX_LOAD]:
@@ -94,7 +83,7 @@ def _store(tb, ctr, key, value, exact, act):  # pragma: no cover
 @njit(cache=True)
 def grow(tb, new_cap):  # pragma: no cover
     """A copy of a hash table with capacity ``new_cap`` (a power of two)."""
-    keys, vals, flags, acts = tb
+    keys, vals, flags, acts = tb.keys, tb.vals, tb.flags, tb.acts
     nk = np.full(new_cap, _EMPTY, dtype=np.int64)
     nv = np.zeros(new_cap)
     nf = np.zeros(new_cap, dtype=np.int8)
@@ -112,22 +101,21 @@ def grow(tb, new_cap):  # pragma: no cover
 @njit(cache=True)
 def _child_bound(m, visited, found, pb, tb, sc, ctr):  # pragma: no cover
     """Lower bound (and exactness) of the state after observing ``m`` with ``found``."""
-    dims = pb[0]
-    if found == dims[2]:
+    if found == pb.full:
         return 0.0, True
-    keys, vals, flags = tb[0], tb[1], tb[2]
+    keys, vals, flags = tb.keys, tb.vals, tb.flags
     key = canonical_key(m, visited, found, pb)
     i = _slot(keys, key)
     if keys[i] == key:
         return vals[i], flags[i] == 1
-    hpost = sc[15]
-    mask_posterior(pb[2], pb[3], pb[4], visited, found, sc[14], hpost)
-    exact, first = single_object_value(m, hpost, found, pb, sc[22], sc[23])
+    hpost = sc.hpost
+    mask_posterior(pb.pl_obj, pb.pl_prob, pb.pl_mask, visited, found, sc.mass, hpost)
+    exact, first = single_object_value(m, hpost, found, pb, sc.order1, sc.best_order)
     if exact >= 0.0:
         _store(tb, ctr, key, exact, 1, first)
         return exact, True
     h = state_bound(m, hpost, found, pb, sc)
-    if dims[4]:  # keep the bound: it is looked up again from other parents
+    if pb.store_child_bounds:  # keep the bound: it is looked up again from other parents
         _store(tb, ctr, key, h, 0, -1)
     return h, False
 
@@ -135,12 +123,12 @@ def _child_bound(m, visited, found, pb, tb, sc, ctr):  # pragma: no cover
 @njit(cache=True)
 def _build_action(d, a, cur, m, visited, found, pb, tb, sc, ctr):  # pragma: no cover
     """Fill slot ``a`` of depth ``d`` with the move to ``m``: outcomes, child bounds, Q bound."""
-    dims, cost, pl_obj, node_ptr, node_pl = pb[0], pb[1], pb[2], pb[6], pb[7]
-    post = sc[0][d]
-    a_node, a_cost, a_q, a_nout = sc[2][d], sc[3][d], sc[4][d], sc[5][d]
-    o_p, o_f, o_lb, o_ex = sc[6][d, a], sc[7][d, a], sc[8][d, a], sc[9][d, a]
-    hit, nhit, nlive = sc[11], sc[12], sc[13]
-    n_obj = dims[0]
+    cost, pl_obj, node_ptr, node_pl = pb.cost, pb.pl_obj, pb.node_ptr, pb.node_pl
+    post = sc.post[d]
+    a_node, a_cost, a_q, a_nout = sc.a_node[d], sc.a_cost[d], sc.a_q[d], sc.a_nout[d]
+    o_p, o_f, o_lb, o_ex = sc.o_p[d, a], sc.o_f[d, a], sc.o_lb[d, a], sc.o_ex[d, a]
+    hit, nhit, nlive = sc.hit, sc.nhit, sc.nlive
+    n_obj = pb.n_obj
     hit[:] = 0.0
     nhit[:] = 0
     for r in range(node_ptr[m], node_ptr[m + 1]):
@@ -184,9 +172,9 @@ def _build_action(d, a, cur, m, visited, found, pb, tb, sc, ctr):  # pragma: no 
 @njit(cache=True)
 def prepare_state(d, visited, found, pb, sc):  # pragma: no cover
     """Posterior of the state into depth ``d``, live-placement counts; return the candidates."""
-    pl_obj, pl_mask = pb[2], pb[4]
-    post, nlive = sc[0][d], sc[13]
-    mask_posterior(pl_obj, pb[3], pl_mask, visited, found, sc[14], post)
+    pl_obj, pl_mask = pb.pl_obj, pb.pl_mask
+    post, nlive = sc.post[d], sc.nlive
+    mask_posterior(pl_obj, pb.pl_prob, pl_mask, visited, found, sc.mass, post)
     nlive[:] = 0
     cand = np.int64(0)
     for j in range(len(post)):
@@ -199,11 +187,10 @@ def prepare_state(d, visited, found, pb, sc):  # pragma: no cover
 @njit(cache=True)
 def build_actions(d, cur, visited, found, pb, tb, sc, ctr):  # pragma: no cover
     """Fill every candidate move of the state at depth ``d``; return their number."""
-    dims = pb[0]
-    order, a_q = sc[10][d], sc[4][d]
+    order, a_q = sc.order[d], sc.a_q[d]
     cand = prepare_state(d, visited, found, pb, sc)
     na = 0
-    for m in range(dims[1]):
+    for m in range(pb.n_nodes):
         if (cand >> m) & 1:
             _build_action(d, na, cur, m, visited, found, pb, tb, sc, ctr)
             # insertion sort by the Q bound; equal bounds keep node order
@@ -213,7 +200,7 @@ def build_actions(d, cur, visited, found, pb, tb, sc, ctr):  # pragma: no cover
                 i -= 1
             order[i] = na
             na += 1
-    sc[1][d] = na
+    sc.n_act[d] = na
     return na
 
 
@@ -225,18 +212,17 @@ def search(cur, visited, found, beta, d, observe, pb, tb, sc, ctr):  # pragma: n
     free look at the start node); nothing is stored for it. One self-recursive function,
     because numba cannot cache mutually recursive ones.
     """
-    dims = pb[0]
     key = np.int64(-1)
     lb0 = 0.0
     if observe:
         prepare_state(d, visited, found, pb, sc)
         _build_action(d, 0, cur, cur, visited, found, pb, tb, sc, ctr)
-        sc[10][d][0] = 0
+        sc.order[d][0] = 0
         na = 1
     else:
-        if found == dims[2]:
+        if found == pb.full:
             return 0.0, True
-        keys, vals, flags = tb[0], tb[1], tb[2]
+        keys, vals, flags = tb.keys, tb.vals, tb.flags
         key = canonical_key(cur, visited, found, pb)
         i = _slot(keys, key)
         lb0 = -1.0
@@ -250,18 +236,19 @@ def search(cur, visited, found, beta, d, observe, pb, tb, sc, ctr):  # pragma: n
         if ctr[C_EXPANDED] >= ctr[C_MAX_EXPAND]:
             ctr[C_ABORT] = 1
         if lb0 < 0.0:
-            mask_posterior(pb[2], pb[3], pb[4], visited, found, sc[14], sc[0][d])
-            exact, first = single_object_value(cur, sc[0][d], found, pb, sc[22], sc[23])
+            mask_posterior(pb.pl_obj, pb.pl_prob, pb.pl_mask, visited, found, sc.mass, sc.post[d])
+            exact, first = single_object_value(cur, sc.post[d], found, pb, sc.order1, sc.best_order)
             if exact >= 0.0:  # one object left: the best fixed order is optimal
                 _store(tb, ctr, key, exact, 1, first)
                 return exact, True
-            lb0 = state_bound(cur, sc[0][d], found, pb, sc)
+            lb0 = state_bound(cur, sc.post[d], found, pb, sc)
             if lb0 >= beta:
                 _store(tb, ctr, key, lb0, 0, -1)
                 return lb0, False
         na = build_actions(d, cur, visited, found, pb, tb, sc, ctr)
-    a_node, a_cost, a_q, a_nout, order = sc[2][d], sc[3][d], sc[4][d], sc[5][d], sc[10][d]
-    o_p, o_f, o_lb, o_ex = sc[6], sc[7], sc[8], sc[9]
+    a_node, a_cost, a_q = sc.a_node[d], sc.a_cost[d], sc.a_q[d]
+    a_nout, order = sc.a_nout[d], sc.order[d]
+    o_p, o_f, o_lb, o_ex = sc.o_p, sc.o_f, sc.o_lb, sc.o_ex
     best = np.inf
     best_a = -1
     for r in range(na):
@@ -327,35 +314,34 @@ def policy_value(  # pragma: no cover
     for the bounds alone). ``observe`` as in :func:`search`; ``ctr`` are the counters of
     ``ev``; ``frozen`` are counters with no room, so that ``bt`` gets no new entries.
     """
-    dims = pb[0]
     key = np.int64(-1)
     if observe:
         prepare_state(d, visited, found, pb, sc)
         _build_action(d, 0, cur, cur, visited, found, pb, bt, sc, frozen)
         a = 0
     else:
-        if found == dims[2]:
+        if found == pb.full:
             return 0.0
         key = canonical_key(cur, visited, found, pb)
-        ek = ev[0]
+        ek = ev.keys
         i = _slot(ek, key)
         if ek[i] == key:
-            return ev[1][i]
+            return ev.vals[i]
         if ctr[C_FULL]:
             return np.nan
         na = build_actions(d, cur, visited, found, pb, bt, sc, frozen)
-        a = sc[10][d][0]
-        j = _slot(memo[0], key)
-        if memo[0][j] == key and memo[2][j] == 1:
+        a = sc.order[d][0]
+        j = _slot(memo.keys, key)
+        if memo.keys[j] == key and memo.flags[j] == 1:
             for b in range(na):
-                if sc[2][d][b] == memo[3][j]:
+                if sc.a_node[d][b] == memo.acts[j]:
                     a = b
-    m = sc[2][d][a]
+    m = sc.a_node[d][a]
     v2 = visited | (np.int64(1) << m)
-    value = sc[3][d][a]
-    for i in range(sc[5][d][a]):
-        value += sc[6][d, a, i] * policy_value(
-            m, v2, sc[7][d, a, i], d + 1, _NO, pb, memo, bt, ev, sc, ctr, frozen
+    value = sc.a_cost[d][a]
+    for i in range(sc.a_nout[d][a]):
+        value += sc.o_p[d, a, i] * policy_value(
+            m, v2, sc.o_f[d, a, i], d + 1, _NO, pb, memo, bt, ev, sc, ctr, frozen
         )
     if not observe:
         _store(ev, ctr, key, value, 1, m)

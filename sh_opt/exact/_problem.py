@@ -8,12 +8,14 @@ bounds (:mod:`sh_opt.exact.bounds`); and per-depth scratch.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from ..errors import PolicyError
 from ..instance import Instance
 
-__all__ = ["Problem"]
+__all__ = ["Problem", "ProblemData", "Scratch", "HashTable"]
 
 _MAX_OUTCOME_BITS = 12
 #: The perfect-information bound: its Held-Karp table over transversals has at most this many
@@ -23,6 +25,90 @@ _HELD_KARP_MAX_ENTRIES = 1 << 22
 _OFFLINE_MAX_ARRANGEMENTS = 8192
 #: Store the bounds of children that are not expanded (faster, about 3x the memo entries).
 _STORE_CHILD_BOUNDS = 1
+
+
+class ProblemData(NamedTuple):
+    """The instance as the compiled kernel reads it (numba compiles NamedTuples).
+
+    Scalars: ``n_obj``, ``n_nodes``, ``full`` (the mask of every object),
+    ``max_arrangements`` (cap of the perfect-information bound's enumeration),
+    ``store_child_bounds`` (1: store the bounds of children not expanded). Arrays: ``cost``
+    (solver nodes), ``pl_obj``, ``pl_prob``, ``pl_mask`` (object, prior, node mask of each
+    placement), ``obj_support`` (node mask of each object), ``node_ptr``/``node_pl`` (the
+    placements containing each node, CSR), ``pl_dist``, ``pair_path``
+    (:func:`~sh_opt.exact.bounds.placement_tables`), ``obj_first``, ``obj_count`` (each
+    object's placements), ``hk`` (Held-Karp table), ``stride`` (its mixed radix), ``pl_node``
+    (node of a single-node placement, else -1), and the subset tables of
+    :mod:`sh_opt.exact.tablebase` (``sub_*``).
+    """
+
+    n_obj: int
+    n_nodes: int
+    full: int
+    max_arrangements: int
+    store_child_bounds: int
+    cost: np.ndarray
+    pl_obj: np.ndarray
+    pl_prob: np.ndarray
+    pl_mask: np.ndarray
+    obj_support: np.ndarray
+    node_ptr: np.ndarray
+    node_pl: np.ndarray
+    pl_dist: np.ndarray
+    pair_path: np.ndarray
+    obj_first: np.ndarray
+    obj_count: np.ndarray
+    hk: np.ndarray
+    stride: np.ndarray
+    pl_node: np.ndarray
+
+
+class Scratch(NamedTuple):
+    """Per-depth and flat work arrays of the kernel (depth = recursion level).
+
+    Per depth ``d``: ``post`` (posterior), ``n_act`` (number of moves), ``a_node``,
+    ``a_cost``, ``a_q`` (move target, cost, Q bound), ``a_nout`` (its outcomes), ``o_p``,
+    ``o_f``, ``o_lb``, ``o_ex`` (each outcome's probability, found mask, bound, exactness),
+    ``order`` (moves by Q). Flat: ``hit``, ``nhit``, ``nlive`` (per object, move building),
+    ``mass``, ``hpost`` (posteriors), ``sort_buf``, ``cdf`` (distance bound), ``lst``,
+    ``cnt``, ``idx``, ``pos`` (perfect-information bound), ``order1``, ``best_order``
+    (one-object case).
+    """
+
+    post: np.ndarray
+    n_act: np.ndarray
+    a_node: np.ndarray
+    a_cost: np.ndarray
+    a_q: np.ndarray
+    a_nout: np.ndarray
+    o_p: np.ndarray
+    o_f: np.ndarray
+    o_lb: np.ndarray
+    o_ex: np.ndarray
+    order: np.ndarray
+    hit: np.ndarray
+    nhit: np.ndarray
+    nlive: np.ndarray
+    mass: np.ndarray
+    hpost: np.ndarray
+    sort_buf: np.ndarray
+    cdf: np.ndarray
+    lst: np.ndarray
+    cnt: np.ndarray
+    idx: np.ndarray
+    pos: np.ndarray
+    order1: np.ndarray
+    best_order: np.ndarray
+
+
+class HashTable(NamedTuple):
+    """An open-addressing memo table: ``keys`` (-1 = empty), ``vals``, ``flags`` (1 = exact
+    value, 0 = lower bound), ``acts`` (the optimal move of an exact entry, else -1)."""
+
+    keys: np.ndarray
+    vals: np.ndarray
+    flags: np.ndarray
+    acts: np.ndarray
 
 
 def _kernel():
@@ -86,9 +172,8 @@ class Problem:
         pl_node = np.array([ns[0] if len(ns) == 1 else -1 for ns in pl_nodes], dtype=np.int64)
         stride, size = transversal_radix(obj_count, obj_single, _HELD_KARP_MAX_ENTRIES)
         hk = held_karp_paths(cost, stride, size, obj_first, obj_count, pl_node)
-        self.pb = (
-            np.array([k, n, (1 << k) - 1, _OFFLINE_MAX_ARRANGEMENTS, _STORE_CHILD_BOUNDS],
-                     dtype=np.int64),
+        self.pb = ProblemData(
+            k, n, (1 << k) - 1, _OFFLINE_MAX_ARRANGEMENTS, _STORE_CHILD_BOUNDS,
             cost,
             t.obj.astype(np.int64),
             t.prob.astype(np.float64),
@@ -105,7 +190,7 @@ class Problem:
             pl_node,
         )
         depth, n_out, n_pl = n + 2, 1 << seen_at, len(pl_nodes)
-        self.sc = (
+        self.sc = Scratch(
             np.zeros((depth, n_pl)),
             np.zeros(depth, dtype=np.int64),
             np.zeros((depth, n), dtype=np.int64),
@@ -131,7 +216,7 @@ class Problem:
             np.zeros(4, dtype=np.int64),
             np.zeros(8, dtype=np.int64),
         )
-        self.nbytes = sum(a.nbytes for a in self.pb + self.sc)
+        self.nbytes = sum(a.nbytes for a in self.pb + self.sc if isinstance(a, np.ndarray))
 
     def state(self, node: int, visited: int, found: int) -> tuple[int, int, int]:
         """A belief's ``(node, visited, found)`` in the solver's numbering."""
@@ -151,7 +236,7 @@ class _Table:
 
     def __init__(self, cap: int = 1 << 12) -> None:
         self.kernel = K = _kernel()
-        self.arrays = (
+        self.arrays = HashTable(
             np.full(cap, -1, dtype=np.int64),
             np.zeros(cap),
             np.zeros(cap, dtype=np.int8),
@@ -162,11 +247,11 @@ class _Table:
 
     def _set_load(self) -> None:
         K = self.kernel
-        self.ctr[K.C_MAX_LOAD] = int(len(self.arrays[0]) * 0.7)
+        self.ctr[K.C_MAX_LOAD] = int(len(self.arrays.keys) * 0.7)
         self.ctr[K.C_FULL] = 0
 
     def grow(self) -> None:
-        self.arrays = self.kernel.grow(self.arrays, 2 * len(self.arrays[0]))
+        self.arrays = HashTable(*self.kernel.grow(self.arrays, 2 * len(self.arrays.keys)))
         self._set_load()
 
     @property

@@ -158,17 +158,17 @@ def state_bound(cur, post, found, pb, sc):  # pragma: no cover
     perfect-information bound (:func:`offline_bound`); it dominates the other two when it
     covers every unfound object. Otherwise the largest of the three.
     """
-    dims, obj_first, obj_count = pb[0], pb[10], pb[11]
-    n_obj = dims[0]
-    value, _ = single_object_value(cur, post, found, pb, sc[22], sc[23])
+    obj_first, obj_count = pb.obj_first, pb.obj_count
+    n_obj = pb.n_obj
+    value, _ = single_object_value(cur, post, found, pb, sc.order1, sc.best_order)
     if value >= 0.0:
         return value
-    h, covered = offline_bound(cur, post, found, pb[1], pb[12], pb[13], obj_first, obj_count,
-                               pb[14], dims[3], sc[18], sc[19], sc[20], sc[21])
+    h, covered = offline_bound(cur, post, found, pb.cost, pb.hk, pb.stride, obj_first, obj_count,
+                               pb.pl_node, pb.max_arrangements, sc.lst, sc.cnt, sc.idx, sc.pos)
     if covered:
         return h
-    h1 = distance_bound(cur, post, pb[2], pb[8], found, n_obj, sc[16], sc[17])
-    h2 = pair_bound(cur, post, obj_first, obj_count, pb[9], found, n_obj)
+    h1 = distance_bound(cur, post, pb.pl_obj, pb.pl_dist, found, n_obj, sc.sort_buf, sc.cdf)
+    h2 = pair_bound(cur, post, obj_first, obj_count, pb.pair_path, found, n_obj)
     return max(h, h1, h2)
 
 
@@ -305,9 +305,9 @@ def single_object_value(cur, post, found, pb, order, best_order):  # pragma: no 
         The value and the first node of a best order, or ``(-1.0, -1)`` if not applicable.
         ``order`` and ``best_order`` are scratch (at least 4 ints).
     """
-    dims, cost, obj_first, obj_count, pl_node = pb[0], pb[1], pb[10], pb[11], pb[14]
+    cost, obj_first, obj_count, pl_node = pb.cost, pb.obj_first, pb.obj_count, pb.pl_node
     k = -1
-    for o in range(dims[0]):
+    for o in range(pb.n_obj):
         if not (found >> o) & 1:
             if k >= 0:
                 return -1.0, -1
