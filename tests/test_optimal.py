@@ -19,10 +19,12 @@ from hypothesis import strategies as st
 import sh_opt
 from sh_opt import Instance, PolicyError, SolveStatus, solve
 from sh_opt.belief import Belief, mask_posterior, outcome_distribution
-from sh_opt.exact._problem import Problem
+from sh_opt.exact._problem import Problem, SearchConfig
 from sh_opt.exact.solve import SolveResult
 
 LINE3 = [[0, 1, 2], [1, 0, 1], [2, 1, 0]]
+#: The search alone (no subset tables, which solve these small instances outright).
+NO_TABLES = SearchConfig(max_table_entries=0)
 
 
 # ---------------------------------------------------------------------- references
@@ -122,7 +124,7 @@ def test_solve_line_of_three_nodes_by_hand():
     inst = Instance.from_matrix(LINE3, {"mug": {"1": 0.5, "2": 0.5}})
     res = solve(inst)
     assert res.status is SolveStatus.OPTIMAL
-    assert res.value == pytest.approx(1.5, rel=1e-12)
+    assert res.expected_cost == pytest.approx(1.5, rel=1e-12)
     assert res.lower_bound == pytest.approx(1.5, rel=1e-12)
     assert res.gap == 0.0
     assert res.policy.choose(_after_start(inst)[0][1]) == 1
@@ -134,7 +136,7 @@ def test_solve_goes_far_first_when_the_far_node_is_likely():
     inst = Instance.from_matrix([[0, 1, 1.5], [1, 0, 1], [1.5, 1, 0]],
                                 {"mug": {"1": 0.1, "2": 0.9}})
     res = solve(inst)
-    assert res.value == pytest.approx(1.6, rel=1e-12)
+    assert res.expected_cost == pytest.approx(1.6, rel=1e-12)
     assert res.policy.choose(_after_start(inst)[0][1]) == 2
 
 
@@ -142,14 +144,14 @@ def test_object_at_the_start_costs_nothing():
     """An object certainly at the start is found by the free first look: value 0."""
     inst = Instance.from_matrix(LINE3, {"mug": {"0": 1.0}})
     res = solve(inst)
-    assert res.value == 0.0 and res.status is SolveStatus.OPTIMAL
+    assert res.expected_cost == 0.0 and res.status is SolveStatus.OPTIMAL
 
 
 def test_two_objects_by_hand():
     """Cup at 1 for sure, mug at 1 or 2 (1/2 each) on the line: 1, then 1 more if the mug is
     not at 1: 1.5; adapting matters nowhere here, so the offline optimum is 1.5 as well."""
     inst = Instance.from_matrix(LINE3, {"cup": {"1": 1.0}, "mug": {"1": 0.5, "2": 0.5}})
-    assert solve(inst).value == pytest.approx(1.5, rel=1e-12)
+    assert solve(inst).expected_cost == pytest.approx(1.5, rel=1e-12)
     assert expected_offline(inst) == pytest.approx(1.5)
 
 
@@ -162,7 +164,7 @@ def test_an_outcome_whose_probability_rounds_to_one_is_certain():
                                         "cup": {"1": 0.5, "2": 0.5}})
     res = solve(inst)
     assert res.status is SolveStatus.OPTIMAL
-    assert res.value == pytest.approx(1.5, rel=1e-12)
+    assert res.expected_cost == pytest.approx(1.5, rel=1e-12)
     assert brute_force_optimum(inst) == pytest.approx(1.5, rel=1e-12)
 
 
@@ -172,7 +174,7 @@ def test_zero_cost_edges_are_shortcuts():
     leaving 5 and a solver whose bounds assume a metric)."""
     inst = Instance.from_matrix([[0, 0, 5], [0, 0, 1], [5, 1, 0]], {"mug": {"2": 1.0}})
     assert inst.cost[0, 2] == 1.0
-    assert solve(inst).value == pytest.approx(1.0)
+    assert solve(inst).expected_cost == pytest.approx(1.0)
     assert sh_opt.evaluate(inst, "proximity").expected_cost == pytest.approx(1.0)
 
 # ---------------------------------------------------------------------- cross-checks
@@ -182,7 +184,7 @@ def test_solve_equals_brute_force_enumeration_of_the_decision_tree(inst):
     """The solver's optimum equals the optimum of the full decision tree."""
     res = solve(inst)
     assert res.status is SolveStatus.OPTIMAL
-    assert res.value == pytest.approx(brute_force_optimum(inst), rel=1e-9, abs=1e-12)
+    assert res.expected_cost == pytest.approx(brute_force_optimum(inst), rel=1e-9, abs=1e-12)
 
 
 @PROPERTY
@@ -191,14 +193,14 @@ def test_returned_policy_has_the_reported_value_through_beliefs(inst):
     """The policy's exact value, evaluated independently through Belief states, is value."""
     res = solve(inst)
     ev = sum(p * policy_value(inst, res.policy, b) for p, b in _after_start(inst))
-    assert ev == pytest.approx(res.value, rel=1e-9, abs=1e-12)
+    assert ev == pytest.approx(res.expected_cost, rel=1e-9, abs=1e-12)
 
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(tiny_instances(max_nodes=4, max_objects=3))
 def test_optimal_between_offline_optimum_and_every_policy(inst):
     """offline optimum <= optimal <= every registered policy's exact value."""
-    value = solve(inst).value
+    value = solve(inst).expected_cost
     assert expected_offline(inst) <= value * (1 + 1e-9) + 1e-12
     assert sh_opt.evaluate(inst, "offline-optimal").expected_cost <= value * (1 + 1e-9) + 1e-12
     for name in sh_opt.policies.available():
@@ -235,7 +237,7 @@ def test_off_tree_moves_leave_a_limited_policy_its_reported_value():
     replace the ones that value was computed for (here it did, and the value changed)."""
     inst = sh_opt.generate(11, n_objects=4, min_locations=2, max_locations=3, seed=34,
                            exclude_start=True)
-    res = solve(inst, max_states=50)
+    res = solve(inst, max_states=50, config=NO_TABLES)
     assert res.status is SolveStatus.STATE_LIMIT
     rng = np.random.default_rng(34)
     for _ in range(5):
@@ -249,7 +251,7 @@ def test_off_tree_moves_leave_a_limited_policy_its_reported_value():
         if not b.done:
             res.policy.choose(b)
     ev = sum(p * policy_value(inst, res.policy, b) for p, b in _after_start(inst))
-    assert ev == pytest.approx(res.value, rel=1e-9)
+    assert ev == pytest.approx(res.expected_cost, rel=1e-9)
 
 def test_paper_rule_instances_match_a_memoised_belief_dp():
     """Generated 7-node paper-rule instances: the solver equals a plain memoised DP."""
@@ -268,7 +270,7 @@ def test_paper_rule_instances_match_a_memoised_belief_dp():
             return memo[b.key]
 
         ref = sum(p * value(b) for p, b in _after_start(inst))
-        assert solve(inst).value == pytest.approx(ref, rel=1e-9)
+        assert solve(inst).expected_cost == pytest.approx(ref, rel=1e-9)
 
 
 # ---------------------------------------------------------------------- bounds
@@ -329,37 +331,37 @@ def test_state_budget_gives_certified_bounds(max_states):
     """A tiny expansion budget stops the search: status STATE_LIMIT, lower <= optimum <=
     value, and value is the exact value of the returned policy."""
     inst = _medium()
-    opt = solve(inst).value
-    res = solve(inst, max_states=max_states)
+    opt = solve(inst).expected_cost
+    res = solve(inst, max_states=max_states, config=NO_TABLES)
     assert res.status is SolveStatus.STATE_LIMIT
     assert res.lower_bound <= opt * (1 + 1e-9)
-    assert opt <= res.value * (1 + 1e-9)
+    assert opt <= res.expected_cost * (1 + 1e-9)
     assert res.gap > 0
     ev = sum(p * policy_value(inst, res.policy, b) for p, b in _after_start(inst))
-    assert ev == pytest.approx(res.value, rel=1e-9)
+    assert ev == pytest.approx(res.expected_cost, rel=1e-9)
 
 
 def test_zero_time_limit_returns_the_incumbent_with_a_bound():
     """time_limit=0 expands nothing beyond the first state; the bounds are still certified."""
     inst = _medium()
-    opt = solve(inst).value
-    res = solve(inst, time_limit=0)
+    opt = solve(inst).expected_cost
+    res = solve(inst, time_limit=0, config=NO_TABLES)
     assert res.status is SolveStatus.TIME_LIMIT
-    assert 0 < res.lower_bound <= opt * (1 + 1e-9) <= res.value * (1 + 1e-9)
-    assert res.value <= res.incumbent * (1 + 1e-12)
+    assert 0 < res.lower_bound <= opt * (1 + 1e-9) <= res.expected_cost * (1 + 1e-9)
+    assert res.expected_cost <= res.incumbent * (1 + 1e-12)
 
 
 def test_memory_limit_gives_certified_bounds():
     """A memo table that may not grow: status MEMORY_LIMIT, lower <= optimum <= value."""
     inst = sh_opt.generate(16, n_objects=5, min_locations=3, max_locations=3, seed=0,
                            exclude_start=True, disjoint=True)
-    opt = solve(inst).value
+    opt = solve(inst).expected_cost
     res = solve(inst, max_memory_bytes=0)
     assert res.status is SolveStatus.MEMORY_LIMIT
-    assert res.lower_bound <= opt * (1 + 1e-9) <= res.value * (1 + 1e-9)
+    assert res.lower_bound <= opt * (1 + 1e-9) <= res.expected_cost * (1 + 1e-9)
     assert res.gap > 0
     ev = sum(p * policy_value(inst, res.policy, b) for p, b in _after_start(inst))
-    assert ev == pytest.approx(res.value, rel=1e-9)
+    assert ev == pytest.approx(res.expected_cost, rel=1e-9)
 
 
 def test_an_infinite_time_limit_is_no_limit():
@@ -367,26 +369,28 @@ def test_an_infinite_time_limit_is_no_limit():
     once the search needed more than one run)."""
     inst = sh_opt.generate(19, n_objects=6, min_locations=3, max_locations=3, seed=0,
                            exclude_start=True, disjoint=True)
-    res = solve(inst, time_limit=math.inf, max_states=40_000)
+    res = solve(inst, time_limit=math.inf, max_states=40_000, config=NO_TABLES)
     assert res.status is SolveStatus.STATE_LIMIT
     assert res.states_expanded >= 40_000
 
 def test_enough_budget_reaches_the_optimum():
     """With a budget above the expansions it needs, a limited solve is optimal."""
     inst = _medium()
-    full = solve(inst)
-    res = solve(inst, max_states=10 * full.states_expanded + 10, time_limit=600)
+    full = solve(inst, config=NO_TABLES)
+    res = solve(inst, max_states=10 * full.states_expanded + 10, time_limit=600,
+                config=NO_TABLES)
     assert res.status is SolveStatus.OPTIMAL
-    assert res.value == pytest.approx(full.value, rel=1e-9)
+    assert res.expected_cost == pytest.approx(full.expected_cost, rel=1e-9)
 
 
 # ---------------------------------------------------------------------- the policy
 def test_optimal_policy_drives_a_session_and_hunts():
     """Through the registry: a stepping session and run_hunt finish every arrangement, and
-    the exact evaluation of the registered policy equals solve().value."""
+    the exact evaluation of the registered policy equals solve().expected_cost."""
     inst = sh_opt.generate(8, n_objects=3, seed=5)
     res = solve(inst)
-    assert sh_opt.evaluate(inst, "optimal").expected_cost == pytest.approx(res.value, rel=1e-9)
+    assert sh_opt.evaluate(inst, "optimal").expected_cost == pytest.approx(res.expected_cost,
+                                                                           rel=1e-9)
     s = sh_opt.start(inst, res.policy)
     arrangement = tuple(0 for _ in inst.objects)
     while not s.done:
@@ -403,9 +407,9 @@ def test_walk_gives_the_direct_optimum_on_a_map():
     """On a map with shortest paths through other nodes, solve(movement='walk') gives the
     direct optimum, which is also the walk optimum (tests/test_walk_optimum.py)."""
     inst = Instance.from_edges([("a", "b", 1), ("b", "c", 1)], {"mug": {"c": 1.0}}, start="a")
-    assert solve(inst, movement="walk").value == pytest.approx(2.0)
+    assert solve(inst, movement="walk").expected_cost == pytest.approx(2.0)
     metric = Instance.from_matrix(LINE3, {"mug": {"1": 0.5, "2": 0.5}})
-    assert solve(metric, movement="walk").value == pytest.approx(1.5)
+    assert solve(metric, movement="walk").expected_cost == pytest.approx(1.5)
 
 
 def test_walk_hunts_on_a_map_still_finish():
@@ -469,9 +473,9 @@ def test_registry_policy_with_a_budget_is_still_exact_about_itself():
     """get('optimal', max_states=3) solves within the budget when prepared; the exact
     evaluation of that policy is the value its solve reported, and its settings round-trip."""
     inst = _medium()
-    pol = sh_opt.policies.get("optimal", max_states=3)
-    assert pol.get_params() == {"time_limit": None, "max_states": 3}
+    pol = sh_opt.policies.get("optimal", max_states=3, config=NO_TABLES)
+    assert pol.get_params() == {"time_limit": None, "max_states": 3, "config": NO_TABLES}
     value = sh_opt.evaluate(inst, pol).expected_cost
     assert pol.info()["status"] == "state-limit"
-    assert value == pytest.approx(pol.info()["value"], rel=1e-9)
-    assert value >= solve(inst).value * (1 - 1e-9)
+    assert value == pytest.approx(pol.info()["expected_cost"], rel=1e-9)
+    assert value >= solve(inst).expected_cost * (1 - 1e-9)

@@ -21,8 +21,8 @@ def test_walk_optimum_equals_the_direct_optimum_on_the_paper_maps(path):
     """On the (non-metric) paper maps the walk optimum, computed by its own recursion, equals
     solve()'s direct optimum, and the re-planning `optimal` policy attains it under walk."""
     inst = sh_opt.read(path)
-    walk = solve_walk(inst).value
-    assert walk == pytest.approx(sh_opt.solve(inst).value, rel=1e-9)
+    walk = solve_walk(inst).expected_cost
+    assert walk == pytest.approx(sh_opt.solve(inst).expected_cost, rel=1e-9)
     ev = sh_opt.evaluate(inst, "optimal", movement="walk").expected_cost
     assert ev == pytest.approx(walk, rel=1e-9)
 
@@ -30,7 +30,7 @@ def test_walk_optimum_equals_the_direct_optimum_on_the_paper_maps(path):
 def test_walk_optimum_bounds_every_policy_under_walk():
     """No registered policy does better than the walk optimum under walk (real lab map)."""
     inst = sh_opt.read("instances/paper/lab_incomplete.json")
-    walk = solve_walk(inst).value
+    walk = solve_walk(inst).expected_cost
     for name in ["proximity", "probability", "prob-prox", "salesman", "bayes-open-loop"]:
         assert sh_opt.evaluate(inst, name, movement="walk").expected_cost >= walk - 1e-9
 
@@ -42,7 +42,7 @@ def test_walk_optimum_on_a_corridor_by_hand():
     first passes a anyway under walk, the same 1.5."""
     inst = sh_opt.Instance.from_edges([("s", "a", 1.0), ("a", "b", 1.0)],
                                       {"x": {"a": 0.5, "b": 0.5}}, start="s")
-    assert solve_walk(inst).value == pytest.approx(1.5)
+    assert solve_walk(inst).expected_cost == pytest.approx(1.5)
 
 
 @st.composite
@@ -73,7 +73,7 @@ def incomplete_maps(draw):
 @given(incomplete_maps())
 def test_walk_optimum_equals_solve_and_optimal_on_random_incomplete_maps(inst):
     """Random incomplete maps: walk optimum == direct optimum == `optimal` run under walk."""
-    walk = solve_walk(inst).value
-    assert walk == pytest.approx(sh_opt.solve(inst).value, rel=1e-9, abs=1e-9)
+    walk = solve_walk(inst).expected_cost
+    assert walk == pytest.approx(sh_opt.solve(inst).expected_cost, rel=1e-9, abs=1e-9)
     ev = sh_opt.evaluate(inst, "optimal", movement="walk").expected_cost
     assert ev == pytest.approx(walk, rel=1e-9, abs=1e-9)

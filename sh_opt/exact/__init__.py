@@ -8,9 +8,9 @@
 
 from .bound import BoundResult, bound
 from .evaluate import METHODS, EnumerationTooLarge, Evaluation, evaluate
-from .solve import SolveResult, SolveStatus, solve
+from .solve import PolicyTable, SearchConfig, SolveResult, SolveStatus, solve
 
 __all__ = [
     "BoundResult", "bound", "Evaluation", "EnumerationTooLarge", "METHODS",
-    "SolveResult", "SolveStatus", "evaluate", "solve",
+    "PolicyTable", "SearchConfig", "SolveResult", "SolveStatus", "evaluate", "solve",
 ]

@@ -26,6 +26,7 @@ from numba import njit
 
 from ..belief import mask_posterior as _mask_posterior_py
 from .bounds import single_object_value, state_bound
+from .tablebase import table_bound
 
 mask_posterior = njit(cache=True)(_mask_posterior_py)
 
@@ -114,7 +115,11 @@ def _child_bound(m, visited, found, pb, tb, sc, ctr):  # pragma: no cover
     if exact >= 0.0:
         _store(tb, ctr, key, exact, 1, first)
         return exact, True
-    h = state_bound(m, hpost, found, pb, sc)
+    tv, t_exact = table_bound(m, visited, found, pb)
+    if t_exact:  # the unfound objects are one tabled sub-hunt: its optimum (move: least Q)
+        _store(tb, ctr, key, tv, 1, -1)
+        return tv, True
+    h = max(state_bound(m, hpost, found, pb, sc), tv)
     if pb.store_child_bounds:  # keep the bound: it is looked up again from other parents
         _store(tb, ctr, key, h, 0, -1)
     return h, False
@@ -241,7 +246,11 @@ def search(cur, visited, found, beta, d, observe, pb, tb, sc, ctr):  # pragma: n
             if exact >= 0.0:  # one object left: the best fixed order is optimal
                 _store(tb, ctr, key, exact, 1, first)
                 return exact, True
-            lb0 = state_bound(cur, sc.post[d], found, pb, sc)
+            tv, t_exact = table_bound(cur, visited, found, pb)
+            if t_exact:
+                _store(tb, ctr, key, tv, 1, -1)
+                return tv, True
+            lb0 = max(state_bound(cur, sc.post[d], found, pb, sc), tv)
             if lb0 >= beta:
                 _store(tb, ctr, key, lb0, 0, -1)
                 return lb0, False

@@ -8,6 +8,7 @@ bounds (:mod:`sh_opt.exact.bounds`); and per-depth scratch.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
@@ -15,7 +16,7 @@ import numpy as np
 from ..errors import PolicyError
 from ..instance import Instance
 
-__all__ = ["Problem", "ProblemData", "Scratch", "HashTable"]
+__all__ = ["Problem", "SearchConfig", "ProblemData", "Scratch", "HashTable"]
 
 _MAX_OUTCOME_BITS = 12
 #: The perfect-information bound: its Held-Karp table over transversals has at most this many
@@ -25,6 +26,39 @@ _HELD_KARP_MAX_ENTRIES = 1 << 22
 _OFFLINE_MAX_ARRANGEMENTS = 8192
 #: Store the bounds of children that are not expanded (faster, about 3x the memo entries).
 _STORE_CHILD_BOUNDS = 1
+
+
+@dataclass(frozen=True)
+class SearchConfig:
+    """Settings of the exact search (the defaults are the measured best).
+
+    Attributes
+    ----------
+    max_table_entries : int or None
+        Budget (float64 entries) of the subset tables of :mod:`sh_opt.exact.tablebase`
+        (``None``: :data:`~sh_opt.exact.tablebase.DEFAULT_MAX_ENTRIES`; 0: no tables).
+    max_table_k : int or None
+        Largest tabled subset size (``None``: as large as the budget allows).
+    store_child_bounds : bool
+        Store the bounds of children that are not expanded (faster, more memo entries).
+    max_arrangements : int
+        Most arrangements the perfect-information bound enumerates per state.
+    """
+
+    max_table_entries: int | None = None
+    max_table_k: int | None = None
+    store_child_bounds: bool = bool(_STORE_CHILD_BOUNDS)
+    max_arrangements: int = _OFFLINE_MAX_ARRANGEMENTS
+
+    def __post_init__(self) -> None:
+        for name in ("max_table_entries", "max_table_k"):
+            v = getattr(self, name)
+            if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 0):
+                raise ValueError(f"SearchConfig.{name} = {v!r} not understood; "
+                                 "expected an integer >= 0 or None")
+        if not isinstance(self.max_arrangements, int) or self.max_arrangements < 1:
+            raise ValueError(f"SearchConfig.max_arrangements = {self.max_arrangements!r} not "
+                             "understood; expected an integer >= 1")
 
 
 class ProblemData(NamedTuple):
@@ -61,6 +95,16 @@ class ProblemData(NamedTuple):
     hk: np.ndarray
     stride: np.ndarray
     pl_node: np.ndarray
+    sub_k: int
+    sub_masks: np.ndarray
+    sub_offset: np.ndarray
+    sub_stride: np.ndarray
+    sub_lookup: np.ndarray
+    sub_values: np.ndarray
+    sub_obj_nodes: np.ndarray
+    sub_obj_ns: np.ndarray
+    sub_pat2dig: np.ndarray
+    sub_radix: np.ndarray
 
 
 class Scratch(NamedTuple):
@@ -111,6 +155,13 @@ class HashTable(NamedTuple):
     acts: np.ndarray
 
 
+def _no_tables(n_obj: int) -> tuple:
+    """The ``sub_*`` fields of a problem without subset tables."""
+    from .tablebase import SubsetTables
+
+    return tuple(SubsetTables.empty(n_obj).fields().values())
+
+
 def _kernel():
     """The compiled kernel, imported on first use (numba stays out of ``import sh_opt``)."""
     from . import _kernel
@@ -127,9 +178,13 @@ class Problem:
         The instance.
     extra : int or None
         A further node the robot may stand on (an off-support node reached by a deviation).
+    config : SearchConfig or None
+        Settings (default: ``SearchConfig()``).
     """
 
-    def __init__(self, instance: Instance, extra: int | None = None) -> None:
+    def __init__(self, instance: Instance, extra: int | None = None, *,
+                 config: SearchConfig | None = None) -> None:
+        self.config = config = SearchConfig() if config is None else config
         self.instance = instance
         support = sorted(instance.support)
         others = [g for g in dict.fromkeys((instance.start, extra)) if g is not None]
@@ -173,7 +228,7 @@ class Problem:
         stride, size = transversal_radix(obj_count, obj_single, _HELD_KARP_MAX_ENTRIES)
         hk = held_karp_paths(cost, stride, size, obj_first, obj_count, pl_node)
         self.pb = ProblemData(
-            k, n, (1 << k) - 1, _OFFLINE_MAX_ARRANGEMENTS, _STORE_CHILD_BOUNDS,
+            k, n, (1 << k) - 1, config.max_arrangements, int(config.store_child_bounds),
             cost,
             t.obj.astype(np.int64),
             t.prob.astype(np.float64),
@@ -188,7 +243,17 @@ class Problem:
             hk,
             stride,
             pl_node,
+            *_no_tables(k),
         )
+        from .tablebase import SubsetTables
+
+        self.tables = SubsetTables.empty(k)
+        self._obj_nodes = [
+            sorted({i for p in pl_nodes[int(t.first[o]):int(t.first[o])
+                                        + len(instance.objects[o].placements)] for i in p})
+            for o in range(k)
+        ]
+        self._tables_built = False
         depth, n_out, n_pl = n + 2, 1 << seen_at, len(pl_nodes)
         self.sc = Scratch(
             np.zeros((depth, n_pl)),
@@ -216,7 +281,29 @@ class Problem:
             np.zeros(4, dtype=np.int64),
             np.zeros(8, dtype=np.int64),
         )
-        self.nbytes = sum(a.nbytes for a in self.pb + self.sc if isinstance(a, np.ndarray))
+        self._data_nbytes = sum(a.nbytes for a in self.pb + self.sc if isinstance(a, np.ndarray))
+
+    @property
+    def nbytes(self) -> int:
+        """Size of the problem's arrays (data, scratch, subset tables)."""
+        return self._data_nbytes + self.tables.nbytes
+
+    def ensure_tables(self, max_seconds: float | None = None) -> None:
+        """Build the subset tables (:mod:`sh_opt.exact.tablebase`) once, before a search.
+
+        The table size ``k`` is the largest that fits the config's budget and whose estimated
+        construction time is at most ``max_seconds`` (``None``: no time limit).
+        """
+        if self._tables_built:
+            return
+        from .tablebase import DEFAULT_MAX_ENTRIES, build_tables
+
+        cfg = self.config
+        budget = DEFAULT_MAX_ENTRIES if cfg.max_table_entries is None else cfg.max_table_entries
+        self.tables = build_tables(self.pb, self._obj_nodes, budget, cfg.max_table_k,
+                                   max_seconds=max_seconds)
+        self.pb = self.pb._replace(**self.tables.fields())
+        self._tables_built = True
 
     def state(self, node: int, visited: int, found: int) -> tuple[int, int, int]:
         """A belief's ``(node, visited, found)`` in the solver's numbering."""

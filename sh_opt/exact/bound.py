@@ -179,13 +179,15 @@ def bound(
     expanded = 0
     try:
         from ._problem import Problem
+        from .solve import _with_memory
 
-        prob = Problem(instance)
+        prob = Problem(instance, config=_with_memory(None, max_memory_bytes))
     except PolicyError:
         prob = None
     if prob is not None:
         root = _root_bounds(prob)
         bounds.update(root)
+        prob.ensure_tables(None if deadline is None else 0.5 * (deadline - time.perf_counter()))
         value, status, expanded = _search_bound(prob, deadline, max_memory_bytes, max_states)
         bounds["search"] = value
     else:
@@ -243,6 +245,7 @@ def _search_bound(prob, deadline, max_memory_bytes, max_states):
 
     memo = _Table()
     cur = prob.local[prob.instance.start]
+    memo_limit = None if max_memory_bytes is None else max_memory_bytes - prob.nbytes
     lower, step, chunk, rate = 0.0, _FIRST_STEP, 1 << 14, None
     status = None
     while status is None:
@@ -266,7 +269,7 @@ def _search_bound(prob, deadline, max_memory_bytes, max_states):
         t1, e1 = time.perf_counter(), int(ctr[K.C_EXPANDED])
         value, exact = K.search(cur, 0, 0, target, 0, True, prob.pb, memo.arrays, prob.sc, ctr)
         if ctr[K.C_FULL]:
-            if max_memory_bytes is None or 3 * memo.nbytes <= max_memory_bytes:
+            if memo_limit is None or 3 * memo.nbytes <= memo_limit:
                 memo.grow()
                 continue
             lower = max(lower, value)

@@ -44,7 +44,7 @@ __all__ = ["WalkSolution", "solve_walk"]
 class WalkSolution:
     """Value of the walk-optimal policy and the number of belief states it took."""
 
-    value: float
+    expected_cost: float
     n_states: int
 
 
@@ -144,4 +144,4 @@ def solve_walk(instance: Instance, *, max_states: int = 200_000) -> WalkSolution
         If more than ``max_states`` belief states are needed.
     """
     dp = _WalkDP(instance, max_states)
-    return WalkSolution(value=_start_belief_value(dp), n_states=len(dp.memo))
+    return WalkSolution(expected_cost=_start_belief_value(dp), n_states=len(dp.memo))

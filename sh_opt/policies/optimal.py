@@ -1,9 +1,13 @@
 """``optimal``: the closed-loop Bayes-optimal policy (computed by :func:`sh_opt.solve`).
 
-The policy is a table from canonical belief states to moves, computed once per instance in
-:meth:`OptimalPolicy.prepare` (or adopted from a :class:`~sh_opt.exact.solve.SolveResult`). A
-belief off the solved tree (the robot deviated, or the ``walk`` movement passed through other
-nodes) is solved again from that belief, and the answer is kept.
+The policy plays a :class:`sh_opt.exact.PolicyTable` (canonical belief state -> move), computed
+once per instance in :meth:`OptimalPolicy.prepare`, taken from a solve
+(:meth:`OptimalPolicy.from_table`, what :func:`sh_opt.solve` returns as ``result.policy``) or
+read from a file (:meth:`OptimalPolicy.load`). A belief off the solved tree (the robot
+deviated, or the ``walk`` movement passed through other nodes) is solved again from that
+belief by the table, and the answer is kept. This module uses only the public API of
+:mod:`sh_opt.exact` (``solve``, ``PolicyTable``); ``exact`` builds the policy only through
+:meth:`OptimalPolicy.from_table`.
 
 Optimality holds under both movement models: the ``walk`` optimum equals the ``direct`` one
 (a direct robot can target every node it passes at no extra cost, and free observations never
@@ -19,8 +23,8 @@ the exact walk recursion :mod:`sh_opt.exact.walk` in ``tests/test_walk_optimum.p
 
 from __future__ import annotations
 
-import time
-from typing import Any
+import os
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -28,6 +32,9 @@ from ..belief import Belief
 from ..errors import PolicyError
 from ..instance import Instance
 from .base import Policy, register
+
+if TYPE_CHECKING:
+    from ..exact.solve import PolicyTable, SearchConfig, SolveResult
 
 __all__ = ["OptimalPolicy"]
 
@@ -47,61 +54,97 @@ class OptimalPolicy(Policy):
         Passed to :func:`sh_opt.solve` (per solve); past it the policy is the best one found.
     max_states : int or None
         Expansion limit per solve, as in :func:`sh_opt.solve`.
+    config : SearchConfig or None
+        Search settings, as in :func:`sh_opt.solve` (default: the measured best).
     """
 
     name = "optimal"
 
-    def __init__(self, time_limit: float | None = None, max_states: int | None = None) -> None:
+    def __init__(self, time_limit: float | None = None, max_states: int | None = None,
+                 config: SearchConfig | None = None) -> None:
         self.time_limit = time_limit
         self.max_states = max_states
+        self.config = config
+        self.table_: PolicyTable | None = None
+        self.result_: SolveResult | None = None
+        self.meta_: dict[str, Any] = {}
+
+    @classmethod
+    def from_table(cls, table: PolicyTable, *, time_limit: float | None = None,
+                   max_states: int | None = None) -> OptimalPolicy:
+        """A policy prepared for ``table.instance`` that plays ``table``."""
+        policy = cls(time_limit=time_limit, max_states=max_states)
+        policy.table_ = table
+        policy.instance_ = table.instance
+        return policy
 
     def prepare(self, instance: Instance, rng: np.random.Generator | None = None) -> None:
-        if getattr(self, "result_", None) is not None and self.instance_ is instance:
+        table = self.table_
+        if table is not None:
+            if table.instance is instance:
+                return
+            from ..exact.solve import instance_checksum
+
+            if instance_checksum(instance) != instance_checksum(table.instance):
+                raise PolicyError(
+                    f"policy 'optimal' holds the table of {table.instance.name!r}; it cannot "
+                    f"play {instance.name!r}, an instance with other content"
+                )
+            # the same content in another object: the same table, keyed to this object
+            self.table_ = table.rebind(instance)
+            self.instance_ = instance
             return
         from ..exact.solve import solve
 
-        result = solve(instance, self.time_limit, max_states=self.max_states)
-        self.tables_ = result.policy.tables_
+        result = solve(instance, self.time_limit, max_states=self.max_states,
+                       config=self.config)
+        self.table_ = result.table
         self.instance_ = instance
         self.result_ = result
 
-    def _adopt(self, instance: Instance, problem: Any, actions: dict[int, int]) -> None:
-        """Take the policy table computed by the solver (used by :func:`sh_opt.solve`)."""
-        self.instance_ = instance
-        self.result_ = None
-        self.tables_ = {None: (problem, actions)}
-
     def choose(self, belief: Belief) -> int:
-        inst = self.instance_
-        if inst is None or belief.instance is not inst:
+        if self.table_ is None or belief.instance is not self.instance_:
             raise PolicyError("policy 'optimal' was not prepared for this instance")
-        if belief.done:
-            raise PolicyError("policy 'optimal' asked for a move after every object was found")
-        problem, actions = self._table_for(belief.node)
-        cur, visited, found = problem.state(belief.node, belief.visited, belief.found)
-        key = problem.key(cur, visited, found)
-        if key not in actions:
-            from ..exact.solve import _solve
+        return self.table_.move(belief)
 
-            res = _solve(problem, (cur, visited, found, False), self.time_limit,
-                         self.max_states, time.perf_counter())
-            # the moves already in the table stay: the reported value is the exact value
-            # of the policy they define (a limited re-solve may choose otherwise there)
-            actions.update({k: m for k, m in res["actions"].items() if k not in actions})
-        return int(problem.nodes[actions[key]])
+    def save(self, path: str | os.PathLike[str]) -> None:
+        """Write the policy (its table, the instance and its checksum) to ``path``.
 
-    def _table_for(self, node: int) -> tuple[Any, dict[int, int]]:
-        problem, actions = self.tables_[None]
-        if node in problem.local:
-            return problem, actions
-        if node not in self.tables_:
-            from ..exact._problem import Problem
+        Raises
+        ------
+        PolicyError
+            If the policy is not prepared.
+        """
+        if self.table_ is None:
+            raise PolicyError("policy 'optimal' is not prepared; nothing to save")
+        meta = self.result_.to_dict() if self.result_ is not None else dict(self.meta_)
+        self.table_.save(path, meta=meta)
 
-            self.tables_[node] = (Problem(self.instance_, extra=node), {})
-        return self.tables_[node]
+    @classmethod
+    def load(cls, path: str | os.PathLike[str],
+             instance: Instance | None = None) -> OptimalPolicy:
+        """Read a policy written by :meth:`save` (or ``sh-opt solve --save-policy``).
+
+        Parameters
+        ----------
+        path : path-like
+            The file.
+        instance : Instance or None
+            The instance to play it on: its content must be the saved one (checksum), else
+            :class:`~sh_opt.errors.PolicyError`. Without, the instance stored in the file.
+        """
+        from ..exact.solve import PolicyTable
+
+        table, meta = PolicyTable.load(path, instance)
+        policy = cls.from_table(table, time_limit=table.time_limit,
+                                max_states=table.max_states)
+        policy.meta_ = meta
+        return policy
 
     def info(self) -> dict[str, Any]:
-        res = getattr(self, "result_", None)
+        res = self.result_
         if res is None:
-            return {}
-        return {"status": res.status.value, "value": res.value, "lower_bound": res.lower_bound}
+            keep = ("status", "expected_cost", "lower_bound")
+            return {k: self.meta_[k] for k in keep if k in self.meta_}
+        return {"status": res.status.value, "expected_cost": res.expected_cost,
+                "lower_bound": res.lower_bound}

@@ -1,0 +1,369 @@
+"""Subset tables: the exact optimum of every sub-hunt on ``k`` objects, as an admissible bound.
+
+For a set ``A`` of objects, the *sub-hunt* on ``A`` is the hunt that must find only the
+objects of ``A`` (same map, same priors). Its optimal expected remaining cost
+:math:`V^*_A(c, V, F)` is a lower bound on the full hunt's :math:`V^*(c, V, F)`: any policy of
+the full hunt, watched only through what it learns about ``A``, is a randomised policy of the
+sub-hunt (the other objects are independent of ``A``, so their outcomes are independent
+coins), and it has found every object of ``A`` no later than every object. When every unfound
+object is in ``A`` the two are equal: the table gives the exact value (proof in
+``formulations/optimal.md``, "Subset tables").
+
+:func:`build_tables` computes :math:`V^*_A` for every ``k``-subset ``A`` of the eligible
+objects (at most :data:`MAX_SUPPORT` support nodes each) by backward induction over the digit
+states: an object's digit is the set of its support nodes observed (a bit pattern), or
+``2**s`` once it is found; every move raises some digit, so the states are processed from the
+highest mixed-radix index down. ``k`` is the largest size whose tables fit in
+``max_entries`` floats. :func:`table_bound` reads them in the search: the exact value if the
+unfound objects fit in one table, else the best table over the unfound objects.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+from numba import njit, prange
+
+__all__ = ["SubsetTables", "plan_subsets", "build_tables", "table_bound", "MAX_SUPPORT",
+           "MAX_OBJECTS", "DEFAULT_MAX_ENTRIES", "digit_radix"]
+
+#: Objects with more support nodes than this are not tabled.
+MAX_SUPPORT = 8
+#: Instances with more objects than this get no tables (the dense subset lookup is 2**K).
+MAX_OBJECTS = 20
+#: Default budget of the tables (float64 entries): 2 GiB (the solver caps it at half its
+#: memory limit).
+DEFAULT_MAX_ENTRIES = 1 << 28
+#: Construction speed assumed when a time limit caps the tables: table entries times
+#: candidate moves per second (measured 7e7 on a loaded 2-core machine; taken at 4e7).
+BUILD_RATE = 4e7
+
+
+class SubsetTables:
+    """The tables of one instance (solver numbering) and their lookup arrays.
+
+    Attributes
+    ----------
+    k : int
+        Size of the tabled subsets (0: no tables).
+    masks : numpy.ndarray
+        ``int64`` object mask of each tabled subset.
+    offset, stride : numpy.ndarray
+        Start of each subset's table in ``values``; ``(n_sub, K)`` digit strides (0 for
+        objects outside the subset), in units of ``L`` entries (the robot's node is the lowest
+        digit).
+    lookup : numpy.ndarray
+        ``int64`` per object mask (``2**K``): a tabled subset containing it, or -1.
+    values : numpy.ndarray
+        The optimal values.
+    obj_nodes, obj_ns : numpy.ndarray
+        Each object's support nodes (padded with -1) and their number.
+    pat2dig, dig2pat, radix : numpy.ndarray
+        An object's digit: the rank of its observed pattern among the *possible* ones (those
+        leaving a placement alive), ``radix - 1`` once found; ``pat2dig`` is -1 for an
+        impossible pattern.
+    """
+
+    def __init__(self, k, masks, offset, stride, lookup, values, obj_nodes, obj_ns, pat2dig,
+                 dig2pat, radix):
+        self.k = k
+        self.masks, self.offset, self.stride = masks, offset, stride
+        self.lookup, self.values = lookup, values
+        self.obj_nodes, self.obj_ns = obj_nodes, obj_ns
+        self.pat2dig, self.dig2pat, self.radix = pat2dig, dig2pat, radix
+
+    @property
+    def nbytes(self) -> int:
+        return sum(a.nbytes for a in (self.masks, self.offset, self.stride, self.lookup,
+                                      self.values, self.obj_nodes, self.obj_ns, self.pat2dig,
+                                      self.dig2pat, self.radix))
+
+    def fields(self) -> dict[str, object]:
+        """The ``sub_*`` fields of :class:`~sh_opt.exact._problem.ProblemData`."""
+        return dict(sub_k=self.k, sub_masks=self.masks, sub_offset=self.offset,
+                    sub_stride=self.stride, sub_lookup=self.lookup, sub_values=self.values,
+                    sub_obj_nodes=self.obj_nodes, sub_obj_ns=self.obj_ns,
+                    sub_pat2dig=self.pat2dig, sub_radix=self.radix)
+
+    @classmethod
+    def empty(cls, n_obj: int) -> SubsetTables:
+        z = np.zeros(0, dtype=np.int64)
+        k1 = max(n_obj, 1)
+        return cls(0, z, z, np.zeros((0, k1), dtype=np.int64), np.full(1, -1, dtype=np.int64),
+                   np.zeros(0), np.full((k1, 1), -1, dtype=np.int64),
+                   np.zeros(k1, dtype=np.int64), np.full((k1, 1), -1, dtype=np.int64),
+                   np.zeros((k1, 1), dtype=np.int64), np.ones(k1, dtype=np.int64))
+
+
+def digit_radix(obj_nodes: list[int], placements: list[int]) -> list[int]:
+    """The possible observed patterns of one object (bits over its sorted support nodes):
+    those that leave at least one placement (node mask ``placements``) unobserved."""
+    out = []
+    for p in range(1 << len(obj_nodes)):
+        seen = sum(1 << obj_nodes[i] for i in range(len(obj_nodes)) if p >> i & 1)
+        if any(not (m & seen) for m in placements):
+            out.append(p)
+    return out
+
+
+def plan_subsets(radix: list[int], eligible: list[int], n_nodes: int, max_entries: int,
+                 max_k: int | None = None, max_seconds: float | None = None,
+                 n_moves: list[int] | None = None) -> tuple[int, list[tuple[int, ...]]]:
+    """The largest ``k`` whose ``k``-subsets of the eligible objects fit in ``max_entries``.
+
+    ``radix[o]`` is the number of digit values of object ``o`` (possible patterns + found).
+    Returns ``(k, subsets)``; ``(0, [])`` if not even pairs fit (single objects are the
+    one-object case of the solver, not tabled), or if there are more than
+    :data:`MAX_OBJECTS` objects. With ``max_seconds``, also the estimated construction time
+    (entries times the subset's support nodes ``n_moves``, at :data:`BUILD_RATE`) must fit.
+    """
+    if len(radix) > MAX_OBJECTS:
+        return 0, []
+    top = len(eligible) if max_k is None else min(max_k, len(eligible))
+    for k in range(top, 1, -1):
+        subs = list(itertools.combinations(eligible, k))
+        if len(subs) > max_entries:
+            continue
+        sizes = [n_nodes * math.prod(radix[o] for o in s) for s in subs]
+        if sum(sizes) > max_entries:
+            continue
+        if max_seconds is not None:
+            moves = n_moves or [1] * len(radix)
+            work = sum(z * sum(moves[o] for o in s) for z, s in zip(sizes, subs, strict=True))
+            if work > BUILD_RATE * max_seconds:
+                continue
+        return k, subs
+    return 0, []
+
+
+def build_tables(prob_data, obj_nodes_list: list[list[int]], max_entries: int,
+                 max_k: int | None = None, max_seconds: float | None = None) -> SubsetTables:
+    """Compute the subset tables of an instance (``prob_data`` a
+    :class:`~sh_opt.exact._problem.ProblemData`; its ``sub_*`` fields are not read)."""
+    n_obj, n = prob_data.n_obj, prob_data.n_nodes
+    obj_ns = [len(x) for x in obj_nodes_list]
+    if n_obj > MAX_OBJECTS or max_entries < 1:
+        return SubsetTables.empty(n_obj)
+    eligible = [o for o in range(n_obj) if 0 < obj_ns[o] <= MAX_SUPPORT]
+    pats: list[list[int]] = [[] for _ in range(n_obj)]
+    for o in eligible:
+        first, count = int(prob_data.obj_first[o]), int(prob_data.obj_count[o])
+        pats[o] = digit_radix(obj_nodes_list[o],
+                              [int(m) for m in prob_data.pl_mask[first:first + count]])
+    radix = [len(p) + 1 for p in pats]
+    k, subs = plan_subsets(radix, eligible, n, max_entries, max_k, max_seconds, obj_ns)
+    if k == 0:
+        return SubsetTables.empty(n_obj)
+    width = max(1, max(obj_ns))
+    obj_nodes = np.full((n_obj, width), -1, dtype=np.int64)
+    pat2dig = np.full((n_obj, 1 << width), -1, dtype=np.int64)
+    dig2pat = np.full((n_obj, max(radix)), -1, dtype=np.int64)
+    for o, nodes in enumerate(obj_nodes_list):
+        obj_nodes[o, :len(nodes)] = nodes
+        for d, p in enumerate(pats[o]):
+            pat2dig[o, p] = d
+            dig2pat[o, d] = p
+    ns = np.array(obj_ns, dtype=np.int64)
+    rad = np.array(radix, dtype=np.int64)
+    masks = np.array([sum(1 << o for o in s) for s in subs], dtype=np.int64)
+    members = np.array(subs, dtype=np.int64)
+    stride = np.zeros((len(subs), n_obj), dtype=np.int64)
+    sizes = np.zeros(len(subs), dtype=np.int64)
+    for i, s in enumerate(subs):
+        st = 1
+        for o in s:
+            stride[i, o] = st
+            st *= radix[o]
+        sizes[i] = st
+    offset = np.concatenate([[0], np.cumsum(sizes * n)[:-1]]).astype(np.int64)
+    values = np.zeros(int((sizes * n).sum()))
+    _fill(values, members, stride, sizes, offset, obj_nodes, ns, pat2dig, dig2pat, rad,
+          prob_data.cost, prob_data.pl_obj, prob_data.pl_prob, prob_data.pl_mask,
+          prob_data.obj_first, prob_data.obj_count, n)
+    lookup = np.full(1 << n_obj, -1, dtype=np.int64)
+    _fill_lookup(lookup, masks)
+    return SubsetTables(k, masks, offset, stride, lookup, values, obj_nodes, ns, pat2dig,
+                        dig2pat, rad)
+
+
+@njit(cache=True)
+def _fill_lookup(lookup, masks):  # pragma: no cover
+    for i in range(len(masks)):
+        m = masks[i]
+        sub = m
+        while True:  # every submask of m
+            if lookup[sub] < 0:
+                lookup[sub] = i
+            if sub == 0:
+                break
+            sub = (sub - 1) & m
+
+
+@njit(cache=True, parallel=True)
+def _fill(values, members, stride, sizes, offset, obj_nodes, ns, pat2dig, dig2pat, radix,
+          cost, pl_obj, pl_prob, pl_mask, obj_first, obj_count, n):  # pragma: no cover
+    """Backward induction of every subset table (see the module docstring), the subsets in
+    parallel (each table only reads itself)."""
+    for s in prange(len(members)):
+        _fill_one(s, values, members, stride, sizes, offset, obj_nodes, ns, pat2dig, dig2pat,
+                  radix, cost, pl_obj, pl_prob, pl_mask, obj_first, obj_count, n)
+
+
+@njit(cache=True)
+def _fill_one(s, values, members, stride, sizes, offset, obj_nodes, ns, pat2dig, dig2pat,
+              radix, cost, pl_obj, pl_prob, pl_mask, obj_first, obj_count,
+              n):  # pragma: no cover
+    """Backward induction of the table of subset ``s``: every digit state, highest first."""
+    k = members.shape[1]
+    n_pl = len(pl_obj)
+    digit = np.zeros(k, dtype=np.int64)
+    pattern = np.zeros(k, dtype=np.int64)
+    post = np.zeros(n_pl)
+    nlive = np.zeros(k, dtype=np.int64)
+    out_p = np.zeros(1 << k)
+    out_d = np.zeros(1 << k, dtype=np.int64)
+    e_m = np.full(n, np.inf)
+    cands = np.zeros(n, dtype=np.int64)
+    base = offset[s]
+    for code in range(sizes[s] - 1, -1, -1):
+        x = code
+        all_found = True
+        for r in range(k):
+            o = members[s, r]
+            digit[r] = x % radix[o]
+            x //= radix[o]
+            if digit[r] < radix[o] - 1:
+                all_found = False
+                pattern[r] = dig2pat[o, digit[r]]
+            else:
+                pattern[r] = -1
+        row = base + code * n
+        if all_found:
+            for c in range(n):
+                values[row + c] = 0.0
+            continue
+        # posteriors of the unfound members (a possible pattern leaves mass)
+        cand = np.int64(0)
+        for r in range(k):
+            o = members[s, r]
+            nlive[r] = 0
+            if pattern[r] < 0:
+                continue
+            vm = np.int64(0)
+            for i in range(ns[o]):
+                if (pattern[r] >> i) & 1:
+                    vm |= np.int64(1) << obj_nodes[o, i]
+            tot = 0.0
+            for j in range(obj_first[o], obj_first[o] + obj_count[o]):
+                if pl_mask[j] & vm:
+                    post[j] = 0.0
+                else:
+                    post[j] = pl_prob[j]
+                    tot += pl_prob[j]
+            for j in range(obj_first[o], obj_first[o] + obj_count[o]):
+                if post[j] > 0.0:
+                    post[j] /= tot
+                    cand |= pl_mask[j]
+                    nlive[r] += 1
+        for m in range(n):
+            e_m[m] = np.inf
+            if not (cand >> m) & 1:
+                continue
+            n_out = 1
+            out_p[0] = 1.0
+            out_d[0] = code
+            for r in range(k):
+                o = members[s, r]
+                if pattern[r] < 0:
+                    continue
+                bit = -1
+                for i in range(ns[o]):
+                    if obj_nodes[o, i] == m:
+                        bit = i
+                if bit < 0:
+                    continue
+                hit = 0.0
+                nhit = 0
+                for j in range(obj_first[o], obj_first[o] + obj_count[o]):
+                    if post[j] > 0.0 and (pl_mask[j] >> m) & 1:
+                        hit += post[j]
+                        nhit += 1
+                st = stride[s, o]
+                d_found = radix[o] - 1 - digit[r]
+                if nhit == nlive[r] or hit >= 1.0:  # certainly seen (as in the search)
+                    for i in range(n_out):
+                        out_d[i] += d_found * st
+                    continue
+                # not seen here: the pattern gains m (still possible: a live placement
+                # avoids m)
+                d_seen = pat2dig[o, pattern[r] | (np.int64(1) << bit)] - digit[r]
+                if nhit == 0:
+                    for i in range(n_out):
+                        out_d[i] += d_seen * st
+                else:
+                    for i in range(n_out):
+                        out_p[n_out + i] = out_p[i] * hit
+                        out_d[n_out + i] = out_d[i] + d_found * st
+                        out_p[i] = out_p[i] * (1.0 - hit)
+                        out_d[i] = out_d[i] + d_seen * st
+                    n_out *= 2
+            ev = 0.0
+            for i in range(n_out):
+                ev += out_p[i] * values[base + out_d[i] * n + m]
+            e_m[m] = ev
+        nc = 0
+        for m in range(n):
+            if e_m[m] < np.inf:
+                cands[nc] = m
+                nc += 1
+        for c in range(n):
+            best = np.inf
+            for i in range(nc):
+                v = cost[c, cands[i]] + e_m[cands[i]]
+                if v < best:
+                    best = v
+            values[row + c] = best
+
+
+@njit(cache=True)
+def table_bound(cur, visited, found, pb):  # pragma: no cover
+    """``(value, exact)`` from the subset tables for a state; ``(0, False)`` without tables.
+
+    Exact when every unfound object is in one tabled subset; otherwise the largest value over
+    the tabled subsets of unfound objects (each a valid bound).
+    """
+    if pb.sub_k == 0:
+        return 0.0, False
+    unfound = pb.full & ~found
+    idx = pb.sub_lookup[unfound]
+    if idx >= 0:
+        return _table_value(idx, cur, visited, found, pb), True
+    best = 0.0
+    for s in range(len(pb.sub_masks)):
+        if pb.sub_masks[s] & found:
+            continue
+        v = _table_value(s, cur, visited, found, pb)
+        if v > best:
+            best = v
+    return best, False
+
+
+@njit(cache=True)
+def _table_value(s, cur, visited, found, pb):  # pragma: no cover
+    code = np.int64(0)
+    for o in range(pb.n_obj):
+        st = pb.sub_stride[s, o]
+        if st == 0:
+            continue
+        if (found >> o) & 1:
+            d = pb.sub_radix[o] - 1
+        else:
+            p = np.int64(0)
+            for i in range(pb.sub_obj_ns[o]):
+                if (visited >> pb.sub_obj_nodes[o, i]) & 1:
+                    p |= np.int64(1) << i
+            d = pb.sub_pat2dig[o, p]
+        code += d * st
+    return pb.sub_values[pb.sub_offset[s] + code * pb.n_nodes + cur]
