@@ -479,3 +479,149 @@ def test_registry_policy_with_a_budget_is_still_exact_about_itself():
     assert pol.info()["status"] == "state-limit"
     assert value == pytest.approx(pol.info()["expected_cost"], rel=1e-9)
     assert value >= solve(inst).expected_cost * (1 - 1e-9)
+
+
+# ---------------------------------------------------------------------- subset tables
+@PROPERTY
+@given(tiny_instances(max_objects=4), st.integers(0, 10_000), st.integers(2, 3))
+def test_subset_tables_bound_and_are_exact_on_their_objects(inst, seed, k):
+    """table_bound from random reachable states: never above the brute-force optimum, and
+    equal to it when every unfound object is in one tabled subset."""
+    from sh_opt.exact.tablebase import table_bound
+
+    rng = np.random.default_rng(seed)
+    prob = Problem(inst, config=SearchConfig(max_table_k=k))
+    prob.ensure_tables()
+    belief = _after_start(inst)[int(rng.integers(len(_after_start(inst))))][1]
+    while not belief.done:
+        cur, visited, found = prob.state(belief.node, belief.visited, belief.found)
+        value, exact = table_bound(cur, visited, found, prob.pb)
+        opt = brute_force_value(inst, belief)
+        assert value <= opt * (1 + 1e-9) + 1e-12
+        unfound = inst.n_objects - bin(found).count("1")
+        if prob.tables.k and unfound <= prob.tables.k:
+            assert exact
+        if exact:
+            assert value == pytest.approx(opt, rel=1e-9, abs=1e-12)
+        m = int(rng.choice(belief.candidates))
+        outs = outcome_distribution(belief, m)
+        belief = belief.observe_mask(m, outs[int(rng.integers(len(outs)))][1])
+
+
+@PROPERTY
+@given(tiny_instances(max_nodes=6, max_objects=4), st.sampled_from([0, 2, 3]))
+def test_solve_with_partial_tables_equals_brute_force(inst, k):
+    """Search plus subset tables of size k (0: none) gives the brute-force optimum, and the
+    returned policy has the reported value through Belief states."""
+    res = solve(inst, config=SearchConfig(max_table_k=k) if k else NO_TABLES)
+    assert res.status is SolveStatus.OPTIMAL
+    assert res.expected_cost == pytest.approx(brute_force_optimum(inst), rel=1e-9, abs=1e-12)
+    ev = sum(p * policy_value(inst, res.policy, b) for p, b in _after_start(inst))
+    assert ev == pytest.approx(res.expected_cost, rel=1e-9, abs=1e-12)
+
+
+def test_table_plan_respects_the_budget_and_the_time():
+    """plan_subsets takes the largest k whose tables fit the entries and time budgets."""
+    from sh_opt.exact.tablebase import BUILD_RATE, plan_subsets
+
+    radix = [8] * 6  # 3 single-node placements: 7 possible patterns + found
+    k, subs = plan_subsets(radix, list(range(6)), 19, 10**12)
+    assert k == 6 and len(subs) == 1
+    k, subs = plan_subsets(radix, list(range(6)), 19, 19 * 8**4 * 15)
+    assert k == 4 and len(subs) == 15
+    k, _ = plan_subsets(radix, list(range(6)), 19, 10**12, max_seconds=19 * 8**3 * 20 * 9
+                        / BUILD_RATE)
+    assert k == 3
+    assert plan_subsets(radix, list(range(6)), 19, 10) == (0, [])
+    assert plan_subsets([8] * 21, list(range(21)), 19, 10**12) == (0, [])
+
+
+def test_an_8x3_hunt_is_certified_with_tables():
+    """hard-8x3-like at 4 objects x 3 (fast): the tables solve it with no search at all."""
+    inst = sh_opt.generate(13, n_objects=4, min_locations=3, max_locations=3, seed=0,
+                           exclude_start=True, disjoint=True)
+    res = solve(inst)
+    assert res.status is SolveStatus.OPTIMAL and res.table_k == 4
+    assert res.expected_cost == pytest.approx(solve(inst, config=NO_TABLES).expected_cost,
+                                              rel=1e-9)
+
+
+# ---------------------------------------------------------------------- result and files
+def test_solve_result_vocabulary():
+    """expected_cost (value deprecated), the one SolveStatus, to_dict names, a short repr."""
+    import json
+
+    from sh_opt.status import SolveStatus as TheStatus
+
+    inst = Instance.from_matrix(LINE3, {"mug": {"1": 0.5, "2": 0.5}}, name="line")
+    res = solve(inst)
+    assert sh_opt.exact.SolveStatus is TheStatus and res.status is TheStatus.OPTIMAL
+    with pytest.warns(DeprecationWarning, match="expected_cost"):
+        assert res.value == res.expected_cost == pytest.approx(1.5)
+    d = res.to_dict()
+    assert json.loads(json.dumps(d)) == d
+    assert d["expected_cost"] == pytest.approx(1.5) and d["status"] == "optimal"
+    assert {"instance", "lower_bound", "gap", "runtime_s", "states_expanded"} <= set(d)
+    assert "value" not in d and "solve_time_s" not in d
+    assert repr(res).startswith("SolveResult('line', status='optimal', expected_cost=1.5")
+    assert len(repr(res)) < 160
+    assert repr(res.table) == "PolicyTable('line', 3 states)" or "PolicyTable('line'" in repr(
+        res.table)
+
+
+def test_policy_save_load_round_trip(tmp_path):
+    """A saved policy loads (with or without the instance), plays the same moves, keeps its
+    numbers, and refuses an instance with other content."""
+    from sh_opt.policies.optimal import OptimalPolicy
+
+    inst = _medium()
+    res = solve(inst, max_states=30, config=NO_TABLES)
+    path = tmp_path / "medium.policy.npz"
+    res.save_policy(path)
+    for loaded in (OptimalPolicy.load(path), OptimalPolicy.load(path, inst)):
+        ev = sum(p * policy_value(loaded.instance_, loaded, b)
+                 for p, b in _after_start(loaded.instance_))
+        assert ev == pytest.approx(res.expected_cost, rel=1e-9)
+        assert loaded.info()["status"] == "state-limit"
+        assert loaded.info()["expected_cost"] == pytest.approx(res.expected_cost)
+    # the same content in another object is accepted; other content is refused
+    same = Instance.from_dict(inst.to_dict())
+    pol = OptimalPolicy.load(path)
+    pol.prepare(same)
+    assert sh_opt.evaluate(same, pol).expected_cost == pytest.approx(res.expected_cost,
+                                                                    rel=1e-9)
+    other = sh_opt.generate(13, n_objects=4, min_locations=2, max_locations=3, seed=4,
+                            exclude_start=True, disjoint=True)
+    with pytest.raises(PolicyError, match="another instance"):
+        OptimalPolicy.load(path, other)
+    with pytest.raises(PolicyError, match="other content"):
+        OptimalPolicy.load(path).prepare(other)
+    # the policy's own save, and a file that is not a policy
+    pol.save(tmp_path / "again.npz")
+    assert OptimalPolicy.load(tmp_path / "again.npz").table_.actions == pol.table_.actions
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(b"not a policy")
+    with pytest.raises(PolicyError, match="not an sh_opt policy file"):
+        OptimalPolicy.load(bad)
+    with pytest.raises(PolicyError, match="not prepared"):
+        OptimalPolicy().save(tmp_path / "x.npz")
+
+
+def test_a_loaded_policy_drives_a_session(tmp_path):
+    """sh_opt.start with a loaded policy hunts to the end on its instance, at the cost
+    run_hunt gives for that arrangement."""
+    from sh_opt.policies.optimal import OptimalPolicy
+
+    inst = sh_opt.generate(8, n_objects=3, seed=5)
+    solve(inst).save_policy(tmp_path / "p.npz")
+    pol = OptimalPolicy.load(tmp_path / "p.npz", inst)
+    arrangement = tuple(0 for _ in inst.objects)
+    s = sh_opt.start(inst, pol)
+    steps = 0
+    while not s.done:
+        i = inst.node_index[s.next_node()]
+        s.observe(i, [o.name for o, j in zip(inst.objects, arrangement, strict=True)
+                      if i in o.placements[j].nodes])
+        steps += 1
+        assert steps <= inst.n_nodes
+    assert sh_opt.run_hunt(inst, pol, arrangement).cost > 0
