@@ -337,3 +337,120 @@ def test_salesman_beyond_held_karp_gives_the_same_tour_every_time():
         tours.append(pol.info()["tour"])
     assert tours[0] == tours[1]
     assert len(tours[0]) == len(inst.support) + 1
+
+
+# ---------------------------------------------------------------------- sh_opt.bound
+from test_optimal import brute_force_optimum, expected_offline, tiny_instances  # noqa: E402
+
+from sh_opt.exact.bound import BOUND_METHODS, BoundResult  # noqa: E402
+from sh_opt.exact.solve import SearchConfig  # noqa: E402
+from sh_opt.status import SolveStatus  # noqa: E402
+
+
+@settings(max_examples=40, deadline=None)
+@given(tiny_instances(max_nodes=6, max_objects=4), st.sampled_from([0, 1, 3, 30, None]),
+       st.sampled_from([0, 2, None]))
+def test_every_bound_is_at_most_the_brute_force_optimum(inst, max_states, k):
+    """Every method's value, and the reported bound, are at most the optimum (brute force);
+    certified bounds carry no interval; an unlimited search proves the optimum itself."""
+    opt = brute_force_optimum(inst)
+    config = SearchConfig(max_table_entries=0 if k == 0 else None, max_table_k=k)
+    res = sh_opt.bound(inst, time_limit=None, max_states=max_states, config=config)
+    assert isinstance(res, BoundResult) and res.method in BOUND_METHODS
+    for name, value in res.bounds.items():
+        assert value <= opt * (1 + 1e-9) + 1e-12, name
+    assert res.lower_bound == max(res.bounds.values())
+    assert not res.sampled and res.ci95_low is None and res.ci95_high is None
+    if max_states is None:
+        assert res.status is SolveStatus.OPTIMAL
+        assert res.lower_bound == pytest.approx(opt, rel=1e-9, abs=1e-12)
+    # the closed-form perfect-information value is the enumerated expected offline cost
+    if "perfect-information" in res.bounds:
+        assert res.bounds["perfect-information"] == pytest.approx(expected_offline(inst),
+                                                                  rel=1e-9, abs=1e-12)
+
+
+def test_bound_under_limits_says_which_and_stays_certified():
+    """time_limit=0 and an expansion budget stop the search with their status; the bound is
+    still at most the optimum and at least the perfect-information bound."""
+    inst = sh_opt.generate(16, n_objects=5, min_locations=3, max_locations=3, seed=0,
+                           exclude_start=True, disjoint=True)
+    opt = sh_opt.solve(inst).expected_cost
+    for kwargs, status in (({"time_limit": 0}, SolveStatus.TIME_LIMIT),
+                           ({"time_limit": None, "max_states": 2}, SolveStatus.STATE_LIMIT),
+                           ({"time_limit": 60, "max_memory_bytes": 0},
+                            SolveStatus.MEMORY_LIMIT)):
+        res = sh_opt.bound(inst, config=SearchConfig(max_table_entries=0), **kwargs)
+        assert res.status is status, kwargs
+        assert res.bounds["perfect-information"] <= res.lower_bound <= opt * (1 + 1e-9)
+    assert sh_opt.bound(inst, time_limit=60).lower_bound == pytest.approx(opt, rel=1e-9)
+
+
+def test_bound_with_tables_closes_more_than_perfect_information_at_18_support():
+    """6 objects x 3 (18 support nodes): the bound is the proved optimum, well above the
+    perfect-information bound."""
+    inst = sh_opt.generate(19, n_objects=6, min_locations=3, max_locations=3, seed=2,
+                           exclude_start=True, disjoint=True)
+    res = sh_opt.bound(inst, time_limit=120)
+    assert res.status is SolveStatus.OPTIMAL and res.method == "search"
+    assert res.lower_bound > 1.1 * res.bounds["perfect-information"]
+
+
+def test_bound_beyond_the_solver_is_closed_form_or_sampled():
+    """An instance with more state bits than the solver has: certified pair/distance bounds,
+    and a sampled perfect-information estimate that says so, with its interval."""
+    inst = sh_opt.generate(57, n_objects=8, min_locations=7, max_locations=7, seed=1,
+                           exclude_start=True, disjoint=True)
+    res = sh_opt.bound(inst, time_limit=20, n_samples=40, seed=3)
+    assert {"pair", "distance"} <= set(res.bounds)
+    assert res.status is SolveStatus.FEASIBLE
+    assert res.sampled  # 7**8 arrangements: sampled, above the closed-form bounds
+    if res.sampled:
+        assert res.method == "perfect-information-sampled"
+        assert res.ci95_low <= res.lower_bound <= res.ci95_high and res.n_samples >= 2
+        assert res.lower_bound >= res.bounds["pair"]
+    again = sh_opt.bound(inst, time_limit=20, n_samples=40, seed=3)
+    assert again.lower_bound == res.lower_bound  # seeded
+    d = res.to_dict()
+    assert d["sampled"] == res.sampled and d["method"] == res.method
+    assert "BoundResult(" in repr(res) and len(repr(res)) < 200
+
+
+def test_bound_result_refuses_inconsistent_fields():
+    with pytest.raises(ValueError, match="confidence interval"):
+        BoundResult("x", 1.0, "search", 0.1, SolveStatus.OPTIMAL, sampled=True)
+    with pytest.raises(ValueError, match="method"):
+        BoundResult("x", 1.0, "magic", 0.1, SolveStatus.OPTIMAL)
+    with pytest.raises(ValueError, match="finite"):
+        BoundResult("x", math.nan, "search", 0.1, SolveStatus.OPTIMAL)
+    with pytest.raises(ValueError, match="time_limit"):
+        sh_opt.bound(detour(), time_limit=-1)
+    with pytest.raises(ValueError, match="movement"):
+        sh_opt.bound(detour(), movement="fly")
+
+
+def test_cli_bound_json_out_and_errors(tmp_path, capsys):
+    """sh-opt bound: one JSON line per instance, --out writes the same lines, a missing file
+    exits 2 with one line naming it and writes nothing."""
+    import json
+
+    from sh_opt.cli import main
+
+    path = tmp_path / "detour.json"
+    sh_opt.write(detour(), path)
+    out = tmp_path / "bounds.jsonl"
+    assert main(["bound", str(path), "--time-limit", "10", "--json", "--out", str(out)]) == 0
+    printed = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    written = [json.loads(line) for line in out.read_text().splitlines()]
+    assert printed == written and len(printed) == 1
+    rec = printed[0]
+    assert rec["lower_bound"] == pytest.approx(brute_force_optimum(detour()))
+    assert rec["status"] == "optimal" and rec["method"] == "search" and rec["ci95_low"] is None
+    assert main(["bound", str(tmp_path)]) == 0
+    assert "detour: lower bound" in capsys.readouterr().out
+    missing = tmp_path / "nope.json"
+    out2 = tmp_path / "b2.jsonl"
+    assert main(["bound", str(missing), "--out", str(out2)]) == 2
+    err = capsys.readouterr().err
+    assert "no such file" in err and "nope.json" in err and len(err.splitlines()) == 1
+    assert not out2.exists()

@@ -10,8 +10,9 @@
     or not the search finished. Status ``optimal`` if it proved the optimum, else the limit.
     Fits instances the exact solver can represent (at most 62 bits of state).
 ``perfect-information``
-    The expected cost of the clairvoyant robot, computed exactly (the solver's Held-Karp
-    tables) when they cover every object; the root bound of ``search`` is at least this.
+    The expected cost of the clairvoyant robot, computed exactly: by the solver's Held-Karp
+    tables when they cover every object (the root bound of ``search`` is then at least this),
+    else by enumerating the arrangements (at most 4,096) with the covering-path solver.
 ``pair`` and ``distance``
     Closed-form expectations (any size, certified, cheap, weaker).
 ``perfect-information-sampled``
@@ -40,6 +41,7 @@ from ..errors import PolicyError
 from ..hunt import check_movement
 from ..instance import Instance
 from ..status import SolveStatus
+from ._problem import SearchConfig
 
 __all__ = ["BoundResult", "bound", "BOUND_METHODS"]
 
@@ -51,6 +53,8 @@ _MAX_MEMORY_BYTES = 2 << 30
 #: Ascending targets: each run asks "is the optimum at least lower * (1 + step)?".
 _FIRST_STEP = 0.01
 _Z95 = 1.959963984540054
+#: Enumerate the arrangements for the perfect-information bound up to this many.
+_ENUMERATE_MAX = 4096
 
 
 @dataclass(frozen=True)
@@ -137,6 +141,7 @@ def bound(
     max_memory_bytes: int | None = _MAX_MEMORY_BYTES,
     max_states: int | None = None,
     n_samples: int = 2000,
+    config: SearchConfig | None = None,
 ) -> BoundResult:
     """The tightest lower bound on the optimal expected cost that fits within the limits.
 
@@ -157,6 +162,8 @@ def bound(
         Limit on the search's expansions (machine-independent).
     n_samples : int
         Most arrangements sampled where the clairvoyant cost is estimated.
+    config : SearchConfig or None
+        Search settings, as in :func:`sh_opt.solve` (default: the measured best).
 
     Returns
     -------
@@ -181,7 +188,7 @@ def bound(
         from ._problem import Problem
         from .solve import _with_memory
 
-        prob = Problem(instance, config=_with_memory(None, max_memory_bytes))
+        prob = Problem(instance, config=_with_memory(config, max_memory_bytes))
     except PolicyError:
         prob = None
     if prob is not None:
@@ -196,7 +203,13 @@ def bound(
     best = bounds[best_method]
     sampled = None
     if status is not SolveStatus.OPTIMAL and "perfect-information" not in bounds:
-        sampled = _sampled_offline(instance, deadline, seed, n_samples)
+        exact_pi = _enumerated_offline(instance, deadline)
+        if exact_pi is not None:
+            bounds["perfect-information"] = exact_pi
+            if exact_pi > best:
+                best, best_method = exact_pi, "perfect-information"
+        else:
+            sampled = _sampled_offline(instance, deadline, seed, n_samples)
     if sampled is not None:
         mean, half, n = sampled
         bounds["perfect-information-sampled"] = mean
@@ -383,6 +396,24 @@ def _pair_py(cur, post, obj, pair_path, found, n_obj) -> float:
             s = float(post[idx[a]] @ pair_path[cur][np.ix_(idx[a], idx[b])] @ post[idx[b]])
             best = max(best, s)
     return best
+
+
+def _enumerated_offline(instance, deadline, cap: int = _ENUMERATE_MAX):
+    """The expected clairvoyant cost by enumeration of the arrangements (certified), or
+    ``None`` if there are more than ``cap`` or the time runs out."""
+    from ..routing import RoutingError, offline_optimal_cost
+
+    if instance.n_arrangements > cap:
+        return None
+    total = 0.0
+    for arr, p in instance.all_arrangements():
+        if deadline is not None and time.perf_counter() >= deadline:
+            return None
+        try:
+            total += p * offline_optimal_cost(instance, arr)
+        except RoutingError:
+            return None
+    return total
 
 
 def _sampled_offline(instance, deadline, seed, n_samples):
