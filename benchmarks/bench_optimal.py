@@ -1,173 +1,189 @@
-"""Benchmark of the Bayes-optimal solver (``sh_opt.solve``) against a plain memoised DP.
+"""Benchmark of the Bayes-optimal solver (``sh_opt.solve``) against a baseline solver.
 
-Families (generated with :func:`sh_opt.generate`, seeds 0, 1, ...):
+Families (generated with :func:`sh_opt.generate`, seeds 0, 1, ...; the ``hard-8x3-s*`` files
+of ``instances/generated`` are seeds 0-2 of ``k8x3``):
 
 ``paper-10``
     the paper's rules at 10 nodes (4 objects, 1-3 locations each, locations may coincide);
 ``worst-12``
     4 objects x 3 distinct locations (12 support nodes, start excluded): the worst paper case;
-``k6x3``, ``k8x3``
-    6 and 8 objects x 3 distinct locations (18 and 24 support nodes), with a time limit.
+``k6x3``, ``k8x3``, ``k10x3``
+    6, 8 and 10 objects x 3 distinct locations (18, 24 and 30 support nodes), time limits
+    60, 60 and 600 s.
 
-The baseline is a straightforward memoised Python DP over :class:`~sh_opt.belief.Belief`
-states (no bounds), measured in the same run on the same instances. Each family runs in its
-own process so that its peak resident memory (``ru_maxrss``) is its own.
+The baseline is another checkout of sh_opt (``--base PATH``, e.g. the current main in a
+temporary worktree: ``git worktree add --detach /tmp/exact-base main``), imported in its own
+process through ``sys.path``, measured in the same run on the same instances. Each family and
+each solver runs in its own process, so that its peak resident memory (``ru_maxrss``) is its
+own; the numba kernels are loaded (compiled or from cache) before any timing.
 
 Usage::
 
-    .venv/bin/python benchmarks/bench_optimal.py            # all families, 60 s limits
-    .venv/bin/python benchmarks/bench_optimal.py --quick    # fewer instances
-    .venv/bin/python benchmarks/bench_optimal.py --family k8x3 --time-limit 600 --seeds 1 \
-        --max-memory-gb 4
+    .venv/bin/python benchmarks/bench_optimal.py --base /tmp/exact-base
+    .venv/bin/python benchmarks/bench_optimal.py --base /tmp/exact-base --family k8x3 --seeds 6
+    .venv/bin/python benchmarks/bench_optimal.py --family k10x3 --seeds 2   # no baseline
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import resource
 import statistics
 import subprocess
 import sys
 import time
 
-import sh_opt
-from sh_opt.belief import Belief, outcome_distribution
-
 FAMILIES = {
-    # name: (generate kwargs, default seeds, baseline seeds, time limit)
-    "paper-10": (dict(n_nodes=10, n_objects=4), 20, 5, None),
+    # name: (generate kwargs, default seeds, time limit)
+    "paper-10": (dict(n_nodes=10, n_objects=4), 20, None),
     "worst-12": (dict(n_nodes=13, n_objects=4, min_locations=3, max_locations=3,
-                      exclude_start=True, disjoint=True), 10, 2, None),
+                      exclude_start=True, disjoint=True), 10, None),
     "k6x3": (dict(n_nodes=19, n_objects=6, min_locations=3, max_locations=3,
-                  exclude_start=True, disjoint=True), 3, 0, 60.0),
+                  exclude_start=True, disjoint=True), 3, 60.0),
     "k8x3": (dict(n_nodes=25, n_objects=8, min_locations=3, max_locations=3,
-                  exclude_start=True, disjoint=True), 1, 0, 60.0),
+                  exclude_start=True, disjoint=True), 3, 60.0),
+    "k10x3": (dict(n_nodes=31, n_objects=10, min_locations=3, max_locations=3,
+                   exclude_start=True, disjoint=True), 1, 600.0),
 }
 
 
-def memoised_dp(inst: sh_opt.Instance) -> tuple[float, int]:
-    """The baseline: optimal value by a plain memoised recursion over Belief states."""
-    memo: dict[tuple[int, int, int], float] = {}
+def run_family(name: str, seeds: list[int], time_limit: float | None,
+               max_memory_bytes: int) -> dict:
+    """Solve the family's instances with the ``sh_opt`` on ``sys.path``."""
+    import sh_opt
 
-    def value(b: Belief) -> float:
-        if b.done:
-            return 0.0
-        v = memo.get(b.key)
-        if v is None:
-            v = min(
-                inst.cost[b.node, m]
-                + sum(p * value(b.observe_mask(int(m), f))
-                      for p, f in outcome_distribution(b, int(m)))
-                for m in b.candidates
-            )
-            memo[b.key] = v
-        return v
-
-    b0 = Belief.prior(inst)
-    total = sum(p * value(b0.observe_mask(inst.start, f))
-                for p, f in outcome_distribution(b0, inst.start))
-    return total, len(memo)
-
-
-def run_family(name: str, seeds: int, base_seeds: int, time_limit: float | None,
-               max_memory_bytes: int = 2 << 30) -> dict:
-    """Solve ``seeds`` instances of a family (and the baseline on the first ``base_seeds``)."""
-    kwargs = FAMILIES[name][0]
     t0 = time.perf_counter()
-    sh_opt.solve(sh_opt.generate(4, n_objects=2, seed=0))  # loads the compiled kernel
+    sh_opt.solve(sh_opt.generate(6, n_objects=3, seed=0))  # loads the compiled kernels
     load_s = time.perf_counter() - t0
+    kwargs = FAMILIES[name][0]
     rows = []
-    for seed in range(seeds):
+    for seed in seeds:
         inst = sh_opt.generate(seed=seed, **kwargs)
+        t, c = time.perf_counter(), time.process_time()
         res = sh_opt.solve(inst, time_limit=time_limit, max_memory_bytes=max_memory_bytes)
-        row = dict(seed=seed, support=len(inst.support), status=res.status.value,
-                   value=res.value, lower=res.lower_bound, gap=res.gap,
-                   time_s=res.runtime_s, states=res.states_expanded,
-                   stored=res.states_stored, solver_bytes=res.peak_memory_bytes,
-                   incumbent=res.incumbent)
-        if seed < base_seeds:
-            t = time.perf_counter()
-            ref, n = memoised_dp(inst)
-            row.update(base_s=time.perf_counter() - t, base_states=n,
-                       agree=bool(abs(ref - res.value) <= 1e-9 * max(1.0, ref)))
-        rows.append(row)
-    return dict(family=name, load_s=load_s, rows=rows,
+        wall, cpu = time.perf_counter() - t, time.process_time() - c
+        cost = getattr(res, "expected_cost", None)
+        if cost is None:  # the baseline's spelling
+            cost = res.value
+        rows.append(dict(seed=seed, support=len(inst.support), status=str(res.status.value),
+                         expected_cost=float(cost), lower=float(res.lower_bound),
+                         gap=float(res.gap), time_s=wall, cpu_s=cpu,
+                         states=int(res.states_expanded),
+                         solver_bytes=int(res.peak_memory_bytes),
+                         table_k=int(getattr(res, "table_k", 0))))
+    return dict(family=name, load_s=load_s, rows=rows, module=sh_opt.__file__,
                 maxrss_bytes=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024)
 
 
-def _median(rows: list[dict], key: str) -> float:
-    vals = [r[key] for r in rows if key in r]
+def _median(vals: list[float]) -> float:
     return statistics.median(vals) if vals else float("nan")
 
 
-def table(results: list[dict]) -> str:
-    """The Markdown table of medians."""
-    head = ("| family | median support | n | solved | median time (s) | max time (s) |"
-            " median states | max gap | baseline median (s) | baseline states | speed-up |"
-            " peak RSS (MB) | solver arrays (MB) |")
-    lines = [head, "|" + "---|" * 13]
-    for r in results:
-        rows = r["rows"]
-        solved = sum(x["status"] == "optimal" for x in rows)
-        base = _median(rows, "base_s")
-        speed = base / _median([x for x in rows if "base_s" in x], "time_s") if base == base \
-            else float("nan")
+def _summary(res: dict | None) -> dict:
+    if res is None:
+        return {}
+    rows = res["rows"]
+    return dict(
+        n=len(rows), solved=sum(r["status"] == "optimal" for r in rows),
+        median_time=_median([r["time_s"] for r in rows]),
+        median_cpu=_median([r["cpu_s"] for r in rows]),
+        max_time=max(r["time_s"] for r in rows), max_gap=max(r["gap"] for r in rows),
+        median_states=_median([r["states"] for r in rows]),
+        rss_mb=res["maxrss_bytes"] / 2**20,
+        k=max(r["table_k"] for r in rows),
+    )
+
+
+def table(results: list[tuple[str, dict, dict | None]]) -> str:
+    """The Markdown table: this solver against the baseline, family by family."""
+    head = ("| family | support | limit (s) | n | solved | median time (s) | max time (s) |"
+            " median CPU (s) | max gap | median states | tables k | peak RSS (MB) |"
+            " baseline solved | baseline median (s) | baseline max gap | baseline RSS (MB) |")
+    lines = [head, "|" + "---|" * 16]
+    for name, new, base in results:
+        a, b = _summary(new), _summary(base)
+        limit = FAMILIES[name][2]
+        support = _median([r["support"] for r in new["rows"]])
+        base_cols = (f"{b['solved']}/{b['n']} | {b['median_time']:.3g} | "
+                     f"{100 * b['max_gap']:.2f}% | {b['rss_mb']:.0f}" if b else "- | - | - | -")
         lines.append(
-            f"| {r['family']} | {_median(rows, 'support'):.0f} | {len(rows)} | "
-            f"{solved}/{len(rows)} | "
-            f"{_median(rows, 'time_s'):.4f} | {max(x['time_s'] for x in rows):.3f} | "
-            f"{_median(rows, 'states'):.0f} | {100 * max(x['gap'] for x in rows):.2f}% | "
-            f"{base:.3f} | {_median(rows, 'base_states'):.0f} | {speed:.0f}x | "
-            f"{r['maxrss_bytes'] / 2**20:.0f} | "
-            f"{max(x['solver_bytes'] for x in rows) / 2**20:.1f} |"
+            f"| {name} | {support:.0f} | {limit if limit else '-'} | {a['n']} | "
+            f"{a['solved']}/{a['n']} | {a['median_time']:.3g} | {a['max_time']:.3g} | "
+            f"{a['median_cpu']:.3g} | "
+            f"{100 * a['max_gap']:.2f}% | {a['median_states']:.0f} | {a['k']} | "
+            f"{a['rss_mb']:.0f} | {base_cols} |"
         )
     return "\n".join(lines)
+
+
+def _child(name: str, seeds: list[int], limit, mem: int, base: str | None) -> dict:
+    cmd = [sys.executable, os.path.abspath(__file__), "--child", "--family", name,
+           "--seed-list", ",".join(map(str, seeds)), "--max-memory-gb", str(mem / 2**30)]
+    if limit is not None:
+        cmd += ["--time-limit", str(limit)]
+    env = dict(os.environ)
+    if base:
+        env["PYTHONPATH"] = os.path.abspath(base)
+        cmd.append("--is-base")
+    out = subprocess.run(cmd, check=True, capture_output=True, text=True, env=env,
+                         cwd="/tmp" if base else None).stdout
+    return json.loads(out.strip().splitlines()[-1])
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--family", choices=list(FAMILIES), action="append")
     ap.add_argument("--seeds", type=int, help="instances per family (default: per family)")
-    ap.add_argument("--baseline-seeds", type=int)
+    ap.add_argument("--first-seed", type=int, default=0)
     ap.add_argument("--time-limit", type=float, help="override the families' time limits")
-    ap.add_argument("--quick", action="store_true", help="a third of the instances")
-    ap.add_argument("--max-memory-gb", type=float, default=2.0,
-                    help="memo table limit passed to solve (default 2)")
+    ap.add_argument("--max-memory-gb", type=float, default=8.0,
+                    help="memory limit passed to solve (default 8)")
+    ap.add_argument("--base", metavar="PATH",
+                    help="checkout of the baseline sh_opt (e.g. a worktree of main)")
     ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--is-base", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--seed-list", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     names = args.family or list(FAMILIES)
+    mem = int(args.max_memory_gb * 2**30)
     if args.child:
         (name,) = names
-        _, seeds, base, limit = FAMILIES[name]
-        seeds = args.seeds or (max(1, seeds // 3) if args.quick else seeds)
-        base = min(seeds, base if args.baseline_seeds is None else args.baseline_seeds)
-        limit = args.time_limit if args.time_limit is not None else limit
-        mem = int(args.max_memory_gb * 2**30)
-        print(json.dumps(run_family(name, seeds, base, limit, mem)))
+        seeds = [int(s) for s in args.seed_list.split(",")]
+        res = run_family(name, seeds, args.time_limit, mem)
+        print(json.dumps(res))
         return 0
+    print(f"load: {os.getloadavg()}", flush=True)
     results = []
     for name in names:
-        cmd = [sys.executable, __file__, "--child", "--family", name]
-        for flag, val in (("--seeds", args.seeds), ("--baseline-seeds", args.baseline_seeds),
-                          ("--time-limit", args.time_limit),
-                          ("--max-memory-gb", args.max_memory_gb)):
-            if val is not None:
-                cmd += [flag, str(val)]
-        if args.quick:
-            cmd.append("--quick")
-        out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
-        res = json.loads(out.strip().splitlines()[-1])
-        results.append(res)
-        for row in res["rows"]:
-            print(f"  {name} seed {row['seed']}: {row['status']} value {row['value']:.6g} "
-                  f"lower {row['lower']:.6g} gap {100 * row['gap']:.2f}% "
-                  f"{row['time_s']:.4f} s {row['states']} states"
-                  + (f"; baseline {row['base_s']:.3f} s {row['base_states']} states, "
-                     f"agree={row['agree']}" if "base_s" in row else ""), flush=True)
+        _, n_seeds, limit = FAMILIES[name]
+        n_seeds = args.seeds or n_seeds
+        seeds = list(range(args.first_seed, args.first_seed + n_seeds))
+        limit = args.time_limit if args.time_limit is not None else limit
+        new = _child(name, seeds, limit, mem, None)
+        base = _child(name, seeds, limit, mem, args.base) if args.base else None
+        if base is not None and os.path.dirname(base["module"]) == os.path.dirname(
+                new["module"]):
+            raise SystemExit("the baseline imported this checkout's sh_opt; check --base")
+        results.append((name, new, base))
+        for i, row in enumerate(new["rows"]):
+            b = base["rows"][i] if base else None
+            print(f"  {name} seed {row['seed']}: {row['status']} cost {row['expected_cost']:.6g}"
+                  f" lower {row['lower']:.6g} gap {100 * row['gap']:.2f}% {row['time_s']:.3g} s"
+                  f" (CPU {row['cpu_s']:.3g} s)"
+                  f" k={row['table_k']}"
+                  + (f" | baseline {b['status']} cost {b['expected_cost']:.6g} lower "
+                     f"{b['lower']:.6g} gap {100 * b['gap']:.2f}% {b['time_s']:.3g} s"
+                     if b else ""), flush=True)
+            if (b and row["status"] == "optimal" and b["status"] == "optimal"
+                    and abs(row["expected_cost"] - b["expected_cost"])
+                    > 1e-7 * max(1.0, b["expected_cost"])):
+                raise SystemExit(f"{name} seed {row['seed']}: the optima differ")
     print()
     print(table(results))
-    print(f"\n(kernel load from numba's cache: {results[0]['load_s']:.2f} s per process)")
+    print(f"\nload after: {os.getloadavg()}; kernel load per process: "
+          f"{results[0][1]['load_s']:.2f} s (excluded from every time)")
     return 0
 
 

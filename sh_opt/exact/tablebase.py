@@ -39,6 +39,8 @@ DEFAULT_MAX_ENTRIES = 1 << 28
 #: Construction speed assumed when a time limit caps the tables: table entries times
 #: candidate moves per second (measured 7e7 on a loaded 2-core machine; taken at 4e7).
 BUILD_RATE = 4e7
+#: Tables of at least this many entries are filled on every core (subsets in parallel).
+PARALLEL_MIN_ENTRIES = 1 << 22
 
 
 class SubsetTables:
@@ -179,9 +181,11 @@ def build_tables(prob_data, obj_nodes_list: list[list[int]], max_entries: int,
         sizes[i] = st
     offset = np.concatenate([[0], np.cumsum(sizes * n)[:-1]]).astype(np.int64)
     values = np.zeros(int((sizes * n).sum()))
-    _fill(values, members, stride, sizes, offset, obj_nodes, ns, pat2dig, dig2pat, rad,
-          prob_data.cost, prob_data.pl_obj, prob_data.pl_prob, prob_data.pl_mask,
-          prob_data.obj_first, prob_data.obj_count, n)
+    # both cores where they pay: threads cost more than they give on small tables
+    fill = _fill if len(values) >= PARALLEL_MIN_ENTRIES and len(subs) > 1 else _fill_serial
+    fill(values, members, stride, sizes, offset, obj_nodes, ns, pat2dig, dig2pat, rad,
+         prob_data.cost, prob_data.pl_obj, prob_data.pl_prob, prob_data.pl_mask,
+         prob_data.obj_first, prob_data.obj_count, n)
     lookup = np.full(1 << n_obj, -1, dtype=np.int64)
     _fill_lookup(lookup, masks)
     return SubsetTables(k, masks, offset, stride, lookup, values, obj_nodes, ns, pat2dig,
@@ -207,6 +211,16 @@ def _fill(values, members, stride, sizes, offset, obj_nodes, ns, pat2dig, dig2pa
     """Backward induction of every subset table (see the module docstring), the subsets in
     parallel (each table only reads itself)."""
     for s in prange(len(members)):
+        _fill_one(s, values, members, stride, sizes, offset, obj_nodes, ns, pat2dig, dig2pat,
+                  radix, cost, pl_obj, pl_prob, pl_mask, obj_first, obj_count, n)
+
+
+@njit(cache=True)
+def _fill_serial(values, members, stride, sizes, offset, obj_nodes, ns, pat2dig, dig2pat,
+                 radix, cost, pl_obj, pl_prob, pl_mask, obj_first, obj_count,
+                 n):  # pragma: no cover
+    """:func:`_fill` on one thread."""
+    for s in range(len(members)):
         _fill_one(s, values, members, stride, sizes, offset, obj_nodes, ns, pat2dig, dig2pat,
                   radix, cost, pl_obj, pl_prob, pl_mask, obj_first, obj_count, n)
 
