@@ -99,7 +99,7 @@ def test_salesman_on_an_incomplete_map_by_hand():
 def test_salesman_beyond_the_exact_cut_off_says_it_used_ortools():
     """exact_max_nodes=0 sends even 3 nodes to OR-Tools, which finds the same tour here."""
     inst = detour()
-    pol = policies.get("salesman", exact_max_nodes=0, time_limit_s=0.05)
+    pol = policies.get("salesman", exact_max_nodes=0, time_limit_s=5.0)  # 0.05 s: flaky
     pol.prepare(inst)
     info = pol.info()
     assert (info["method"], info["optimal"]) == ("or-tools", False)

@@ -55,6 +55,8 @@ _FIRST_STEP = 0.01
 _Z95 = 1.959963984540054
 #: Enumerate the arrangements for the perfect-information bound up to this many.
 _ENUMERATE_MAX = 4096
+#: Share of the time limit for the clairvoyant cost when a search follows.
+_PI_SHARE = 0.2
 
 
 @dataclass(frozen=True)
@@ -192,24 +194,28 @@ def bound(
     except PolicyError:
         prob = None
     if prob is not None:
-        root = _root_bounds(prob)
-        bounds.update(root)
+        bounds.update(_root_bounds(prob))
+    else:
+        bounds.update(_closed_form_bounds(instance))
+    sampled = None
+    if "perfect-information" not in bounds:
+        # the clairvoyant cost first (enumerated, else sampled), within a share of the time
+        # when a search follows
+        share = None if deadline is None else (
+            deadline if prob is None else t0 + _PI_SHARE * (deadline - t0))
+        exact_pi = _enumerated_offline(instance, share)
+        if exact_pi is not None:
+            bounds["perfect-information"] = exact_pi
+        else:
+            sampled = _sampled_offline(instance, share, seed, n_samples)
+    if prob is not None:
         prob.ensure_tables(None if deadline is None else 0.5 * (deadline - time.perf_counter()))
         value, status, expanded = _search_bound(prob, deadline, max_memory_bytes, max_states)
         bounds["search"] = value
-    else:
-        bounds.update(_closed_form_bounds(instance))
     best_method = max(bounds, key=lambda m: (bounds[m], -BOUND_METHODS.index(m)))
     best = bounds[best_method]
-    sampled = None
-    if status is not SolveStatus.OPTIMAL and "perfect-information" not in bounds:
-        exact_pi = _enumerated_offline(instance, deadline)
-        if exact_pi is not None:
-            bounds["perfect-information"] = exact_pi
-            if exact_pi > best:
-                best, best_method = exact_pi, "perfect-information"
-        else:
-            sampled = _sampled_offline(instance, deadline, seed, n_samples)
+    if status is SolveStatus.OPTIMAL:
+        sampled = None
     if sampled is not None:
         mean, half, n = sampled
         bounds["perfect-information-sampled"] = mean
@@ -424,7 +430,7 @@ def _sampled_offline(instance, deadline, seed, n_samples):
     probs = [np.array([p.prob for p in o.placements]) for o in instance.objects]
     costs = []
     for _ in range(n_samples):
-        if deadline is not None and time.perf_counter() >= deadline and len(costs) >= 2:
+        if deadline is not None and time.perf_counter() >= deadline:
             break
         arr = tuple(int(rng.choice(len(p), p=p / p.sum())) for p in probs)
         try:
