@@ -311,7 +311,8 @@ def _search_bound(prob, deadline, max_memory_bytes, max_states):
 
 
 def _closed_form_bounds(instance: Instance) -> dict[str, float]:
-    """Pair and distance bounds at the root of an instance too large for the solver."""
+    """Pair and distance bounds at the root of an instance too large for the solver (an exact
+    expectation over what the free look at the start shows)."""
     from .bounds import placement_tables
 
     nodes = sorted(instance.support | {instance.start})
@@ -320,22 +321,14 @@ def _closed_form_bounds(instance: Instance) -> dict[str, float]:
     pl_nodes = [tuple(local[g] for g in p.nodes) for o in instance.objects for p in o.placements]
     t = instance.tables
     start = local[instance.start]
-    # the free look at the start: objects certainly there are found, the rest conditioned
     post = t.prob.astype(np.float64).copy()
-    found_at_start = 0.0
     obj = t.obj.astype(np.int64)
-    out = {}
-    # condition on the start's observation by exact expectation over what it shows
-    outcomes = _start_outcomes_py(instance, pl_nodes, start, post, obj)
     pl_dist, pair_path = placement_tables(cost, pl_nodes)
     dist_total = pair_total = 0.0
-    for p, found, cond in outcomes:
+    for p, found, cond in _start_outcomes_py(instance, pl_nodes, start, post, obj):
         dist_total += p * _distance_py(start, cond, obj, pl_dist, found, instance.n_objects)
         pair_total += p * _pair_py(start, cond, obj, pair_path, found, instance.n_objects)
-    out["distance"] = dist_total
-    out["pair"] = pair_total
-    del found_at_start
-    return out
+    return {"pair": pair_total, "distance": dist_total}
 
 
 def _start_outcomes_py(instance, pl_nodes, start, post, obj):
