@@ -625,3 +625,14 @@ def test_a_loaded_policy_drives_a_session(tmp_path):
         steps += 1
         assert steps <= inst.n_nodes
     assert sh_opt.run_hunt(inst, pol, arrangement).cost > 0
+
+
+def test_a_time_limit_caps_the_tables():
+    """time_limit=0 builds no table (its estimated time does not fit) and still ends with a
+    certified bound; without a limit the same hunt is tabled whole."""
+    inst = _medium()
+    res = solve(inst, time_limit=0)
+    assert res.table_k == 0 and res.status is SolveStatus.TIME_LIMIT
+    full = solve(inst)
+    assert full.table_k == 4 and full.status is SolveStatus.OPTIMAL
+    assert res.lower_bound <= full.expected_cost * (1 + 1e-9) <= res.expected_cost * (1 + 1e-9)
