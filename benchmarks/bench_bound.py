@@ -12,7 +12,8 @@ time limit, where its solver fits, else nothing beyond ``PI``.
 Sets:
 
 ``k8x3``
-    8 objects x 3 distinct locations (24 support nodes), seeds 0-5: optimum known.
+    8 objects x 3 distinct locations (24 support nodes), seeds 0-5: the reference is the
+    optimum, proved by an untimed ``sh_opt.solve`` after the timed bound.
 ``k12x3``, ``k15x4``, ``k18x5``
     36, 60 and 90 support nodes (generated like ``k8x3``).
 ``tpplib``
@@ -46,6 +47,8 @@ SETS = {
     "k18x5": (dict(n_nodes=91, n_objects=18, min_locations=5, max_locations=5), 1),
 }
 POLICIES = ("proximity", "probability", "prob-prox", "salesman")
+#: Sets whose optimum is computed (by an untimed solve) as the reference.
+KNOWN_OPTIMUM = ("k8x3",)
 
 
 def _instances(name: str, seeds: list[int], tpp_files: int):
@@ -93,6 +96,8 @@ def run_new(name: str, seeds: list[int], time_limit: float, tpp_files: int) -> d
             pi = s[0] if s else math.nan
         if res.status.value == "optimal":
             upper, ref = res.lower_bound, "optimum"
+        elif name in KNOWN_OPTIMUM:  # solved to the proved optimum (untimed)
+            upper, ref = sh_opt.solve(inst).expected_cost, "optimum"
         else:
             upper, ref = _best_policy(inst)
         rows.append(dict(instance=inst.name, support=len(inst.support),
