@@ -96,7 +96,8 @@ def _summary(res: dict | None) -> dict:
     )
 
 
-def table(results: list[tuple[str, dict, dict | None]]) -> str:
+def table(results: list[tuple[str, dict, dict | None]],
+          limits: dict[str, float | None] | None = None) -> str:
     """The Markdown table: this solver against the baseline, family by family."""
     head = ("| family | support | limit (s) | n | solved | median time (s) | max time (s) |"
             " median CPU (s) | max gap | median states | tables k | peak RSS (MB) |"
@@ -104,7 +105,7 @@ def table(results: list[tuple[str, dict, dict | None]]) -> str:
     lines = [head, "|" + "---|" * 16]
     for name, new, base in results:
         a, b = _summary(new), _summary(base)
-        limit = FAMILIES[name][2]
+        limit = (limits or {}).get(name, FAMILIES[name][2])
         support = _median([r["support"] for r in new["rows"]])
         base_cols = (f"{b['solved']}/{b['n']} | {b['median_time']:.3g} | "
                      f"{100 * b['max_gap']:.2f}% | {b['rss_mb']:.0f}" if b else "- | - | - | -")
@@ -155,12 +156,13 @@ def main(argv: list[str] | None = None) -> int:
         print(json.dumps(res))
         return 0
     print(f"load: {os.getloadavg()}", flush=True)
-    results = []
+    results, limits = [], {}
     for name in names:
         _, n_seeds, limit = FAMILIES[name]
         n_seeds = args.seeds or n_seeds
         seeds = list(range(args.first_seed, args.first_seed + n_seeds))
         limit = args.time_limit if args.time_limit is not None else limit
+        limits[name] = limit
         new = _child(name, seeds, limit, mem, None)
         base = _child(name, seeds, limit, mem, args.base) if args.base else None
         if base is not None and os.path.dirname(base["module"]) == os.path.dirname(
@@ -181,7 +183,7 @@ def main(argv: list[str] | None = None) -> int:
                     > 1e-7 * max(1.0, b["expected_cost"])):
                 raise SystemExit(f"{name} seed {row['seed']}: the optima differ")
     print()
-    print(table(results))
+    print(table(results, limits))
     print(f"\nload after: {os.getloadavg()}; kernel load per process: "
           f"{results[0][1]['load_s']:.2f} s (excluded from every time)")
     return 0

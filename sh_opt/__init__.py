@@ -16,8 +16,16 @@ from .errors import (
     PolicyError,
     ShOptError,
 )
-from .exact import BoundResult, bound
-from .exact import EnumerationTooLarge, Evaluation, SolveResult, SolveStatus, evaluate, solve
+from .exact import (
+    BoundResult,
+    EnumerationTooLarge,
+    Evaluation,
+    SolveResult,
+    SolveStatus,
+    bound,
+    evaluate,
+    solve,
+)
 from .formats import read, read_instance, write
 from .generate import generate
 from .hunt import MOVEMENTS, HuntRecord, run_hunt
