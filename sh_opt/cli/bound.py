@@ -36,7 +36,8 @@ def add_parser(subparsers: Any) -> None:
     p = subparsers.add_parser(
         "bound",
         help="lower bound on the optimal expected cost of each hunt",
-        description=__doc__.split("\n\n", 1)[0],
+        description="A lower bound on the optimal expected cost of each hunt: the tightest "
+                    "of the methods that fit (certified, or sampled with a 95% interval).",
     )
     p.add_argument("paths", nargs="+", metavar="PATH", help="instance files or folders")
     p.add_argument("--time-limit", type=_nonneg_float, default=60.0, metavar="S",
