@@ -19,10 +19,12 @@ from hypothesis import strategies as st
 import sh_opt
 from sh_opt import Instance, PolicyError, SolveStatus, solve
 from sh_opt.belief import Belief, mask_posterior, outcome_distribution
-from sh_opt.exact._problem import Problem
+from sh_opt.exact._problem import Problem, SearchConfig
 from sh_opt.exact.solve import SolveResult
 
 LINE3 = [[0, 1, 2], [1, 0, 1], [2, 1, 0]]
+#: The search alone (no subset tables, which solve these small instances outright).
+NO_TABLES = SearchConfig(max_table_entries=0)
 
 
 # ---------------------------------------------------------------------- references
@@ -122,7 +124,7 @@ def test_solve_line_of_three_nodes_by_hand():
     inst = Instance.from_matrix(LINE3, {"mug": {"1": 0.5, "2": 0.5}})
     res = solve(inst)
     assert res.status is SolveStatus.OPTIMAL
-    assert res.value == pytest.approx(1.5, rel=1e-12)
+    assert res.expected_cost == pytest.approx(1.5, rel=1e-12)
     assert res.lower_bound == pytest.approx(1.5, rel=1e-12)
     assert res.gap == 0.0
     assert res.policy.choose(_after_start(inst)[0][1]) == 1
@@ -134,7 +136,7 @@ def test_solve_goes_far_first_when_the_far_node_is_likely():
     inst = Instance.from_matrix([[0, 1, 1.5], [1, 0, 1], [1.5, 1, 0]],
                                 {"mug": {"1": 0.1, "2": 0.9}})
     res = solve(inst)
-    assert res.value == pytest.approx(1.6, rel=1e-12)
+    assert res.expected_cost == pytest.approx(1.6, rel=1e-12)
     assert res.policy.choose(_after_start(inst)[0][1]) == 2
 
 
@@ -142,14 +144,14 @@ def test_object_at_the_start_costs_nothing():
     """An object certainly at the start is found by the free first look: value 0."""
     inst = Instance.from_matrix(LINE3, {"mug": {"0": 1.0}})
     res = solve(inst)
-    assert res.value == 0.0 and res.status is SolveStatus.OPTIMAL
+    assert res.expected_cost == 0.0 and res.status is SolveStatus.OPTIMAL
 
 
 def test_two_objects_by_hand():
     """Cup at 1 for sure, mug at 1 or 2 (1/2 each) on the line: 1, then 1 more if the mug is
     not at 1: 1.5; adapting matters nowhere here, so the offline optimum is 1.5 as well."""
     inst = Instance.from_matrix(LINE3, {"cup": {"1": 1.0}, "mug": {"1": 0.5, "2": 0.5}})
-    assert solve(inst).value == pytest.approx(1.5, rel=1e-12)
+    assert solve(inst).expected_cost == pytest.approx(1.5, rel=1e-12)
     assert expected_offline(inst) == pytest.approx(1.5)
 
 
@@ -162,7 +164,7 @@ def test_an_outcome_whose_probability_rounds_to_one_is_certain():
                                         "cup": {"1": 0.5, "2": 0.5}})
     res = solve(inst)
     assert res.status is SolveStatus.OPTIMAL
-    assert res.value == pytest.approx(1.5, rel=1e-12)
+    assert res.expected_cost == pytest.approx(1.5, rel=1e-12)
     assert brute_force_optimum(inst) == pytest.approx(1.5, rel=1e-12)
 
 
@@ -172,7 +174,7 @@ def test_zero_cost_edges_are_shortcuts():
     leaving 5 and a solver whose bounds assume a metric)."""
     inst = Instance.from_matrix([[0, 0, 5], [0, 0, 1], [5, 1, 0]], {"mug": {"2": 1.0}})
     assert inst.cost[0, 2] == 1.0
-    assert solve(inst).value == pytest.approx(1.0)
+    assert solve(inst).expected_cost == pytest.approx(1.0)
     assert sh_opt.evaluate(inst, "proximity").expected_cost == pytest.approx(1.0)
 
 # ---------------------------------------------------------------------- cross-checks
@@ -182,7 +184,7 @@ def test_solve_equals_brute_force_enumeration_of_the_decision_tree(inst):
     """The solver's optimum equals the optimum of the full decision tree."""
     res = solve(inst)
     assert res.status is SolveStatus.OPTIMAL
-    assert res.value == pytest.approx(brute_force_optimum(inst), rel=1e-9, abs=1e-12)
+    assert res.expected_cost == pytest.approx(brute_force_optimum(inst), rel=1e-9, abs=1e-12)
 
 
 @PROPERTY
@@ -191,14 +193,14 @@ def test_returned_policy_has_the_reported_value_through_beliefs(inst):
     """The policy's exact value, evaluated independently through Belief states, is value."""
     res = solve(inst)
     ev = sum(p * policy_value(inst, res.policy, b) for p, b in _after_start(inst))
-    assert ev == pytest.approx(res.value, rel=1e-9, abs=1e-12)
+    assert ev == pytest.approx(res.expected_cost, rel=1e-9, abs=1e-12)
 
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(tiny_instances(max_nodes=4, max_objects=3))
 def test_optimal_between_offline_optimum_and_every_policy(inst):
     """offline optimum <= optimal <= every registered policy's exact value."""
-    value = solve(inst).value
+    value = solve(inst).expected_cost
     assert expected_offline(inst) <= value * (1 + 1e-9) + 1e-12
     assert sh_opt.evaluate(inst, "offline-optimal").expected_cost <= value * (1 + 1e-9) + 1e-12
     for name in sh_opt.policies.available():
@@ -235,7 +237,7 @@ def test_off_tree_moves_leave_a_limited_policy_its_reported_value():
     replace the ones that value was computed for (here it did, and the value changed)."""
     inst = sh_opt.generate(11, n_objects=4, min_locations=2, max_locations=3, seed=34,
                            exclude_start=True)
-    res = solve(inst, max_states=50)
+    res = solve(inst, max_states=50, config=NO_TABLES)
     assert res.status is SolveStatus.STATE_LIMIT
     rng = np.random.default_rng(34)
     for _ in range(5):
@@ -249,7 +251,7 @@ def test_off_tree_moves_leave_a_limited_policy_its_reported_value():
         if not b.done:
             res.policy.choose(b)
     ev = sum(p * policy_value(inst, res.policy, b) for p, b in _after_start(inst))
-    assert ev == pytest.approx(res.value, rel=1e-9)
+    assert ev == pytest.approx(res.expected_cost, rel=1e-9)
 
 def test_paper_rule_instances_match_a_memoised_belief_dp():
     """Generated 7-node paper-rule instances: the solver equals a plain memoised DP."""
@@ -268,7 +270,7 @@ def test_paper_rule_instances_match_a_memoised_belief_dp():
             return memo[b.key]
 
         ref = sum(p * value(b) for p, b in _after_start(inst))
-        assert solve(inst).value == pytest.approx(ref, rel=1e-9)
+        assert solve(inst).expected_cost == pytest.approx(ref, rel=1e-9)
 
 
 # ---------------------------------------------------------------------- bounds
@@ -284,13 +286,15 @@ def test_state_bounds_never_exceed_the_optimum(inst, seed):
     belief = _after_start(inst)[int(rng.integers(len(_after_start(inst))))][1]
     while not belief.done:
         cur, visited, found = prob.state(belief.node, belief.visited, belief.found)
-        post = np.zeros(len(pb[2]))
-        mask_posterior(pb[2], pb[3], pb[4], visited, found, np.zeros(inst.n_objects), post)
+        post = np.zeros(len(pb.pl_obj))
+        mask_posterior(pb.pl_obj, pb.pl_prob, pb.pl_mask, visited, found,
+                       np.zeros(inst.n_objects), post)
         opt = brute_force_value(inst, belief)
         for h in (
             state_bound(cur, post, found, pb, sc),
-            distance_bound(cur, post, pb[2], pb[8], found, inst.n_objects, sc[16], sc[17]),
-            pair_bound(cur, post, pb[10], pb[11], pb[9], found, inst.n_objects),
+            distance_bound(cur, post, pb.pl_obj, pb.pl_dist, found, inst.n_objects,
+                           sc.sort_buf, sc.cdf),
+            pair_bound(cur, post, pb.obj_first, pb.obj_count, pb.pair_path, found, inst.n_objects),
         ):
             assert h <= opt * (1 + 1e-9) + 1e-12
         m = int(rng.choice(belief.candidates))
@@ -307,8 +311,8 @@ def test_mask_posterior_is_the_belief_posterior(inst, seed):
     belief = _after_start(inst)[0][1]
     while not belief.done:
         _, visited, found = prob.state(belief.node, belief.visited, belief.found)
-        post = np.zeros(len(prob.pb[2]))
-        mask_posterior(prob.pb[2], prob.pb[3], prob.pb[4], visited, found,
+        post = np.zeros(len(prob.pb.pl_obj))
+        mask_posterior(prob.pb.pl_obj, prob.pb.pl_prob, prob.pb.pl_mask, visited, found,
                        np.zeros(inst.n_objects), post)
         np.testing.assert_allclose(post, belief.placement_posterior, rtol=1e-12, atol=1e-15)
         m = int(rng.choice(belief.candidates))
@@ -327,37 +331,37 @@ def test_state_budget_gives_certified_bounds(max_states):
     """A tiny expansion budget stops the search: status STATE_LIMIT, lower <= optimum <=
     value, and value is the exact value of the returned policy."""
     inst = _medium()
-    opt = solve(inst).value
-    res = solve(inst, max_states=max_states)
+    opt = solve(inst).expected_cost
+    res = solve(inst, max_states=max_states, config=NO_TABLES)
     assert res.status is SolveStatus.STATE_LIMIT
     assert res.lower_bound <= opt * (1 + 1e-9)
-    assert opt <= res.value * (1 + 1e-9)
+    assert opt <= res.expected_cost * (1 + 1e-9)
     assert res.gap > 0
     ev = sum(p * policy_value(inst, res.policy, b) for p, b in _after_start(inst))
-    assert ev == pytest.approx(res.value, rel=1e-9)
+    assert ev == pytest.approx(res.expected_cost, rel=1e-9)
 
 
 def test_zero_time_limit_returns_the_incumbent_with_a_bound():
     """time_limit=0 expands nothing beyond the first state; the bounds are still certified."""
     inst = _medium()
-    opt = solve(inst).value
-    res = solve(inst, time_limit=0)
+    opt = solve(inst).expected_cost
+    res = solve(inst, time_limit=0, config=NO_TABLES)
     assert res.status is SolveStatus.TIME_LIMIT
-    assert 0 < res.lower_bound <= opt * (1 + 1e-9) <= res.value * (1 + 1e-9)
-    assert res.value <= res.incumbent * (1 + 1e-12)
+    assert 0 < res.lower_bound <= opt * (1 + 1e-9) <= res.expected_cost * (1 + 1e-9)
+    assert res.expected_cost <= res.incumbent * (1 + 1e-12)
 
 
 def test_memory_limit_gives_certified_bounds():
     """A memo table that may not grow: status MEMORY_LIMIT, lower <= optimum <= value."""
     inst = sh_opt.generate(16, n_objects=5, min_locations=3, max_locations=3, seed=0,
                            exclude_start=True, disjoint=True)
-    opt = solve(inst).value
+    opt = solve(inst).expected_cost
     res = solve(inst, max_memory_bytes=0)
     assert res.status is SolveStatus.MEMORY_LIMIT
-    assert res.lower_bound <= opt * (1 + 1e-9) <= res.value * (1 + 1e-9)
+    assert res.lower_bound <= opt * (1 + 1e-9) <= res.expected_cost * (1 + 1e-9)
     assert res.gap > 0
     ev = sum(p * policy_value(inst, res.policy, b) for p, b in _after_start(inst))
-    assert ev == pytest.approx(res.value, rel=1e-9)
+    assert ev == pytest.approx(res.expected_cost, rel=1e-9)
 
 
 def test_an_infinite_time_limit_is_no_limit():
@@ -365,26 +369,28 @@ def test_an_infinite_time_limit_is_no_limit():
     once the search needed more than one run)."""
     inst = sh_opt.generate(19, n_objects=6, min_locations=3, max_locations=3, seed=0,
                            exclude_start=True, disjoint=True)
-    res = solve(inst, time_limit=math.inf, max_states=40_000)
+    res = solve(inst, time_limit=math.inf, max_states=40_000, config=NO_TABLES)
     assert res.status is SolveStatus.STATE_LIMIT
     assert res.states_expanded >= 40_000
 
 def test_enough_budget_reaches_the_optimum():
     """With a budget above the expansions it needs, a limited solve is optimal."""
     inst = _medium()
-    full = solve(inst)
-    res = solve(inst, max_states=10 * full.states_expanded + 10, time_limit=600)
+    full = solve(inst, config=NO_TABLES)
+    res = solve(inst, max_states=10 * full.states_expanded + 10, time_limit=600,
+                config=NO_TABLES)
     assert res.status is SolveStatus.OPTIMAL
-    assert res.value == pytest.approx(full.value, rel=1e-9)
+    assert res.expected_cost == pytest.approx(full.expected_cost, rel=1e-9)
 
 
 # ---------------------------------------------------------------------- the policy
 def test_optimal_policy_drives_a_session_and_hunts():
     """Through the registry: a stepping session and run_hunt finish every arrangement, and
-    the exact evaluation of the registered policy equals solve().value."""
+    the exact evaluation of the registered policy equals solve().expected_cost."""
     inst = sh_opt.generate(8, n_objects=3, seed=5)
     res = solve(inst)
-    assert sh_opt.evaluate(inst, "optimal").expected_cost == pytest.approx(res.value, rel=1e-9)
+    assert sh_opt.evaluate(inst, "optimal").expected_cost == pytest.approx(res.expected_cost,
+                                                                           rel=1e-9)
     s = sh_opt.start(inst, res.policy)
     arrangement = tuple(0 for _ in inst.objects)
     while not s.done:
@@ -401,9 +407,9 @@ def test_walk_gives_the_direct_optimum_on_a_map():
     """On a map with shortest paths through other nodes, solve(movement='walk') gives the
     direct optimum, which is also the walk optimum (tests/test_walk_optimum.py)."""
     inst = Instance.from_edges([("a", "b", 1), ("b", "c", 1)], {"mug": {"c": 1.0}}, start="a")
-    assert solve(inst, movement="walk").value == pytest.approx(2.0)
+    assert solve(inst, movement="walk").expected_cost == pytest.approx(2.0)
     metric = Instance.from_matrix(LINE3, {"mug": {"1": 0.5, "2": 0.5}})
-    assert solve(metric, movement="walk").value == pytest.approx(1.5)
+    assert solve(metric, movement="walk").expected_cost == pytest.approx(1.5)
 
 
 def test_walk_hunts_on_a_map_still_finish():
@@ -467,9 +473,166 @@ def test_registry_policy_with_a_budget_is_still_exact_about_itself():
     """get('optimal', max_states=3) solves within the budget when prepared; the exact
     evaluation of that policy is the value its solve reported, and its settings round-trip."""
     inst = _medium()
-    pol = sh_opt.policies.get("optimal", max_states=3)
-    assert pol.get_params() == {"time_limit": None, "max_states": 3}
+    pol = sh_opt.policies.get("optimal", max_states=3, config=NO_TABLES)
+    assert pol.get_params() == {"time_limit": None, "max_states": 3, "config": NO_TABLES}
     value = sh_opt.evaluate(inst, pol).expected_cost
     assert pol.info()["status"] == "state-limit"
-    assert value == pytest.approx(pol.info()["value"], rel=1e-9)
-    assert value >= solve(inst).value * (1 - 1e-9)
+    assert value == pytest.approx(pol.info()["expected_cost"], rel=1e-9)
+    assert value >= solve(inst).expected_cost * (1 - 1e-9)
+
+
+# ---------------------------------------------------------------------- subset tables
+@PROPERTY
+@given(tiny_instances(max_objects=4), st.integers(0, 10_000), st.integers(2, 3))
+def test_subset_tables_bound_and_are_exact_on_their_objects(inst, seed, k):
+    """table_bound from random reachable states: never above the brute-force optimum, and
+    equal to it when every unfound object is in one tabled subset."""
+    from sh_opt.exact.tablebase import table_bound
+
+    rng = np.random.default_rng(seed)
+    prob = Problem(inst, config=SearchConfig(max_table_k=k))
+    prob.ensure_tables()
+    belief = _after_start(inst)[int(rng.integers(len(_after_start(inst))))][1]
+    while not belief.done:
+        cur, visited, found = prob.state(belief.node, belief.visited, belief.found)
+        value, exact = table_bound(cur, visited, found, prob.pb)
+        opt = brute_force_value(inst, belief)
+        assert value <= opt * (1 + 1e-9) + 1e-12
+        unfound = inst.n_objects - bin(found).count("1")
+        if prob.tables.k and unfound <= prob.tables.k:
+            assert exact
+        if exact:
+            assert value == pytest.approx(opt, rel=1e-9, abs=1e-12)
+        m = int(rng.choice(belief.candidates))
+        outs = outcome_distribution(belief, m)
+        belief = belief.observe_mask(m, outs[int(rng.integers(len(outs)))][1])
+
+
+@PROPERTY
+@given(tiny_instances(max_nodes=6, max_objects=4), st.sampled_from([0, 2, 3]))
+def test_solve_with_partial_tables_equals_brute_force(inst, k):
+    """Search plus subset tables of size k (0: none) gives the brute-force optimum, and the
+    returned policy has the reported value through Belief states."""
+    res = solve(inst, config=SearchConfig(max_table_k=k) if k else NO_TABLES)
+    assert res.status is SolveStatus.OPTIMAL
+    assert res.expected_cost == pytest.approx(brute_force_optimum(inst), rel=1e-9, abs=1e-12)
+    ev = sum(p * policy_value(inst, res.policy, b) for p, b in _after_start(inst))
+    assert ev == pytest.approx(res.expected_cost, rel=1e-9, abs=1e-12)
+
+
+def test_table_plan_respects_the_budget_and_the_time():
+    """plan_subsets takes the largest k whose tables fit the entries and time budgets."""
+    from sh_opt.exact.tablebase import BUILD_RATE, plan_subsets
+
+    radix = [8] * 6  # 3 single-node placements: 7 possible patterns + found
+    k, subs = plan_subsets(radix, list(range(6)), 19, 10**12)
+    assert k == 6 and len(subs) == 1
+    k, subs = plan_subsets(radix, list(range(6)), 19, 19 * 8**4 * 15)
+    assert k == 4 and len(subs) == 15
+    k, _ = plan_subsets(radix, list(range(6)), 19, 10**12, max_seconds=19 * 8**3 * 20 * 9
+                        / BUILD_RATE)
+    assert k == 3
+    assert plan_subsets(radix, list(range(6)), 19, 10) == (0, [])
+    assert plan_subsets([8] * 21, list(range(21)), 19, 10**12) == (0, [])
+
+
+def test_an_8x3_hunt_is_certified_with_tables():
+    """hard-8x3-like at 4 objects x 3 (fast): the tables solve it with no search at all."""
+    inst = sh_opt.generate(13, n_objects=4, min_locations=3, max_locations=3, seed=0,
+                           exclude_start=True, disjoint=True)
+    res = solve(inst)
+    assert res.status is SolveStatus.OPTIMAL and res.table_k == 4
+    assert res.expected_cost == pytest.approx(solve(inst, config=NO_TABLES).expected_cost,
+                                              rel=1e-9)
+
+
+# ---------------------------------------------------------------------- result and files
+def test_solve_result_vocabulary():
+    """expected_cost (value deprecated), the one SolveStatus, to_dict names, a short repr."""
+    import json
+
+    from sh_opt.status import SolveStatus as TheStatus
+
+    inst = Instance.from_matrix(LINE3, {"mug": {"1": 0.5, "2": 0.5}}, name="line")
+    res = solve(inst)
+    assert sh_opt.exact.SolveStatus is TheStatus and res.status is TheStatus.OPTIMAL
+    with pytest.warns(DeprecationWarning, match="expected_cost"):
+        assert res.value == res.expected_cost == pytest.approx(1.5)
+    d = res.to_dict()
+    assert json.loads(json.dumps(d)) == d
+    assert d["expected_cost"] == pytest.approx(1.5) and d["status"] == "optimal"
+    assert {"instance", "lower_bound", "gap", "runtime_s", "states_expanded"} <= set(d)
+    assert "value" not in d and "solve_time_s" not in d
+    assert repr(res).startswith("SolveResult('line', status='optimal', expected_cost=1.5")
+    assert len(repr(res)) < 160
+    assert repr(res.table) == "PolicyTable('line', 3 states)" or "PolicyTable('line'" in repr(
+        res.table)
+
+
+def test_policy_save_load_round_trip(tmp_path):
+    """A saved policy loads (with or without the instance), plays the same moves, keeps its
+    numbers, and refuses an instance with other content."""
+    from sh_opt.policies.optimal import OptimalPolicy
+
+    inst = _medium()
+    res = solve(inst, max_states=30, config=NO_TABLES)
+    path = tmp_path / "medium.policy.npz"
+    res.save_policy(path)
+    for loaded in (OptimalPolicy.load(path), OptimalPolicy.load(path, inst)):
+        ev = sum(p * policy_value(loaded.instance_, loaded, b)
+                 for p, b in _after_start(loaded.instance_))
+        assert ev == pytest.approx(res.expected_cost, rel=1e-9)
+        assert loaded.info()["status"] == "state-limit"
+        assert loaded.info()["expected_cost"] == pytest.approx(res.expected_cost)
+    # the same content in another object is accepted; other content is refused
+    same = Instance.from_dict(inst.to_dict())
+    pol = OptimalPolicy.load(path)
+    pol.prepare(same)
+    assert sh_opt.evaluate(same, pol).expected_cost == pytest.approx(res.expected_cost,
+                                                                    rel=1e-9)
+    other = sh_opt.generate(13, n_objects=4, min_locations=2, max_locations=3, seed=4,
+                            exclude_start=True, disjoint=True)
+    with pytest.raises(PolicyError, match="another instance"):
+        OptimalPolicy.load(path, other)
+    with pytest.raises(PolicyError, match="other content"):
+        OptimalPolicy.load(path).prepare(other)
+    # the policy's own save, and a file that is not a policy
+    pol.save(tmp_path / "again.npz")
+    assert OptimalPolicy.load(tmp_path / "again.npz").table_.actions == pol.table_.actions
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(b"not a policy")
+    with pytest.raises(PolicyError, match="not an sh_opt policy file"):
+        OptimalPolicy.load(bad)
+    with pytest.raises(PolicyError, match="not prepared"):
+        OptimalPolicy().save(tmp_path / "x.npz")
+
+
+def test_a_loaded_policy_drives_a_session(tmp_path):
+    """sh_opt.start with a loaded policy hunts to the end on its instance, at the cost
+    run_hunt gives for that arrangement."""
+    from sh_opt.policies.optimal import OptimalPolicy
+
+    inst = sh_opt.generate(8, n_objects=3, seed=5)
+    solve(inst).save_policy(tmp_path / "p.npz")
+    pol = OptimalPolicy.load(tmp_path / "p.npz", inst)
+    arrangement = tuple(0 for _ in inst.objects)
+    s = sh_opt.start(inst, pol)
+    steps = 0
+    while not s.done:
+        i = inst.node_index[s.next_node()]
+        s.observe(i, [o.name for o, j in zip(inst.objects, arrangement, strict=True)
+                      if i in o.placements[j].nodes])
+        steps += 1
+        assert steps <= inst.n_nodes
+    assert sh_opt.run_hunt(inst, pol, arrangement).cost > 0
+
+
+def test_a_time_limit_caps_the_tables():
+    """time_limit=0 builds no table (its estimated time does not fit) and still ends with a
+    certified bound; without a limit the same hunt is tabled whole."""
+    inst = _medium()
+    res = solve(inst, time_limit=0)
+    assert res.table_k == 0 and res.status is SolveStatus.TIME_LIMIT
+    full = solve(inst)
+    assert full.table_k == 4 and full.status is SolveStatus.OPTIMAL
+    assert res.lower_bound <= full.expected_cost * (1 + 1e-9) <= res.expected_cost * (1 + 1e-9)

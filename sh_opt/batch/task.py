@@ -249,9 +249,8 @@ def _message(exc: BaseException, policy: str | None = None) -> str:
 
 
 def solve_value(res: Any) -> float:
-    """The solver's expected cost (``expected_cost``; ``value`` before the rename)."""
-    return float(getattr(res, "expected_cost", None) if hasattr(res, "expected_cost")
-                 else res.value)
+    """The solver's expected cost."""
+    return float(res.expected_cost)
 
 
 class _Run:

@@ -21,8 +21,8 @@ EXIT_USAGE = 2
 
 #: Sub-command modules, in the order ``sh-opt --help`` lists them.
 COMMANDS: list[str] = [
-    "simulate", "evaluate", "demo", "solve", "batch", "experiment", "validate", "info", "generate",
-    "convert", "tpp", "optimize", "serve", "token", "user", "robot",
+    "simulate", "evaluate", "demo", "solve", "batch", "bound", "experiment", "validate", "info",
+    "generate", "convert", "tpp", "optimize", "serve", "token", "user", "robot",
 ]
 
 

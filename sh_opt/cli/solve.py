@@ -1,7 +1,7 @@
 """``sh-opt solve FILE...``: the Bayes-optimal policy of an instance, with certified bounds.
 
     sh-opt solve FILE... [--time-limit S] [--max-states N] [--movement direct|walk] [--json]
-                         [--out RESULT.json] [--save-policy POLICY.json]
+                         [--out RESULT.json] [--save-policy POLICY.npz]
 
 Prints, per file, the status (optimal, or the limit reached), the optimal expected cost (the
 exact value of the returned policy), the certified lower bound and gap, the states expanded,
@@ -75,24 +75,8 @@ def add_parser(subparsers: Any, name: str = "solve", help_text: str | None = Non
 
 
 def record(instance_name: str, res: Any, movement: str) -> dict[str, Any]:
-    """The JSON-ready summary of a solve (the names of ``formulations/vocabulary.md``)."""
-    from ..batch.task import solve_value
-
-    return {
-        "instance": instance_name,
-        "policy": "optimal",
-        "method": "exact",
-        "movement": movement,
-        "status": str(getattr(res.status, "value", res.status)),
-        "expected_cost": solve_value(res),
-        "lower_bound": res.lower_bound,
-        "gap": res.gap,
-        "incumbent": res.incumbent,
-        "states_expanded": res.states_expanded,
-        "states_stored": res.states_stored,
-        "peak_memory_bytes": res.peak_memory_bytes,
-        "runtime_s": res.runtime_s,
-    }
+    """The JSON-ready summary of a solve: :meth:`SolveResult.to_dict` with the movement."""
+    return {**res.to_dict(), "instance": instance_name, "movement": movement}
 
 
 def is_batch_call(args: argparse.Namespace) -> str | None:

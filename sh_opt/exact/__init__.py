@@ -6,10 +6,11 @@
 1.0
 """
 
+from .bound import BoundResult, bound
 from .evaluate import METHODS, EnumerationTooLarge, Evaluation, evaluate
-from .solve import SolveResult, SolveStatus, solve
+from .solve import PolicyTable, SearchConfig, SolveResult, SolveStatus, solve
 
 __all__ = [
-    "Evaluation", "EnumerationTooLarge", "METHODS",
-    "SolveResult", "SolveStatus", "evaluate", "solve",
+    "BoundResult", "bound", "Evaluation", "EnumerationTooLarge", "METHODS",
+    "PolicyTable", "SearchConfig", "SolveResult", "SolveStatus", "evaluate", "solve",
 ]
