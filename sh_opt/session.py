@@ -18,7 +18,7 @@ from collections.abc import Iterable
 import numpy as np
 
 from .belief import Belief
-from .errors import ObservationError, ShOptError
+from .errors import ObservationError
 from .hunt import HuntStep, check_movement, check_prepared, policy_rng, prepare_policy
 from .instance import Instance
 from .policies.base import Policy, resolve
@@ -31,16 +31,12 @@ def load_policy(path: str | os.PathLike[str]) -> Policy:
 
     Raises
     ------
-    ShOptError
-        If this version of sh_opt cannot load saved policies.
+    PolicyError
+        If the file is not a saved policy (or is damaged).
     """
     from .policies.optimal import OptimalPolicy
 
-    load = getattr(OptimalPolicy, "load", None)
-    if load is None:
-        raise ShOptError(f"{os.fspath(path)}: this version of sh_opt cannot load a saved "
-                         "policy (OptimalPolicy.load is missing)")
-    return load(path)
+    return OptimalPolicy.load(path)
 
 
 class Session:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import pytest
-from conftest import all_arrangements
+from conftest import all_arrangements, make_lab
 
 import sh_opt
 from sh_opt import ObservationError, run_hunt
@@ -196,3 +196,23 @@ def test_a_saved_policy_path_goes_to_the_loader(corr, tmp_path, monkeypatch):
     assert s.policy is saved
     s.observe("s", [])
     assert s.next_node() in corr.nodes
+
+
+def test_a_policy_saved_by_sh_opt_solve_drives_a_session_with_the_optimal_value(tmp_path):
+    """`sh-opt solve lab.json --save-policy p.npz`, then `start(inst, Path("p.npz"))`: the
+    session's decisions are the solved policy's, so its exact value is the optimum."""
+    from pathlib import Path
+
+    from sh_opt.cli import main
+    from sh_opt.policies.optimal import OptimalPolicy
+
+    lab = tmp_path / "lab.json"
+    sh_opt.write(make_lab(), lab)
+    assert main(["solve", str(lab), "--save-policy", str(tmp_path / "p.npz"), "--json"]) == 0
+    inst = sh_opt.read(lab)
+    s = sh_opt.start(inst, Path(tmp_path / "p.npz"))
+    assert isinstance(s.policy, OptimalPolicy)
+    best = sh_opt.solve(inst)
+    assert sh_opt.evaluate(inst, s.policy).expected_cost == pytest.approx(best.expected_cost)
+    s.observe(inst.nodes[inst.start], [])
+    assert s.next_node() in inst.nodes

@@ -43,12 +43,6 @@ def _nonneg(cast):
     return parse
 
 
-def _can_save_policy() -> bool:
-    from ..policies.optimal import OptimalPolicy
-
-    return callable(getattr(OptimalPolicy, "save", None))
-
-
 def add_parser(subparsers: Any, name: str = "solve", help_text: str | None = None) -> None:
     """Register ``solve`` (or its alias ``name``)."""
     p = subparsers.add_parser(
@@ -67,9 +61,9 @@ def add_parser(subparsers: Any, name: str = "solve", help_text: str | None = Non
                    help="movement model (the optimum is the same under both)")
     p.add_argument("--json", action="store_true", help="print one JSON object per file")
     p.add_argument("--out", metavar="FILE", help="write the JSON result to FILE (atomically)")
-    if _can_save_policy():
-        p.add_argument("--save-policy", metavar="FILE",
-                       help="save the policy found (sh-opt robot / sh_opt.start can load it)")
+    p.add_argument("--save-policy", metavar="FILE",
+                   help="save the policy found (.npz; sh_opt.start(instance, Path(FILE)) "
+                   "drives a hunt with it)")
     batch_cli.add_arguments(p, hidden=True)  # the deprecated batch spelling
     p.set_defaults(run=run, prog=f"sh-opt {name}")
 
