@@ -10,6 +10,7 @@ from . import bounds  # noqa: F401  (registers salesman and offline-optimal)
 from . import bayes  # noqa: F401  (registers bayes-open-loop and its brute-force twin)
 from . import optimal  # noqa: F401  (registers the Bayes-optimal policy)
 from . import dqn  # noqa: F401  (registers dqn and dqn-nomap; PyTorch imported lazily)
+from . import learned  # noqa: F401  (registers learned: imitation-trained, NumPy inference)
 from .base import TIE_RTOL, Policy, available, get, register, select
 
 __all__ = ["Policy", "available", "get", "register", "select", "TIE_RTOL"]
