@@ -16,7 +16,8 @@ For every instance: the exact expected cost (:func:`sh_opt.evaluate`) of each po
 ratio to the Bayes optimum (:func:`sh_opt.solve`, status shown; where it stops at its time
 limit, the ratio is to its best policy and its lower bound is shown), and the median time per
 decision over the beliefs the policy meets on its own hunts (warm: every policy is prepared
-and has decided once before timing; compile time of numba kernels is excluded).
+on another instance before timing, so compile time of numba kernels is excluded, and the
+timed policy object is fresh, so no decision is a memo hit); ``prepare`` time is not in it.
 
 Usage::
 
@@ -76,12 +77,19 @@ def run(count: int, seed0: int, k6x3_limit: float, paper_limit: float) -> list[d
             row = {"family": fam, "seed": s, "status": res.status.value,
                    "optimum": res.value, "lower_bound": res.lower_bound,
                    "solve_s": res.runtime_s}
+            warm = sh_opt.generate(seed=999_999, **kw)
             for name in names:
+                row[name] = sh_opt.evaluate(inst, name).expected_cost
+                # timing on a fresh policy object, warmed up (compiled) on another instance,
+                # so no decision is a memo hit of the evaluation above
                 pol = get(name)
+                pol.prepare(warm, np.random.default_rng(0))
+                decision_times(warm, pol, 2)
+                pol = get(name)
+                t = time.perf_counter()
                 pol.prepare(inst, np.random.default_rng(0))
-                decision_times(inst, pol, 2)  # warm-up (caches, compiled kernels)
-                row[name] = sh_opt.evaluate(inst, pol).expected_cost
-                row[name + "_ms"] = 1e3 * statistics.median(decision_times(inst, pol))
+                row[name + "_prep_s"] = time.perf_counter() - t
+                row[name + "_ms"] = 1e3 * statistics.median(decision_times(inst, pol, seed=1))
             rows.append(row)
             print(f"  {fam} seed {s}: {res.status.value}, "
                   + ", ".join(f"{n} {row[n] / res.value:.4f}" for n in names), flush=True)
@@ -90,9 +98,9 @@ def run(count: int, seed0: int, k6x3_limit: float, paper_limit: float) -> list[d
 
 def table(rows: list[dict]) -> str:
     names = [k for k in rows[0] if k + "_ms" in rows[0]]
-    head = ("| family | n | optimum proved | " + " | ".join(f"{n} / opt" for n in names)
+    head = ("| family | n | optimum proved | solve s | " + " | ".join(f"{n} / opt" for n in names)
             + " | " + " | ".join(f"{n} ms" for n in names) + " |")
-    lines = [head, "|" + "---|" * (3 + 2 * len(names))]
+    lines = [head, "|" + "---|" * (4 + 2 * len(names))]
     for fam in dict.fromkeys(r["family"] for r in rows):
         rs = [r for r in rows if r["family"] == fam]
         proved = sum(r["status"] == "optimal" for r in rs)
@@ -101,7 +109,9 @@ def table(rows: list[dict]) -> str:
             q = [r[n] / r["optimum"] for r in rs]
             ratios.append(f"{statistics.mean(q):.4f} (max {max(q):.3f})")
         ms = [f"{statistics.median(r[n + '_ms'] for r in rs):.3g}" for n in names]
-        lines.append(f"| {fam} | {len(rs)} | {proved}/{len(rs)} | " + " | ".join(ratios)
+        solve_s = statistics.median(r["solve_s"] for r in rs)
+        lines.append(f"| {fam} | {len(rs)} | {proved}/{len(rs)} | {solve_s:.3g} | "
+                     + " | ".join(ratios)
                      + " | " + " | ".join(ms) + " |")
     return "\n".join(lines)
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import all_arrangements, box4, corridor, expected_by_enumeration, make_lab, paper_rule
 
 import sh_opt
 from sh_opt.belief import Belief
@@ -137,3 +138,20 @@ def test_training_runs_and_its_loss_falls(tmp_path):
     pol = LearnedPolicy(str(out))
     cost = sh_opt.evaluate(insts[0], pol).expected_cost
     assert cost >= sh_opt.solve(insts[0]).value * (1 - 1e-9)
+
+
+@pytest.mark.parametrize("movement", ["direct", "walk"])
+@pytest.mark.parametrize("make", [make_lab, corridor, box4, lambda: paper_rule(12, seed=4)])
+def test_exact_evaluation_equals_the_enumerated_hunts(make, movement):
+    """The common policy checks, run here too (they cover ``available()``, which leaves a
+    ``reference`` policy out): exact evaluation = enumeration of run_hunt over every
+    arrangement, under both movement models, and the simulator agrees hunt by hunt."""
+    inst = make()
+    pol = get("learned")
+    ev = sh_opt.evaluate(inst, pol, movement).expected_cost
+    assert ev == pytest.approx(expected_by_enumeration(inst, pol, movement), rel=1e-9)
+    arrs = [a for a, _ in all_arrangements(inst)][:40]
+    df = sh_opt.simulate(inst, "learned", arrangements=arrs, movement=movement)
+    pol.prepare(inst)
+    ref = [sh_opt.run_hunt(inst, pol, a, movement).cost for a in arrs]
+    np.testing.assert_allclose(df.cost.to_numpy(), ref, rtol=1e-12)

@@ -15,7 +15,7 @@ and applied to any instance without retraining. At a belief it scores every cand
    a learned penalty on the (scaled) travel cost between the two candidates, so each node's
    score depends on what lies near it;
 3. a linear read-out per candidate; the arg-max goes through :func:`~sh_opt.policies.select`
-   (ties: lowest node index).
+   (ties: lower travel cost, then lower node index), in :func:`decide`.
 
 Inference is NumPy only, from the weights shipped in ``sh_opt/data/learned_policy.npz`` (no
 PyTorch needed): the decision is a function of ``belief.key`` (``deterministic = True``), so
@@ -43,7 +43,9 @@ from ..errors import PolicyError
 from ..instance import Instance
 from .base import Policy, register, select
 
-__all__ = ["LearnedPolicy", "features", "scores", "load_weights", "N_FEATURES", "WEIGHTS_FILE"]
+__all__ = [
+    "LearnedPolicy", "features", "scores", "decide", "load_weights", "N_FEATURES", "WEIGHTS_FILE",
+]
 
 N_FEATURES = 13
 """Length of a candidate's feature vector (:func:`features`)."""
@@ -141,6 +143,15 @@ def scores(weights: dict[str, np.ndarray], x: np.ndarray, dist: np.ndarray) -> n
     return h @ weights["w_out"] + weights["b_out"]
 
 
+def decide(weights: dict[str, np.ndarray], belief: Belief) -> int:
+    """The node of highest score (the policy's decision; training rolls out the same rule)."""
+    cand, x, dist = features(belief)
+    if len(cand) == 1:
+        return int(cand[0])
+    s = scores(weights, x, dist)
+    return select(cand, -s, belief.instance.cost[belief.node, cand])
+
+
 @lru_cache(maxsize=8)
 def _load(path: str | None) -> dict[str, np.ndarray]:
     if path is None:
@@ -192,6 +203,7 @@ class LearnedPolicy(Policy):
     """
 
     name = "learned"
+    reference = True  # measured: does not earn its place (formulations/learned.md)
 
     def __init__(self, weights: str | None = None) -> None:
         self.weights = weights
@@ -204,11 +216,7 @@ class LearnedPolicy(Policy):
         if self.instance_ is None or belief.instance is not self.instance_:
             raise PolicyError("policy 'learned' was not prepared for this instance; "
                               "call prepare(instance) first")
-        cand, x, dist = features(belief)
-        if len(cand) == 1:
-            return int(cand[0])
-        s = scores(self.weights_, x, dist)
-        return select(cand, -s, belief.instance.cost[belief.node, cand])
+        return decide(self.weights_, belief)
 
     def info(self) -> dict[str, Any]:
         return {"weights": self.weights or f"sh_opt/data/{WEIGHTS_FILE}"}

@@ -26,6 +26,7 @@ import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -34,7 +35,7 @@ from ..belief import Belief
 from ..generate import generate
 from ..hunt import found_masks
 from ..instance import Instance
-from ..policies.learned import N_FEATURES, features, scores
+from ..policies.learned import N_FEATURES, decide, features
 from .train import import_torch
 
 __all__ = ["Sample", "collect", "fit", "save_weights", "train", "training_instances", "main"]
@@ -99,12 +100,7 @@ def collect(
     """
     new = 0
     for i, (inst, opt) in enumerate(zip(instances, optimal, strict=True)):
-        if weights is None:
-            choose = opt.choose
-        else:
-            def choose(b: Belief) -> int:
-                cand, x, dist = features(b)
-                return int(cand[int(np.argmax(scores(weights, x, dist)))])
+        choose = opt.choose if weights is None else partial(decide, weights)
         for key, (b, prob) in _hunt_beliefs(inst, choose).items():
             cand = b.candidates
             if len(cand) < 2:
@@ -168,6 +164,9 @@ def fit(
 ) -> tuple[dict[str, np.ndarray], list[float]]:
     """Minimise the weighted cross-entropy over ``samples`` (PyTorch, CPU, seeded).
 
+    Adam, learning rate ``lr`` decaying linearly over the epochs (to ``lr / epochs`` in the
+    last), mini-batches of similar candidate counts in a seeded random order, one thread.
+
     Returns the new weights (float64 NumPy arrays, same keys) and the mean loss per epoch.
     """
     torch = import_torch()
@@ -186,7 +185,9 @@ def fit(
     packed = [tuple(_tensor(torch, a) for a in _batches([samples[j] for j in c])) for c in chunks]
     total_w = sum(s.weight for s in samples)
     losses: list[float] = []
-    for _ in range(epochs):
+    for epoch in range(epochs):
+        for group in opt.param_groups:  # linear decay to lr / epochs: a quiet last epoch
+            group["lr"] = lr * (1 - epoch / epochs)
         epoch_loss = 0.0
         for ci in rng.permutation(len(packed)):
             x, dist, mask, label, wt = packed[ci]
