@@ -20,7 +20,10 @@ and applied to any instance without retraining. At a belief it scores every cand
 Inference is NumPy only, from the weights shipped in ``sh_opt/data/learned_policy.npz`` (no
 PyTorch needed): the decision is a function of ``belief.key`` (``deterministic = True``), so
 :func:`sh_opt.evaluate` scores the policy exactly. ``formulations/learned.md`` gives the
-training command and the measured quality.
+training command and the measured quality: on unseen instances it is 0.7-5% above the optimum
+on average, better than ``prob-prox`` and ``salesman``, but ``bayes-open-loop`` is better and
+faster on the measured families, so the policy is marked ``reference`` (left out of ``all``;
+ask for it by name).
 
 >>> import sh_opt
 >>> inst = sh_opt.Instance.from_matrix(
