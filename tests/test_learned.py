@@ -113,8 +113,9 @@ def test_bad_weights_file_is_named(tmp_path):
 
 def test_shipped_policy_is_close_to_the_optimum_on_unseen_instances():
     """Measured quality (benchmarks/bench_learned.py has the full table): on unseen paper-rule
-    instances of 10 nodes the mean ratio to the Bayes optimum stays below 1.05 and the
-    policy is better on average than prob-prox."""
+    instances of 10 nodes the mean ratio to the Bayes optimum stays below 1.05 (measured with
+    the shipped weights: 1.0025, worst 1.015) and the policy is better on average than
+    prob-prox (1.029)."""
     ratios, pp = [], []
     for seed in range(900, 906):
         inst = sh_opt.generate(10, seed=seed)
