@@ -10,7 +10,11 @@ Families (``sh_opt.generate``):
     the paper's rule (4 objects, 1-3 locations each) at 8, 10, 15 and 20 nodes;
 ``k6x3``
     6 objects x 3 distinct places (18 support nodes, start excluded, 19 nodes): more objects
-    than any training instance, a test of generalisation.
+    than any training instance, a test of generalisation;
+``k8x3`` (on request, ``--families k8x3``)
+    8 objects x 3 places (24 support nodes): beyond ``bayes-open-loop``'s limit of 20
+    candidates (shown as nan) and beyond a proof of the optimum in seconds (the ratio is then
+    to the solver's time-limited policy).
 
 For every instance: the exact expected cost (:func:`sh_opt.evaluate`) of each policy, as a
 ratio to the Bayes optimum (:func:`sh_opt.solve`, status shown; where it stops at its time
@@ -28,6 +32,7 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import statistics
 import time
@@ -35,6 +40,7 @@ import time
 import numpy as np
 
 import sh_opt
+from sh_opt.errors import PolicyError
 from sh_opt.hunt import found_masks
 from sh_opt.policies import available, get
 
@@ -45,7 +51,10 @@ FAMILIES = {
     "paper-20": dict(n_nodes=20),
     "k6x3": dict(n_nodes=19, n_objects=6, min_locations=3, max_locations=3,
                  exclude_start=True, disjoint=True),
+    "k8x3": dict(n_nodes=25, n_objects=8, min_locations=3, max_locations=3,
+                 exclude_start=True, disjoint=True),
 }
+DEFAULT_FAMILIES = ["paper-8", "paper-10", "paper-15", "paper-20", "k6x3"]
 BASELINES = ["prob-prox", "salesman", "bayes-open-loop", "rollout", "salesman-replan"]
 
 
@@ -66,11 +75,13 @@ def decision_times(inst: sh_opt.Instance, pol, n_hunts: int = 20, seed: int = 0)
     return times
 
 
-def run(count: int, seed0: int, k6x3_limit: float, paper_limit: float) -> list[dict]:
+def run(count: int, seed0: int, k6x3_limit: float, paper_limit: float,
+        families: list[str]) -> list[dict]:
     names = ["learned"] + [n for n in BASELINES if n in available(include_reference=True)]
     rows = []
-    for fam, kw in FAMILIES.items():
-        limit = k6x3_limit if fam == "k6x3" else paper_limit
+    for fam in families:
+        kw = FAMILIES[fam]
+        limit = k6x3_limit if fam.startswith("k") else paper_limit
         for s in range(seed0, seed0 + count):
             inst = sh_opt.generate(seed=s, **kw)
             res = sh_opt.solve(inst, limit)
@@ -79,7 +90,11 @@ def run(count: int, seed0: int, k6x3_limit: float, paper_limit: float) -> list[d
                    "solve_s": res.runtime_s}
             warm = sh_opt.generate(seed=999_999, **kw)
             for name in names:
-                row[name] = sh_opt.evaluate(inst, name).expected_cost
+                try:
+                    row[name] = sh_opt.evaluate(inst, name, distribution=False).expected_cost
+                except PolicyError:  # e.g. bayes-open-loop past its candidate limit
+                    row[name], row[name + "_ms"] = math.nan, math.nan
+                    continue
                 # timing on a fresh policy object, warmed up (compiled) on another instance,
                 # so no decision is a memo hit of the evaluation above
                 pol = get(name)
@@ -108,7 +123,7 @@ def table(rows: list[dict]) -> str:
         for n in names:
             q = [r[n] / r["optimum"] for r in rs]
             ratios.append(f"{statistics.mean(q):.4f} (max {max(q):.3f})")
-        ms = [f"{statistics.median(r[n + '_ms'] for r in rs):.3g}" for n in names]
+        ms = [f"{statistics.median([r[n + '_ms'] for r in rs]):.3g}" for n in names]
         solve_s = statistics.median(r["solve_s"] for r in rs)
         lines.append(f"| {fam} | {len(rs)} | {proved}/{len(rs)} | {solve_s:.3g} | "
                      + " | ".join(ratios)
@@ -121,14 +136,17 @@ def main() -> None:
     ap.add_argument("--count", type=int, default=10, help="instances per family")
     ap.add_argument("--seed0", type=int, default=500, help="first seed (unseen: < 1e6)")
     ap.add_argument("--paper-time-limit", type=float, default=30.0)
-    ap.add_argument("--k6x3-time-limit", type=float, default=30.0)
+    ap.add_argument("--k6x3-time-limit", type=float, default=30.0,
+                    help="solver time limit of the k6x3 and k8x3 families")
+    ap.add_argument("--families", nargs="+", default=DEFAULT_FAMILIES, choices=list(FAMILIES))
     args = ap.parse_args()
     if args.seed0 + args.count > 1_000_000:
         raise SystemExit("seeds must stay below 1,000,000 (the training seeds start there)")
     t0 = time.perf_counter()
     sh_opt.solve(sh_opt.generate(4, n_objects=2, seed=0))  # compile the solver's kernels
     print(f"load {os.getloadavg()[0]:.1f}; solver compiled in {time.perf_counter() - t0:.1f} s")
-    rows = run(args.count, args.seed0, args.k6x3_time_limit, args.paper_time_limit)
+    rows = run(args.count, args.seed0, args.k6x3_time_limit, args.paper_time_limit,
+               args.families)
     print()
     print("mean (max) exact expected cost / Bayes optimum (or the solver's best policy where "
           "it is not proved); median ms per decision")
