@@ -72,18 +72,25 @@ def test_rows_follow_the_schema_in_input_then_policy_order():
 
 
 def test_exact_costs_bounds_and_gaps_match_the_hand_computation():
-    """near_far: proximity 9, probability 12, offline optimum 8.2 (see its docstring)."""
+    """near_far: proximity 9, probability 12, offline optimum 8.2 (see its docstring); the
+    Bayes optimum is 9 (two first moves only), which the stand-alone bound certifies, so the
+    best lower bound is 9, while the offline bound alone is 8.2."""
     df = frame([near_far()], ["proximity", "probability", "offline-optimal"]).set_index(
         "policy"
     )
+    offline = frame([near_far()], ["proximity", "probability"], bound="offline")
+    assert offline.lower_bound.tolist() == pytest.approx([8.2] * 2)
+    assert (offline.bound_method == "offline").all()
     assert (df.method == "exact").all()
     assert df.expected_cost.to_dict() == pytest.approx(
         {"proximity": 9.0, "probability": 12.0, "offline-optimal": 8.2}
     )
     assert (df.ci95_low == df.expected_cost).all() and (df.ci95_high == df.expected_cost).all()
-    assert df.lower_bound.tolist() == pytest.approx([8.2] * 3)
+    assert df.lower_bound.tolist() == pytest.approx([9.0] * 3)
+    assert (df.bound_method != "offline").all()
     assert df.loc["proximity", "ratio_to_offline"] == pytest.approx(9 / 8.2)
-    assert df.loc["probability", "gap_to_lower_bound"] == pytest.approx(12 / 8.2 - 1)
+    assert df.loc["probability", "gap_to_lower_bound"] == pytest.approx(12 / 9 - 1)
+    assert df.loc["proximity", "gap_to_lower_bound"] == pytest.approx(0.0, abs=1e-12)
     assert df.loc["offline-optimal", "ratio_to_offline"] == pytest.approx(1.0)
     assert (df.status == "feasible").all() and df.optimum.isna().all()
     assert (df[TIMING] >= 0).all().all()
