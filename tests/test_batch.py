@@ -242,7 +242,7 @@ def test_optimal_value_equals_the_solver_and_bounds_every_policy():
     df = frame(insts, ["optimal", "bayes-open-loop", "prob-prox", "offline-optimal"])
     for inst in insts:
         rows = df[df.instance == inst.name].set_index("policy")
-        value = sh_opt.solve(inst).value
+        value = sh_opt.solve(inst).expected_cost
         assert rows.loc["optimal", "expected_cost"] == pytest.approx(value, rel=1e-9)
         others = rows.drop(index=["optimal", "offline-optimal"])
         assert (others.expected_cost >= value * (1 - 1e-9)).all()
@@ -319,7 +319,7 @@ def test_an_error_in_the_offline_bound_is_reported_not_swallowed(monkeypatch):
         return real(instance, policy, *args, **kwargs)
 
     monkeypatch.setattr(sh_opt.exact, "evaluate", broken)
-    res = run_batch([near_far()], ["proximity"])
+    res = run_batch([near_far()], ["proximity"], bound="offline")  # the offline bound alone
     assert any("offline optimum" in m and "boom" in m for m in res.failures)
     assert math.isnan(res.frame.lower_bound[0]) and res.frame.expected_cost[0] == 9.0
 
@@ -331,7 +331,7 @@ def test_an_exact_row_can_carry_a_monte_carlo_offline_bound():
     line = [[abs(i - j) for j in range(5)] for i in range(5)]
     objects = {f"o{k}": {str(n): 0.25 for n in range(1, 5)} for k in range(10)}
     inst = Instance.from_matrix(line, objects, name="crowded")
-    df = frame([inst], ["proximity", "offline-optimal"], hunts=200).set_index("policy")
+    df = frame([inst], ["proximity", "offline-optimal"], hunts=200, bound="offline").set_index("policy")
     assert df.method.to_dict() == {"proximity": "exact", "offline-optimal": "monte-carlo"}
     assert df.lower_bound.tolist() == [df.loc["offline-optimal", "expected_cost"]] * 2
     assert df.bound_method.tolist() == ["offline-sampled"] * 2
@@ -362,7 +362,7 @@ def test_an_offline_cost_not_proven_optimal_is_not_used_as_a_lower_bound(monkeyp
 
     real_info = OfflineOptimal.info
     monkeypatch.setattr(OfflineOptimal, "info", lambda self: {**real_info(self), "optimal": False})
-    df = frame([near_far()], ["proximity"])
+    df = frame([near_far()], ["proximity"], bound="offline")  # the offline bound alone
     assert math.isnan(df.lower_bound.iloc[0])
     assert df.ratio_to_offline.iloc[0] == pytest.approx(9 / 8.2)  # the ratio is still given
     assert any("not proven optimal" in m for m in df.attrs["failures"])

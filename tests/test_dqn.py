@@ -137,7 +137,7 @@ def test_dqn_lies_between_the_optimum_and_the_worst_heuristic(name):
     """Exact expected costs on a paper-rule 5-node instance: optimal <= dqn <= worst heuristic."""
     inst = paper_rule(5, seed=2)  # optimum 812.8, heuristics 814.5 to 972.3
     mine = sh_opt.evaluate(inst, get(name, **SMALL)).expected_cost
-    best = sh_opt.solve(inst).value
+    best = sh_opt.solve(inst).expected_cost
     worst = max(sh_opt.evaluate(inst, h).expected_cost
                 for h in ("proximity", "probability", "prob-prox"))
     assert best - 1e-9 * best <= mine <= worst + 1e-9 * worst

@@ -119,7 +119,7 @@ def test_shipped_policy_is_close_to_the_optimum_on_unseen_instances():
     ratios, pp = [], []
     for seed in range(900, 906):
         inst = sh_opt.generate(10, seed=seed)
-        opt = sh_opt.solve(inst).value
+        opt = sh_opt.solve(inst).expected_cost
         ratios.append(sh_opt.evaluate(inst, "learned").expected_cost / opt)
         pp.append(sh_opt.evaluate(inst, "prob-prox").expected_cost / opt)
     assert min(ratios) >= 1 - 1e-9  # nothing beats the optimum (a check of both codes)
@@ -138,7 +138,7 @@ def test_training_runs_and_its_loss_falls(tmp_path):
     save_weights(out, w, command="test")
     pol = LearnedPolicy(str(out))
     cost = sh_opt.evaluate(insts[0], pol).expected_cost
-    assert cost >= sh_opt.solve(insts[0]).value * (1 - 1e-9)
+    assert cost >= sh_opt.solve(insts[0]).expected_cost * (1 - 1e-9)
 
 
 @pytest.mark.parametrize("movement", ["direct", "walk"])

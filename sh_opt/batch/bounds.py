@@ -201,6 +201,7 @@ def compute_bounds(
     share: float = 1.0,
     offline_ev: Any = None,
     offline_time: float | None = None,
+    standalone: bool = True,
 ) -> Bounds:
     """The bounds of one instance (see the module docstring).
 
@@ -214,6 +215,10 @@ def compute_bounds(
         Fraction of the time left that the bounds may use (the solver gets the rest).
     offline_ev, offline_time
         The evaluation of a requested ``offline-optimal`` row (then reused as the bound).
+    standalone
+        Whether to run the stand-alone bound (with ``bound="best"``). The task turns it off
+        when the exact solver runs on the instance: the stand-alone bound's search is the
+        solver's own, so it would do the same work twice for a bound no tighter.
     """
     out = Bounds()
     t0 = time.perf_counter()
@@ -224,7 +229,7 @@ def compute_bounds(
         out.offer(out.offline, "offline" if offline_ev.method == "exact" else "offline-sampled")
         spent += offline_time or 0.0
     elif s.bound != "none":
-        alone = s.bound == "offline" or _standalone_fn() is None
+        alone = s.bound == "offline" or not standalone or _standalone_fn() is None
         off_end = end if (end is None or alone) else t0 + 0.5 * (end - t0)
         try:
             policy = None
@@ -262,7 +267,7 @@ def compute_bounds(
                                     "so the offline cost is not used as a lower bound")
         except Exception as exc:
             out.messages.append(f"offline optimum: {_message(exc)}")
-    if s.bound == "best":
+    if s.bound == "best" and standalone:
         t1 = time.perf_counter()
         limit = None if end is None else max(0.0, end - t1)
         try:

@@ -366,6 +366,7 @@ class _Run:
             inst, self.s, self.seed, deadline, share=0.5 if task.solve else 1.0,
             offline_ev=None if offline_row is None else offline_row[0],
             offline_time=None if offline_row is None else offline_row[2],
+            standalone=not task.solve,
         )
         self.errors.extend(f"{task.label}: {m}" for m in bounds.messages)
         self.notes.extend(f"{task.label}: {m}" for m in bounds.notes)
@@ -375,7 +376,7 @@ class _Run:
         status, optimum, solver_lb = self.solver_outcome() if task.solve else (
             SolveStatus.FEASIBLE, math.nan, math.nan)
         lower, bound_method = bounds.lower_bound, bounds.method
-        if not math.isnan(solver_lb) and (math.isnan(lower) or solver_lb > lower):
+        if not math.isnan(solver_lb) and (math.isnan(lower) or solver_lb >= lower):
             lower, bound_method = solver_lb, "solver"
         base = {
             "instance": task.label,
