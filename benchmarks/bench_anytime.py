@@ -346,7 +346,7 @@ def main(argv: list[str] | None = None) -> int:
                 t0 = time.perf_counter()
                 res = sh_opt.solve(inst, time_limit=solve_limit)
                 status = res.status.value
-                ref = res.value
+                ref = res.expected_cost
                 ref_txt = "optimum" if status == "optimal" else f"incumbent ({status})"
                 took = time.perf_counter() - t0
                 ref_costs = None

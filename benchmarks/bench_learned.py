@@ -86,7 +86,7 @@ def run(count: int, seed0: int, k6x3_limit: float, paper_limit: float,
             inst = sh_opt.generate(seed=s, **kw)
             res = sh_opt.solve(inst, limit)
             row = {"family": fam, "seed": s, "status": res.status.value,
-                   "optimum": res.value, "lower_bound": res.lower_bound,
+                   "optimum": res.expected_cost, "lower_bound": res.lower_bound,
                    "solve_s": res.runtime_s}
             warm = sh_opt.generate(seed=999_999, **kw)
             for name in names:
@@ -107,7 +107,7 @@ def run(count: int, seed0: int, k6x3_limit: float, paper_limit: float,
                 row[name + "_ms"] = 1e3 * statistics.median(decision_times(inst, pol, seed=1))
             rows.append(row)
             print(f"  {fam} seed {s}: {res.status.value}, "
-                  + ", ".join(f"{n} {row[n] / res.value:.4f}" for n in names), flush=True)
+                  + ", ".join(f"{n} {row[n] / res.expected_cost:.4f}" for n in names), flush=True)
     return rows
 
 

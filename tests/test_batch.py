@@ -331,7 +331,8 @@ def test_an_exact_row_can_carry_a_monte_carlo_offline_bound():
     line = [[abs(i - j) for j in range(5)] for i in range(5)]
     objects = {f"o{k}": {str(n): 0.25 for n in range(1, 5)} for k in range(10)}
     inst = Instance.from_matrix(line, objects, name="crowded")
-    df = frame([inst], ["proximity", "offline-optimal"], hunts=200, bound="offline").set_index("policy")
+    df = frame([inst], ["proximity", "offline-optimal"], hunts=200, bound="offline")
+    df = df.set_index("policy")
     assert df.method.to_dict() == {"proximity": "exact", "offline-optimal": "monte-carlo"}
     assert df.lower_bound.tolist() == [df.loc["offline-optimal", "expected_cost"]] * 2
     assert df.bound_method.tolist() == ["offline-sampled"] * 2
