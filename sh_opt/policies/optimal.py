@@ -67,6 +67,7 @@ class OptimalPolicy(Policy):
         self.config = config
         self.table_: PolicyTable | None = None
         self.result_: SolveResult | None = None
+        self.loaded_ = False  # a table given (from_table / load): it plays that instance only
         self.meta_: dict[str, Any] = {}
 
     @classmethod
@@ -76,6 +77,7 @@ class OptimalPolicy(Policy):
         policy = cls(time_limit=time_limit, max_states=max_states)
         policy.table_ = table
         policy.instance_ = table.instance
+        policy.loaded_ = True
         return policy
 
     def prepare(self, instance: Instance, rng: np.random.Generator | None = None) -> None:
@@ -85,15 +87,17 @@ class OptimalPolicy(Policy):
                 return
             from ..exact.solve import instance_checksum
 
-            if instance_checksum(instance) != instance_checksum(table.instance):
+            if instance_checksum(instance) == instance_checksum(table.instance):
+                # the same content in another object: the same table, keyed to this object
+                self.table_ = table.rebind(instance)
+                self.instance_ = instance
+                return
+            if self.loaded_:
                 raise PolicyError(
                     f"policy 'optimal' holds the table of {table.instance.name!r}; it cannot "
                     f"play {instance.name!r}, an instance with other content"
                 )
-            # the same content in another object: the same table, keyed to this object
-            self.table_ = table.rebind(instance)
-            self.instance_ = instance
-            return
+            # a policy solved by an earlier prepare: solve the new instance
         from ..exact.solve import solve
 
         result = solve(instance, self.time_limit, max_states=self.max_states,
