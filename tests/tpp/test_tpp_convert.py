@@ -15,7 +15,7 @@ from sh_opt.cli import main
 from sh_opt.errors import InstanceError
 from sh_opt.tpp import market_probabilities, read_tpp, rebuild, to_hunt
 
-DATA = Path(__file__).parent / "data" / "tpp"
+DATA = Path(__file__).parents[1] / "data" / "tpp"
 from _paths import TPPLIB as SHARED  # noqa: E402
 
 
@@ -125,7 +125,7 @@ def test_rebuild_refuses_a_source_whose_hash_changed(tmp_path):
 
 def test_no_shipped_tpplib_file_records_a_machine_path():
     """instances/tpplib: sources are recorded by name and hash; no absolute path anywhere."""
-    folder = Path(__file__).parent.parent / "instances" / "tpplib"
+    folder = Path(__file__).parents[2] / "instances" / "tpplib"
     for path in sorted(folder.iterdir()):
         text = path.read_text("utf-8")
         assert "/work/" not in text and "/home/" not in text, path.name
@@ -163,7 +163,7 @@ def test_convert_command_applies_the_tpp_options(tmp_path, capsys):
 def test_shipped_suite_rebuilds_from_its_metadata():
     """Every instances/tpplib/*.json equals the conversion its metadata describes (source
     file looked up by its recorded name in the shared folder, its hash checked)."""
-    suite = sorted((Path(__file__).parent.parent / "instances" / "tpplib").glob("*.json"))
+    suite = sorted((Path(__file__).parents[2] / "instances" / "tpplib").glob("*.json"))
     assert len(suite) >= 20
     for path in suite:
         hunt = sh_opt.read(path)
@@ -175,7 +175,7 @@ def test_tpplib_build_check_passes_byte_for_byte():
     """instances/tpplib/build.py --check: every shipped file is what the build writes."""
     import importlib.util
 
-    path = Path(__file__).parent.parent / "instances" / "tpplib" / "build.py"
+    path = Path(__file__).parents[2] / "instances" / "tpplib" / "build.py"
     spec = importlib.util.spec_from_file_location("tpplib_build", path)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)

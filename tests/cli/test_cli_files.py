@@ -13,8 +13,8 @@ from sh_opt import generate, read
 from sh_opt.cli import main
 from sh_opt.formats.json_format import dumps
 
-DATA = Path(__file__).parent / "data"
-PAPER = Path(__file__).resolve().parents[1] / "instances" / "paper"
+DATA = Path(__file__).parents[1] / "data"
+PAPER = Path(__file__).resolve().parents[2] / "instances" / "paper"
 BAD_DAT = "[map]\na* b 2\n[distr]\nm b 0.5 a 0.4\n"
 
 

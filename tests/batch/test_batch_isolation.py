@@ -141,7 +141,7 @@ def test_bad_files_of_any_kind_fail_alone(tmp_path, capsys):
     code 1, on every rerun."""
     from pathlib import Path
 
-    tiny = (Path(__file__).parent / "data" / "tpp" / "tiny.tpp").read_text()
+    tiny = (Path(__file__).parents[1] / "data" / "tpp" / "tiny.tpp").read_text()
     for i in range(2):
         sh_opt.write(sh_opt.generate(5, seed=i), tmp_path / f"g{i}.json")
     (tmp_path / "bad.json").write_bytes(b"\xff\xfe not utf-8")

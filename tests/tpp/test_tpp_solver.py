@@ -11,7 +11,7 @@ import pytest
 
 from sh_opt.tpp import SolveStatus, TPPInstance, read_tpp, solve
 
-DATA = Path(__file__).parent / "data" / "tpp"
+DATA = Path(__file__).parents[1] / "data" / "tpp"
 from _paths import TPPLIB as SHARED  # noqa: E402
 
 

@@ -16,7 +16,7 @@ from sh_opt.formats import formats
 from sh_opt.formats import json_format as jf
 from sh_opt.formats.dat_format import dumps, dumps_exp, loads
 
-DATA = Path(__file__).parent / "data"
+DATA = Path(__file__).parents[1] / "data"
 from _paths import ABSIM  # noqa: E402
 
 ABSIM_DATS = sorted(ABSIM.glob("*.dat")) if ABSIM.is_dir() else []
@@ -199,7 +199,7 @@ def test_json_reader_checks_the_schema_before_building():
 
 def test_schema_accepts_every_shipped_instance():
     """Every JSON file under instances/ validates against the shipped schema."""
-    files = sorted((Path(__file__).parents[1] / "instances").rglob("*.json"))
+    files = sorted((Path(__file__).parents[2] / "instances").rglob("*.json"))
     assert len(files) >= 50
     for f in files:
         jf.validate(json.loads(f.read_text("utf-8")), str(f))
@@ -298,7 +298,7 @@ def test_from_networkx_honours_direction_weights_and_multi_node_placements():
 def test_to_networkx_and_graphml_round_trip_exactly(which, tmp_path):
     """from_networkx(to_networkx(i)) == i, and a .graphml file read back equals the instance
     (matrix, edges with arrangements, Euclidean, multi-node placements, a directed map)."""
-    paper = Path(__file__).resolve().parents[1] / "instances" / "paper"
+    paper = Path(__file__).resolve().parents[2] / "instances" / "paper"
     inst = {
         "lab": lambda: read(paper / "lab.json"),
         "lab_incomplete": lambda: read(paper / "lab_incomplete.json"),

@@ -56,7 +56,7 @@ from pathlib import Path  # noqa: E402
 
 from sh_opt._io import DEFAULT_MAX_READ_BYTES, max_read_bytes, read_bytes  # noqa: E402
 
-TINY = Path(__file__).parent / "data" / "tiny.dat"
+TINY = Path(__file__).parents[1] / "data" / "tiny.dat"
 
 
 def _refused_fast(path, fragment, **kw):

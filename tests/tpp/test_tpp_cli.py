@@ -7,7 +7,7 @@ from pathlib import Path
 
 from sh_opt.cli import main
 
-DATA = Path(__file__).parent / "data" / "tpp"
+DATA = Path(__file__).parents[1] / "data" / "tpp"
 
 
 def test_solve_json_has_the_documented_keys_and_the_optimum(capsys):

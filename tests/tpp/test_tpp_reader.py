@@ -13,7 +13,7 @@ import sh_opt
 from sh_opt.errors import FormatError, InstanceError
 from sh_opt.tpp import TPPInstance, distance_matrix, read_tpp
 
-DATA = Path(__file__).parent / "data" / "tpp"
+DATA = Path(__file__).parents[1] / "data" / "tpp"
 from _paths import TPPLIB as SHARED  # noqa: E402
 
 

@@ -17,7 +17,7 @@ from sh_opt.routing.covering import arrangement_groups
 from sh_opt.simulate import sample_arrangements
 from sh_opt.tpp import SolveStatus, covering_path, read_tpp, to_hunt
 
-DATA = Path(__file__).parent / "data" / "tpp"
+DATA = Path(__file__).parents[1] / "data" / "tpp"
 
 
 def _line(n: int) -> np.ndarray:

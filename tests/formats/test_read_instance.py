@@ -11,7 +11,7 @@ from sh_opt.cli import main
 from sh_opt.errors import FormatError
 from sh_opt.formats import Format, register_format
 
-TPP = Path(__file__).parent / "data" / "tpp"
+TPP = Path(__file__).parents[1] / "data" / "tpp"
 
 
 def _a_good_tpp() -> Path:

@@ -35,7 +35,7 @@ from hypothesis import strategies as st
 from sh_opt import generate, write
 from sh_opt.cli import main
 
-DATA = Path(__file__).parent / "data"
+DATA = Path(__file__).parents[1] / "data"
 FUZZ = DATA / "fuzz"
 SETTINGS = settings(max_examples=25, deadline=None, derandomize=True,
                     suppress_health_check=[HealthCheck.too_slow])
@@ -51,7 +51,7 @@ def seeds(work):
     """The valid files every mutation starts from: suffix -> bytes."""
     write(generate(5, 2, seed=3), work / "seed.graphml")
     return _Seeds({
-        ".json": (Path(__file__).parents[1] / "instances" / "paper"
+        ".json": (Path(__file__).parents[2] / "instances" / "paper"
                   / "lab_incomplete.json").read_bytes(),
         ".dat": (DATA / "tiny.dat").read_bytes(),
         ".exp.dat": (DATA / "tiny_exp.dat").read_bytes(),
