@@ -37,7 +37,7 @@ def test_build_script_reproduces_every_file_byte_for_byte():
     for rel, text in files.items():
         assert (INSTANCES / rel).read_bytes() == text.encode("utf-8"), rel
     shipped = {p.relative_to(INSTANCES).as_posix() for p in INSTANCES.rglob("*.json")
-               if p.parent.name != "tpplib"}  # tpplib/: own build.py, tests/test_tpp_convert.py
+               if p.parent.name != "tpplib"}  # tpplib/: own build.py, tests/tpp/test_tpp_convert.py
     assert set(files) <= shipped
     if found:
         assert set(files) == shipped

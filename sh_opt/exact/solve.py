@@ -394,7 +394,7 @@ def solve(
     """
     # the walk optimum equals the direct one (a direct robot can target every node it passes
     # at no extra cost; free observations never hurt), and the re-planning policy attains it
-    # under walk: checked against the exact walk recursion in tests/test_walk_optimum.py
+    # under walk: checked against the exact walk recursion in tests/exact/test_walk_optimum.py
     check_movement(movement)
     _check_limits(time_limit, max_states, max_memory_bytes)
     t0 = time.perf_counter()

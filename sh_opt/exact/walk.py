@@ -21,7 +21,7 @@ The recursion is memoised on the belief key; it is plain Python, meant for maps 
 paper's size (``max_states`` bounds it). It is an independent check of :func:`sh_opt.solve`
 under ``walk``: a ``direct`` robot can observe every node it passes by choosing it as its next
 target at no extra cost, and free observations never hurt, so the two optima are equal, and
-the re-planning ``optimal`` policy attains it under ``walk`` (``tests/test_walk_optimum.py``
+the re-planning ``optimal`` policy attains it under ``walk`` (``tests/exact/test_walk_optimum.py``
 checks both on the shipped maps and on random incomplete maps).
 """
 

@@ -12,7 +12,7 @@ belief by the table, and the answer is kept. This module uses only the public AP
 Optimality holds under both movement models: the ``walk`` optimum equals the ``direct`` one
 (a direct robot can target every node it passes at no extra cost, and free observations never
 hurt), and under ``walk`` this policy, re-planning at every node, attains it (checked against
-the exact walk recursion :mod:`sh_opt.exact.walk` in ``tests/test_walk_optimum.py``).
+the exact walk recursion :mod:`sh_opt.exact.walk` in ``tests/exact/test_walk_optimum.py``).
 
 >>> import sh_opt
 >>> inst = sh_opt.Instance.from_matrix(

@@ -405,7 +405,7 @@ def test_optimal_policy_drives_a_session_and_hunts():
 
 def test_walk_gives_the_direct_optimum_on_a_map():
     """On a map with shortest paths through other nodes, solve(movement='walk') gives the
-    direct optimum, which is also the walk optimum (tests/test_walk_optimum.py)."""
+    direct optimum, which is also the walk optimum (tests/exact/test_walk_optimum.py)."""
     inst = Instance.from_edges([("a", "b", 1), ("b", "c", 1)], {"mug": {"c": 1.0}}, start="a")
     assert solve(inst, movement="walk").expected_cost == pytest.approx(2.0)
     metric = Instance.from_matrix(LINE3, {"mug": {"1": 0.5, "2": 0.5}})
