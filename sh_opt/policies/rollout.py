@@ -17,7 +17,8 @@ key and ``sh_opt.evaluate`` scores it exactly.
 
 Cost improvement: with ``estimator="exact"`` the rollout is never worse than its base policy
 in expectation, from every belief (the argument, and what it needs, is in
-``formulations/anytime.md``; ``tests/policies/test_anytime_rollout.py`` checks it on random instances).
+``formulations/anytime.md``; ``tests/policies/test_anytime_rollout.py`` checks it on random
+instances).
 The lookahead models direct moves; under ``walk`` the policy still runs (re-deciding at every
 node), without the guarantee.
 """
