@@ -150,3 +150,13 @@ def test_robot_json_against_an_in_process_server(tmp_path, capsys, monkeypatch):
         assert h.state == "done" and h.travelled == pytest.approx(run["travelled"])
         assert len(services.list_proofs(s, hunt)) == 2
     app.state.db.dispose()
+
+
+def test_the_sample_lab_shipped_with_the_service_is_the_repository_lab():
+    """`--sample-lab` serves `sh_opt/service/data/lab.json`, a package-data copy of
+    `instances/paper/lab.json`: the two must not drift apart."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    shipped = root / "sh_opt" / "service" / "data" / "lab.json"
+    assert shipped.read_bytes() == (root / "instances" / "paper" / "lab.json").read_bytes()
