@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import asyncio
 import concurrent.futures
-import os
 import queue
 import threading
 from collections.abc import Callable, Iterable
@@ -25,15 +24,9 @@ from typing import Any
 
 from sqlalchemy.orm import Session
 
+from .storage import fsync_dir
+
 __all__ = ["GroupCommitter"]
-
-
-def _fsync_dir(path: Path) -> None:
-    fd = os.open(path, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
 
 
 class GroupCommitter:
@@ -112,7 +105,7 @@ class GroupCommitter:
                     except Exception as exc:  # this job's refusal: its savepoint is undone
                         outcomes.append((fut, False, exc))
                 for d in sorted({d for ok_dirs in (b[1] for b in batch) for d in ok_dirs}):
-                    _fsync_dir(d)  # the renames of the new files are durable before the rows
+                    fsync_dir(d)  # the renames of the new files are durable before the rows
             # committed here, when the session block ends
         except BaseException as exc:  # the commit failed: nothing of the batch is stored
             for _, _, fut in batch:

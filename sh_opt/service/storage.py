@@ -18,7 +18,8 @@ from pathlib import Path
 
 from .errors import ApiError
 
-__all__ = ["StoredImage", "ImageWriter", "image_type", "image_path", "PNG_MAGIC", "JPEG_MAGIC"]
+__all__ = ["StoredImage", "ImageWriter", "image_type", "image_path", "fsync_dir", "PNG_MAGIC",
+           "JPEG_MAGIC"]
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 JPEG_MAGIC = b"\xff\xd8\xff"
@@ -50,7 +51,8 @@ def image_path(proofs_dir: Path, sha256: str, kind: str) -> Path:
     return Path(proofs_dir) / f"{sha256}.{_EXT[kind]}"
 
 
-def _fsync_dir(path: Path) -> None:
+def fsync_dir(path: Path) -> None:
+    """Make the renames into the folder ``path`` durable (fsync of the folder itself)."""
     fd = os.open(path, os.O_RDONLY)
     try:
         os.fsync(fd)
@@ -116,7 +118,7 @@ class ImageWriter:
             final = image_path(self.proofs_dir, sha, kind)
             os.replace(self._tmp, final)
             if sync_dir:
-                _fsync_dir(final.parent)
+                fsync_dir(final.parent)
             return StoredImage(sha, kind, self.size)
         except BaseException:
             self.abort()
