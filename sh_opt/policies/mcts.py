@@ -43,10 +43,10 @@ import numpy as np
 from ..belief import Belief, outcome_distribution
 from ..errors import PolicyError
 from ..instance import Instance
-from ._lookahead import ESTIMATORS, MEMO_LIMIT, CostToGo, base_settings, key_stream
+from ._lookahead import MEMO_LIMIT, CostToGo, base_settings, key_stream
 from .base import Policy, get, register, select
 from .replan import same_instance
-from .rollout import check_base, too_slow
+from .rollout import check_base, check_settings, too_slow
 
 __all__ = ["MCTS"]
 
@@ -119,18 +119,12 @@ class MCTS(Policy):
             raise ValueError(f"n_simulations={n_simulations!r} not understood; expected >= 1")
         if time_budget_s is not None and not time_budget_s > 0:
             raise ValueError(f"time_budget_s={time_budget_s!r} not understood; expected > 0")
-        if estimator not in ESTIMATORS:
-            raise ValueError(f"estimator={estimator!r} not understood; expected one of "
-                             f"{', '.join(ESTIMATORS)}")
+        check_settings(estimator, seed, max_support)
         if not exploration >= 0:
             raise ValueError(f"exploration={exploration!r} not understood; expected >= 0")
         if not (widening > 0 and 0 <= widening_exponent <= 1):
             raise ValueError(f"widening={widening!r}, widening_exponent={widening_exponent!r}"
                              " not understood; expected widening > 0, exponent in [0, 1]")
-        if not (isinstance(seed, int) and seed >= 0):
-            raise ValueError(f"seed={seed!r} not understood; expected an integer >= 0")
-        if max_support is not None and not (isinstance(max_support, int) and max_support >= 1):
-            raise ValueError(f"max_support={max_support!r} not understood; expected >= 1")
         self.max_support = max_support
         self.n_simulations = n_simulations
         self.time_budget_s = time_budget_s

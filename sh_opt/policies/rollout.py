@@ -36,7 +36,7 @@ from ._lookahead import ESTIMATORS, MEMO_LIMIT, CostToGo, base_settings, key_str
 from .base import Policy, get, register, select
 from .replan import same_instance
 
-__all__ = ["Rollout", "too_slow"]
+__all__ = ["Rollout", "too_slow", "check_settings"]
 
 #: Support size beyond which ``rollout``/``mcts`` with their defaults take more than about
 #: a second per decision here, so a batch over ``all`` may skip them (see :func:`too_slow`).
@@ -55,6 +55,24 @@ def too_slow(policy: Policy, instance: Instance) -> str | None:
         return (f"{m} support nodes exceed {limit}: about a second or more per decision for "
                 f"policy {policy.name!r}")
     return None
+
+
+def check_settings(estimator: str, seed: int, max_support: int | None) -> None:
+    """The settings ``rollout`` and ``mcts`` share: the cost-to-go estimator, the seed of the
+    per-decision streams and the support size beyond which a batch skips the policy.
+
+    Raises
+    ------
+    ValueError
+        Naming the setting and the value.
+    """
+    if estimator not in ESTIMATORS:
+        raise ValueError(f"estimator={estimator!r} not understood; expected one of "
+                         f"{', '.join(ESTIMATORS)}")
+    if not (isinstance(seed, int) and seed >= 0):
+        raise ValueError(f"seed={seed!r} not understood; expected an integer >= 0")
+    if max_support is not None and not (isinstance(max_support, int) and max_support >= 1):
+        raise ValueError(f"max_support={max_support!r} not understood; expected >= 1")
 
 
 def check_base(name: str, base: Policy) -> None:
@@ -121,19 +139,13 @@ class Rollout(Policy):
                  depth: int = 1, prune: int | None = None, estimator: str = "auto",
                  exact_max_arrangements: int = 64, n_samples: int = 16, seed: int = 0,
                  max_support: int | None = None) -> None:
-        if estimator not in ESTIMATORS:
-            raise ValueError(f"estimator={estimator!r} not understood; expected one of "
-                             f"{', '.join(ESTIMATORS)}")
+        check_settings(estimator, seed, max_support)
         if not (isinstance(depth, int) and depth >= 1):
             raise ValueError(f"depth={depth!r} not understood; expected an integer >= 1")
         if prune is not None and not (isinstance(prune, int) and prune >= 1):
             raise ValueError(f"prune={prune!r} not understood; expected None or >= 1")
         if not (isinstance(n_samples, int) and n_samples >= 1):
             raise ValueError(f"n_samples={n_samples!r} not understood; expected >= 1")
-        if not (isinstance(seed, int) and seed >= 0):
-            raise ValueError(f"seed={seed!r} not understood; expected an integer >= 0")
-        if max_support is not None and not (isinstance(max_support, int) and max_support >= 1):
-            raise ValueError(f"max_support={max_support!r} not understood; expected >= 1")
         self.max_support = max_support
         self.base = base
         self.base_params = None if base_params is None else dict(base_params)
