@@ -31,7 +31,6 @@ from typing import Any
 
 import numpy as np
 
-from .. import defaults as _defaults
 from ..errors import PolicyError, ShOptError
 from ..hunt import policy_rng
 from ..instance import Instance
@@ -45,18 +44,23 @@ __all__ = ["Settings", "Task", "TaskResult", "Identity", "run_task", "identify",
 OFFLINE = "offline-optimal"
 OPTIMAL = "optimal"
 
+#: The default configuration, whose number-deciding fields are :class:`Settings`' defaults.
+_DEFAULT = BatchConfig()
+
 
 @dataclass(frozen=True)
 class Settings:
-    """The settings of a run that decide its numbers (see :class:`BatchConfig`)."""
+    """The settings of a run that decide its numbers: the projection of a
+    :class:`BatchConfig` on :meth:`BatchConfig.settings` and the seed, with the same defaults
+    (taken from :data:`_DEFAULT`, never repeated here) and the same checks."""
 
-    method: str = "auto"
-    n_hunts: int = _defaults.N_HUNTS
-    seed: int = 0
-    movement: str = "direct"
-    time_limit: float | None = 60.0
-    max_states: int = MAX_STATES
-    bound: str = "best"
+    method: str = _DEFAULT.method
+    n_hunts: int = _DEFAULT.n_hunts
+    seed: int = _DEFAULT.seed
+    movement: str = _DEFAULT.movement
+    time_limit: float | None = _DEFAULT.time_limit
+    max_states: int = _DEFAULT.max_states
+    bound: str = _DEFAULT.bound
 
     def __post_init__(self) -> None:
         BatchConfig(**{k: v for k, v in asdict(self).items()})  # the same checks

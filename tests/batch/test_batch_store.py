@@ -217,3 +217,17 @@ def test_ctrl_c_stores_what_finished_and_exits_130(tmp_path):
     again = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
     assert again.returncode == 0 and f"{done} rows were already in" in again.stderr
     assert len(read_results(out)) == 40
+
+
+def test_task_settings_are_the_configs_number_deciding_fields():
+    """``Settings`` is ``BatchConfig.settings()`` plus the seed, with the config's defaults."""
+    from dataclasses import asdict
+
+    from sh_opt.batch import BatchConfig, Settings
+
+    default = BatchConfig()
+    assert asdict(Settings()) == {"seed": default.seed, **default.settings()}
+    cfg = BatchConfig(method="monte-carlo", n_hunts=7, seed=3, time_limit=None, bound="offline")
+    assert asdict(Settings.of(cfg)) == {"seed": 3, **cfg.settings()}
+    with pytest.raises(ValueError, match="method"):
+        Settings(method="nope")
