@@ -9,22 +9,13 @@ import warnings
 import numpy as np
 import pandas as pd
 import pytest
+from _batch_frames import TIMING, frame
 
 import sh_opt
 from sh_opt import Instance
 from sh_opt.batch import COLUMNS, DTYPES, expand_inputs, read_results, run_batch
 from sh_opt.batch.schema import check
 from sh_opt.cli import main
-
-TIMING = ["decision_time_s", "runtime_s", "bound_time_s"]
-
-
-def frame(paths, policies="all", **kw):
-    """``run_batch(...).frame`` with the failure messages in ``attrs["failures"]``."""
-    res = run_batch(paths, policies, **kw)
-    res.frame.attrs["failures"] = list(res.failures)
-    res.frame.attrs["skipped"] = list(res.skipped)
-    return res.frame
 
 
 def near_far() -> Instance:

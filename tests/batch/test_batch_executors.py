@@ -5,19 +5,11 @@ from __future__ import annotations
 
 import pandas as pd
 import pytest
+from _batch_frames import TIMING, frame
 
 import sh_opt
-from sh_opt.batch import LocalExecutor, make_executor, run_batch
+from sh_opt.batch import LocalExecutor, make_executor
 
-TIMING = ["decision_time_s", "runtime_s", "bound_time_s"]
-
-
-def frame(paths, policies="all", **kw):
-    """``run_batch(...).frame`` with the failure messages in ``attrs["failures"]``."""
-    res = run_batch(paths, policies, **kw)
-    res.frame.attrs["failures"] = list(res.failures)
-    res.frame.attrs["skipped"] = list(res.skipped)
-    return res.frame
 POLICIES = ["proximity", "prob-prox", "offline-optimal"]
 
 

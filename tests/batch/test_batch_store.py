@@ -12,20 +12,11 @@ import time
 import numpy as np
 import pandas as pd
 import pytest
+from _batch_frames import TIMING, frame
 
 import sh_opt
-from sh_opt.batch import ResultStore, SettingsMismatch, read_results, run_batch
+from sh_opt.batch import ResultStore, SettingsMismatch, read_results
 from sh_opt.batch.schema import COLUMNS
-
-TIMING = ["decision_time_s", "runtime_s", "bound_time_s"]
-
-
-def frame(paths, policies="all", **kw):
-    """``run_batch(...).frame`` with the failure messages in ``attrs["failures"]``."""
-    res = run_batch(paths, policies, **kw)
-    res.frame.attrs["failures"] = list(res.failures)
-    res.frame.attrs["skipped"] = list(res.skipped)
-    return res.frame
 
 
 def row(instance="a", policy="p", seed=0, cost=1.0, status="feasible", content=None):
