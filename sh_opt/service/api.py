@@ -6,7 +6,6 @@ A write is acknowledged only after its transaction committed.
 
 from __future__ import annotations
 
-import json
 from typing import Any, Literal
 
 from fastapi import APIRouter, Body, Depends, Header, Query, Request, Response
@@ -15,9 +14,9 @@ from pydantic import BaseModel, ConfigDict, Field
 from sqlalchemy.orm import Session
 from starlette.concurrency import run_in_threadpool
 
-from . import csrf, websession
+from . import csrf, fastpath, websession
 from . import services as sv
-from .deps import api_user, get_session, require_role, user_from_request
+from .deps import api_user, get_session, request_caller, require_role
 from .errors import ApiError
 from .models import HUNT_STATES, User
 from .storage import image_path
@@ -237,14 +236,14 @@ def _hunt_for(s: Session, hunt_id: int, user: User) -> Any:
 
 
 @router.get("/hunts/{hunt_id}", tags=["hunts"])
-def get_hunt(hunt_id: int, user: User = Depends(api_user),
-             s: Session = Depends(get_session)) -> Response:
+async def get_hunt(hunt_id: int, request: Request) -> Response:
     """The hunt with the instance to plan on (its robot, admins, verifiers)."""
-    hunt = _hunt_for(s, hunt_id, user)
-    # the stored instance JSON is spliced in as it is: no parse and re-encode per download
-    head = json.dumps(sv.hunt_dict(hunt, with_instance=False))
-    return Response(head[:-1] + ', "instance": ' + hunt.instance_json + "}",
-                    media_type="application/json")
+    db = request.app.state.db
+
+    def _read(conn: Any) -> str:
+        return fastpath.hunt_download(conn, request_caller(conn, request), hunt_id)
+
+    return Response(await run_in_threadpool(db.read, _read), media_type="application/json")
 
 
 @router.get("/hunts/{hunt_id}/summary", tags=["hunts"])
@@ -312,34 +311,38 @@ async def upload_proof(
     idempotency_key: str | None = Header(None, description="a retry with the same key returns "
                                          "the first proof (200) instead of a second one"),
 ) -> JSONResponse:
-    """Upload a picture as proof that ``object`` was found at ``node`` (the hunt's robot)."""
+    """Upload a picture as proof that ``object`` was found at ``node`` (the hunt's robot).
+
+    Authorised and checked in one read before the body is read (a retry with a used key is
+    answered from that read); the fields are checked before the picture is stored; the
+    picture is fsync'd in a worker thread and the row committed by the group commit: the
+    answer follows the commit.
+    """
     db = request.app.state.db
     settings = request.app.state.settings
+    key = idempotency_key
 
-    def _check() -> tuple[int, dict[str, Any] | None]:
-        with db.session(write=False) as s:
-            user = user_from_request(s, request)
-            hunt = sv.get_hunt(s, hunt_id)
-            sv.check_hunt_access(hunt, user)
-            if user.role != "robot":
-                raise ApiError(403, "wrong_role", "only the hunt's robot uploads proofs")
-            first = sv.find_idempotent(s, user.id, idempotency_key)
-            return user.id, (sv.proof_dict(first) if first is not None else None)
+    def _check(conn: Any) -> fastpath.UploadContext:
+        return fastpath.upload_context(conn, request_caller(conn, request), hunt_id, key)
 
-    robot_id, first = await run_in_threadpool(_check)
-    if first is not None:
-        return JSONResponse(first, status_code=200)
+    ctx = await run_in_threadpool(db.read, _check)
+    if ctx.first is not None:
+        return JSONResponse(ctx.first, status_code=200)
     upload = await read_proof_upload(request, settings.proofs_dir, settings.max_upload_bytes)
+    writer = upload.writer
+    obj, node = upload.fields.get("object"), upload.fields.get("node")
+    try:
+        fastpath.validate_fields(ctx, obj, node, writer is not None)
+    except ApiError:
+        if writer is not None:
+            writer.abort()
+        raise
+    image = await run_in_threadpool(writer.finish)
 
     def _write(s: Session) -> tuple[dict[str, Any], bool]:
-        hunt = sv.get_hunt(s, hunt_id)
-        robot = s.get(User, robot_id)
-        proof, created = sv.add_proof(s, hunt, robot, upload.fields.get("object"),
-                                      upload.fields.get("node"), upload.image, idempotency_key)
-        s.flush()
-        return sv.proof_dict(proof), created
+        return fastpath.insert_proof(s.connection(), ctx, obj, node, image, key)
 
-    # committed (with the folder of the new file fsync'd) before it is acknowledged
+    # committed (file and folder fsync'd before) before it is acknowledged
     body, created = await request.app.state.committer.run(_write)
     return JSONResponse(body, status_code=201 if created else 200)
 

@@ -16,19 +16,20 @@ server runs). PostgreSQL (psycopg 3) uses one engine for both and its own row lo
 from __future__ import annotations
 
 import threading
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 from sqlalchemy import create_engine, event
-from sqlalchemy.engine import Engine
+from sqlalchemy.engine import Connection, Engine
 from sqlalchemy.orm import Session, sessionmaker
 
 __all__ = ["Database", "migrate", "MIGRATIONS", "BUSY_TIMEOUT_MS"]
 
 MIGRATIONS = Path(__file__).parent / "migrations"
 BUSY_TIMEOUT_MS = 30_000
+T = TypeVar("T")
 
 
 def _sqlite_engine(url: str, begin: str) -> Engine:
@@ -97,6 +98,11 @@ class Database:
             s.close()
             if lock is not None:
                 lock.release()
+
+    def read(self, fn: Callable[[Connection], T]) -> T:
+        """``fn(connection)`` in a read transaction (SQLAlchemy Core; rolled back after)."""
+        with self.read_engine.connect() as conn:
+            return fn(conn)
 
     def dispose(self) -> None:
         """Close every pooled connection."""

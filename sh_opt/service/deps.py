@@ -11,15 +11,17 @@ from collections.abc import Callable, Iterator
 from typing import Any
 
 from fastapi import Depends, Request
+from sqlalchemy.engine import Connection
 from sqlalchemy.orm import Session
 
 from . import csrf, websession
 from .accounts import user_by_token
 from .errors import ApiError, LoginRequired
+from .fastpath import Caller, caller_by_token
 from .models import User
 
 __all__ = ["get_session", "api_user", "require_role", "page_user", "require_page_user",
-           "user_from_request", "cookie_kwargs"]
+           "user_from_request", "request_caller", "bearer_token", "cookie_kwargs"]
 
 SAFE_METHODS = csrf.SAFE_METHODS
 
@@ -48,25 +50,60 @@ def user_from_request(s: Session, request: Request) -> User:
     ApiError
         401 ``missing_token`` / ``bad_token``; 403 ``csrf_failed``.
     """
-    auth = request.headers.get("authorization")
-    challenge = {"WWW-Authenticate": "Bearer"}
-    if auth is not None:
-        scheme, _, token = auth.partition(" ")
-        token = token.strip()
-        if scheme.lower() != "bearer" or not token:
-            raise ApiError(401, "bad_token", "the Authorization header must be 'Bearer TOKEN'",
-                           headers=challenge)
+    token = bearer_token(request)
+    if token is not None:
         user = user_by_token(s, token)
         if user is None:
-            raise ApiError(401, "bad_token", "unknown or revoked token", headers=challenge)
+            raise _unknown_token()
         return user
+    return _cookie_user(s, request)
+
+
+_CHALLENGE = {"WWW-Authenticate": "Bearer"}
+
+
+def _unknown_token() -> ApiError:
+    return ApiError(401, "bad_token", "unknown or revoked token", headers=_CHALLENGE)
+
+
+def bearer_token(request: Request) -> str | None:
+    """The token of ``Authorization: Bearer TOKEN`` (``None`` without the header; 401 if bad)."""
+    auth = request.headers.get("authorization")
+    if auth is None:
+        return None
+    scheme, _, token = auth.partition(" ")
+    token = token.strip()
+    if scheme.lower() != "bearer" or not token:
+        raise ApiError(401, "bad_token", "the Authorization header must be 'Bearer TOKEN'",
+                       headers=_CHALLENGE)
+    return token
+
+
+def _cookie_user(s: Session, request: Request) -> User:
     user = websession.user_from_cookie(s, request)
     if user is None:
         raise ApiError(401, "missing_token", "this needs 'Authorization: Bearer TOKEN'",
-                       headers=challenge)
+                       headers=_CHALLENGE)
     if request.method not in SAFE_METHODS:
         csrf.check_request(request, request.headers.get(csrf.HEADER))
     return user
+
+
+def request_caller(conn: Connection, request: Request) -> Caller:
+    """:func:`user_from_request` on a Core connection, as a :class:`~.fastpath.Caller`.
+
+    A bearer token is looked up by its digest in one statement; a session cookie (people in
+    a browser) goes through the ORM as everywhere else.
+    """
+    token = bearer_token(request)
+    if token is not None:
+        caller = caller_by_token(conn, token)
+        if caller is None:
+            raise _unknown_token()
+        return caller
+    with Session(bind=conn) as s:
+        user = _cookie_user(s, request)
+        return Caller(user.id, user.name, user.role)
 
 
 def api_user(request: Request, s: Session = Depends(get_session)) -> User:

@@ -16,21 +16,20 @@ from functools import lru_cache
 from typing import Any
 
 from sqlalchemy import distinct, func, select
-from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from .errors import ApiError
 from .knowledge import object_knowledge, posterior_instance
 from .models import Environment, Hunt, Proof, Task, User, Verdict, utcnow
-from .storage import StoredImage
 
 __all__ = [
     "create_environment", "get_environment", "list_environments", "set_strength",
     "environment_instance", "add_task", "list_tasks", "environment_objects",
     "verified_finds", "knowledge", "knowledge_instance",
-    "create_hunt", "get_hunt", "list_hunts", "check_hunt_access", "hunt_dict", "hunt_summary",
+    "create_hunt", "get_hunt", "list_hunts", "check_hunt_access", "hunt_fields", "hunt_dict",
+    "hunt_summary",
     "start_hunt", "finish_hunt", "abort_hunt",
-    "add_proof", "find_idempotent", "get_proof", "check_proof_access", "proof_dict",
+    "get_proof", "check_proof_access", "proof_dict",
     "list_proofs", "pending_proofs", "set_verdict", "list_verdicts", "iso",
     "create_user", "set_password", "list_robots", "list_users",
 ]
@@ -274,15 +273,20 @@ def list_hunts(s: Session, robot_id: int | None = None, state: str | None = None
     return list(s.scalars(q))
 
 
-def hunt_dict(hunt: Hunt, *, with_instance: bool = True) -> dict[str, Any]:
-    """The hunt as the REST API shows it (with the instance to plan on)."""
-    out: dict[str, Any] = {
+def hunt_fields(hunt: Any, robot_name: str) -> dict[str, Any]:
+    """The hunt's own fields as the REST API shows them, from a :class:`Hunt` or a row."""
+    return {
         "id": hunt.id, "state": hunt.state, "environment": hunt.environment_id,
-        "robot": hunt.robot.name, "objects": list(hunt.objects),
+        "robot": robot_name, "objects": list(hunt.objects),
         "created_at": iso(hunt.created_at), "started_at": iso(hunt.started_at),
         "finished_at": iso(hunt.finished_at), "travelled": hunt.travelled,
         "path": hunt.path,
     }
+
+
+def hunt_dict(hunt: Hunt, *, with_instance: bool = True) -> dict[str, Any]:
+    """The hunt as the REST API shows it (with the instance to plan on)."""
+    out = hunt_fields(hunt, hunt.robot.name)
     if with_instance:
         out["instance"] = json.loads(hunt.instance_json)
     return out
@@ -361,61 +365,6 @@ def abort_hunt(hunt: Hunt) -> Hunt:
 
 
 # ---------------------------------------------------------------------------- proofs
-def find_idempotent(s: Session, robot_id: int, key: str | None) -> Proof | None:
-    """The proof this robot already uploaded with ``Idempotency-Key: key``, if any."""
-    if not key:
-        return None
-    return s.scalars(select(Proof).where(Proof.robot_id == robot_id,
-                                         Proof.idempotency_key == key)).first()
-
-
-def add_proof(s: Session, hunt: Hunt, robot: User, obj: Any, node: Any,
-              image: StoredImage | None, key: str | None = None) -> tuple[Proof, bool]:
-    """Record a proof (``unverified``); returns ``(proof, created)``.
-
-    With an idempotency key already used by this robot the first proof comes back with
-    ``created=False`` and nothing is written. The first proof of an ``assigned`` hunt starts
-    it; a finished or aborted hunt takes no proofs (409).
-    """
-    check_hunt_access(hunt, robot)
-    if robot.role != "robot":
-        raise ApiError(403, "wrong_role", "only the hunt's robot uploads proofs")
-    if key is not None and len(key) > 200:
-        raise ApiError(422, "invalid_idempotency_key", "Idempotency-Key longer than 200",
-                       field="Idempotency-Key")
-    first = find_idempotent(s, robot.id, key)
-    if first is not None:
-        return first, False
-    if not isinstance(obj, str) or not obj:
-        raise ApiError(422, "invalid_body", "missing field 'object'", field="object")
-    if not isinstance(node, str) or not node:
-        raise ApiError(422, "invalid_body", "missing field 'node'", field="node")
-    if obj not in hunt.objects:
-        raise ApiError(422, "unknown_object", f"unknown object {obj!r}: hunt {hunt.id} looks "
-                       f"for {', '.join(map(repr, hunt.objects))}", field="object")
-    if node not in _parse_instance(hunt.instance_json).node_index:
-        raise ApiError(422, "unknown_node", f"unknown node {node!r} in hunt {hunt.id}",
-                       field="node")
-    if image is None:
-        raise ApiError(422, "invalid_body", "missing file 'image'", field="image")
-    if hunt.state in ("done", "aborted"):
-        raise ApiError(409, "hunt_closed", f"hunt {hunt.id} is {hunt.state}; it takes no proofs")
-    start_hunt(hunt)
-    proof = Proof(hunt_id=hunt.id, robot_id=robot.id, object=obj, node=node,
-                  image_sha256=image.sha256, image_type=image.type, image_size=image.size,
-                  state="unverified", idempotency_key=key or None)
-    try:
-        with s.begin_nested():
-            s.add(proof)
-            s.flush()
-    except IntegrityError:  # the same key raced in from a parallel retry: theirs won
-        first = find_idempotent(s, robot.id, key)
-        if first is None:
-            raise
-        return first, False
-    return proof, True
-
-
 def get_proof(s: Session, proof_id: int) -> Proof:
     """The proof ``proof_id`` (404 if there is none)."""
     proof = s.get(Proof, proof_id)
