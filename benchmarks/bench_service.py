@@ -50,10 +50,10 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def start_server(data: Path) -> tuple[subprocess.Popen, str]:
+def start_server(data: Path, serve_args: list[str]) -> tuple[subprocess.Popen, str]:
     port = free_port()
     proc = subprocess.Popen([sys.executable, "-m", "sh_opt", "serve", "--data", str(data),
-                             "--port", str(port), "--log-level", "warning"],
+                             "--port", str(port), "--log-level", "warning", *serve_args],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     url = f"http://127.0.0.1:{port}"
     deadline = time.monotonic() + 120
@@ -67,12 +67,13 @@ def start_server(data: Path) -> tuple[subprocess.Popen, str]:
     raise RuntimeError("server did not start")
 
 
-def token(data: Path, name: str, role: str) -> str:
+def token(data: Path, name: str, role: str, serve_args: list[str]) -> str:
     from sh_opt.service import accounts
     from sh_opt.service.config import Settings
     from sh_opt.service.db import Database, migrate
 
-    db = Database(Settings(data_dir=data).url)
+    db_url = serve_args[1] if serve_args[:1] == ["--db"] else None
+    db = Database(Settings(data_dir=data, db_url=db_url).url)
     migrate(db)
     with db.session() as s:
         _, tok = accounts.add_token(s, name, role)
@@ -101,45 +102,56 @@ def latencies(fn, n: int) -> list[float]:
     return out
 
 
-def _robot(args: tuple[str, str, int, int, float, str]) -> tuple[float, float, int]:
+def _robot(args: tuple) -> tuple[float, float, int, float]:
     from sh_opt.client import Client, synthetic_png
 
-    url, tok, hunt, n, t_start, kind = args
-    client = Client(url, tok, retries=3)
+    url, tok, hunt, n, t_start, kind, phase, keep_alive = args
+    client = Client(url, tok, retries=3, keep_alive=keep_alive)
     while time.time() < t_start:
         time.sleep(0.001)
+    cpu0 = time.process_time()
     t0 = time.time()
     done = 0
     for j in range(n):
         if kind == "health":
             client.get("/health")
         else:
-            client.upload_proof(hunt, "plant", "gc_2", synthetic_png(f"{hunt}-{j}-{t0}"),
-                                key=f"{hunt}-{j}")
+            client.upload_proof(hunt, "plant", "gc_2", synthetic_png(f"{hunt}-{phase}-{j}-{t0}"),
+                                key=f"{hunt}-{phase}-{j}")
         done += 1
-    return t0, time.time(), done
+    return t0, time.time(), done, time.process_time() - cpu0
 
 
-def concurrent(url: str, robots: list[tuple[str, int]], n: int, kind: str) -> float:
+def _pool_args(url: str, robots: list[tuple[str, int]], n: int, kind: str, phase: str,
+               keep_alive: bool) -> tuple[float, list[tuple]]:
+    t_start = time.time() + 1.0
+    return t_start, [(url, tok, hunt, n, t_start, kind, phase, keep_alive)
+                     for tok, hunt in robots]
+
+
+def _rate(res: list[tuple[float, float, int, float]]) -> float:
+    return sum(r[2] for r in res) / (max(r[1] for r in res) - min(r[0] for r in res))
+
+
+def concurrent(url: str, robots: list[tuple[str, int]], n: int, kind: str,
+               keep_alive: bool) -> float:
     """Requests per second of ``len(robots)`` processes doing ``n`` requests each at once."""
     ctx = mp.get_context("fork")
-    t_start = time.time() + 1.0
+    _, args = _pool_args(url, robots, n, kind, "h", keep_alive)
     with ctx.Pool(len(robots)) as pool:
-        res = pool.map(_robot, [(url, tok, hunt, n, t_start, kind) for tok, hunt in robots])
-    first = min(r[0] for r in res)
-    last = max(r[1] for r in res)
-    return sum(r[2] for r in res) / (last - first)
+        return _rate(pool.map(_robot, args))
 
 
-def one_run(n_robots: int, n_proofs: int) -> dict[str, float]:
+def one_run(n_robots: int, n_proofs: int, keep_alive: bool,
+            serve_args: list[str]) -> dict[str, float]:
     from sh_opt.client import Client
 
     tmp = Path(tempfile.mkdtemp(prefix="bench-service-"))
     data = tmp / "data"
     data.mkdir()
-    admin_tok = token(data, "admin", "admin")
-    robots_tok = [token(data, f"robot{i}", "robot") for i in range(n_robots)]
-    proc, url = start_server(data)
+    admin_tok = token(data, "admin", "admin", serve_args)
+    robots_tok = [token(data, f"robot{i}", "robot", serve_args) for i in range(n_robots)]
+    proc, url = start_server(data, serve_args)
     try:
         admin = Client(url, admin_tok)
         env = admin.post("/api/environments", LAB)["id"]
@@ -148,36 +160,40 @@ def one_run(n_robots: int, n_proofs: int) -> dict[str, float]:
             h = admin.post("/api/hunts", {"environment": env, "objects": ["plant", "bear",
                                           "umbrella", "ball"], "robot": f"robot{i}"})["id"]
             robots.append((tok, h))
-        r0 = Client(url, robots[0][0])
+        r0 = Client(url, robots[0][0], keep_alive=keep_alive)
         hunt0 = robots[0][1]
         for _ in range(20):  # warm up (first requests compile/caches)
             r0.hunt(hunt0)
             r0.get("/health")
         health = latencies(lambda: r0.get("/health"), 200)
         idle = latencies(lambda: r0.hunt(hunt0), 200)
-        health_rps = concurrent(url, robots, n_proofs, "health")
-        # download latency while the robots upload: a background pool uploads
+        health_rps = concurrent(url, robots, n_proofs, "health", keep_alive)
         ctx = mp.get_context("fork")
-        t_start = time.time() + 1.0
+        # phase A: the robots upload, nothing else
         cpu0 = cpu_seconds(proc.pid)
+        _, args = _pool_args(url, robots, n_proofs, "proof", "a", keep_alive)
         with ctx.Pool(n_robots) as pool:
-            res = pool.map_async(_robot, [(url, tok, hunt, n_proofs, t_start, "proof")
-                                          for tok, hunt in robots])
+            out_a = pool.map(_robot, args)
+        server_cpu = 1000 * (cpu_seconds(proc.pid) - cpu0) / (n_robots * n_proofs)
+        robot_cpu = 1000 * sum(r[3] for r in out_a) / (n_robots * n_proofs)
+        # phase B: the same uploads again while one more client downloads the hunt in a loop
+        t_start, args = _pool_args(url, robots, n_proofs, "proof", "b", keep_alive)
+        with ctx.Pool(n_robots) as pool:
+            res = pool.map_async(_robot, args)
             while time.time() < t_start:
                 time.sleep(0.001)
             busy = []
             while not res.ready():
                 busy += latencies(lambda: r0.hunt(hunt0), 1)
-            out = res.get()
-        cpu_per_proof = 1000 * (cpu_seconds(proc.pid) - cpu0) / (n_robots * n_proofs)
-        proofs_rps = sum(r[2] for r in out) / (max(r[1] for r in out) - min(r[0] for r in out))
+            out_b = res.get()
         stored = sum(len(admin.get(f"/api/hunts/{h}/proofs")) for _, h in robots)
-        assert stored == n_robots * n_proofs, (stored, n_robots * n_proofs)
+        assert stored == 2 * n_robots * n_proofs, (stored, 2 * n_robots * n_proofs)
         return {
-            "proofs_per_s": proofs_rps, "server_cpu_ms_per_proof": cpu_per_proof,
+            "proofs_per_s": _rate(out_a), "server_cpu_ms_per_proof": server_cpu,
+            "robot_cpu_ms_per_proof": robot_cpu, "busy_proofs_per_s": _rate(out_b),
             "download_p50_ms": percentile(idle, 50), "download_p99_ms": percentile(idle, 99),
             "busy_download_p50_ms": percentile(busy, 50),
-            "busy_download_p99_ms": percentile(busy, 99),
+            "busy_download_p99_ms": percentile(busy, 99), "busy_downloads": len(busy),
             "health_p50_ms": percentile(health, 50), "health_per_s": health_rps,
         }
     finally:
@@ -193,31 +209,43 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--robots", type=int, default=8)
-    ap.add_argument("--proofs", type=int, default=50, help="proofs per robot per run")
+    ap.add_argument("--proofs", type=int, default=50, help="proofs per robot per phase")
+    ap.add_argument("--no-keep-alive", action="store_true",
+                    help="a new HTTP connection per request (the client keeps one by default)")
+    ap.add_argument("--db", default=None, help="database URL instead of SQLite "
+                    "(e.g. postgresql://user@host/db; each run empties nothing: use a new db)")
     args = ap.parse_args()
+    serve_args = ["--db", args.db] if args.db else []
     load_before = os.getloadavg()
-    runs = [one_run(args.robots, args.proofs) for _ in range(args.runs)]
+    runs = [one_run(args.robots, args.proofs, not args.no_keep_alive, serve_args)
+            for _ in range(args.runs)]
     med = {k: statistics.median(r[k] for r in runs) for k in runs[0]}
     uptime = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
-    print(f"hunt service, SQLite (WAL, synchronous=FULL), {args.robots} robot processes x "
-          f"{args.proofs} proofs, median of {args.runs} runs")
+    where = "PostgreSQL" if args.db else "SQLite (WAL, synchronous=FULL)"
+    conn = "new connection per request" if args.no_keep_alive else "keep-alive connections"
+    print(f"hunt service, {where}, {args.robots} robot processes x {args.proofs} proofs, "
+          f"{conn}, median of {args.runs} runs")
     print(f"load average before: {load_before[0]:.2f}; after: {uptime}")
     print()
-    print(f"| {'measure':<44} | {'median':>9} | {'runs':<26} | target |")
-    print(f"|{'-' * 46}|{'-' * 11}|{'-' * 28}|--------|")
+    print(f"| {'measure':<46} | {'median':>8} | {'runs':<24} | target |")
+    print(f"|{'-' * 48}|{'-' * 10}|{'-' * 26}|--------|")
+    n = args.robots
     rows = [
-        ("proofs/s, 8 robots uploading at once", "proofs_per_s", ">= 200"),
-        ("server CPU per proof (ms; incl. downloads)", "server_cpu_ms_per_proof", ""),
+        (f"proofs/s, {n} robots uploading at once", "proofs_per_s", ">= 200"),
+        ("server CPU per proof (ms)", "server_cpu_ms_per_proof", ""),
+        ("robot CPU per proof (ms, client side)", "robot_cpu_ms_per_proof", ""),
         ("hunt download p50, idle (ms)", "download_p50_ms", ""),
         ("hunt download p99, idle (ms)", "download_p99_ms", "< 50"),
-        ("hunt download p50, during uploads (ms)", "busy_download_p50_ms", ""),
-        ("hunt download p99, during uploads (ms)", "busy_download_p99_ms", ""),
+        (f"hunt download p50, while {n} robots upload (ms)", "busy_download_p50_ms", ""),
+        (f"hunt download p99, while {n} robots upload (ms)", "busy_download_p99_ms", "< 50"),
+        ("downloads measured during the uploads", "busy_downloads", ""),
+        ("proofs/s during those downloads", "busy_proofs_per_s", ""),
         ("baseline: GET /health p50 (ms)", "health_p50_ms", ""),
-        ("baseline: GET /health/s, 8 processes", "health_per_s", ""),
+        (f"baseline: GET /health/s, {n} processes", "health_per_s", ""),
     ]
     for label, key, target in rows:
         each = ", ".join(f"{r[key]:.1f}" for r in runs)
-        print(f"| {label:<44} | {med[key]:>9.1f} | {each:<26} | {target:<6} |")
+        print(f"| {label:<46} | {med[key]:>8.1f} | {each:<24} | {target:<6} |")
 
 
 if __name__ == "__main__":

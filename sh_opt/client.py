@@ -5,7 +5,9 @@
 True
 
 :class:`Client` speaks the REST API of ``sh-opt serve`` with the standard library only
-(``urllib``), so a robot needs sh_opt's core and nothing of the ``service`` extra. Reads are
+(``http.client``, one kept-alive connection per thread), so a robot needs sh_opt's core and
+nothing of the ``service`` extra. Proxies from the environment are not used: a robot talks to
+its server directly. Reads are
 retried on connection errors, timeouts, 429 and 502-504 (exponential back-off, ``Retry-After``
 honoured); a proof upload is retried the same way with one ``Idempotency-Key`` for all its
 tries, so the server stores it once however often the answer was lost. Other writes (start,
@@ -20,14 +22,15 @@ object it finds, at the node where it saw it.
 from __future__ import annotations
 
 import hashlib
+import http.client
 import inspect
 import json
 import secrets
+import select
 import struct
+import threading
 import time
-import urllib.error
 import urllib.parse
-import urllib.request
 import zlib
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
@@ -78,6 +81,18 @@ def synthetic_png(label: str, size: int = 8) -> bytes:
             + chunk(b"IDAT", zlib.compress(raw)) + chunk(b"IEND", b""))
 
 
+def _dropped(conn: http.client.HTTPConnection) -> bool:
+    """Whether a kept-alive connection was closed by the server (readable while idle = EOF)."""
+    sock = conn.sock
+    if sock is None:
+        return True
+    try:
+        readable, _, _ = select.select([sock], [], [], 0)
+    except (OSError, ValueError):
+        return True
+    return bool(readable)
+
+
 def proof_key(hunt_id: int, obj: str) -> str:
     """The Idempotency-Key of the proof of ``obj`` in hunt ``hunt_id`` (one proof per object).
 
@@ -116,13 +131,25 @@ class Client:
         Extra tries of a retried request.
     backoff
         First wait between tries (doubled each time, at most 5 s).
+    keep_alive
+        Keep one HTTP/1.1 connection per thread open between requests (as browsers and
+        HTTP libraries do): no TCP handshake per request, for the robot and the server.
+        ``False`` opens a new connection for every request.
     """
 
     def __init__(self, url: str, token: str, *, timeout: float = 30.0, retries: int = 5,
-                 backoff: float = 0.2, sleep: Callable[[float], None] = time.sleep) -> None:
+                 backoff: float = 0.2, sleep: Callable[[float], None] = time.sleep,
+                 keep_alive: bool = True) -> None:
         if not url.startswith(("http://", "https://")):
             raise ValueError(f"server URL must start with http:// or https://, got {url!r}")
         self.url = url.rstrip("/")
+        parts = urllib.parse.urlsplit(self.url)
+        self._https = parts.scheme == "https"
+        self._host = parts.hostname or ""
+        self._port = parts.port
+        self._base = parts.path.rstrip("/")
+        self._local = threading.local()
+        self.keep_alive = keep_alive
         self._token = token
         self.timeout = timeout
         self.retries = retries
@@ -134,6 +161,49 @@ class Client:
         return f"Client({self.url!r})"
 
     # ------------------------------------------------------------------ transport
+    def _connection(self, fresh: bool = False) -> tuple[http.client.HTTPConnection, bool]:
+        """This thread's connection to the server and whether it was used before."""
+        conn = getattr(self._local, "conn", None)
+        if conn is not None and (fresh or _dropped(conn)):
+            conn.close()
+            conn = None
+        if conn is None:
+            cls = http.client.HTTPSConnection if self._https else http.client.HTTPConnection
+            conn = cls(self._host, self._port, timeout=self.timeout)
+            self._local.conn = conn
+            return conn, False
+        return conn, True
+
+    def _send(self, method: str, path: str, data: bytes | None,
+              headers: Mapping[str, str], resend: bool) -> tuple[int, Mapping[str, str], bytes]:
+        """One HTTP exchange on the kept-alive connection: ``(status, headers, body)``.
+
+        A kept connection the server closed meanwhile (it ends idle ones after a few seconds)
+        fails before any answer; the request then goes again once on a new connection if
+        ``resend`` (reads, and uploads, which carry their Idempotency-Key).
+        """
+        for attempt in range(2):
+            if not self.keep_alive:
+                conn, reused = self._connection(fresh=True)
+            else:
+                conn, reused = self._connection()
+            try:
+                conn.request(method, self._base + path, body=data, headers=dict(headers))
+                resp = conn.getresponse()
+                body = resp.read()
+            except (http.client.RemoteDisconnected, ConnectionResetError, BrokenPipeError):
+                conn.close()
+                if reused and resend and attempt == 0:
+                    continue
+                raise
+            except BaseException:
+                conn.close()
+                raise
+            if resp.will_close or not self.keep_alive:
+                conn.close()
+            return resp.status, resp.headers, body
+        raise AssertionError("unreachable")
+
     def request(self, method: str, path: str, *, body: Any = None, data: bytes | None = None,
                 content_type: str | None = None, headers: Mapping[str, str] | None = None,
                 retry: bool | None = None) -> tuple[int, Any]:
@@ -152,36 +222,40 @@ class Client:
             if attempt:
                 self._sleep(wait)
                 wait = min(wait * 2, 5.0)
-            req = urllib.request.Request(self.url + path, data=data, headers=hdrs,
-                                         method=method)
             try:
-                with urllib.request.urlopen(req, timeout=self.timeout) as resp:
-                    raw = resp.read()
-                    return resp.status, (json.loads(raw) if raw else None)
-            except urllib.error.HTTPError as exc:
-                err = self._error(exc)
-                if exc.code in RETRY_STATUS and retry:
-                    after = exc.headers.get("Retry-After")
-                    if after and after.isdigit():
-                        wait = max(wait, float(after))
-                    last = err
-                    continue
-                raise err from None
-            except (urllib.error.URLError, TimeoutError, ConnectionError, OSError) as exc:
-                reason = getattr(exc, "reason", exc)
-                last = ClientError(0, "unreachable", f"cannot reach {self.url}: {reason}")
+                status, resp_headers, raw = self._send(method, path, data, hdrs, retry)
+            except (TimeoutError, ConnectionError, OSError, http.client.HTTPException) as exc:
+                last = ClientError(0, "unreachable", f"cannot reach {self.url}: {exc}")
                 continue
+            if status < 400:
+                return status, (json.loads(raw) if raw else None)
+            err = self._error(status, raw)
+            if status in RETRY_STATUS and retry:
+                after = resp_headers.get("Retry-After")
+                if after and after.isdigit():
+                    wait = max(wait, float(after))
+                last = err
+                continue
+            raise err
         assert last is not None
         raise last
 
     @staticmethod
-    def _error(exc: urllib.error.HTTPError) -> ClientError:
+    def _error(status: int, raw: bytes) -> ClientError:
         try:
-            err = json.loads(exc.read() or b"{}").get("error") or {}
+            err = json.loads(raw or b"{}").get("error") or {}
         except (ValueError, AttributeError):
             err = {}
-        return ClientError(exc.code, err.get("code", "http_error"),
-                           err.get("message", str(exc.reason)), err.get("field"))
+        reason = http.client.responses.get(status, "error")
+        return ClientError(status, err.get("code", "http_error"), err.get("message", reason),
+                           err.get("field"))
+
+    def close(self) -> None:
+        """Close this thread's kept-alive connection (the next request opens a new one)."""
+        conn = getattr(self._local, "conn", None)
+        if conn is not None:
+            conn.close()
+            self._local.conn = None
 
     def get(self, path: str) -> Any:
         """GET ``path`` (JSON)."""

@@ -107,11 +107,10 @@ def test_errors_exit_2_with_one_line(tmp_path, capsys, argv, msg):
 
 def test_robot_json_against_an_in_process_server(tmp_path, capsys, monkeypatch):
     """``sh-opt robot --json`` runs a hunt end to end (the server here is in-process, reached
-    through a patched urlopen), prints the run, and the hunt is done with its proofs."""
-    import urllib.request
-
+    through a patched transport), prints the run, and the hunt is done with its proofs."""
     from fastapi.testclient import TestClient
 
+    from sh_opt.client import Client
     from sh_opt.service import accounts, services
     from sh_opt.service.app import create_app
 
@@ -124,20 +123,11 @@ def test_robot_json_against_an_in_process_server(tmp_path, capsys, monkeypatch):
         hunt = services.create_hunt(s, env.id, ["plant", "bear"], "r1").id
     tc = TestClient(app)
 
-    class _Resp(io.BytesIO):
-        def __init__(self, r):
-            super().__init__(r.content)
-            self.status = r.status_code
+    def fake_send(self, method, path, data, headers, resend):
+        r = tc.request(method, path, content=data, headers=dict(headers))
+        return r.status_code, r.headers, r.content
 
-    def fake_urlopen(req, timeout=None):
-        r = tc.request(req.get_method(), req.full_url.replace("http://robot.test", ""),
-                       content=req.data, headers=dict(req.header_items()))
-        if r.status_code >= 400:
-            raise urllib.error.HTTPError(req.full_url, r.status_code, "err", r.headers,
-                                         io.BytesIO(r.content))
-        return _Resp(r)
-
-    monkeypatch.setattr(urllib.request, "urlopen", fake_urlopen)
+    monkeypatch.setattr(Client, "_send", fake_send)
     assert main(["robot", "--server", "http://robot.test", "--token", robot, "--hunt",
                  str(hunt), "--policy", "proximity", "--seed", "7", "--json"]) == 0
     run = json.loads(capsys.readouterr().out)
