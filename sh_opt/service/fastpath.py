@@ -44,7 +44,7 @@ _T, _U, _H, _P = ApiToken.__table__, User.__table__, Hunt.__table__, Proof.__tab
 _BY_TOKEN = (select(_U.c.id, _U.c.name, _U.c.role)
              .select_from(_T.join(_U, _U.c.id == _T.c.user_id))
              .where(_T.c.token_sha256 == bindparam("digest"), _T.c.revoked_at.is_(None)))
-_HUNT = select(_H.c.id, _H.c.robot_id, _H.c.state, _H.c.objects).where(
+_HUNT = select(_H.c.id, _H.c.robot_id, _H.c.state, _H.c.objects, _H.c.created_at).where(
     _H.c.id == bindparam("hunt"))
 _HUNT_INSTANCE = select(_H.c.instance_json).where(_H.c.id == bindparam("hunt"))
 _HUNT_STATE = select(_H.c.state).where(_H.c.id == bindparam("hunt"))
@@ -99,23 +99,29 @@ def proof_row_dict(row: Any) -> dict[str, Any]:
 
 
 class _NodeCache:
-    """Node names of each hunt's instance (immutable once the hunt is composed), LRU."""
+    """Node names of each hunt's instance, least recently used out.
+
+    A hunt's instance never changes once the hunt is composed, so the names are read once.
+    The key is the database, the hunt's id and its creation time, so another database (or
+    one made anew at the same place) never sees another's hunts.
+    """
 
     def __init__(self, size: int = 1024) -> None:
-        self._nodes: OrderedDict[int, frozenset[str]] = OrderedDict()
+        self._nodes: OrderedDict[tuple, frozenset[str]] = OrderedDict()
         self._size = size
         self._lock = Lock()
 
-    def get(self, conn: Connection, hunt_id: int) -> frozenset[str]:
+    def get(self, conn: Connection, hunt: Any) -> frozenset[str]:
+        key = (str(conn.engine.url), hunt.id, hunt.created_at)
         with self._lock:
-            nodes = self._nodes.get(hunt_id)
+            nodes = self._nodes.get(key)
             if nodes is not None:
-                self._nodes.move_to_end(hunt_id)
+                self._nodes.move_to_end(key)
                 return nodes
-        text = conn.execute(_HUNT_INSTANCE, {"hunt": hunt_id}).scalar_one()
+        text = conn.execute(_HUNT_INSTANCE, {"hunt": hunt.id}).scalar_one()
         nodes = frozenset(json.loads(text)["nodes"])
         with self._lock:
-            self._nodes[hunt_id] = nodes
+            self._nodes[key] = nodes
             if len(self._nodes) > self._size:
                 self._nodes.popitem(last=False)
         return nodes
@@ -147,7 +153,7 @@ def upload_context(conn: Connection, user: Caller, hunt_id: int,
     if key:
         row = conn.execute(_BY_KEY, {"robot": user.id, "key": key}).first()
         first = None if row is None else proof_row_dict(row)
-    return UploadContext(user, hunt_id, tuple(hunt.objects), _NODES.get(conn, hunt_id), first)
+    return UploadContext(user, hunt_id, tuple(hunt.objects), _NODES.get(conn, hunt), first)
 
 
 def validate_fields(ctx: UploadContext, obj: Any, node: Any, has_image: bool) -> None:
