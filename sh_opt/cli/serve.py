@@ -12,10 +12,12 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import Any
 
-__all__ = ["add_parser", "run", "add_db_options", "settings_from", "open_database",
-           "DEFAULT_DATA"]
+__all__ = ["add_parser", "run", "add_db_options", "add_db_command", "db_session",
+           "settings_from", "open_database", "DEFAULT_DATA"]
 
 DEFAULT_DATA = "sh-opt-data"
 
@@ -27,6 +29,33 @@ def add_db_options(p: argparse.ArgumentParser) -> None:
                         f"./{DEFAULT_DATA})")
     p.add_argument("--db", metavar="URL", default=None,
                    help="database URL instead of SQLite in DIR, e.g. postgresql://user@host/db")
+
+
+def add_db_command(sub: Any, name: str, help: str) -> argparse.ArgumentParser:
+    """A sub-command of ``token`` or ``user`` with the ``--data``/``--db`` options."""
+    p = sub.add_parser(name, help=help)
+    add_db_options(p)
+    return p
+
+
+@contextmanager
+def db_session(args: Any) -> Iterator[Any]:
+    """A session on the ``--data``/``--db`` database, for ``token`` and ``user``.
+
+    Commits when the block ends; a refusal of the service (``ApiError``) becomes a
+    ``ValueError`` with its message (the CLI's one line on stderr, exit 2); the database is
+    closed in every case.
+    """
+    db = open_database(args)
+    from ..service.errors import ApiError
+
+    try:
+        with db.session() as s:
+            yield s
+    except ApiError as exc:
+        raise ValueError(exc.message) from None
+    finally:
+        db.dispose()
 
 
 def _service() -> Any:

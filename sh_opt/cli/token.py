@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from .serve import add_db_options, open_database
+from .serve import add_db_command, db_session
 
 __all__ = ["add_parser", "run"]
 
@@ -24,40 +24,31 @@ def add_parser(subparsers: Any) -> None:
     p = subparsers.add_parser("token", help="create, list and revoke API tokens",
                               description=__doc__.split("\n\n", 1)[0].replace("``", ""))
     sub = p.add_subparsers(dest="token_command", required=True, parser_class=type(p))
-    a = sub.add_parser("add", help="create a user/robot if needed and print a new token")
+    a = add_db_command(sub, "add", "create a user/robot if needed and print a new token")
     a.add_argument("name", metavar="NAME")
     a.add_argument("--role", required=True, choices=ROLES)
-    add_db_options(a)
-    ls = sub.add_parser("list", help="list tokens (prefix, user, role, state)")
-    add_db_options(ls)
-    r = sub.add_parser("revoke", help="revoke the token with this prefix")
+    add_db_command(sub, "list", "list tokens (prefix, user, role, state)")
+    r = add_db_command(sub, "revoke", "revoke the token with this prefix")
     r.add_argument("prefix", metavar="PREFIX")
-    add_db_options(r)
     p.set_defaults(run=run)
 
 
 def run(args: Any) -> int:
-    db = open_database(args)
     from ..service import accounts, services
     from ..service.errors import ApiError
 
-    try:
-        with db.session() as s:
-            if args.token_command == "add":
-                _, token = accounts.add_token(s, args.name, args.role)
-                s.commit()
-                print(token, flush=True)
-            elif args.token_command == "list":
-                for t, u in accounts.list_tokens(s):
-                    state = f"revoked {services.iso(t.revoked_at)}" if t.revoked_at else "live"
-                    print(f"{t.prefix}\t{u.name}\t{u.role}\t{services.iso(t.created_at)}\t{state}")
-            else:
-                n = accounts.revoke_token(s, args.prefix)
-                if not n:
-                    raise ApiError(404, "not_found", f"no live token {args.prefix!r}")
-                print(f"revoked {n} token")
-    except ApiError as exc:
-        raise ValueError(exc.message) from None
-    finally:
-        db.dispose()
+    with db_session(args) as s:
+        if args.token_command == "add":
+            _, token = accounts.add_token(s, args.name, args.role)
+            s.commit()
+            print(token, flush=True)
+        elif args.token_command == "list":
+            for t, u in accounts.list_tokens(s):
+                state = f"revoked {services.iso(t.revoked_at)}" if t.revoked_at else "live"
+                print(f"{t.prefix}\t{u.name}\t{u.role}\t{services.iso(t.created_at)}\t{state}")
+        else:
+            n = accounts.revoke_token(s, args.prefix)
+            if not n:
+                raise ApiError(404, "not_found", f"no live token {args.prefix!r}")
+            print(f"revoked {n} token")
     return 0

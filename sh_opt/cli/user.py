@@ -13,7 +13,7 @@ from __future__ import annotations
 import sys
 from typing import Any
 
-from .serve import add_db_options, open_database
+from .serve import add_db_command, db_session
 
 __all__ = ["add_parser", "run"]
 
@@ -22,14 +22,12 @@ def add_parser(subparsers: Any) -> None:
     p = subparsers.add_parser("user", help="add people who log in to the web pages",
                               description=__doc__.split("\n\n", 1)[0].replace("``", ""))
     sub = p.add_subparsers(dest="user_command", required=True, parser_class=type(p))
-    a = sub.add_parser("add", help="create a user or set its password")
+    a = add_db_command(sub, "add", "create a user or set its password")
     a.add_argument("name", metavar="NAME")
     a.add_argument("--role", required=True, choices=("admin", "verifier"))
     a.add_argument("--password-stdin", action="store_true", required=True,
                    help="read the password from the first line of standard input")
-    add_db_options(a)
-    ls = sub.add_parser("list", help="list users and robots")
-    add_db_options(ls)
+    add_db_command(sub, "list", "list users and robots")
     p.set_defaults(run=run)
 
 
@@ -39,21 +37,14 @@ def run(args: Any) -> int:
         password = sys.stdin.readline().rstrip("\r\n")
         if not password:
             raise ValueError("no password on standard input")
-    db = open_database(args)
     from ..service import services
-    from ..service.errors import ApiError
 
-    try:
-        with db.session() as s:
-            if args.user_command == "add":
-                user = services.create_user(s, args.name, args.role, password)
-                s.commit()
-                print(f"user {user.name!r} ({user.role}) can log in", file=sys.stderr)
-            else:
-                for u in services.list_users(s):
-                    print(f"{u.name}\t{u.role}\t{'password' if u.password_hash else '-'}")
-    except ApiError as exc:
-        raise ValueError(exc.message) from None
-    finally:
-        db.dispose()
+    with db_session(args) as s:
+        if args.user_command == "add":
+            user = services.create_user(s, args.name, args.role, password)
+            s.commit()
+            print(f"user {user.name!r} ({user.role}) can log in", file=sys.stderr)
+        else:
+            for u in services.list_users(s):
+                print(f"{u.name}\t{u.role}\t{'password' if u.password_hash else '-'}")
     return 0
