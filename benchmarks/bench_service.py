@@ -122,11 +122,12 @@ def _robot(args: tuple) -> tuple[float, float, int, float]:
     return t0, time.time(), done, time.process_time() - cpu0
 
 
-def _pool_args(url: str, robots: list[tuple[str, int]], n: int, kind: str, phase: str,
-               keep_alive: bool) -> tuple[float, list[tuple]]:
+def _pool_args(url: str | list[str], robots: list[tuple[str, int]], n: int, kind: str,
+               phase: str, keep_alive: bool) -> tuple[float, list[tuple]]:
     t_start = time.time() + 1.0
-    return t_start, [(url, tok, hunt, n, t_start, kind, phase, keep_alive)
-                     for tok, hunt in robots]
+    urls = [url] * len(robots) if isinstance(url, str) else url
+    return t_start, [(u, tok, hunt, n, t_start, kind, phase, keep_alive)
+                     for u, (tok, hunt) in zip(urls, robots, strict=True)]
 
 
 def _rate(res: list[tuple[float, float, int, float]]) -> float:
@@ -142,8 +143,8 @@ def concurrent(url: str, robots: list[tuple[str, int]], n: int, kind: str,
         return _rate(pool.map(_robot, args))
 
 
-def one_run(n_robots: int, n_proofs: int, keep_alive: bool,
-            serve_args: list[str]) -> dict[str, float]:
+def one_run(n_robots: int, n_proofs: int, keep_alive: bool, serve_args: list[str],
+            n_servers: int = 1) -> dict[str, float]:
     from sh_opt.client import Client
 
     tmp = Path(tempfile.mkdtemp(prefix="bench-service-"))
@@ -151,7 +152,8 @@ def one_run(n_robots: int, n_proofs: int, keep_alive: bool,
     data.mkdir()
     admin_tok = token(data, "admin", "admin", serve_args)
     robots_tok = [token(data, f"robot{i}", "robot", serve_args) for i in range(n_robots)]
-    proc, url = start_server(data, serve_args)
+    servers = [start_server(data, serve_args) for _ in range(n_servers)]
+    proc, url = servers[0]
     try:
         admin = Client(url, admin_tok)
         env = admin.post("/api/environments", LAB)["id"]
@@ -160,6 +162,8 @@ def one_run(n_robots: int, n_proofs: int, keep_alive: bool,
             h = admin.post("/api/hunts", {"environment": env, "objects": ["plant", "bear",
                                           "umbrella", "ball"], "robot": f"robot{i}"})["id"]
             robots.append((tok, h))
+        # robot i talks to server i mod n (as behind a proxy spreading connections)
+        urls = [servers[i % n_servers][1] for i in range(n_robots)]
         r0 = Client(url, robots[0][0], keep_alive=keep_alive)
         hunt0 = robots[0][1]
         for _ in range(20):  # warm up (first requests compile/caches)
@@ -170,14 +174,15 @@ def one_run(n_robots: int, n_proofs: int, keep_alive: bool,
         health_rps = concurrent(url, robots, n_proofs, "health", keep_alive)
         ctx = mp.get_context("fork")
         # phase A: the robots upload, nothing else
-        cpu0 = cpu_seconds(proc.pid)
-        _, args = _pool_args(url, robots, n_proofs, "proof", "a", keep_alive)
+        cpu0 = sum(cpu_seconds(p.pid) for p, _ in servers)
+        _, args = _pool_args(urls, robots, n_proofs, "proof", "a", keep_alive)
         with ctx.Pool(n_robots) as pool:
             out_a = pool.map(_robot, args)
-        server_cpu = 1000 * (cpu_seconds(proc.pid) - cpu0) / (n_robots * n_proofs)
+        server_cpu = (1000 * (sum(cpu_seconds(p.pid) for p, _ in servers) - cpu0)
+                      / (n_robots * n_proofs))
         robot_cpu = 1000 * sum(r[3] for r in out_a) / (n_robots * n_proofs)
         # phase B: the same uploads again while one more client downloads the hunt in a loop
-        t_start, args = _pool_args(url, robots, n_proofs, "proof", "b", keep_alive)
+        t_start, args = _pool_args(urls, robots, n_proofs, "proof", "b", keep_alive)
         with ctx.Pool(n_robots) as pool:
             res = pool.map_async(_robot, args)
             while time.time() < t_start:
@@ -197,11 +202,13 @@ def one_run(n_robots: int, n_proofs: int, keep_alive: bool,
             "health_p50_ms": percentile(health, 50), "health_per_s": health_rps,
         }
     finally:
-        proc.send_signal(signal.SIGTERM)
-        try:
-            proc.wait(timeout=15)
-        except subprocess.TimeoutExpired:
-            proc.kill()
+        for p, _ in servers:
+            p.send_signal(signal.SIGTERM)
+        for p, _ in servers:
+            try:
+                p.wait(timeout=15)
+            except subprocess.TimeoutExpired:
+                p.kill()
         shutil.rmtree(tmp, ignore_errors=True)
 
 
@@ -214,17 +221,20 @@ def main() -> None:
                     help="a new HTTP connection per request (the client keeps one by default)")
     ap.add_argument("--db", default=None, help="database URL instead of SQLite "
                     "(e.g. postgresql://user@host/db; each run empties nothing: use a new db)")
+    ap.add_argument("--servers", type=int, default=1,
+                    help="server processes on the same data (robots spread over them)")
     args = ap.parse_args()
     serve_args = ["--db", args.db] if args.db else []
     load_before = os.getloadavg()
-    runs = [one_run(args.robots, args.proofs, not args.no_keep_alive, serve_args)
+    runs = [one_run(args.robots, args.proofs, not args.no_keep_alive, serve_args, args.servers)
             for _ in range(args.runs)]
     med = {k: statistics.median(r[k] for r in runs) for k in runs[0]}
     uptime = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
     where = "PostgreSQL" if args.db else "SQLite (WAL, synchronous=FULL)"
     conn = "new connection per request" if args.no_keep_alive else "keep-alive connections"
-    print(f"hunt service, {where}, {args.robots} robot processes x {args.proofs} proofs, "
-          f"{conn}, median of {args.runs} runs")
+    procs = f", {args.servers} server processes" if args.servers > 1 else ""
+    print(f"hunt service, {where}{procs}, {args.robots} robot processes x {args.proofs} "
+          f"proofs, {conn}, median of {args.runs} runs")
     print(f"load average before: {load_before[0]:.2f}; after: {uptime}")
     print()
     print(f"| {'measure':<46} | {'median':>8} | {'runs':<24} | target |")
