@@ -1,26 +1,33 @@
-"""Benchmark: the hunt service on loopback with SQLite — proofs per second, download latency.
+"""Benchmark: the hunt service on loopback — proofs per second, CPU per proof, download latency.
 
     .venv/bin/python benchmarks/bench_service.py [--runs 3] [--robots 8] [--proofs 50]
+        [--no-keep-alive] [--servers N] [--download-rate 50] [--db URL]
 
 Each run starts ``sh-opt serve`` (a real uvicorn subprocess, SQLite in a fresh temporary
-folder, WAL + ``synchronous=FULL``: every acknowledged proof is fsync'd, file and row), makes
-one hunt per robot, then:
+folder, WAL + ``synchronous=FULL``: every acknowledged proof is fsync'd, file and row; or
+``--db``), makes one hunt per robot, then:
 
-* **proofs/s**: ``--robots`` robot processes (forked, each with :class:`sh_opt.client.Client`,
-  one new HTTP connection per request as the robot client makes them) upload ``--proofs``
-  synthetic PNG proofs each, all at once; throughput = proofs / wall time from the first
-  start to the last acknowledgement;
-* **download p50/p99**: 200 sequential ``GET /api/hunts/{id}`` (the lab instance) on the
-  idle server, and 200 more while the robots upload;
-* **server CPU per proof**: the server process's user + system time during the upload
-  phase (it also serves the concurrent downloads) over the proofs: the load-independent cost,
-  ``1000 / ms`` the proofs per second one free core would give;
+* **proofs/s** (phase A): ``--robots`` robot processes (forked, each with
+  :class:`sh_opt.client.Client`, which keeps one HTTP connection open, or a new one per
+  request with ``--no-keep-alive``) upload ``--proofs`` synthetic PNG proofs each — full
+  authenticated multipart uploads, each answered only once its file and row are durable —
+  all at once; throughput = proofs / wall time from the first start to the last answer;
+* **server CPU per proof**: the server process's user + system time during phase A over its
+  proofs (``1000 / ms`` is what one free core would give); **robot CPU per proof**: the
+  robots' own process time over the same proofs (the client side, which shares these 2 cores);
+* **download p50/p99 idle**: 200 sequential ``GET /api/hunts/{id}`` (the lab instance) on the
+  idle server;
+* **download p50/p99 while the robots upload** (phase B): the robots upload ``3 x --proofs``
+  more while one more client downloads the hunt ``--download-rate`` times a second (a fixed
+  load, so a faster download does not mean more downloads); the proofs/s of phase B too;
 * **baseline** in the same run: ``GET /health`` (no database, no auth) — the floor of one
   HTTP round trip through uvicorn and FastAPI — sequential p50, and its throughput with the
   same number of concurrent processes.
 
-Printed: the median over the runs of each number, the targets (>= 200 proofs/s, p99 < 50 ms)
-and the machine's load (``uptime``).
+Every stored proof is counted at the end (none lost or duplicated). ``--servers N`` starts N
+server processes on the same data and spreads the robots over them. Printed: the median over
+the runs of each number, each run's value, the targets (>= 200 proofs/s, p99 < 50 ms) and the
+machine's load (``uptime``) before and after.
 """
 
 from __future__ import annotations
@@ -144,7 +151,7 @@ def concurrent(url: str, robots: list[tuple[str, int]], n: int, kind: str,
 
 
 def one_run(n_robots: int, n_proofs: int, keep_alive: bool, serve_args: list[str],
-            n_servers: int = 1) -> dict[str, float]:
+            n_servers: int = 1, download_rate: float = 50.0) -> dict[str, float]:
     from sh_opt.client import Client
 
     tmp = Path(tempfile.mkdtemp(prefix="bench-service-"))
@@ -181,18 +188,22 @@ def one_run(n_robots: int, n_proofs: int, keep_alive: bool, serve_args: list[str
         server_cpu = (1000 * (sum(cpu_seconds(p.pid) for p, _ in servers) - cpu0)
                       / (n_robots * n_proofs))
         robot_cpu = 1000 * sum(r[3] for r in out_a) / (n_robots * n_proofs)
-        # phase B: the same uploads again while one more client downloads the hunt in a loop
-        t_start, args = _pool_args(urls, robots, n_proofs, "proof", "b", keep_alive)
+        # phase B: three times as many uploads while one more client downloads the hunt at a
+        # fixed rate (enough downloads for a p99)
+        t_start, args = _pool_args(urls, robots, 3 * n_proofs, "proof", "b", keep_alive)
         with ctx.Pool(n_robots) as pool:
             res = pool.map_async(_robot, args)
             while time.time() < t_start:
                 time.sleep(0.001)
             busy = []
-            while not res.ready():
+            t_next = time.perf_counter()
+            while not res.ready():  # a download every 1/rate s (a fixed load, not a loop)
                 busy += latencies(lambda: r0.hunt(hunt0), 1)
+                t_next += 1.0 / download_rate
+                time.sleep(max(0.0, t_next - time.perf_counter()))
             out_b = res.get()
         stored = sum(len(admin.get(f"/api/hunts/{h}/proofs")) for _, h in robots)
-        assert stored == 2 * n_robots * n_proofs, (stored, 2 * n_robots * n_proofs)
+        assert stored == 4 * n_robots * n_proofs, (stored, 4 * n_robots * n_proofs)
         return {
             "proofs_per_s": _rate(out_a), "server_cpu_ms_per_proof": server_cpu,
             "robot_cpu_ms_per_proof": robot_cpu, "busy_proofs_per_s": _rate(out_b),
@@ -223,11 +234,13 @@ def main() -> None:
                     "(e.g. postgresql://user@host/db; each run empties nothing: use a new db)")
     ap.add_argument("--servers", type=int, default=1,
                     help="server processes on the same data (robots spread over them)")
+    ap.add_argument("--download-rate", type=float, default=50.0,
+                    help="downloads per second while the robots upload (default 50)")
     args = ap.parse_args()
     serve_args = ["--db", args.db] if args.db else []
     load_before = os.getloadavg()
-    runs = [one_run(args.robots, args.proofs, not args.no_keep_alive, serve_args, args.servers)
-            for _ in range(args.runs)]
+    runs = [one_run(args.robots, args.proofs, not args.no_keep_alive, serve_args, args.servers,
+                    args.download_rate) for _ in range(args.runs)]
     med = {k: statistics.median(r[k] for r in runs) for k in runs[0]}
     uptime = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
     where = "PostgreSQL" if args.db else "SQLite (WAL, synchronous=FULL)"
@@ -249,7 +262,8 @@ def main() -> None:
         (f"hunt download p50, while {n} robots upload (ms)", "busy_download_p50_ms", ""),
         (f"hunt download p99, while {n} robots upload (ms)", "busy_download_p99_ms", "< 50"),
         ("downloads measured during the uploads", "busy_downloads", ""),
-        ("proofs/s during those downloads", "busy_proofs_per_s", ""),
+        (f"proofs/s with those downloads ({args.download_rate:g}/s)", "busy_proofs_per_s",
+         ""),
         ("baseline: GET /health p50 (ms)", "health_p50_ms", ""),
         (f"baseline: GET /health/s, {n} processes", "health_per_s", ""),
     ]

@@ -243,7 +243,7 @@ async def get_hunt(hunt_id: int, request: Request) -> Response:
     def _read(conn: Any) -> str:
         return fastpath.hunt_download(conn, request_caller(conn, request), hunt_id)
 
-    return Response(await run_in_threadpool(db.read, _read), media_type="application/json")
+    return Response(await db.aread(_read), media_type="application/json")
 
 
 @router.get("/hunts/{hunt_id}/summary", tags=["hunts"])
@@ -325,7 +325,7 @@ async def upload_proof(
     def _check(conn: Any) -> fastpath.UploadContext:
         return fastpath.upload_context(conn, request_caller(conn, request), hunt_id, key)
 
-    ctx = await run_in_threadpool(db.read, _check)
+    ctx = await db.aread(_check)
     if ctx.first is not None:
         return JSONResponse(ctx.first, status_code=200)
     upload = await read_proof_upload(request, settings.proofs_dir, settings.max_upload_bytes)

@@ -104,6 +104,20 @@ class Database:
         with self.read_engine.connect() as conn:
             return fn(conn)
 
+    async def aread(self, fn: Callable[[Connection], T]) -> T:
+        """:meth:`read` from async code: on SQLite in the event loop itself, else in a thread.
+
+        A WAL read of SQLite never waits for the writer and costs a fraction of a
+        millisecond, less than the hop to a worker thread and back (which, while other
+        threads hold the GIL, waits for it up to a switch interval each way); a PostgreSQL
+        read is a network round trip and goes to a thread.
+        """
+        if self.is_sqlite:
+            return self.read(fn)
+        from starlette.concurrency import run_in_threadpool
+
+        return await run_in_threadpool(self.read, fn)
+
     def dispose(self) -> None:
         """Close every pooled connection."""
         self.engine.dispose()
