@@ -45,6 +45,9 @@ __all__ = ["Client", "ClientError", "RobotRun", "run_simulated_hunt", "synthetic
 
 RETRY_STATUS = frozenset({429, 502, 503, 504})
 
+KEEP_IDLE_S = 2.0
+"""A write that is sent once (start, finish, abort) reuses a connection idle at most this long."""
+
 
 class ClientError(ShOptError):
     """The server refused a request (or could not be reached after every retry).
@@ -183,10 +186,11 @@ class Client:
         ``resend`` (reads, and uploads, which carry their Idempotency-Key).
         """
         for attempt in range(2):
-            if not self.keep_alive:
-                conn, reused = self._connection(fresh=True)
-            else:
-                conn, reused = self._connection()
+            # a write that must not go twice takes a new connection after a pause: the server
+            # may be closing the idle one just now (uvicorn does after 5 s)
+            idle = time.monotonic() - getattr(self._local, "used_at", 0.0)
+            fresh = not self.keep_alive or (not resend and idle > KEEP_IDLE_S)
+            conn, reused = self._connection(fresh=fresh)
             try:
                 conn.request(method, self._base + path, body=data, headers=dict(headers))
                 resp = conn.getresponse()
@@ -201,6 +205,7 @@ class Client:
                 raise
             if resp.will_close or not self.keep_alive:
                 conn.close()
+            self._local.used_at = time.monotonic()
             return resp.status, resp.headers, body
         raise AssertionError("unreachable")
 

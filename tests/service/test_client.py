@@ -21,6 +21,11 @@ class _Server(http.server.ThreadingHTTPServer):
         self.connections = 0
         self.requests: list[tuple[str, str]] = []
         self.close_after_answer = False  # drop the connection silently after each answer
+        self.closed = threading.Semaphore(0)  # released when a connection has been closed
+
+    def shutdown_request(self, request) -> None:
+        super().shutdown_request(request)
+        self.closed.release()
 
 
 class _Handler(http.server.BaseHTTPRequestHandler):
@@ -83,7 +88,11 @@ def test_a_connection_the_server_closed_is_replaced(server):
     request goes on a new connection, each sent exactly once."""
     server.close_after_answer = True
     c = Client(_url(server), "tok", retries=0)
-    assert [c.get("/x")["n"] for _ in range(3)] == [1, 2, 3]
+    got = []
+    for _ in range(3):
+        got.append(c.get("/x")["n"])
+        assert server.closed.acquire(timeout=10)  # the server has closed it before the next
+    assert got == [1, 2, 3]
     c.post("/y", {})
     assert server.requests == [("GET", "/x")] * 3 + [("POST", "/y")]
     assert server.connections == 4
@@ -97,11 +106,27 @@ def test_a_stale_connection_resends_reads_but_not_unkeyed_writes(server, monkeyp
     monkeypatch.setattr(client_module, "_dropped", lambda conn: False)
     c = Client(_url(server), "tok", retries=0)
     c.get("/x")
+    assert server.closed.acquire(timeout=10)
     assert c.get("/x")["n"] == 2
+    assert server.closed.acquire(timeout=10)
     with pytest.raises(ClientError) as err:
         c.post("/y", {})
     assert err.value.status == 0 and err.value.code == "unreachable"
     assert server.requests == [("GET", "/x"), ("GET", "/x")]
+
+
+def test_an_unkeyed_write_after_a_pause_takes_a_new_connection(server, monkeypatch):
+    """A POST sent once (start, finish, abort) does not reuse a connection idle for longer
+    than KEEP_IDLE_S, which the server may be closing just then; a GET does."""
+    c = Client(_url(server), "tok")
+    c.get("/x")
+    c.post("/y", {})
+    assert server.connections == 1
+    monkeypatch.setattr(client_module, "KEEP_IDLE_S", 0.0)
+    c.get("/x")
+    assert server.connections == 1
+    c.post("/y", {})
+    assert server.connections == 2
 
 
 def test_client_repr_never_shows_the_token():
