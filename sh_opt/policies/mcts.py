@@ -40,34 +40,44 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from ..belief import Belief, outcome_distribution
+from ..belief import Belief, _has_alive_elsewhere, outcome_distribution
 from ..errors import PolicyError
 from ..instance import Instance
-from ._lookahead import MEMO_LIMIT, CostToGo, base_settings, key_stream
+from ._lookahead import ESTIMATORS, MEMO_LIMIT, CostToGo, base_settings, key_stream
+from ._mcts_plan import PlanLeaf
 from .base import Policy, get, register, select
 from .replan import same_instance
 from .rollout import check_base, check_settings, too_slow
 
-__all__ = ["MCTS"]
+__all__ = ["MCTS", "MCTS_ESTIMATORS"]
+
+#: The leaf estimators of ``mcts``: those of :class:`~sh_opt.policies._lookahead.CostToGo` and
+#: ``plan`` (:class:`~sh_opt.policies._mcts_plan.PlanLeaf`).
+MCTS_ESTIMATORS = (*ESTIMATORS, "plan")
 
 
 class _Action:
-    __slots__ = ("a", "cost", "outcomes", "n", "q")
+    """A chance node: a move to ``a``; its outcomes exact (``outcomes``) or sampled."""
 
-    def __init__(self, a: int, cost: float, outcomes: list) -> None:
+    __slots__ = ("a", "cost", "outcomes", "n", "q", "sampler", "psum")
+
+    def __init__(self, a: int, cost: float, outcomes: list, sampler: tuple | None) -> None:
         self.a = a
         self.cost = cost
         self.outcomes = outcomes  # [(p, child _Node or None if done)]
+        self.sampler = sampler  # None (exact) or (certain mask, objects, their probabilities)
+        self.psum = 0.0  # sampled: total probability of the distinct outcomes drawn so far
         self.n = 0
         self.q = math.inf
 
 
 class _Node:
-    __slots__ = ("belief", "order", "actions", "n", "value")
+    __slots__ = ("belief", "plan", "order", "actions", "n", "value")
 
-    def __init__(self, belief: Belief, order: list[int], value: float) -> None:
+    def __init__(self, belief: Belief, value: float, plan: np.ndarray | None) -> None:
         self.belief = belief
-        self.order = order
+        self.plan = plan  # the leaf's planned order (estimator "plan"), else None
+        self.order: list[int] | None = None  # widening order, built at the first expansion
         self.actions: list[_Action] = []
         self.n = 0
         self.value = value
@@ -88,8 +98,18 @@ class MCTS(Policy):
     rollout_params
         Its settings (``None``: ``{"exact_max_nodes": 8}`` for ``salesman-replan``).
     estimator
-        How that cost-to-go is computed: ``"open-loop"`` (default, fast), ``"exact"``,
-        ``"sample"`` or ``"auto"`` (see :class:`~sh_opt.policies._lookahead.CostToGo`).
+        How a new node is valued: ``"plan"`` (the parent's planned order, scored open loop,
+        :class:`~sh_opt.policies._mcts_plan.PlanLeaf`; cheapest), or the rollout policy's
+        cost-to-go by ``"open-loop"`` (default), ``"exact"``, ``"sample"``, ``"auto"`` or
+        ``"path"`` (see :class:`~sh_opt.policies._lookahead.CostToGo`).
+    root_passes
+        ``plan`` only: scans of insertion moves improving the root's order.
+    max_outcomes
+        A move whose outcomes number at most this is a chance node with all its outcomes and
+        their exact probabilities; beyond (many objects that may be seen at one node, as on
+        TPP-derived hunts: up to 2^17 outcomes) its outcomes are drawn, a new one while fewer
+        than ``ceil(widening * n ** widening_exponent)`` are known, and its value is the
+        self-normalised mean over the distinct outcomes drawn.
     exact_max_arrangements, n_samples
         Settings of the ``auto``/``sample`` estimators.
     exploration
@@ -114,12 +134,20 @@ class MCTS(Policy):
                  estimator: str = "open-loop", exact_max_arrangements: int = 64,
                  n_samples: int = 8, exploration: float = 0.3, widening: float = 2.0,
                  widening_exponent: float = 0.5, reuse: bool = False, seed: int = 0,
-                 max_support: int | None = None) -> None:
+                 max_support: int | None = None, root_passes: int = 2,
+                 max_outcomes: int = 16) -> None:
         if not (isinstance(n_simulations, int) and n_simulations >= 1):
             raise ValueError(f"n_simulations={n_simulations!r} not understood; expected >= 1")
         if time_budget_s is not None and not time_budget_s > 0:
             raise ValueError(f"time_budget_s={time_budget_s!r} not understood; expected > 0")
-        check_settings(estimator, seed, max_support)
+        if estimator not in MCTS_ESTIMATORS:
+            raise ValueError(f"estimator={estimator!r} not understood; expected one of "
+                             f"{', '.join(MCTS_ESTIMATORS)}")
+        check_settings("exact" if estimator == "plan" else estimator, seed, max_support)
+        if not (isinstance(root_passes, int) and root_passes >= 0):
+            raise ValueError(f"root_passes={root_passes!r} not understood; expected >= 0")
+        if not (isinstance(max_outcomes, int) and max_outcomes >= 1):
+            raise ValueError(f"max_outcomes={max_outcomes!r} not understood; expected >= 1")
         if not exploration >= 0:
             raise ValueError(f"exploration={exploration!r} not understood; expected >= 0")
         if not (widening > 0 and 0 <= widening_exponent <= 1):
@@ -138,6 +166,9 @@ class MCTS(Policy):
         self.widening_exponent = widening_exponent
         self.reuse = reuse
         self.seed = seed
+        self.root_passes = root_passes
+        self.max_outcomes = max_outcomes
+        self.max_outcome_bits = int(math.floor(math.log2(max_outcomes)))
 
     @property
     def deterministic(self) -> bool:  # type: ignore[override]
@@ -151,9 +182,12 @@ class MCTS(Policy):
         check_base(self.name, base)
         base.prepare(instance)
         self.ctg_ = CostToGo(instance, base, self.exact_max_arrangements)
+        self.leaf_ = (PlanLeaf(instance, base, self.root_passes) if self.estimator == "plan"
+                      else None)
         self.tree_: dict[tuple[int, int, int], _Node] = {}
         self.rng_ = rng if rng is not None else np.random.default_rng(self.seed)
-        self.stats_ = {"decisions": 0, "simulations": 0, "reused_nodes": 0}
+        self.stats_ = {"decisions": 0, "simulations": 0, "reused_nodes": 0,
+                       "exact_chance_nodes": 0, "sampled_chance_nodes": 0}
         self.decisions_: dict[tuple[int, int, int], int] = {}
 
     def _check(self, belief: Belief) -> CostToGo:
@@ -166,55 +200,120 @@ class MCTS(Policy):
         return ctg
 
     # ------------------------------------------------------------------ search
-    def _new_node(self, belief: Belief, u: np.ndarray | None) -> _Node:
-        ctg = self.ctg_
-        cand = belief.candidates
-        first = ctg.decide(belief)
-        cost = belief.instance.cost[belief.node, cand]
-        p = belief.p_any[cand]
-        with np.errstate(divide="ignore"):
-            score = np.where(p > 0, cost / np.where(p > 0, p, 1.0), np.inf)
-        order = [first] + [int(cand[i]) for i in np.lexsort((cand, cost, score))
-                           if int(cand[i]) != first]
-        return _Node(belief, order, ctg.value(belief, self.estimator, u))
-
-    def _node(self, belief: Belief, u: np.ndarray | None) -> _Node | None:
+    def _node(self, belief: Belief, u: np.ndarray | None,
+              parent_plan: np.ndarray | None) -> _Node | None:
+        """The tree node of ``belief`` (created and valued if new); ``None`` when done."""
         if belief.done:
             return None
         node = self.tree_.get(belief.key)
         if node is None:
-            node = self.tree_[belief.key] = self._new_node(belief, u)
+            if self.leaf_ is None:
+                node = _Node(belief, self.ctg_.value(belief, self.estimator, u), None)
+            else:
+                value, plan = (self.leaf_.root(belief) if parent_plan is None
+                               else self.leaf_.child(belief, parent_plan))
+                node = _Node(belief, value, plan)
+            self.tree_[belief.key] = node
         return node
 
-    def _open(self, node: _Node, u: np.ndarray | None) -> _Action:
+    def _order(self, node: _Node) -> list[int]:
+        """Widening order: the base's choice (the plan's first node), then cost over p_any."""
+        if node.order is None:
+            b = node.belief
+            cand = b.candidates
+            first = (int(node.plan[0]) if node.plan is not None and len(node.plan)
+                     else self.ctg_.decide(b))
+            cost = b.instance.cost[b.node, cand]
+            p = b.p_any[cand]
+            with np.errstate(divide="ignore"):
+                score = np.where(p > 0, cost / np.where(p > 0, p, 1.0), np.inf)
+            node.order = [first] + [int(cand[i]) for i in np.lexsort((cand, cost, score))
+                                    if int(cand[i]) != first]
+        return node.order
+
+    def _open(self, node: _Node, u: np.ndarray | None,
+              rng: np.random.Generator) -> _Action:
+        """Open the next action of ``node``: all its outcomes, or one drawn when many."""
         b = node.belief
-        a = node.order[len(node.actions)]
-        outs = [(p, self._node(b.observe_mask(a, m), u)) for p, m in outcome_distribution(b, a)]
-        act = _Action(a, float(b.instance.cost[b.node, a]), outs)
+        a = self._order(node)[len(node.actions)]
+        q = b.outcome_probs(a)
+        unc = [int(k) for k in np.flatnonzero((q > 0) & (q < 1.0))
+               if _has_alive_elsewhere(b, int(k), a)]
+        cost = float(b.instance.cost[b.node, a])
+        if len(unc) <= self.max_outcome_bits:
+            outs = [(p, self._node(b.observe_mask(a, m), u, node.plan))
+                    for p, m in outcome_distribution(b, a)]
+            act = _Action(a, cost, outs, None)
+            self.stats_["exact_chance_nodes"] += 1
+        else:
+            certain = 0
+            for k in np.flatnonzero(q > 0).tolist():
+                if k not in unc:
+                    certain |= 1 << k
+            act = _Action(a, cost, [], (certain, np.array(unc, dtype=np.int64), q[unc]))
+            self._draw(node, act, u, rng)
+            self.stats_["sampled_chance_nodes"] += 1
         node.actions.append(act)
         return act
 
+    def _draw(self, node: _Node, act: _Action, u: np.ndarray | None,
+              rng: np.random.Generator) -> tuple[bool, _Node | None]:
+        """Draw an outcome of a sampled chance node: (whether it is new, its child)."""
+        certain, objs, probs = act.sampler
+        seen = rng.random(len(objs)) < probs
+        m = certain
+        for k in objs[seen].tolist():
+            m |= 1 << k
+        p = float(np.prod(np.where(seen, probs, 1.0 - probs)))
+        for _, child, mask in act.outcomes:
+            if mask == m:
+                return False, child
+        b = node.belief
+        child = self._node(b.observe_mask(act.a, m), u, node.plan)
+        act.outcomes.append((p, child, m))
+        act.psum += p
+        return True, child
+
     @staticmethod
     def _backup(act: _Action) -> None:
-        act.q = act.cost + sum(p * (0.0 if c is None else c.value) for p, c in act.outcomes)
+        if act.sampler is None:
+            act.q = act.cost + sum(p * (0.0 if c is None else c.value) for p, c in act.outcomes)
+        else:  # self-normalised over the distinct outcomes drawn so far
+            act.q = act.cost + sum(p * (0.0 if c is None else c.value)
+                                   for p, c, _ in act.outcomes) / act.psum
 
     def _simulate(self, root: _Node, rng: np.random.Generator, u: np.ndarray | None) -> None:
         path: list[tuple[_Node, _Action]] = []
         node: _Node | None = root
         while node is not None:
             allowed = math.ceil(self.widening * max(node.n, 1) ** self.widening_exponent)
-            if len(node.actions) < min(allowed, len(node.order)):
-                path.append((node, self._open(node, u)))
+            if len(node.actions) < min(allowed, len(self._order(node))):
+                path.append((node, self._open(node, u, rng)))
                 break
             act = self._select(node)
             path.append((node, act))
-            r = rng.random()
-            nxt = None
-            for p, child in act.outcomes:
-                r -= p
-                nxt = child
-                if r < 0:
-                    break
+            if act.sampler is None:
+                r = rng.random()
+                nxt = None
+                for p, child in act.outcomes:
+                    r -= p
+                    nxt = child
+                    if r < 0:
+                        break
+            else:
+                room = math.ceil(self.widening * max(act.n, 1) ** self.widening_exponent)
+                if len(act.outcomes) < room:
+                    new, nxt = self._draw(node, act, u, rng)
+                    if new:
+                        break
+                else:  # descend into a drawn outcome, in proportion to its probability
+                    r = rng.random() * act.psum
+                    nxt = None
+                    for p, child, _ in act.outcomes:
+                        r -= p
+                        nxt = child
+                        if r < 0:
+                            break
             node = nxt
         for nd, act in reversed(path):
             self._backup(act)
@@ -249,7 +348,7 @@ class MCTS(Policy):
         if self.estimator in ("auto", "sample"):
             u = key_stream(self.seed, belief.key, salt=1).random(
                 (self.n_samples, self.instance_.n_objects))
-        root = self._node(belief, u)
+        root = self._node(belief, u, None)
         if self.time_budget_s is None:
             for _ in range(self.n_simulations):
                 self._simulate(root, rng, u)
@@ -274,7 +373,7 @@ class MCTS(Policy):
                 continue
             keep[k] = nd
             for act in nd.actions:
-                stack.extend(c for _, c in act.outcomes if c is not None)
+                stack.extend(o[1] for o in act.outcomes if o[1] is not None)
         self.stats_["reused_nodes"] += len(keep)
         self.tree_ = keep
 
@@ -307,7 +406,9 @@ class MCTS(Policy):
             "method": "UCT with Bellman backups on the exact belief",
             "budget": (f"{self.time_budget_s} s per decision" if self.time_budget_s
                        else f"{self.n_simulations} simulations per decision"),
-            **stats, "estimates": dict(self.ctg_.counts), "tree_nodes": len(self.tree_),
+            **stats, "tree_nodes": len(self.tree_),
+            "estimates": (dict(self.ctg_.counts) if self.leaf_ is None
+                          else {"plan": self.leaf_.count}),
         }
         slow = too_slow(self, self.instance_)
         if slow:
