@@ -38,7 +38,13 @@ from ..instance import Instance
 from ._lookahead import MEMO_LIMIT, BeliefView
 from .base import Policy
 
-__all__ = ["PlanLeaf"]
+__all__ = ["PlanLeaf", "PASSES_MAX_CANDIDATES"]
+
+#: ``root_passes=None``: two scans of insertion moves up to this many candidates, none beyond.
+#: A scan costs about ``candidates^3 x objects``: 0.03 s at 86 candidates x 100 objects, 0.48 s
+#: at 155 x 200 (CPU, ``process_time``, load 5 on 2 cores), while it changed the root's
+#: open-loop value by 0.9% there at 90 support and 0.1% at 155 x 200.
+PASSES_MAX_CANDIDATES = 100
 
 
 class PlanLeaf:
@@ -51,10 +57,11 @@ class PlanLeaf:
     base
         The prepared base policy; it must have ``plan(belief)`` (e.g. ``salesman-replan``).
     root_passes
-        Scans of insertion moves on the root's order (0: the base's path as it is).
+        Scans of insertion moves on the root's order (0: the base's path as it is; ``None``:
+        2 up to :data:`PASSES_MAX_CANDIDATES` candidates, else 0).
     """
 
-    def __init__(self, instance: Instance, base: Policy, root_passes: int) -> None:
+    def __init__(self, instance: Instance, base: Policy, root_passes: int | None) -> None:
         if getattr(base, "plan", None) is None:
             raise PolicyError(f"estimator 'plan' needs a base policy with plan(belief); "
                               f"{base.name!r} has none")
@@ -90,12 +97,15 @@ class PlanLeaf:
         if hit is not None:
             return hit
         order = np.asarray(self.base.plan(belief), dtype=np.int64)
-        if self.root_passes > 0 and len(order) > 1:
+        passes = self.root_passes
+        if passes is None:
+            passes = 2 if len(order) <= PASSES_MAX_CANDIDATES else 0
+        if passes > 0 and len(order) > 1:
             from . import _anytime_kernels as akern
 
             view = BeliefView(belief)
             pos, _ = akern.improve_open_loop(view.positions(order), *view.arrays(),
-                                             self.root_passes)
+                                             passes)
             order = view.cand[pos]
         out = self._score(belief, np.ascontiguousarray(order, dtype=np.int64))
         if len(self.roots) >= MEMO_LIMIT:

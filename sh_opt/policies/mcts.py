@@ -55,6 +55,13 @@ __all__ = ["MCTS", "MCTS_ESTIMATORS"]
 #: ``plan`` (:class:`~sh_opt.policies._mcts_plan.PlanLeaf`).
 MCTS_ESTIMATORS = (*ESTIMATORS, "plan")
 
+#: ``estimator=None`` means ``open-loop`` up to this many support nodes and ``plan`` beyond:
+#: ``open-loop`` is the stronger leaf where a decision can afford it (exact expected costs,
+#: 200 simulations: 4 x 3 hunt 2865.8 vs 2899.2, hard-6x3-s0 5020.5 vs 5275.3; 5 x 3 4069.5
+#: vs 4066.2), ``plan`` the one that fits in a second beyond (0.2 s of ``open-loop`` per new
+#: node at 90 support against tens of microseconds; ``formulations/anytime.md``).
+PLAN_SUPPORT = 30
+
 
 class _Action:
     """A chance node: a move to ``a``; its outcomes exact (``outcomes``) or sampled."""
@@ -100,10 +107,13 @@ class MCTS(Policy):
     estimator
         How a new node is valued: ``"plan"`` (the parent's planned order, scored open loop,
         :class:`~sh_opt.policies._mcts_plan.PlanLeaf`; cheapest), or the rollout policy's
-        cost-to-go by ``"open-loop"`` (default), ``"exact"``, ``"sample"``, ``"auto"`` or
-        ``"path"`` (see :class:`~sh_opt.policies._lookahead.CostToGo`).
+        cost-to-go by ``"open-loop"``, ``"exact"``, ``"sample"``, ``"auto"`` or ``"path"``
+        (see :class:`~sh_opt.policies._lookahead.CostToGo`). ``None`` (default): by size,
+        ``open-loop`` up to :data:`PLAN_SUPPORT` (30) support nodes, ``plan`` beyond.
     root_passes
-        ``plan`` only: scans of insertion moves improving the root's order.
+        ``plan`` only: scans of insertion moves improving the root's order on its open-loop
+        cost (``None``: 2 when the root has at most
+        :data:`~sh_opt.policies._mcts_plan.PASSES_MAX_CANDIDATES` candidates, else 0).
     max_outcomes
         A move whose outcomes number at most this is a chance node with all its outcomes and
         their exact probabilities; beyond (many objects that may be seen at one node, as on
@@ -131,20 +141,20 @@ class MCTS(Policy):
 
     def __init__(self, n_simulations: int = 200, time_budget_s: float | None = None,
                  rollout: str = "salesman-replan", rollout_params: dict | None = None,
-                 estimator: str = "open-loop", exact_max_arrangements: int = 64,
+                 estimator: str | None = None, exact_max_arrangements: int = 64,
                  n_samples: int = 8, exploration: float = 0.3, widening: float = 2.0,
                  widening_exponent: float = 0.5, reuse: bool = False, seed: int = 0,
-                 max_support: int | None = None, root_passes: int = 2,
+                 max_support: int | None = None, root_passes: int | None = None,
                  max_outcomes: int = 16) -> None:
         if not (isinstance(n_simulations, int) and n_simulations >= 1):
             raise ValueError(f"n_simulations={n_simulations!r} not understood; expected >= 1")
         if time_budget_s is not None and not time_budget_s > 0:
             raise ValueError(f"time_budget_s={time_budget_s!r} not understood; expected > 0")
-        if estimator not in MCTS_ESTIMATORS:
+        if estimator is not None and estimator not in MCTS_ESTIMATORS:
             raise ValueError(f"estimator={estimator!r} not understood; expected one of "
                              f"{', '.join(MCTS_ESTIMATORS)}")
-        check_settings("exact" if estimator == "plan" else estimator, seed, max_support)
-        if not (isinstance(root_passes, int) and root_passes >= 0):
+        check_settings("exact" if estimator in (None, "plan") else estimator, seed, max_support)
+        if root_passes is not None and not (isinstance(root_passes, int) and root_passes >= 0):
             raise ValueError(f"root_passes={root_passes!r} not understood; expected >= 0")
         if not (isinstance(max_outcomes, int) and max_outcomes >= 1):
             raise ValueError(f"max_outcomes={max_outcomes!r} not understood; expected >= 1")
@@ -168,7 +178,6 @@ class MCTS(Policy):
         self.seed = seed
         self.root_passes = root_passes
         self.max_outcomes = max_outcomes
-        self.max_outcome_bits = int(math.floor(math.log2(max_outcomes)))
 
     @property
     def deterministic(self) -> bool:  # type: ignore[override]
@@ -182,8 +191,10 @@ class MCTS(Policy):
         check_base(self.name, base)
         base.prepare(instance)
         self.ctg_ = CostToGo(instance, base, self.exact_max_arrangements)
-        self.leaf_ = (PlanLeaf(instance, base, self.root_passes) if self.estimator == "plan"
-                      else None)
+        support = len(instance.support - {instance.start})
+        self.estimator_ = self.estimator or ("open-loop" if support <= PLAN_SUPPORT else "plan")
+        self.leaf_ = (PlanLeaf(instance, base, self.root_passes)
+                      if self.estimator_ == "plan" else None)
         self.tree_: dict[tuple[int, int, int], _Node] = {}
         self.rng_ = rng if rng is not None else np.random.default_rng(self.seed)
         self.stats_ = {"decisions": 0, "simulations": 0, "reused_nodes": 0,
@@ -208,7 +219,7 @@ class MCTS(Policy):
         node = self.tree_.get(belief.key)
         if node is None:
             if self.leaf_ is None:
-                node = _Node(belief, self.ctg_.value(belief, self.estimator, u), None)
+                node = _Node(belief, self.ctg_.value(belief, self.estimator_, u), None)
             else:
                 value, plan = (self.leaf_.root(belief) if parent_plan is None
                                else self.leaf_.child(belief, parent_plan))
@@ -240,7 +251,7 @@ class MCTS(Policy):
         unc = [int(k) for k in np.flatnonzero((q > 0) & (q < 1.0))
                if _has_alive_elsewhere(b, int(k), a)]
         cost = float(b.instance.cost[b.node, a])
-        if len(unc) <= self.max_outcome_bits:
+        if len(unc) < 60 and 1 << len(unc) <= self.max_outcomes:
             outs = [(p, self._node(b.observe_mask(a, m), u, node.plan))
                     for p, m in outcome_distribution(b, a)]
             act = _Action(a, cost, outs, None)
@@ -345,7 +356,7 @@ class MCTS(Policy):
         else:
             rng = self.rng_
         u = None
-        if self.estimator in ("auto", "sample"):
+        if self.estimator_ in ("auto", "sample"):
             u = key_stream(self.seed, belief.key, salt=1).random(
                 (self.n_samples, self.instance_.n_objects))
         root = self._node(belief, u, None)
