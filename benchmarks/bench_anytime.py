@@ -1,33 +1,41 @@
 """Benchmark: the anytime policies (salesman-replan, rollout, mcts) against the paper's
-policies, the Bayes optimum and pomdp-py's POUCT, side by side in one run.
+policies, the Bayes optimum or a lower bound, and pomdp-py's POUCT, side by side in one run.
 
-    .venv/bin/python benchmarks/bench_anytime.py            # quick run (the README table)
-    .venv/bin/python benchmarks/bench_anytime.py --full     # more instances, hunts, sizes
-    .venv/bin/python benchmarks/bench_anytime.py --families kx3 --hunts 20 --no-pouct
+    .venv/bin/python benchmarks/bench_anytime.py --families paper10 kx3     # one chunk each:
+    .venv/bin/python benchmarks/bench_anytime.py --families big36 big90     # every family the
+    .venv/bin/python benchmarks/bench_anytime.py --families tpp50 tpp100    # issue names, each
+    .venv/bin/python benchmarks/bench_anytime.py --families tpp250          # under 10 minutes
     .venv/bin/python benchmarks/bench_anytime.py --first-decision   # cold decision times
 
 Families: ``paper10`` (paper rule, 10 nodes, ``instances/generated/paper-n10-s*``); ``kx3``
-(K objects x 3 places, K = 4..8, 12-24 support, generated like ``hard-KxS``); ``big``
-(12 x 3 and 30 x 3: 36 and 90 support); ``tpp`` (TPP-derived hunts of 50, 100 and, with
-``--full``, 250 nodes, as in ``bench_tpp_hunts.py``).
+(K objects x 3 places, K = 4..8, 12-24 support, generated like ``hard-KxS``); ``big36`` and
+``big90`` (12 x 3 and 30 x 3: 36 and 90 support; ``big`` is both); ``tpp50``, ``tpp100``,
+``tpp250`` (TPP-derived hunts of 50, 100 and 250 nodes as in ``bench_tpp_hunts.py``: 48, 86
+and 155 support; ``tpp`` is all three). ``--full`` adds seeds.
 
 Cost: exact (``sh_opt.evaluate``) where the instance has at most ``--exact-support`` support
-nodes, else the mean over the same ``--hunts`` arrangements for every policy (common random
-numbers) with a 95% interval, and the paired difference to the best paper policy. Where the
-cost is Monte-Carlo, "vs optimum" gives the ratio to the solver's exact value and, in brackets,
-the 95% interval of the paired difference to the solver's policy simulated on the same hunts.
-Time per decision: ``decision_time_s / visits`` of ``sh_opt.simulate`` over those hunts (each
-distinct decision timed once, compile time excluded by a warm-up). Optimum: ``sh_opt.solve`` (exact,
-or its incumbent and bound at ``--solve-limit`` seconds). Lower bound on the large families:
-the mean perfect-information optimum (``offline-optimal``, covering paths) over the same
-arrangements.
+nodes, else the mean over the same arrangements for every policy (common random numbers:
+``--hunts`` up to 24 support, ``--big-hunts`` beyond) with a 95% interval, and the paired
+difference to the best paper policy (proximity, probability, prob-prox, salesman,
+bayes-open-loop) on the same hunts. Where the cost is Monte-Carlo, "vs optimum" gives the ratio
+to the solver's exact value and, in brackets, the 95% interval of the paired difference to the
+solver's policy simulated on the same hunts. Time per decision: ``decision_time_s / visits``
+of ``sh_opt.simulate`` over those hunts (compile time excluded by a warm-up). Optimum:
+``sh_opt.solve`` (exact, or its incumbent and bound at ``--solve-limit`` seconds). Lower bound
+beyond 24 support: the mean perfect-information optimum (``offline-optimal``, covering paths)
+over the same arrangements (the ``sh_opt.bound`` idea, on the hunts actually run).
 
 POUCT (``pip install -e '.[bench]'``, pomdp-py 1.3.5.1): the hunt as a ``pomdp_py`` POMDP on
 the project's instance; its belief is the project's exact :class:`sh_opt.belief.Belief`
-(sampled placement by placement), actions are the belief's candidate nodes, the rollout goes
-to the nearest true place of an unfound object (as in the peer's ``sh_pouct.py``), and its
-planning time per decision is the time per decision measured for ``mcts`` on the same
-instance (equal time).
+(sampled by inverse CDF, all objects at once), actions are the belief's candidate nodes, the
+rollout goes to the nearest true place of an unfound object (as in the peer's
+``sh_pouct.py``), and its planning time per decision is the time per decision measured for
+``mcts`` on the same instance and hunts (equal wall time), on every family.
+
+At the end the script prints one summary row per instance (the README table): best paper
+policy, mcts and POUCT with 95% intervals, the paired intervals (mcts vs best paper, POUCT vs
+mcts), time per decision, the optimum or lower bound and mcts's gap to it, ``uptime`` and the
+run's CPU time.
 """
 
 from __future__ import annotations
@@ -62,32 +70,48 @@ def kx3(k: int, seed: int) -> sh_opt.Instance:
                            disjoint=True)
 
 
+FAMILIES = {"big": ["big36", "big90"], "tpp": ["tpp50", "tpp100", "tpp250"]}
+
+
 def instances(family: str, full: bool) -> list[sh_opt.Instance]:
+    """The instances of one family (see the module docstring)."""
     seeds = range(2) if full else range(1)
     if family == "paper10":
         return [sh_opt.read(ROOT / f"instances/generated/paper-n10-s{s}.json")
                 for s in (range(5) if full else range(3))]
     if family == "kx3":
         return [kx3(k, s) for k in range(4, 9) for s in seeds]
-    if family == "big":
-        return [kx3(12, s) for s in seeds] + [kx3(30, 0)]
-    if family == "tpp":
+    if family == "big36":
+        return [kx3(12, s) for s in seeds]
+    if family == "big90":
+        return [kx3(30, s) for s in seeds]
+    if family in ("tpp50", "tpp100", "tpp250"):
         sys.path.insert(0, str(HERE))
         from bench_tpp_hunts import make_hunt
 
-        sizes = [(50, 50), (100, 100)] + ([(250, 200)] if full else [])
-        return [make_hunt(n, k) for n, k in sizes]
-    raise ValueError(f"unknown family {family!r}")
+        n = int(family[3:])
+        return [make_hunt(n, {50: 50, 100: 100, 250: 200}[n])]
+    raise ValueError(f"unknown family {family!r}; expected one of paper10, kx3, big36, big90, "
+                     "big, tpp50, tpp100, tpp250, tpp")
 
 
 def anytime_policies(support: int) -> dict[str, dict]:
-    """Settings of the anytime policies by size (written in formulations/anytime.md)."""
+    """Settings of the anytime policies by size (written in formulations/anytime.md).
+
+    Up to 24 support: ``mcts`` with its ``open-loop`` leaves (the default there) and 200
+    simulations (100 above 15); beyond, ``mcts``'s default ``plan`` leaves, 200 simulations
+    (100 above 100 support: a hunt of 155 support makes about 140 decisions).
+    ``rollout`` (open-loop estimate, 6 candidates) only up to 40 support: it took 1.5 s per
+    decision at 90 (README).
+    """
+    out: dict[str, dict] = {"salesman-replan": {}}
+    if support <= 40:
+        out["rollout"] = {"estimator": "open-loop", "prune": 6}
     if support <= 24:
-        return {"salesman-replan": {}, "rollout": {"estimator": "open-loop", "prune": 6},
-                "mcts": {"n_simulations": 200 if support <= 15 else 100}}
-    return {"salesman-replan": {},
-            "rollout": {"estimator": "open-loop", "prune": 6},
-            "mcts": {"n_simulations": 50 if support <= 40 else 20}}
+        out["mcts"] = {"n_simulations": 200 if support <= 15 else 100}
+    else:
+        out["mcts"] = {"n_simulations": 200 if support <= 100 else 100}
+    return out
 
 
 # ---------------------------------------------------------------------- POUCT
@@ -193,25 +217,40 @@ def pouct_costs(inst: sh_opt.Instance, arrangements: np.ndarray, planning_time: 
         def sample(self, state):
             return random.choice(self.get_all_actions())
 
+    tables = inst.tables
+    first = np.asarray(tables.first)
+
     class ExactBelief(pomdp_py.GenerativeDistribution):
+        """The exact belief; a state drawn by inverse CDF for all objects at once."""
+
         def __init__(self, belief):
             self.b = belief
-            self.rng = np.random.default_rng(seed)
+            self.rng = rng
+            post = belief.placement_posterior
+            # object k's placements occupy [k, k + 1) of a global cumulative scale
+            within = np.cumsum(post) - np.repeat(np.cumsum(post)[first] - post[first],
+                                                 np.diff(np.append(first, len(post))))
+            self.scale = tables.obj + within
+            self.live = post > 0
+            self.is_found = np.array([bool(belief.found >> k & 1) for k in range(n_obj)])
 
         def random(self):
             b = self.b
-            arr = []
-            for k in range(n_obj):
-                post = b.posterior(k)
-                if b.found >> k & 1 or post.sum() <= 0:
-                    arr.append(0)
-                else:
-                    arr.append(int(self.rng.choice(len(post), p=post / post.sum())))
-            return State(b.node, tuple(arr), b.found)
+            pos = np.searchsorted(self.scale, np.arange(n_obj) + self.rng.random(n_obj),
+                                  side="right")
+            pos = np.minimum(pos, len(self.scale) - 1)
+            bad = ((tables.obj[pos] != np.arange(n_obj)) | ~self.live[pos]) & ~self.is_found
+            arr = pos - first
+            arr[self.is_found] = 0
+            for k in np.flatnonzero(bad).tolist():  # rounding at a segment's end: last live
+                arr[k] = int(np.flatnonzero(self.live[first[k]:first[k] + n_pl[k]])[-1])
+            return State(b.node, tuple(arr.tolist()), b.found)
 
         def mpe(self):
             return self.random()
 
+    n_pl = [len(o.placements) for o in inst.objects]
+    rng = np.random.default_rng(seed)
     out = np.empty(len(arrangements))
     spent, decisions = 0.0, 0
     start_belief = [root_belief]
@@ -298,100 +337,167 @@ def first_decisions(sizes=(4, 5, 6, 8), runs: int = 5) -> None:
             print(f"| {3 * k} | {name} {kw or ''} | {txt} |", flush=True)
 
 
+def uptime() -> str:
+    """The load line of ``uptime`` (the machine is shared: every number needs it)."""
+    import subprocess
+
+    try:
+        return subprocess.run(["uptime"], capture_output=True, text=True, check=False
+                              ).stdout.strip()
+    except OSError:  # pragma: no cover - no uptime binary
+        return "uptime not available"
+
+
+def rel_ci(a: np.ndarray, b: np.ndarray, ref: float) -> tuple[float, float, float]:
+    """Paired mean difference ``a - b`` and its 95% interval, as fractions of ``ref``."""
+    d, lo, hi, _, _ = paired_difference(a, b)
+    return d / ref, lo / ref, hi / ref
+
+
+def run_instance(family: str, inst: sh_opt.Instance, args) -> dict:
+    """Measure every policy on one instance; print its detail rows; return its summary."""
+    support = len(inst.support - {inst.start})
+    exact = support <= args.exact_support
+    n = args.hunts if support <= 24 else args.big_hunts
+    arrs = sample_arrangements(inst, n, args.seed)
+    rows = []
+    for name in PAPER:
+        try:
+            rows.append((name, *measure(inst, name, {}, arrs, exact)))
+        except PolicyError:
+            rows.append((name, math.nan, math.nan, None, math.nan))
+    for name, params in anytime_policies(support).items():
+        label = name if not params else f"{name} {params}"
+        rows.append((label, *measure(inst, name, params, arrs, exact)))
+    ref, ref_txt, ref_costs = None, "", None
+    if support <= 24:
+        t0 = time.perf_counter()
+        res = sh_opt.solve(inst, time_limit=args.solve_limit)
+        status = res.status.value
+        ref = res.expected_cost
+        ref_txt = "optimum" if status == "optimal" else f"incumbent ({status})"
+        lower = res.lower_bound
+        took = time.perf_counter() - t0
+        if not exact:  # the solver's policy on the same hunts: paired comparisons
+            ref_costs = sh_opt.simulate(inst, [res.policy], arrangements=arrs).cost.to_numpy()
+        rows.append((f"Bayes optimum: {ref_txt}, bound {res.lower_bound:.1f}, {took:.1f} s",
+                     ref, 0.0, ref_costs, math.nan))
+    else:
+        sys.path.insert(0, str(HERE))
+        from bench_tpp_hunts import lower_bound
+
+        lbs, *_ = lower_bound(inst, arrs, args.lb_time_limit)
+        ref = lower = float(np.mean(lbs))
+        ref_txt = "LB"
+        ref_costs = lbs
+        rows.append(("offline-optimal (LB, same hunts)", ref, 0.0, lbs, math.nan))
+    mc = next(r for r in rows if r[0].startswith("mcts"))
+    pouct = None
+    if not args.no_pouct and (args.pouct_max_support is None
+                              or support <= args.pouct_max_support):
+        costs, t = pouct_costs(inst, arrs, mc[4] / 1e3, args.seed)
+        mean, _, _, lo, hi = mean_ci(costs)
+        pouct = (f"POUCT (pomdp-py, {mc[4]:.0f} ms)", mean, (hi - lo) / 2, costs, 1e3 * t)
+        rows.append(pouct)
+    paper = [r for r in rows if r[0] in PAPER and np.isfinite(r[1])]
+    best = min(paper, key=lambda r: r[1])
+    opt_row = next(r for r in rows if r[0].startswith(("Bayes", "offline")))
+    for label, cost_, half, costs, ms in rows:
+        vs_best = f"{cost_ / best[1] - 1:+.1%}" if np.isfinite(cost_) else "—"
+        if label.startswith("POUCT"):
+            _, lo, hi = rel_ci(costs, mc[3], mc[1])
+            vs_best += f"; vs mcts, same hunts: [{lo:+.1%}, {hi:+.1%}]"
+        elif costs is not None and best[3] is not None and not exact and \
+                label != best[0] and "LB" not in label:
+            _, lo, hi = rel_ci(costs, best[3], best[1])
+            vs_best += f" [{lo:+.1%}, {hi:+.1%}]"
+        vs_ref = f"{cost_ / ref - 1:+.2%}" if ref and np.isfinite(cost_) else "—"
+        if (not exact and costs is not None and opt_row[3] is not None
+                and label != opt_row[0] and opt_row[0].startswith("Bayes")):
+            _, lo, hi = rel_ci(costs, opt_row[3], ref)
+            vs_ref += f" [{lo:+.1%}, {hi:+.1%}]"
+        ci = "exact" if exact and "POUCT" not in label else (
+            f"{half:.0f}" if np.isfinite(half) else "—")
+        print(f"| {family} | {inst.name} | {support} | {label} | "
+              f"{cost_:.1f} | {ci} | {vs_best} | {vs_ref} | "
+              f"{ms:.2f} |".replace("nan", "—"), flush=True)
+    out = {"family": family, "instance": inst.name, "support": support, "hunts": n,
+           "exact": exact, "best": best, "mcts": mc, "pouct": pouct, "ref": ref,
+           "ref_txt": ref_txt, "lower": lower}
+    if not exact and best[3] is not None:
+        out["mcts_vs_best"] = rel_ci(mc[3], best[3], best[1])
+    if pouct is not None:
+        out["pouct_vs_mcts"] = rel_ci(pouct[3], mc[3], mc[1])
+    return out
+
+
+def _cost(row, exact: bool) -> str:
+    if exact and not row[0].startswith("POUCT"):
+        return f"{row[1]:.1f} (exact)"
+    return f"{row[1]:.1f} ± {row[2]:.0f}"
+
+
+def summary(rows: list[dict]) -> None:
+    """One row per instance: the README table of ``notes/mcts2-readme.md``."""
+    print("\n| family | instance | support | hunts | best paper policy | mcts | ms per "
+          "decision | mcts vs best paper, paired 95% | POUCT, same time | POUCT vs mcts, "
+          "paired 95% | optimum / LB | mcts gap to it |")
+    print("|---|---|---:|---:|---|---|---:|---|---|---|---|---:|")
+    for r in rows:
+        best, mc, po = r["best"], r["mcts"], r["pouct"]
+        if "mcts_vs_best" in r:
+            d, lo, hi = r["mcts_vs_best"]
+            vs = f"{d:+.1%} [{lo:+.1%}, {hi:+.1%}]"
+        else:
+            vs = f"{mc[1] / best[1] - 1:+.2%} (exact)"
+        if po is not None:
+            d, lo, hi = r["pouct_vs_mcts"]
+            po_txt, po_vs = _cost(po, False), f"{d:+.1%} [{lo:+.1%}, {hi:+.1%}]"
+        else:
+            po_txt = po_vs = "not run"
+        ref = (f"{r['ref_txt']} {r['ref']:.1f}" + (f" (bound {r['lower']:.1f})"
+               if r["ref_txt"] != "LB" and r["lower"] < r["ref"] - 1e-6 else ""))
+        gap = f"{mc[1] / r['lower'] - 1:+.1%}"
+        print(f"| {r['family']} | {r['instance']} | {r['support']} | {r['hunts']} | "
+              f"{best[0]} {_cost(best, r['exact'])} | {_cost(mc, r['exact'])} | {mc[4]:.1f} | "
+              f"{vs} | {po_txt} | {po_vs} | {ref} | {gap} |", flush=True)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--full", action="store_true", help="more instances, hunts and sizes")
+    ap.add_argument("--full", action="store_true", help="more instances (seeds)")
     ap.add_argument("--families", nargs="+", default=["paper10", "kx3", "big", "tpp"])
-    ap.add_argument("--hunts", type=int, default=None,
-                    help="Monte-Carlo hunts (30 quick / 100 full; a sixth above 24 support)")
-    ap.add_argument("--pouct-max-support", type=int, default=50,
-                    help="run POUCT only up to this many support nodes")
+    ap.add_argument("--hunts", type=int, default=30,
+                    help="Monte-Carlo hunts up to 24 support (default 30)")
+    ap.add_argument("--big-hunts", type=int, default=12,
+                    help="Monte-Carlo hunts beyond 24 support (default 12)")
+    ap.add_argument("--pouct-max-support", type=int, default=None,
+                    help="run POUCT only up to this many support nodes (default: everywhere)")
     ap.add_argument("--exact-support", type=int, default=15,
                     help="exact evaluation up to this many support nodes")
-    ap.add_argument("--solve-limit", type=float, default=None,
-                    help="time limit of sh_opt.solve in s (default 20 quick / 60 full)")
+    ap.add_argument("--solve-limit", type=float, default=20.0,
+                    help="time limit of sh_opt.solve in s")
     ap.add_argument("--lb-time-limit", type=float, default=30.0)
     ap.add_argument("--no-pouct", action="store_true")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--first-decision", action="store_true",
                     help="only time the cold first decision on K x 3 hunts (K = 4, 5, 6, 8)")
     args = ap.parse_args(argv)
+    print(f"start: {uptime()}", flush=True)
+    cpu0 = time.process_time()
     if args.first_decision:
         warm_up()
         first_decisions()
         return 0
-    hunts = args.hunts or (100 if args.full else 30)
-    solve_limit = args.solve_limit or (60.0 if args.full else 20.0)
+    families = [f for fam in args.families for f in FAMILIES.get(fam, [fam])]
+    todo = [(fam, inst) for fam in families for inst in instances(fam, args.full)]
     warm_up()
     print("| family | instance | support | policy | cost | ± 95% | vs best paper | "
           "vs optimum / LB | ms per decision |")
     print("|---|---|---:|---|---:|---:|---:|---:|---:|", flush=True)
-    for family in args.families:
-        for inst in instances(family, args.full):
-            support = len(inst.support - {inst.start})
-            exact = support <= args.exact_support
-            n = hunts if support <= 24 else max(5, hunts // 6)
-            arrs = sample_arrangements(inst, n, args.seed)
-            rows = []
-            for name in PAPER:
-                try:
-                    rows.append((name, *measure(inst, name, {}, arrs, exact)))
-                except PolicyError:
-                    rows.append((name, math.nan, math.nan, None, math.nan))
-            for name, params in anytime_policies(support).items():
-                label = name if not params else f"{name} {params}"
-                rows.append((label, *measure(inst, name, params, arrs, exact)))
-            ref, ref_txt = None, ""
-            if support <= 24:
-                t0 = time.perf_counter()
-                res = sh_opt.solve(inst, time_limit=solve_limit)
-                status = res.status.value
-                ref = res.expected_cost
-                ref_txt = "optimum" if status == "optimal" else f"incumbent ({status})"
-                took = time.perf_counter() - t0
-                ref_costs = None
-                if not exact:  # the solver's policy on the same hunts: paired comparisons
-                    ref_costs = sh_opt.simulate(inst, [res.policy], arrangements=arrs
-                                                ).cost.to_numpy()
-                rows.append((f"Bayes optimum: {ref_txt}, bound {res.lower_bound:.1f}, "
-                             f"{took:.1f} s", ref, 0.0, ref_costs, math.nan))
-            else:
-                sys.path.insert(0, str(HERE))
-                from bench_tpp_hunts import lower_bound
-
-                lbs, *_ = lower_bound(inst, arrs, args.lb_time_limit)
-                ref = float(np.mean(lbs))
-                ref_txt = "LB"
-                rows.append(("offline-optimal (LB, same hunts)", ref, 0.0, lbs, math.nan))
-            if not args.no_pouct and support <= args.pouct_max_support:
-                mcts_ms = next(r[4] for r in rows if r[0].startswith("mcts"))
-                costs, t = pouct_costs(inst, arrs, mcts_ms / 1e3, args.seed)
-                mean, _, _, lo, hi = mean_ci(costs)
-                rows.append((f"POUCT (pomdp-py, {mcts_ms:.0f} ms)", mean, (hi - lo) / 2,
-                             costs, 1e3 * t))
-            paper = [r for r in rows if r[0] in PAPER and np.isfinite(r[1])]
-            best = min(paper, key=lambda r: r[1])
-            for label, cost_, half, costs, ms in rows:
-                vs_best = f"{cost_ / best[1] - 1:+.1%}" if np.isfinite(cost_) else "—"
-                if label.startswith("POUCT"):
-                    mc = next(r for r in rows if r[0].startswith("mcts"))
-                    d, lo, hi, _, _ = paired_difference(costs, mc[3])
-                    vs_best += f"; vs mcts, same hunts: [{lo / mc[1]:+.1%}, {hi / mc[1]:+.1%}]"
-                elif costs is not None and best[3] is not None and not exact and \
-                        label != best[0] and "LB" not in label:
-                    d, lo, hi, _, _ = paired_difference(costs, best[3])
-                    vs_best += f" [{lo / best[1]:+.1%}, {hi / best[1]:+.1%}]"
-                vs_ref = f"{cost_ / ref - 1:+.2%}" if ref and np.isfinite(cost_) else "—"
-                opt_row = rows[-2] if rows[-1][0].startswith("POUCT") else rows[-1]
-                if (not exact and costs is not None and opt_row[3] is not None
-                        and label != opt_row[0] and opt_row[0].startswith("Bayes")):
-                    _, lo, hi, _, _ = paired_difference(costs, opt_row[3])
-                    vs_ref += f" [{lo / ref:+.1%}, {hi / ref:+.1%}]"
-                ci = "exact" if exact and "POUCT" not in label else (
-                    f"{half:.0f}" if np.isfinite(half) else "—")
-                print(f"| {family} | {inst.name} | {support} | {label} | "
-                      f"{cost_:.1f} | {ci} | {vs_best} | {vs_ref} | "
-                      f"{ms:.2f} |".replace("nan", "—"), flush=True)
+    summaries = [run_instance(fam, inst, args) for fam, inst in todo]
+    summary(summaries)
+    print(f"\nend: {uptime()}; CPU {time.process_time() - cpu0:.0f} s (this process)")
     return 0
 
 
