@@ -343,7 +343,12 @@ class MCTS(Policy):
         return best
 
     def search(self, belief: Belief) -> _Node:
-        """Run the search from ``belief``; the root node with its open actions."""
+        """Run the search from ``belief``; the root node with its open actions.
+
+        A time budget counts from the call (the root's own valuation and the subtree kept
+        included); the last simulation started before the deadline finishes.
+        """
+        start = time.perf_counter()
         self._check(belief)
         if belief.done:
             raise PolicyError("the hunt is over: nothing to search")
@@ -365,7 +370,7 @@ class MCTS(Policy):
                 self._simulate(root, rng, u)
             self.stats_["simulations"] += self.n_simulations
         else:
-            end = time.perf_counter() + self.time_budget_s
+            end = start + self.time_budget_s
             while True:
                 self._simulate(root, rng, u)
                 self.stats_["simulations"] += 1
