@@ -30,7 +30,9 @@ the project's instance; its belief is the project's exact :class:`sh_opt.belief.
 (sampled by inverse CDF, all objects at once), actions are the belief's candidate nodes, the
 rollout goes to the nearest true place of an unfound object (as in the peer's
 ``sh_pouct.py``), and its planning time per decision is the time per decision measured for
-``mcts`` on the same instance and hunts (equal wall time), on every family.
+``mcts`` on the same instance and hunts (equal wall time; the larger of the mean over all hunts
+and the mean over one hunt with a freshly prepared ``mcts``, see :func:`fresh_ms`), on every
+family.
 
 At the end the script prints one summary row per instance (the README table): best paper
 policy, mcts and POUCT with 95% intervals, the paired intervals (mcts vs best paper, POUCT vs
@@ -302,6 +304,20 @@ def measure(inst, name, params, arrs, exact):
     return mean, (hi - lo) / 2 if np.isfinite(hi) else math.nan, costs, ms
 
 
+def fresh_ms(inst, params, arrs) -> float:
+    """ms per decision of a freshly prepared ``mcts`` on ``arrs`` (no decision memoised yet).
+
+    ``mcts`` with a simulation budget decides each belief once per prepared policy, so over
+    many hunts its mean time per decision counts repeated beliefs at ~0 ms; POUCT gets the
+    larger of that mean and this one (every decision searched), so it is never given less
+    time than ``mcts`` spends on a decision it actually searches.
+    """
+    pol = get("mcts", **params)
+    pol.prepare(inst)
+    df = sh_opt.simulate(inst, [pol], arrangements=arrs)
+    return 1e3 * float(df.decision_time_s.sum()) / max(1, int(df.visits.sum()))
+
+
 def warm_up() -> None:
     """Compile every numba kernel once (compile time stays out of the timings)."""
     inst = kx3(3, 0)
@@ -395,9 +411,10 @@ def run_instance(family: str, inst: sh_opt.Instance, args) -> dict:
     pouct = None
     if not args.no_pouct and (args.pouct_max_support is None
                               or support <= args.pouct_max_support):
-        costs, t = pouct_costs(inst, arrs, mc[4] / 1e3, args.seed)
+        budget = max(mc[4], fresh_ms(inst, anytime_policies(support)["mcts"], arrs[:1]))
+        costs, t = pouct_costs(inst, arrs, budget / 1e3, args.seed)
         mean, _, _, lo, hi = mean_ci(costs)
-        pouct = (f"POUCT (pomdp-py, {mc[4]:.0f} ms)", mean, (hi - lo) / 2, costs, 1e3 * t)
+        pouct = (f"POUCT (pomdp-py, {budget:.0f} ms)", mean, (hi - lo) / 2, costs, 1e3 * t)
         rows.append(pouct)
     paper = [r for r in rows if r[0] in PAPER and np.isfinite(r[1])]
     best = min(paper, key=lambda r: r[1])
