@@ -1,7 +1,8 @@
 """Benchmark: the anytime policies (salesman-replan, rollout, mcts) against the paper's
 policies, the Bayes optimum or a lower bound, and pomdp-py's POUCT, side by side in one run.
 
-    .venv/bin/python benchmarks/bench_anytime.py --families paper10 kx3     # one chunk each:
+    .venv/bin/python benchmarks/bench_anytime.py --families paper10 kx3 --only paper 4x3 5x3 6x3
+    .venv/bin/python benchmarks/bench_anytime.py --families kx3 --only 7x3 8x3  # one chunk each:
     .venv/bin/python benchmarks/bench_anytime.py --families big36 big90     # every family the
     .venv/bin/python benchmarks/bench_anytime.py --families tpp50 tpp100    # issue names, each
     .venv/bin/python benchmarks/bench_anytime.py --families tpp250          # under 10 minutes
@@ -495,6 +496,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--solve-limit", type=float, default=20.0,
                     help="time limit of sh_opt.solve in s")
     ap.add_argument("--lb-time-limit", type=float, default=30.0)
+    ap.add_argument("--only", nargs="+", default=None,
+                    help="only the instances whose name contains one of these strings "
+                         "(to split a family into chunks under 10 minutes)")
     ap.add_argument("--no-pouct", action="store_true")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--first-decision", action="store_true",
@@ -507,7 +511,8 @@ def main(argv: list[str] | None = None) -> int:
         first_decisions()
         return 0
     families = [f for fam in args.families for f in FAMILIES.get(fam, [fam])]
-    todo = [(fam, inst) for fam in families for inst in instances(fam, args.full)]
+    todo = [(fam, inst) for fam in families for inst in instances(fam, args.full)
+            if args.only is None or any(o in inst.name for o in args.only)]
     warm_up()
     print("| family | instance | support | policy | cost | ± 95% | vs best paper | "
           "vs optimum / LB | ms per decision |")
