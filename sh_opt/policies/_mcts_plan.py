@@ -59,9 +59,14 @@ class PlanLeaf:
     root_passes
         Scans of insertion moves on the root's order (0: the base's path as it is; ``None``:
         2 up to :data:`PASSES_MAX_CANDIDATES` candidates, else 0).
+    tour
+        A fixed order of the support nodes (the ``salesman`` policy's tour, computed once per
+        instance) or ``None``. When given, the root's order starts as this tour restricted to
+        the root's candidates instead of the base's path (then the insertion moves).
     """
 
-    def __init__(self, instance: Instance, base: Policy, root_passes: int | None) -> None:
+    def __init__(self, instance: Instance, base: Policy, root_passes: int | None,
+                 tour: np.ndarray | None = None) -> None:
         if getattr(base, "plan", None) is None:
             raise PolicyError(f"estimator 'plan' needs a base policy with plan(belief); "
                               f"{base.name!r} has none")
@@ -76,6 +81,7 @@ class PlanLeaf:
                       else np.zeros(0, dtype=np.int64))
         self.pl_obj = np.ascontiguousarray(t.obj, dtype=np.int64)
         self.n_obj = instance.n_objects
+        self.tour = None if tour is None else np.asarray(tour, dtype=np.int64)
         self.roots: dict[tuple[int, int, int], tuple[float, np.ndarray]] = {}
         self.count = 0
 
@@ -96,7 +102,12 @@ class PlanLeaf:
         hit = self.roots.get(belief.key)
         if hit is not None:
             return hit
-        order = np.asarray(self.base.plan(belief), dtype=np.int64)
+        if self.tour is None:
+            order = np.asarray(self.base.plan(belief), dtype=np.int64)
+        else:
+            cand = belief.candidates
+            order = self.tour[np.isin(self.tour, cand)]
+            order = np.concatenate([order, np.setdiff1d(cand, order)]).astype(np.int64)
         passes = self.root_passes
         if passes is None:
             passes = 2 if len(order) <= PASSES_MAX_CANDIDATES else 0

@@ -62,6 +62,13 @@ MCTS_ESTIMATORS = (*ESTIMATORS, "plan")
 #: node at 90 support against tens of microseconds; ``formulations/anytime.md``).
 PLAN_SUPPORT = 30
 
+#: ``tour=None`` means the ``salesman`` tour seeds the root's order beyond this many support
+#: nodes. Paired hunts (mcts, 200 simulations, vs the ``salesman`` policy): TPP-100 (86
+#: support, 4 hunts) +1.9% without the tour, -4.0% [-6.1%, -1.8%] with it; TPP-50 (48
+#: support, 10 hunts) -4.1% without, -2.5% with. The compiled 2-opt path of ``salesman-replan``
+#: is good at 48 candidates and falls behind OR-Tools' tour beyond.
+TOUR_SUPPORT = 60
+
 
 class _Action:
     """A chance node: a move to ``a``; its outcomes exact (``outcomes``) or sampled."""
@@ -114,6 +121,11 @@ class MCTS(Policy):
         ``plan`` only: scans of insertion moves improving the root's order on its open-loop
         cost (``None``: 2 when the root has at most
         :data:`~sh_opt.policies._mcts_plan.PASSES_MAX_CANDIDATES` candidates, else 0).
+    tour
+        ``plan`` only: start every root's order from the ``salesman`` policy's tour through
+        all support nodes (computed once in ``prepare``: OR-Tools with a solution limit, about
+        1.6 s at 100 nodes and 9 s at 250) restricted to the candidates, instead of the base's
+        path. ``None`` (default): beyond :data:`TOUR_SUPPORT` (60) support nodes.
     max_outcomes
         A move whose outcomes number at most this is a chance node with all its outcomes and
         their exact probabilities; beyond (many objects that may be seen at one node, as on
@@ -145,7 +157,7 @@ class MCTS(Policy):
                  n_samples: int = 8, exploration: float = 0.3, widening: float = 2.0,
                  widening_exponent: float = 0.5, reuse: bool = False, seed: int = 0,
                  max_support: int | None = None, root_passes: int | None = None,
-                 max_outcomes: int = 16) -> None:
+                 tour: bool | None = None, max_outcomes: int = 16) -> None:
         if not (isinstance(n_simulations, int) and n_simulations >= 1):
             raise ValueError(f"n_simulations={n_simulations!r} not understood; expected >= 1")
         if time_budget_s is not None and not time_budget_s > 0:
@@ -178,6 +190,7 @@ class MCTS(Policy):
         self.seed = seed
         self.root_passes = root_passes
         self.max_outcomes = max_outcomes
+        self.tour = tour
 
     @property
     def deterministic(self) -> bool:  # type: ignore[override]
@@ -193,8 +206,14 @@ class MCTS(Policy):
         self.ctg_ = CostToGo(instance, base, self.exact_max_arrangements)
         support = len(instance.support - {instance.start})
         self.estimator_ = self.estimator or ("open-loop" if support <= PLAN_SUPPORT else "plan")
-        self.leaf_ = (PlanLeaf(instance, base, self.root_passes)
-                      if self.estimator_ == "plan" else None)
+        self.leaf_ = None
+        if self.estimator_ == "plan":
+            path = None
+            if self.tour or (self.tour is None and support > TOUR_SUPPORT):
+                sales = get("salesman")
+                sales.prepare(instance)
+                path = sales.path_.order
+            self.leaf_ = PlanLeaf(instance, base, self.root_passes, path)
         self.tree_: dict[tuple[int, int, int], _Node] = {}
         self.rng_ = rng if rng is not None else np.random.default_rng(self.seed)
         self.stats_ = {"decisions": 0, "simulations": 0, "reused_nodes": 0,
