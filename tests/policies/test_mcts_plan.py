@@ -174,10 +174,10 @@ def test_the_time_budget_is_held_at_90_support():
     inst = sh_opt.generate(91, n_objects=30, min_locations=3, max_locations=3, seed=0,
                            exclude_start=True, disjoint=True)
     b = _after_start(inst)
-    warm = get("mcts", n_simulations=3)
+    warm = get("mcts", n_simulations=3, tour=False)
     warm.prepare(inst)
     warm.choose(b)  # compile the kernels outside the timing
-    pol = get("mcts", time_budget_s=0.15)
+    pol = get("mcts", time_budget_s=0.15, tour=False)
     pol.prepare(inst, np.random.default_rng(0))
     t0 = time.perf_counter()
     a = pol.choose(b)
@@ -207,6 +207,21 @@ def test_the_session_keeps_the_plan_subtree():
     assert pol.tree_[reached] is kept and kept.plan is not None
     assert pol.stats_["reused_nodes"] >= 1 and kept.n >= 60
     assert not pol.deterministic
+
+
+def test_the_tour_seeds_the_root_order():
+    """With ``tour=True`` (and no insertion moves) the root's order is the salesman policy's
+    tour restricted to the candidates; by default only beyond TOUR_SUPPORT support nodes."""
+    inst = paper_rule(10, n_objects=4, seed=4)
+    sales = get("salesman")
+    sales.prepare(inst)
+    b = _after_start(inst)
+    pol, leaf = _leaf(inst, tour=True, root_passes=0)
+    _, order = leaf.root(b)
+    cand = set(b.candidates.tolist())
+    assert order.tolist() == [n for n in sales.path_.order if n in cand]
+    assert _leaf(inst)[1].tour is None  # 9 support nodes: no tour by default
+    assert pol.choose(b) in cand
 
 
 def test_plan_settings_are_checked():
