@@ -3,7 +3,10 @@
 The tree alternates decision nodes (a belief, identified by ``belief.key``; equal keys are one
 node, so the tree is a DAG of transpositions) and chance nodes (a move to a candidate node),
 whose children are *all* the outcomes of looking there, with their exact probabilities
-(:func:`sh_opt.belief.outcome_distribution`). One simulation:
+(:func:`sh_opt.belief.outcome_distribution`) — or, for a move with more than ``max_outcomes``
+outcomes (many objects visible at one node), outcomes drawn from the exact belief one at a
+time (double progressive widening; values self-normalised over the drawn outcomes). One
+simulation:
 
 1. **select**: from the root, at each decision node with ``N`` visits, if fewer than
    ``ceil(widening * N ** widening_exponent)`` actions are open (progressive widening), open
@@ -12,8 +15,12 @@ whose children are *all* the outcomes of looking there, with their exact probabi
    :math:`Q(b, a) - c \\, V(b) \\sqrt{\\ln N / n_a}` (UCB1 for costs, scaled by the node's
    value so ``c`` has no unit) and descend into one outcome drawn with its exact probability;
 2. **evaluate**: every outcome of an opened action becomes a node whose value is the rollout
-   policy's cost-to-go (:class:`~sh_opt.policies._lookahead.CostToGo`, by default the fast
-   ``open-loop`` estimate of ``salesman-replan``'s path);
+   policy's cost-to-go (:class:`~sh_opt.policies._lookahead.CostToGo`: by default the
+   ``open-loop`` estimate of ``salesman-replan``'s path up to :data:`PLAN_SUPPORT` support
+   nodes) or, beyond, the ``plan`` leaf (:class:`~sh_opt.policies._mcts_plan.PlanLeaf`: the
+   parent's planned order without the visited node, scored open loop in one compiled pass;
+   the root's order is the base's path, or beyond :data:`TOUR_SUPPORT` the ``salesman``
+   tour, improved by insertion moves);
 3. **back up** along the path with full Bellman backups (DP-UCT, Keller & Helmert 2013):
    :math:`Q(b, a) = e_{n a} + \\sum_m p_m V(b \\oplus m)`, :math:`V(b) = \\min_a Q(b, a)` over
    the open actions. Exact chance nodes make these expectations exact, so no sampling noise
@@ -28,8 +35,10 @@ a function of the belief key and ``sh_opt.evaluate`` scores it exactly. With ``r
 the subtree of the reached belief is kept between decisions (a stepping session, a hunt): the
 decision then depends on the hunt so far, and with a time budget on the machine's speed; in
 both cases ``deterministic`` is ``False`` and evaluation is by Monte-Carlo. Key-determined
-work (the cost-to-go of a belief, the rollout policy's decisions) is memoised across
-decisions in every mode. ``prepare`` starts afresh; a belief of another instance is refused.
+work (the cost-to-go of a belief, the rollout policy's decisions, the root's plan) is
+memoised across decisions in every mode; ``plan`` leaf values depend on the parent they were
+created from and live in the tree only. ``prepare`` starts afresh; a belief of another
+instance is refused.
 """
 
 from __future__ import annotations
