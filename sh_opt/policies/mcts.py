@@ -3,7 +3,10 @@
 The tree alternates decision nodes (a belief, identified by ``belief.key``; equal keys are one
 node, so the tree is a DAG of transpositions) and chance nodes (a move to a candidate node),
 whose children are *all* the outcomes of looking there, with their exact probabilities
-(:func:`sh_opt.belief.outcome_distribution`). One simulation:
+(:func:`sh_opt.belief.outcome_distribution`) — or, for a move with more than ``max_outcomes``
+outcomes (many objects visible at one node), outcomes drawn from the exact belief one at a
+time (double progressive widening; values self-normalised over the drawn outcomes). One
+simulation:
 
 1. **select**: from the root, at each decision node with ``N`` visits, if fewer than
    ``ceil(widening * N ** widening_exponent)`` actions are open (progressive widening), open
@@ -12,8 +15,12 @@ whose children are *all* the outcomes of looking there, with their exact probabi
    :math:`Q(b, a) - c \\, V(b) \\sqrt{\\ln N / n_a}` (UCB1 for costs, scaled by the node's
    value so ``c`` has no unit) and descend into one outcome drawn with its exact probability;
 2. **evaluate**: every outcome of an opened action becomes a node whose value is the rollout
-   policy's cost-to-go (:class:`~sh_opt.policies._lookahead.CostToGo`, by default the fast
-   ``open-loop`` estimate of ``salesman-replan``'s path);
+   policy's cost-to-go (:class:`~sh_opt.policies._lookahead.CostToGo`: by default the
+   ``open-loop`` estimate of ``salesman-replan``'s path up to :data:`PLAN_SUPPORT` support
+   nodes) or, beyond, the ``plan`` leaf (:class:`~sh_opt.policies._mcts_plan.PlanLeaf`: the
+   parent's planned order without the visited node, scored open loop in one compiled pass;
+   the root's order is the base's path, or beyond :data:`TOUR_SUPPORT` the ``salesman``
+   tour, improved by insertion moves);
 3. **back up** along the path with full Bellman backups (DP-UCT, Keller & Helmert 2013):
    :math:`Q(b, a) = e_{n a} + \\sum_m p_m V(b \\oplus m)`, :math:`V(b) = \\min_a Q(b, a)` over
    the open actions. Exact chance nodes make these expectations exact, so no sampling noise
@@ -28,8 +35,10 @@ a function of the belief key and ``sh_opt.evaluate`` scores it exactly. With ``r
 the subtree of the reached belief is kept between decisions (a stepping session, a hunt): the
 decision then depends on the hunt so far, and with a time budget on the machine's speed; in
 both cases ``deterministic`` is ``False`` and evaluation is by Monte-Carlo. Key-determined
-work (the cost-to-go of a belief, the rollout policy's decisions) is memoised across
-decisions in every mode. ``prepare`` starts afresh; a belief of another instance is refused.
+work (the cost-to-go of a belief, the rollout policy's decisions, the root's plan) is
+memoised across decisions in every mode; ``plan`` leaf values depend on the parent they were
+created from and live in the tree only. ``prepare`` starts afresh; a belief of another
+instance is refused.
 """
 
 from __future__ import annotations
@@ -40,34 +49,58 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from ..belief import Belief, outcome_distribution
+from ..belief import Belief, _has_alive_elsewhere, outcome_distribution
 from ..errors import PolicyError
 from ..instance import Instance
-from ._lookahead import MEMO_LIMIT, CostToGo, base_settings, key_stream
+from ._lookahead import ESTIMATORS, MEMO_LIMIT, CostToGo, base_settings, key_stream
+from ._mcts_plan import PlanLeaf
 from .base import Policy, get, register, select
 from .replan import same_instance
 from .rollout import check_base, check_settings, too_slow
 
-__all__ = ["MCTS"]
+__all__ = ["MCTS", "MCTS_ESTIMATORS"]
+
+#: The leaf estimators of ``mcts``: those of :class:`~sh_opt.policies._lookahead.CostToGo` and
+#: ``plan`` (:class:`~sh_opt.policies._mcts_plan.PlanLeaf`).
+MCTS_ESTIMATORS = (*ESTIMATORS, "plan")
+
+#: ``estimator=None`` means ``open-loop`` up to this many support nodes and ``plan`` beyond:
+#: ``open-loop`` is the stronger leaf where a decision can afford it (exact expected costs,
+#: 200 simulations: 4 x 3 hunt 2865.8 vs 2899.2, hard-6x3-s0 5020.5 vs 5275.3; 5 x 3 4069.5
+#: vs 4066.2), ``plan`` the one that fits in a second beyond (0.2 s of ``open-loop`` per new
+#: node at 90 support against tens of microseconds; ``formulations/anytime.md``).
+PLAN_SUPPORT = 30
+
+#: ``tour=None`` means the ``salesman`` tour seeds the root's order beyond this many support
+#: nodes. Paired hunts (mcts, 200 simulations, vs the ``salesman`` policy): TPP-100 (86
+#: support, 4 hunts) +1.9% without the tour, -4.0% [-6.1%, -1.8%] with it; TPP-50 (48
+#: support, 10 hunts) -4.1% without, -2.5% with. The compiled 2-opt path of ``salesman-replan``
+#: is good at 48 candidates and falls behind OR-Tools' tour beyond.
+TOUR_SUPPORT = 60
 
 
 class _Action:
-    __slots__ = ("a", "cost", "outcomes", "n", "q")
+    """A chance node: a move to ``a``; its outcomes exact (``outcomes``) or sampled."""
 
-    def __init__(self, a: int, cost: float, outcomes: list) -> None:
+    __slots__ = ("a", "cost", "outcomes", "n", "q", "sampler", "psum")
+
+    def __init__(self, a: int, cost: float, outcomes: list, sampler: tuple | None) -> None:
         self.a = a
         self.cost = cost
         self.outcomes = outcomes  # [(p, child _Node or None if done)]
+        self.sampler = sampler  # None (exact) or (certain mask, objects, their probabilities)
+        self.psum = 0.0  # sampled: total probability of the distinct outcomes drawn so far
         self.n = 0
         self.q = math.inf
 
 
 class _Node:
-    __slots__ = ("belief", "order", "actions", "n", "value")
+    __slots__ = ("belief", "plan", "order", "actions", "n", "value")
 
-    def __init__(self, belief: Belief, order: list[int], value: float) -> None:
+    def __init__(self, belief: Belief, value: float, plan: np.ndarray | None) -> None:
         self.belief = belief
-        self.order = order
+        self.plan = plan  # the leaf's planned order (estimator "plan"), else None
+        self.order: list[int] | None = None  # widening order, built at the first expansion
         self.actions: list[_Action] = []
         self.n = 0
         self.value = value
@@ -88,8 +121,26 @@ class MCTS(Policy):
     rollout_params
         Its settings (``None``: ``{"exact_max_nodes": 8}`` for ``salesman-replan``).
     estimator
-        How that cost-to-go is computed: ``"open-loop"`` (default, fast), ``"exact"``,
-        ``"sample"`` or ``"auto"`` (see :class:`~sh_opt.policies._lookahead.CostToGo`).
+        How a new node is valued: ``"plan"`` (the parent's planned order, scored open loop,
+        :class:`~sh_opt.policies._mcts_plan.PlanLeaf`; cheapest), or the rollout policy's
+        cost-to-go by ``"open-loop"``, ``"exact"``, ``"sample"``, ``"auto"`` or ``"path"``
+        (see :class:`~sh_opt.policies._lookahead.CostToGo`). ``None`` (default): by size,
+        ``open-loop`` up to :data:`PLAN_SUPPORT` (30) support nodes, ``plan`` beyond.
+    root_passes
+        ``plan`` only: scans of insertion moves improving the root's order on its open-loop
+        cost (``None``: 2 when the root has at most
+        :data:`~sh_opt.policies._mcts_plan.PASSES_MAX_CANDIDATES` candidates, else 0).
+    tour
+        ``plan`` only: start every root's order from the ``salesman`` policy's tour through
+        all support nodes (computed once in ``prepare``: OR-Tools with a solution limit, about
+        1.6 s at 100 nodes and 9 s at 250) restricted to the candidates, instead of the base's
+        path. ``None`` (default): beyond :data:`TOUR_SUPPORT` (60) support nodes.
+    max_outcomes
+        A move whose outcomes number at most this is a chance node with all its outcomes and
+        their exact probabilities; beyond (many objects that may be seen at one node, as on
+        TPP-derived hunts: up to 2^17 outcomes) its outcomes are drawn, a new one while fewer
+        than ``ceil(widening * n ** widening_exponent)`` are known, and its value is the
+        self-normalised mean over the distinct outcomes drawn.
     exact_max_arrangements, n_samples
         Settings of the ``auto``/``sample`` estimators.
     exploration
@@ -111,15 +162,23 @@ class MCTS(Policy):
 
     def __init__(self, n_simulations: int = 200, time_budget_s: float | None = None,
                  rollout: str = "salesman-replan", rollout_params: dict | None = None,
-                 estimator: str = "open-loop", exact_max_arrangements: int = 64,
+                 estimator: str | None = None, exact_max_arrangements: int = 64,
                  n_samples: int = 8, exploration: float = 0.3, widening: float = 2.0,
                  widening_exponent: float = 0.5, reuse: bool = False, seed: int = 0,
-                 max_support: int | None = None) -> None:
+                 max_support: int | None = None, root_passes: int | None = None,
+                 tour: bool | None = None, max_outcomes: int = 16) -> None:
         if not (isinstance(n_simulations, int) and n_simulations >= 1):
             raise ValueError(f"n_simulations={n_simulations!r} not understood; expected >= 1")
         if time_budget_s is not None and not time_budget_s > 0:
             raise ValueError(f"time_budget_s={time_budget_s!r} not understood; expected > 0")
-        check_settings(estimator, seed, max_support)
+        if estimator is not None and estimator not in MCTS_ESTIMATORS:
+            raise ValueError(f"estimator={estimator!r} not understood; expected one of "
+                             f"{', '.join(MCTS_ESTIMATORS)}")
+        check_settings("exact" if estimator in (None, "plan") else estimator, seed, max_support)
+        if root_passes is not None and not (isinstance(root_passes, int) and root_passes >= 0):
+            raise ValueError(f"root_passes={root_passes!r} not understood; expected >= 0")
+        if not (isinstance(max_outcomes, int) and max_outcomes >= 1):
+            raise ValueError(f"max_outcomes={max_outcomes!r} not understood; expected >= 1")
         if not exploration >= 0:
             raise ValueError(f"exploration={exploration!r} not understood; expected >= 0")
         if not (widening > 0 and 0 <= widening_exponent <= 1):
@@ -138,6 +197,9 @@ class MCTS(Policy):
         self.widening_exponent = widening_exponent
         self.reuse = reuse
         self.seed = seed
+        self.root_passes = root_passes
+        self.max_outcomes = max_outcomes
+        self.tour = tour
 
     @property
     def deterministic(self) -> bool:  # type: ignore[override]
@@ -151,9 +213,20 @@ class MCTS(Policy):
         check_base(self.name, base)
         base.prepare(instance)
         self.ctg_ = CostToGo(instance, base, self.exact_max_arrangements)
+        support = len(instance.support - {instance.start})
+        self.estimator_ = self.estimator or ("open-loop" if support <= PLAN_SUPPORT else "plan")
+        self.leaf_ = None
+        if self.estimator_ == "plan":
+            path = None
+            if self.tour or (self.tour is None and support > TOUR_SUPPORT):
+                sales = get("salesman")
+                sales.prepare(instance)
+                path = sales.path_.order
+            self.leaf_ = PlanLeaf(instance, base, self.root_passes, path)
         self.tree_: dict[tuple[int, int, int], _Node] = {}
         self.rng_ = rng if rng is not None else np.random.default_rng(self.seed)
-        self.stats_ = {"decisions": 0, "simulations": 0, "reused_nodes": 0}
+        self.stats_ = {"decisions": 0, "simulations": 0, "reused_nodes": 0,
+                       "exact_chance_nodes": 0, "sampled_chance_nodes": 0}
         self.decisions_: dict[tuple[int, int, int], int] = {}
 
     def _check(self, belief: Belief) -> CostToGo:
@@ -166,55 +239,120 @@ class MCTS(Policy):
         return ctg
 
     # ------------------------------------------------------------------ search
-    def _new_node(self, belief: Belief, u: np.ndarray | None) -> _Node:
-        ctg = self.ctg_
-        cand = belief.candidates
-        first = ctg.decide(belief)
-        cost = belief.instance.cost[belief.node, cand]
-        p = belief.p_any[cand]
-        with np.errstate(divide="ignore"):
-            score = np.where(p > 0, cost / np.where(p > 0, p, 1.0), np.inf)
-        order = [first] + [int(cand[i]) for i in np.lexsort((cand, cost, score))
-                           if int(cand[i]) != first]
-        return _Node(belief, order, ctg.value(belief, self.estimator, u))
-
-    def _node(self, belief: Belief, u: np.ndarray | None) -> _Node | None:
+    def _node(self, belief: Belief, u: np.ndarray | None,
+              parent_plan: np.ndarray | None) -> _Node | None:
+        """The tree node of ``belief`` (created and valued if new); ``None`` when done."""
         if belief.done:
             return None
         node = self.tree_.get(belief.key)
         if node is None:
-            node = self.tree_[belief.key] = self._new_node(belief, u)
+            if self.leaf_ is None:
+                node = _Node(belief, self.ctg_.value(belief, self.estimator_, u), None)
+            else:
+                value, plan = (self.leaf_.root(belief) if parent_plan is None
+                               else self.leaf_.child(belief, parent_plan))
+                node = _Node(belief, value, plan)
+            self.tree_[belief.key] = node
         return node
 
-    def _open(self, node: _Node, u: np.ndarray | None) -> _Action:
+    def _order(self, node: _Node) -> list[int]:
+        """Widening order: the base's choice (the plan's first node), then cost over p_any."""
+        if node.order is None:
+            b = node.belief
+            cand = b.candidates
+            first = (int(node.plan[0]) if node.plan is not None and len(node.plan)
+                     else self.ctg_.decide(b))
+            cost = b.instance.cost[b.node, cand]
+            p = b.p_any[cand]
+            with np.errstate(divide="ignore"):
+                score = np.where(p > 0, cost / np.where(p > 0, p, 1.0), np.inf)
+            node.order = [first] + [int(cand[i]) for i in np.lexsort((cand, cost, score))
+                                    if int(cand[i]) != first]
+        return node.order
+
+    def _open(self, node: _Node, u: np.ndarray | None,
+              rng: np.random.Generator) -> _Action:
+        """Open the next action of ``node``: all its outcomes, or one drawn when many."""
         b = node.belief
-        a = node.order[len(node.actions)]
-        outs = [(p, self._node(b.observe_mask(a, m), u)) for p, m in outcome_distribution(b, a)]
-        act = _Action(a, float(b.instance.cost[b.node, a]), outs)
+        a = self._order(node)[len(node.actions)]
+        q = b.outcome_probs(a)
+        unc = [int(k) for k in np.flatnonzero((q > 0) & (q < 1.0))
+               if _has_alive_elsewhere(b, int(k), a)]
+        cost = float(b.instance.cost[b.node, a])
+        if len(unc) < 60 and 1 << len(unc) <= self.max_outcomes:
+            outs = [(p, self._node(b.observe_mask(a, m), u, node.plan))
+                    for p, m in outcome_distribution(b, a)]
+            act = _Action(a, cost, outs, None)
+            self.stats_["exact_chance_nodes"] += 1
+        else:
+            certain = 0
+            for k in np.flatnonzero(q > 0).tolist():
+                if k not in unc:
+                    certain |= 1 << k
+            act = _Action(a, cost, [], (certain, np.array(unc, dtype=np.int64), q[unc]))
+            self._draw(node, act, u, rng)
+            self.stats_["sampled_chance_nodes"] += 1
         node.actions.append(act)
         return act
 
+    def _draw(self, node: _Node, act: _Action, u: np.ndarray | None,
+              rng: np.random.Generator) -> tuple[bool, _Node | None]:
+        """Draw an outcome of a sampled chance node: (whether it is new, its child)."""
+        certain, objs, probs = act.sampler
+        seen = rng.random(len(objs)) < probs
+        m = certain
+        for k in objs[seen].tolist():
+            m |= 1 << k
+        p = float(np.prod(np.where(seen, probs, 1.0 - probs)))
+        for _, child, mask in act.outcomes:
+            if mask == m:
+                return False, child
+        b = node.belief
+        child = self._node(b.observe_mask(act.a, m), u, node.plan)
+        act.outcomes.append((p, child, m))
+        act.psum += p
+        return True, child
+
     @staticmethod
     def _backup(act: _Action) -> None:
-        act.q = act.cost + sum(p * (0.0 if c is None else c.value) for p, c in act.outcomes)
+        if act.sampler is None:
+            act.q = act.cost + sum(p * (0.0 if c is None else c.value) for p, c in act.outcomes)
+        else:  # self-normalised over the distinct outcomes drawn so far
+            act.q = act.cost + sum(p * (0.0 if c is None else c.value)
+                                   for p, c, _ in act.outcomes) / act.psum
 
     def _simulate(self, root: _Node, rng: np.random.Generator, u: np.ndarray | None) -> None:
         path: list[tuple[_Node, _Action]] = []
         node: _Node | None = root
         while node is not None:
             allowed = math.ceil(self.widening * max(node.n, 1) ** self.widening_exponent)
-            if len(node.actions) < min(allowed, len(node.order)):
-                path.append((node, self._open(node, u)))
+            if len(node.actions) < min(allowed, len(self._order(node))):
+                path.append((node, self._open(node, u, rng)))
                 break
             act = self._select(node)
             path.append((node, act))
-            r = rng.random()
-            nxt = None
-            for p, child in act.outcomes:
-                r -= p
-                nxt = child
-                if r < 0:
-                    break
+            if act.sampler is None:
+                r = rng.random()
+                nxt = None
+                for p, child in act.outcomes:
+                    r -= p
+                    nxt = child
+                    if r < 0:
+                        break
+            else:
+                room = math.ceil(self.widening * max(act.n, 1) ** self.widening_exponent)
+                if len(act.outcomes) < room:
+                    new, nxt = self._draw(node, act, u, rng)
+                    if new:
+                        break
+                else:  # descend into a drawn outcome, in proportion to its probability
+                    r = rng.random() * act.psum
+                    nxt = None
+                    for p, child, _ in act.outcomes:
+                        r -= p
+                        nxt = child
+                        if r < 0:
+                            break
             node = nxt
         for nd, act in reversed(path):
             self._backup(act)
@@ -233,7 +371,12 @@ class MCTS(Policy):
         return best
 
     def search(self, belief: Belief) -> _Node:
-        """Run the search from ``belief``; the root node with its open actions."""
+        """Run the search from ``belief``; the root node with its open actions.
+
+        A time budget counts from the call (the root's own valuation and the subtree kept
+        included); the last simulation started before the deadline finishes.
+        """
+        start = time.perf_counter()
         self._check(belief)
         if belief.done:
             raise PolicyError("the hunt is over: nothing to search")
@@ -246,16 +389,16 @@ class MCTS(Policy):
         else:
             rng = self.rng_
         u = None
-        if self.estimator in ("auto", "sample"):
+        if self.estimator_ in ("auto", "sample"):
             u = key_stream(self.seed, belief.key, salt=1).random(
                 (self.n_samples, self.instance_.n_objects))
-        root = self._node(belief, u)
+        root = self._node(belief, u, None)
         if self.time_budget_s is None:
             for _ in range(self.n_simulations):
                 self._simulate(root, rng, u)
             self.stats_["simulations"] += self.n_simulations
         else:
-            end = time.perf_counter() + self.time_budget_s
+            end = start + self.time_budget_s
             while True:
                 self._simulate(root, rng, u)
                 self.stats_["simulations"] += 1
@@ -274,7 +417,7 @@ class MCTS(Policy):
                 continue
             keep[k] = nd
             for act in nd.actions:
-                stack.extend(c for _, c in act.outcomes if c is not None)
+                stack.extend(o[1] for o in act.outcomes if o[1] is not None)
         self.stats_["reused_nodes"] += len(keep)
         self.tree_ = keep
 
@@ -307,7 +450,9 @@ class MCTS(Policy):
             "method": "UCT with Bellman backups on the exact belief",
             "budget": (f"{self.time_budget_s} s per decision" if self.time_budget_s
                        else f"{self.n_simulations} simulations per decision"),
-            **stats, "estimates": dict(self.ctg_.counts), "tree_nodes": len(self.tree_),
+            **stats, "tree_nodes": len(self.tree_),
+            "estimates": (dict(self.ctg_.counts) if self.leaf_ is None
+                          else {"plan": self.leaf_.count}),
         }
         slow = too_slow(self, self.instance_)
         if slow:
