@@ -13,6 +13,7 @@ from . import dqn  # noqa: F401  (registers dqn and dqn-nomap; PyTorch imported 
 from . import replan  # noqa: F401  (registers salesman-replan)
 from . import rollout  # noqa: F401  (registers rollout)
 from . import mcts  # noqa: F401  (registers mcts)
+from . import _rollout_tables  # noqa: F401  (registers table-rollout)
 from . import learned  # noqa: F401  (registers learned: imitation-trained, NumPy inference)
 from .base import (
     TIE_RTOL,

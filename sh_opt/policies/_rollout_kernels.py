@@ -1,0 +1,639 @@
+"""Compiled belief core of ``table-rollout`` (numba; imported on first use only).
+
+States are ``(cur, visited, found)`` in the *local* numbering of
+:class:`~sh_opt.policies._rollout_core.HuntArrays` (the support nodes in node order, then the
+start): the robot's node, the bitmask of observed nodes and the bitmask of found objects.
+The posterior of a state is :func:`sh_opt.belief.mask_posterior` compiled here from the same
+source (Bayes' rule stays in ``belief.py``); the outcome distribution of looking at a node is
+the one of :func:`sh_opt.belief.outcome_distribution` (objects independent: one factor per
+object that may be seen there; certain when no live placement avoids the node). Both are
+checked equal to ``belief.py`` by ``tests/policies/test_rollout_core.py``, and
+:func:`table_value` to :func:`sh_opt.exact.tablebase.table_bound`.
+
+Values (``formulations/anytime.md``, section 6):
+
+- :func:`base_value`: the exact expected cost ``J`` of finishing with a *table-completed* base
+  policy: a base rule (:data:`~sh_opt.policies._rollout_core.BASE_NAMES`) while more objects
+  are unfound than one sub-hunt table holds, the tables' optimal move once they hold them all
+  (there ``J`` is the tabled optimum itself). Memoised on the canonical key (visited nodes
+  outside the support of the unfound objects no longer matter) in a typed dict that lives as
+  long as the prepared policy; an explicit stack instead of recursion.
+- :func:`q_values`: ``Q1(a) = first[a] + sum_m p(m) min_i J_i(a, m)`` for every candidate
+  ``a``, and ``Q2`` (one more minimum over the successor's candidates) for the ``top`` best.
+
+Speed note: numba passes a NamedTuple of arrays by value and counts references to every array
+in it at each call that is not inlined (measured: 0.4-0.9 us per call with the 24 arrays of
+:class:`HuntArrays`), so the helpers are inlined and the base recursion is a loop.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, types
+from numba.typed import Dict
+
+from ..belief import mask_posterior as _mask_posterior_py
+from ._rollout_core import BASE_NAMES
+
+__all__ = ["mask_posterior", "new_memo", "posterior", "outcomes", "base_choice", "base_value",
+           "q_values", "canonical_key", "table_value", "N_RULES", "N_TAGS"]
+
+mask_posterior = njit(cache=True, inline="always")(_mask_posterior_py)
+
+#: Number of base rules.
+N_RULES = len(BASE_NAMES)
+#: Memo tags: one per base rule (its ``J``), ``N_RULES`` for ``V1``, ``N_RULES + 1`` for
+#: ``V2``; the memo key is
+#: ``canonical key * N_TAGS + tag``.
+N_TAGS = N_RULES + 2
+_REL = 1e-9
+_INLINE = {"cache": True, "inline": "always"}
+
+
+def new_memo():
+    """An empty memo: ``canonical key * N_TAGS + tag -> value``."""
+    return Dict.empty(key_type=types.int64, value_type=types.float64)
+
+
+@njit(**_INLINE)
+def canonical_key(cur, visited, found, d):  # pragma: no cover
+    """``((found * n + cur) << n) | (visited & U)``, ``U`` the support of the unfound objects."""
+    obj_support = d.obj_support
+    union = np.int64(0)
+    for k in range(d.n_obj):
+        if not (found >> k) & 1:
+            union |= obj_support[k]
+    return ((found * d.n_nodes + cur) << d.n_nodes) | (visited & union)
+
+
+@njit(**_INLINE)
+def posterior(visited, found, d, mass, post, nlive):  # pragma: no cover
+    """Posterior of every placement (``mask_posterior``) and the live count per object."""
+    pl_obj = d.pl_obj
+    mask_posterior(pl_obj, d.pl_prob, d.pl_mask, visited, found, mass, post)
+    nlive[:] = 0
+    for j in range(len(post)):
+        if post[j] > 0.0:
+            nlive[pl_obj[j]] += 1
+
+
+@njit(**_INLINE)
+def outcomes(a, post, nlive, d, hit, nhit, out_p, out_m):  # pragma: no cover
+    """The outcome distribution of looking at local node ``a``: fills ``out_p``/``out_m``
+    (probability, mask of the objects seen) and returns their number."""
+    node_pl, pl_obj = d.node_pl, d.pl_obj
+    hit[:] = 0.0
+    nhit[:] = 0
+    for r in range(d.node_ptr[a], d.node_ptr[a + 1]):
+        j = node_pl[r]
+        if post[j] > 0.0:
+            o = pl_obj[j]
+            hit[o] += post[j]
+            nhit[o] += 1
+    n_out = 1
+    out_p[0] = 1.0
+    out_m[0] = 0
+    for o in range(d.n_obj):
+        if nhit[o] == 0:
+            continue
+        bit = np.int64(1) << o
+        q = min(hit[o], 1.0)
+        if q >= 1.0 or nhit[o] == nlive[o]:
+            for i in range(n_out):
+                out_m[i] |= bit
+        else:
+            for i in range(n_out):
+                out_p[n_out + i] = out_p[i] * q
+                out_m[n_out + i] = out_m[i] | bit
+                out_p[i] = out_p[i] * (1.0 - q)
+            n_out *= 2
+    return n_out
+
+
+@njit(**_INLINE)
+def p_any(post, d, pany):  # pragma: no cover
+    """``p_any`` of every local node: ``1 - prod_o (1 - P(o seen there))`` (0: nothing left).
+
+    The placements of a node (``node_pl``) are in placement order, so grouped by object.
+    """
+    node_ptr, node_pl, pl_obj = d.node_ptr, d.node_pl, d.pl_obj
+    for a in range(d.n_nodes):
+        acc = 1.0
+        last = -1
+        s = 0.0
+        for r in range(node_ptr[a], node_ptr[a + 1]):
+            j = node_pl[r]
+            o = pl_obj[j]
+            if o != last:
+                if last >= 0:
+                    acc *= 1.0 - min(s, 1.0)
+                last = o
+                s = 0.0
+            s += post[j]
+        if last >= 0:
+            acc *= 1.0 - min(s, 1.0)
+        pany[a] = max(1.0 - acc, 0.0)
+
+
+# ---------------------------------------------------------------------- the sub-hunt tables
+@njit(**_INLINE)
+def digit(o, visited, found, d):  # pragma: no cover
+    """Object ``o``'s digit in the tables: its observed pattern's rank, ``radix - 1`` if found."""
+    if (found >> o) & 1:
+        return d.sub_radix[o] - 1
+    obj_nodes = d.sub_obj_nodes
+    p = np.int64(0)
+    for i in range(d.sub_obj_ns[o]):
+        if (visited >> obj_nodes[o, i]) & 1:
+            p |= np.int64(1) << i
+    return d.sub_pat2dig[o, p]
+
+
+@njit(**_INLINE)
+def table_value(s, cur, visited, found, d):  # pragma: no cover
+    """The optimum of tabled sub-hunt ``s`` at a state (the addressing of
+    :mod:`sh_opt.exact.tablebase`: mixed-radix digits, the robot's node lowest)."""
+    stride = d.sub_stride
+    code = np.int64(0)
+    for o in range(d.n_obj):
+        st = stride[s, o]
+        if st != 0:
+            code += digit(o, visited, found, d) * st
+    return d.sub_values[d.sub_offset[s] + code * d.n_nodes + cur]
+
+
+@njit(**_INLINE)
+def exact_table(cur, visited, found, d):  # pragma: no cover
+    """The tabled optimum if one tabled sub-hunt holds every unfound object, else -1."""
+    if d.sub_k == 0:
+        return -1.0
+    s = d.sub_lookup[d.full & ~found]
+    if s < 0:
+        return -1.0
+    return table_value(s, cur, visited, found, d)
+
+
+@njit(**_INLINE)
+def bound(cur, visited, found, d):  # pragma: no cover
+    """Lower bound on the optimal cost-to-go: the tabled optimum where exact, else the best
+    tabled sub-hunt of unfound objects (0 without tables), as ``table_bound`` computes it."""
+    if found == d.full or d.sub_k == 0:
+        return 0.0
+    s = d.sub_lookup[d.full & ~found]
+    if s >= 0:
+        return table_value(s, cur, visited, found, d)
+    masks = d.sub_masks
+    best = 0.0
+    for s in range(len(masks)):
+        if masks[s] & found:
+            continue
+        v = table_value(s, cur, visited, found, d)
+        if v > best:
+            best = v
+    return best
+
+
+# ---------------------------------------------------------------------- base rules
+@njit(**_INLINE)
+def _cheap_rule(rule, first, post, d, pany, nexp):  # pragma: no cover
+    """Rules 0-2: least travel cost over ``p_any`` / nearest / least cost over expected finds.
+
+    Ties: relative 1e-9, then shorter travel, then node order.
+    """
+    p_any(post, d, pany)
+    if rule == 2:
+        node_ptr, node_pl = d.node_ptr, d.node_pl
+        for a in range(d.n_nodes):
+            nexp[a] = 0.0
+            for r in range(node_ptr[a], node_ptr[a + 1]):
+                nexp[a] += post[node_pl[r]]
+    best = -1
+    bs = np.inf
+    bc = np.inf
+    for a in range(d.n_nodes):
+        if pany[a] <= 0.0:
+            continue
+        c = first[a]
+        if rule == 0:
+            s = c / pany[a]
+        elif rule == 1:
+            s = c
+        else:
+            s = c / nexp[a]
+        if best < 0 or s < bs - _REL * abs(bs) or (s <= bs + _REL * abs(bs) and c < bc):
+            best = a
+            bs = s
+            bc = c
+    return best
+
+
+@njit(**_INLINE)
+def _table_rule(cur, first, visited, found, post, nlive, d, sc):  # pragma: no cover
+    """Rule 3 (``table-greedy``): least ``first[a] + sum_m p(m) LB(a, m)``, ``LB`` a tabled
+    lower bound of the successor: after a find the best tabled sub-hunt of the unfound objects
+    (:func:`bound`); when nothing is found the best of the ``len(sc.hard_i)`` sub-hunts that
+    are hardest at this state (ranked by their optimum at the robot's node; all of them if
+    there are fewer). The optimal move once one table holds the unfound objects. Ties as in
+    :func:`_cheap_rule`.
+    """
+    masks = d.sub_masks
+    n_sub = len(masks)
+    hard_i, hard_v, pany, hit, nhit = sc.hard_i, sc.hard_v, sc.pany, sc.hit, sc.nhit
+    n_hard = len(hard_i)
+    for i in range(n_hard):
+        hard_i[i] = -1
+        hard_v[i] = -1.0
+    for s in range(n_sub):
+        if masks[s] & found:
+            continue
+        v = table_value(s, cur, visited, found, d)
+        if v > hard_v[n_hard - 1]:
+            j = n_hard - 1
+            while j > 0 and hard_v[j - 1] < v:
+                hard_v[j] = hard_v[j - 1]
+                hard_i[j] = hard_i[j - 1]
+                j -= 1
+            hard_v[j] = v
+            hard_i[j] = s
+    p_any(post, d, pany)
+    best = -1
+    bs = np.inf
+    bc = np.inf
+    out_p, out_m = sc.rule_p, sc.rule_m
+    for a in range(d.n_nodes):
+        if pany[a] <= 0.0:
+            continue
+        n_out = outcomes(a, post, nlive, d, hit, nhit, out_p, out_m)
+        vis = visited | (np.int64(1) << a)
+        tot = 0.0
+        for i in range(n_out):
+            f = found | out_m[i]
+            if f == d.full:
+                continue
+            if out_m[i] & ~found:  # a find: the hardest sub-hunts may hold it, bound anew
+                lb = bound(a, vis, f, d)
+            else:
+                lb = 0.0
+                for h in range(n_hard):
+                    s = hard_i[h]
+                    if s < 0:
+                        break
+                    v = table_value(s, a, vis, f, d)
+                    if v > lb:
+                        lb = v
+            tot += out_p[i] * lb
+        c = first[a]
+        score = c + tot
+        if (best < 0 or score < bs - _REL * abs(bs)
+                or (score <= bs + _REL * abs(bs) and c < bc)):
+            best = a
+            bs = score
+            bc = c
+    return best
+
+
+@njit(**_INLINE)
+def base_choice(rule, cur, visited, found, first, post, nlive, d, sc):  # pragma: no cover
+    """The move of base rule ``rule`` (index into ``BASE_NAMES``) at a state: a local node.
+
+    ``first[a]`` is the travel cost from the robot to local node ``a``; ``table-greedy``
+    falls back to ``prob-prox`` on an instance without tables.
+    """
+    if rule <= 2 or d.sub_k == 0:
+        return _cheap_rule(rule if rule <= 2 else 0, first, post, d, sc.pany, sc.nexp)
+    return _table_rule(cur, first, visited, found, post, nlive, d, sc)
+
+
+@njit(**_INLINE)
+def _push(top, base, cur, visited, found, key, d, sc, post, nlive):  # pragma: no cover
+    """Open the frame of a state at row ``top``: the base's move and its outcomes."""
+    posterior(visited, found, d, sc.mass, post, nlive)
+    a = base_choice(base, cur, visited, found, d.cost[cur], post, nlive, d, sc)
+    n_out = outcomes(a, post, nlive, d, sc.hit, sc.nhit, sc.out_p[top], sc.out_m[top])
+    return a, n_out
+
+
+@njit(cache=True)
+def base_value(base, cur, visited, found, d, memo, sc):  # pragma: no cover
+    """Exact expected cost of finishing with the table-completed base ``base`` (memoised).
+
+    ``J(s) = e[cur, a] + sum_m p(m) J(a, visited + a, found + m)``, ``a`` the base's move,
+    ``J = 0`` once every object is found and the tabled optimum once one table holds the
+    unfound objects; evaluated depth first on an explicit stack (one frame per move).
+    """
+    full = d.full
+    if found == full:
+        return 0.0
+    t = exact_table(cur, visited, found, d)
+    if t >= 0.0:
+        return t
+    key = canonical_key(cur, visited, found, d) * N_TAGS + base
+    v = memo.get(key, -1.0)
+    if v >= 0.0:
+        return v
+    f_cur, f_vis, f_found, f_act = sc.f_cur, sc.f_vis, sc.f_found, sc.f_act
+    f_key, f_i, f_nout, f_tot = sc.f_key, sc.f_i, sc.f_nout, sc.f_tot
+    out_p, out_m, post, nlive = sc.out_p, sc.out_m, sc.post, sc.nlive
+    cost = d.cost
+    top = 0
+    a, n_out = _push(0, base, cur, visited, found, key, d, sc, post, nlive)
+    f_cur[0], f_vis[0], f_found[0], f_act[0] = cur, visited | (np.int64(1) << a), found, a
+    f_key[0], f_i[0], f_nout[0], f_tot[0] = key, 0, n_out, 0.0
+    while True:
+        i = f_i[top]
+        if i < f_nout[top]:
+            f_i[top] = i + 1
+            a = f_act[top]
+            vis = f_vis[top]
+            f = f_found[top] | out_m[top, i]
+            p = out_p[top, i]
+            if f == full:
+                continue
+            t = exact_table(a, vis, f, d)
+            if t >= 0.0:
+                f_tot[top] += p * t
+                continue
+            k = canonical_key(a, vis, f, d) * N_TAGS + base
+            v = memo.get(k, -1.0)
+            if v >= 0.0:
+                f_tot[top] += p * v
+                continue
+            top += 1
+            b, n_out = _push(top, base, a, vis, f, k, d, sc, post, nlive)
+            f_cur[top], f_vis[top], f_found[top], f_act[top] = a, vis | (np.int64(1) << b), f, b
+            f_key[top], f_i[top], f_nout[top], f_tot[top] = k, 0, n_out, 0.0
+            continue
+        v = cost[f_cur[top], f_act[top]] + f_tot[top]
+        memo[f_key[top]] = v
+        if top == 0:
+            return v
+        top -= 1
+        f_tot[top] += out_p[top, f_i[top] - 1] * v
+
+
+@njit(cache=True)
+def min_base_value(cur, visited, found, d, memo, bases, sc):  # pragma: no cover
+    """``V0``: the least of the bases' exact values ``J`` at a state."""
+    best = np.inf
+    for b in bases:
+        v = base_value(b, cur, visited, found, d, memo, sc)
+        if v < best:
+            best = v
+    return best
+
+
+# ---------------------------------------------------------------------- lookahead
+@njit(cache=True)
+def candidates(cur, visited, found, first, d, bases, prune, post, nlive, sc,
+               cand):  # pragma: no cover
+    """The scored candidates of a state (fills ``post``/``nlive``/``cand``; returns their
+    number): the local nodes with ``p_any > 0``; with ``prune > 0`` only the ``prune`` best by
+    travel cost over ``p_any``, plus every base's own move (the improvement property needs
+    them) and the nearest candidate; node order."""
+    n = d.n_nodes
+    posterior(visited, found, d, sc.mass, post, nlive)
+    keep = np.zeros(n, dtype=np.bool_)
+    if prune > 0:
+        for b in bases:
+            keep[base_choice(b, cur, visited, found, first, post, nlive, d, sc)] = True
+        keep[base_choice(1, cur, visited, found, first, post, nlive, d, sc)] = True
+    pany = np.empty(n)
+    p_any(post, d, pany)
+    nc = 0
+    score = np.empty(n)
+    for a in range(n):
+        if pany[a] > 0.0:
+            cand[nc] = a
+            score[nc] = first[a] / pany[a]
+            nc += 1
+    if prune > 0 and nc > prune:
+        order = np.argsort(score[:nc], kind="mergesort")
+        for i in range(prune):
+            keep[cand[order[i]]] = True
+        m = 0
+        for i in range(nc):
+            if keep[cand[i]]:
+                cand[m] = cand[i]
+                m += 1
+        nc = m
+    return nc
+
+
+@njit(cache=True)
+def _q1(cur, visited, found, first, d, memo, bases, prune, keep, cand, q, sc):  # pragma: no cover
+    """Depth-1 values ``Q1(a) = first[a] + sum_m p(m) V0(a, visited + a, found + m)`` of the
+    candidates (pruned to ``prune``, 0: all); fills ``cand``/``q``, returns their number.
+
+    Branch and bound: candidates are scored in the order of a lower bound on ``Q1`` (the
+    tables' :func:`bound` of each successor); one whose bound exceeds the ``keep``-th best
+    ``Q1`` so far (beyond the 1e-9 tie tolerance) is not scored and gets ``inf``: it can be
+    neither the arg-min nor among the ``keep`` best.
+    """
+    post = np.empty(len(d.pl_obj))
+    nlive = np.empty(d.n_obj, dtype=np.int64)
+    nc = candidates(cur, visited, found, first, d, bases, prune, post, nlive, sc, cand)
+    hit = np.empty(d.n_obj)
+    nhit = np.empty(d.n_obj, dtype=np.int64)
+    out_p = np.empty((nc, d.max_out))
+    out_m = np.empty((nc, d.max_out), dtype=np.int64)
+    n_out = np.empty(nc, dtype=np.int64)
+    lbq = np.empty(nc)
+    for i in range(nc):
+        a = cand[i]
+        n_out[i] = outcomes(a, post, nlive, d, hit, nhit, out_p[i], out_m[i])
+        vis = visited | (np.int64(1) << a)
+        total = 0.0
+        for r in range(n_out[i]):
+            total += out_p[i, r] * bound(a, vis, found | out_m[i, r], d)
+        lbq[i] = first[a] + total
+    order = np.argsort(lbq, kind="mergesort")
+    best = np.full(max(keep, 1), np.inf)  # the keep smallest Q1 so far, ascending
+    for r0 in range(nc):
+        i = order[r0]
+        thr = best[-1]
+        if lbq[i] > thr + _REL * abs(thr):
+            q[i] = np.inf
+            continue
+        a = cand[i]
+        vis = visited | (np.int64(1) << a)
+        total = 0.0
+        for r in range(n_out[i]):
+            f = found | out_m[i, r]
+            if f == d.full:
+                continue
+            t = exact_table(a, vis, f, d)
+            if t < 0.0:
+                t = min_base_value(a, vis, f, d, memo, bases, sc)
+            total += out_p[i, r] * t
+        v = first[a] + total
+        q[i] = v
+        if v < best[-1]:
+            j = len(best) - 1
+            while j > 0 and best[j - 1] > v:
+                best[j] = best[j - 1]
+                j -= 1
+            best[j] = v
+    return nc
+
+
+@njit(cache=True)
+def _v1(cur, visited, found, d, memo, bases, prune, sc):  # pragma: no cover
+    """``V1``: the least depth-1 value at a state over the candidates pruned to ``prune``
+    (0 when done, the table where exact); memoised under the tag ``N_RULES``."""
+    if found == d.full:
+        return 0.0
+    t = exact_table(cur, visited, found, d)
+    if t >= 0.0:
+        return t
+    key = canonical_key(cur, visited, found, d) * N_TAGS + N_RULES
+    v = memo.get(key, -1.0)
+    if v >= 0.0:
+        return v
+    cand = np.empty(d.n_nodes, dtype=np.int64)
+    q = np.empty(d.n_nodes)
+    nc = _q1(cur, visited, found, d.cost[cur], d, memo, bases, prune, 1, cand, q, sc)
+    best = np.inf
+    for i in range(nc):
+        if q[i] < best:
+            best = q[i]
+    memo[key] = best
+    return best
+
+
+@njit(cache=True)
+def _q2(cur, visited, found, first, d, memo, bases, top, prune, cand, q,
+        sc):  # pragma: no cover
+    """Lookahead values of the candidates of a state; fills ``cand``/``q``, returns their
+    number (``inf``: not scored, bound above the best).
+
+    Every candidate gets ``Q1``; the ``top`` best of them by ``Q1`` (0: none) get
+    ``Q2(a) = first[a] + sum_m p(m) V1(a, visited + a, found + m)`` instead, ``V1`` over the
+    successor's candidates pruned to ``prune``. ``Q2 <= Q1`` (``V1 <= V0``: the bases' moves
+    are among the pruned candidates), which keeps the improvement property
+    (``formulations/anytime.md``, section 6). ``first[a]`` is the travel cost from the robot
+    (which may stand off the local numbering under ``walk``; ``cur`` is then any local node:
+    it only ranks the sub-hunts of ``table-greedy``).
+    """
+    nc = _q1(cur, visited, found, first, d, memo, bases, 0, max(top, 1), cand, q, sc)
+    if top <= 0 or nc == 0:
+        return nc
+    post = np.empty(len(d.pl_obj))
+    nlive = np.empty(d.n_obj, dtype=np.int64)
+    posterior(visited, found, d, np.empty(d.n_obj), post, nlive)
+    hit = np.empty(d.n_obj)
+    nhit = np.empty(d.n_obj, dtype=np.int64)
+    out_p = np.empty(d.max_out)
+    out_m = np.empty(d.max_out, dtype=np.int64)
+    order = np.argsort(q[:nc], kind="mergesort")
+    for r in range(min(top, nc)):
+        i = order[r]
+        if q[i] == np.inf:
+            break
+        a = cand[i]
+        n_out = outcomes(a, post, nlive, d, hit, nhit, out_p, out_m)
+        vis = visited | (np.int64(1) << a)
+        total = 0.0
+        for o in range(n_out):
+            total += out_p[o] * _v1(a, vis, found | out_m[o], d, memo, bases, prune, sc)
+        q[i] = min(q[i], first[a] + total)
+    return nc
+
+
+@njit(cache=True)
+def _v2(cur, visited, found, d, memo, bases, top, prune, sc):  # pragma: no cover
+    """``V2``: the least value of :func:`_q2` at a state (memoised under ``N_RULES + 1``)."""
+    if found == d.full:
+        return 0.0
+    t = exact_table(cur, visited, found, d)
+    if t >= 0.0:
+        return t
+    key = canonical_key(cur, visited, found, d) * N_TAGS + N_RULES + 1
+    v = memo.get(key, -1.0)
+    if v >= 0.0:
+        return v
+    cand = np.empty(d.n_nodes, dtype=np.int64)
+    q = np.empty(d.n_nodes)
+    nc = _q2(cur, visited, found, d.cost[cur], d, memo, bases, top, prune, cand, q, sc)
+    best = np.inf
+    for i in range(nc):
+        if q[i] < best:
+            best = q[i]
+    memo[key] = best
+    return best
+
+
+@njit(cache=True)
+def q_values(cur, visited, found, first, d, memo, bases, top, prune, top3, cand, q,
+             sc):  # pragma: no cover
+    """Lookahead values of the candidates of a state; fills ``cand``/``q``, returns their
+    number (``inf``: not scored, its bound is above the best).
+
+    :func:`_q2` (``Q1`` for all, ``Q2`` for the ``top`` best), then for the ``top3`` best of
+    those (0: none) ``Q3(a) = first[a] + sum_m p(m) V2(a, visited + a, found + m)``.
+    ``Q3 <= Q2 <= Q1`` and each level's arg-min is among the next level's scored ones, which
+    keeps the improvement property (``formulations/anytime.md``, section 6).
+    """
+    nc = _q2(cur, visited, found, first, d, memo, bases, max(top, top3), prune, cand, q, sc)
+    if top3 <= 0 or nc == 0:
+        return nc
+    post = np.empty(len(d.pl_obj))
+    nlive = np.empty(d.n_obj, dtype=np.int64)
+    posterior(visited, found, d, np.empty(d.n_obj), post, nlive)
+    hit = np.empty(d.n_obj)
+    nhit = np.empty(d.n_obj, dtype=np.int64)
+    out_p = np.empty(d.max_out)
+    out_m = np.empty(d.max_out, dtype=np.int64)
+    order = np.argsort(q[:nc], kind="mergesort")
+    for r in range(min(top3, nc)):
+        i = order[r]
+        if q[i] == np.inf:
+            break
+        a = cand[i]
+        n_out = outcomes(a, post, nlive, d, hit, nhit, out_p, out_m)
+        vis = visited | (np.int64(1) << a)
+        total = 0.0
+        for o in range(n_out):
+            total += out_p[o] * _v2(a, vis, found | out_m[o], d, memo, bases, top, prune, sc)
+        q[i] = min(q[i], first[a] + total)
+    return nc
+
+
+@njit(cache=True)
+def base_move(rule, cur, visited, found, first, d, sc):  # pragma: no cover
+    """The move of the table-completed base ``rule`` at a state (a local node).
+
+    The rule's move while no table holds the unfound objects; once one does, the tables'
+    optimal move (least ``first[a] + sum_m p(m) V*(a, m)``; ties as in the rules).
+    """
+    post = np.empty(len(d.pl_obj))
+    nlive = np.empty(d.n_obj, dtype=np.int64)
+    posterior(visited, found, d, np.empty(d.n_obj), post, nlive)
+    if exact_table(max(cur, 0), visited, found, d) < 0.0:
+        return base_choice(rule, max(cur, 0), visited, found, first, post, nlive, d, sc)
+    pany = np.empty(d.n_nodes)
+    p_any(post, d, pany)
+    hit = np.empty(d.n_obj)
+    nhit = np.empty(d.n_obj, dtype=np.int64)
+    out_p = np.empty(d.max_out)
+    out_m = np.empty(d.max_out, dtype=np.int64)
+    best = -1
+    bs = np.inf
+    bc = np.inf
+    for a in range(d.n_nodes):
+        if pany[a] <= 0.0:
+            continue
+        n_out = outcomes(a, post, nlive, d, hit, nhit, out_p, out_m)
+        vis = visited | (np.int64(1) << a)
+        tot = 0.0
+        for i in range(n_out):
+            f = found | out_m[i]
+            if f != d.full:
+                tot += out_p[i] * exact_table(a, vis, f, d)
+        c = first[a]
+        score = c + tot
+        if (best < 0 or score < bs - _REL * abs(bs)
+                or (score <= bs + _REL * abs(bs) and c < bc)):
+            best = a
+            bs = score
+            bc = c
+    return best
