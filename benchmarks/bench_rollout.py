@@ -60,13 +60,14 @@ def kx3(k: int, seed: int) -> sh_opt.Instance:
                            disjoint=True)
 
 
-def instances(families: list[str], seeds: int) -> list[tuple[str, sh_opt.Instance]]:
+def instances(families: list[str], seeds: int,
+              ks: tuple[int, ...] = (4, 5, 6, 7, 8)) -> list[tuple[str, sh_opt.Instance]]:
     out = []
     if "paper10" in families:
         out += [("paper10", sh_opt.read(ROOT / f"instances/generated/paper-n10-s{s}.json"))
                 for s in range(5)]
     if "kx3" in families:
-        out += [(f"{k}x3", kx3(k, s)) for k in range(4, 9) for s in range(seeds)]
+        out += [(f"{k}x3", kx3(k, s)) for k in ks for s in range(seeds)]
     if "hard" in families:
         out += [(f"{k}x3", sh_opt.read(ROOT / f"instances/generated/hard-{k}x3-s{s}.json"))
                 for k in (6, 8) for s in range(3)]
@@ -109,7 +110,7 @@ def run_cost(args) -> None:
           "paper policy | prepare (s) | table k (MiB) |")
     print("|---|---|---:|---:|---:|---:|---:|---|---:|---:|")
     worst: dict[str, dict[str, list[float]]] = {}
-    for fam, inst in instances(args.families, args.seeds):
+    for fam, inst in instances(args.families, args.seeds, args.ks):
         opt, status = optimum(inst, args.optima, args.solve_limit)
         vals = {}
         info = {}
@@ -165,9 +166,11 @@ def run_time(args) -> None:
     if args.old:
         specs.append(("rollout", OLD_ROLLOUT))
     specs.append(("bayes-open-loop", {}))
-    for fam, inst in instances(args.families, args.seeds):
+    for fam, inst in instances(args.families, args.seeds, args.ks):
         arrs = sample_arrangements(inst, args.hunts, 0)
         for name, settings in specs:
+            if name == "bayes-open-loop" and len(inst.support) > 16:
+                continue  # 0.5 s per decision at 18 support: left out of the timing
             pol = get(name, **settings)
             try:
                 time_hunts(inst, pol, arrs[:1])  # compile and warm, untimed
@@ -196,7 +199,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--families", nargs="+", default=["paper10", "kx3"],
                     choices=("paper10", "kx3", "hard"))
     ap.add_argument("--seeds", type=int, default=6, help="seeds per K of the kx3 family")
-    ap.add_argument("--hunts", type=int, default=20, help="timed hunts per instance")
+    ap.add_argument("--ks", type=int, nargs="+", default=[4, 5, 6, 7, 8],
+                    help="the K of the kx3 family")
+    ap.add_argument("--hunts", type=int, default=10, help="timed hunts per instance")
     ap.add_argument("--no-old", dest="old", action="store_false",
                     help="leave out the old rollout (slow to evaluate at 24 support)")
     ap.add_argument("--optima", type=Path, default=HERE / "rollout_optima.json",

@@ -5,7 +5,7 @@ then the start if it is not one of them) as the kernels of
 :mod:`sh_opt.policies._rollout_kernels` read it, together with the exact sub-hunt tables of
 :mod:`sh_opt.exact.tablebase` (built by :func:`build_arrays`; ``k`` is the largest subset
 size that fits the entry budget, and at most ``n_objects - 2``: the tables never solve the
-whole hunt, see ``formulations/anytime.md``, section 6).
+whole hunt, see ``formulations/anytime.md``, section 7).
 """
 
 from __future__ import annotations

@@ -10,7 +10,7 @@ object that may be seen there; certain when no live placement avoids the node). 
 checked equal to ``belief.py`` by ``tests/policies/test_rollout_core.py``, and
 :func:`table_value` to :func:`sh_opt.exact.tablebase.table_bound`.
 
-Values (``formulations/anytime.md``, section 6):
+Values (``formulations/anytime.md``, section 7):
 
 - :func:`base_value`: the exact expected cost ``J`` of finishing with a *table-completed* base
   policy: a base rule (:data:`~sh_opt.policies._rollout_core.BASE_NAMES`) while more objects
@@ -510,7 +510,7 @@ def _q2(cur, visited, found, first, d, memo, bases, top, prune, cand, q,
     ``Q2(a) = first[a] + sum_m p(m) V1(a, visited + a, found + m)`` instead, ``V1`` over the
     successor's candidates pruned to ``prune``. ``Q2 <= Q1`` (``V1 <= V0``: the bases' moves
     are among the pruned candidates), which keeps the improvement property
-    (``formulations/anytime.md``, section 6). ``first[a]`` is the travel cost from the robot
+    (``formulations/anytime.md``, section 7). ``first[a]`` is the travel cost from the robot
     (which may stand off the local numbering under ``walk``; ``cur`` is then any local node:
     it only ranks the sub-hunts of ``table-greedy``).
     """
@@ -571,7 +571,7 @@ def q_values(cur, visited, found, first, d, memo, bases, top, prune, top3, cand,
     :func:`_q2` (``Q1`` for all, ``Q2`` for the ``top`` best), then for the ``top3`` best of
     those (0: none) ``Q3(a) = first[a] + sum_m p(m) V2(a, visited + a, found + m)``.
     ``Q3 <= Q2 <= Q1`` and each level's arg-min is among the next level's scored ones, which
-    keeps the improvement property (``formulations/anytime.md``, section 6).
+    keeps the improvement property (``formulations/anytime.md``, section 7).
     """
     nc = _q2(cur, visited, found, first, d, memo, bases, max(top, top3), prune, cand, q, sc)
     if top3 <= 0 or nc == 0:

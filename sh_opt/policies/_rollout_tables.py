@@ -21,7 +21,7 @@ reuse the first one's work).
 
 Cost improvement: the policy is never worse than any of its bases in expectation, from every
 belief (Bertsekas' rollout with several base heuristics; the argument is in
-``formulations/anytime.md``, section 6, and ``tests/policies/test_table_rollout.py`` checks it
+``formulations/anytime.md``, section 7, and ``tests/policies/test_table_rollout.py`` checks it
 by exact evaluation against :class:`TableBase`). The decision is a function of the belief
 key, so ``sh_opt.evaluate`` scores it exactly.
 """
