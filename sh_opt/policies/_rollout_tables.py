@@ -148,6 +148,9 @@ class TableRollout(_TableCore):
     """
 
     name = "table-rollout"
+    #: Measured up to 24 support nodes (``notes/rollout2-readme.md``); a batch that honours
+    #: ``expensive`` skips it beyond (:func:`sh_opt.policies.rollout.too_slow`).
+    max_support: ClassVar[int] = 24
 
     def __init__(self, bases: tuple[str, ...] | list[str] = DEFAULT_BASES, top: int = 4,
                  top3: int = 2, prune: int = 0, table_entries: int = DEFAULT_TABLE_ENTRIES,

@@ -216,3 +216,12 @@ def test_info_says_how_it_decided():
     info = pol.info()
     assert info["table_k"] == 2 and info["table_entries"] > 0
     assert "3-step" in info["method"] and "table-greedy" in info["method"]
+
+
+def test_a_batch_may_skip_it_beyond_the_measured_size():
+    from sh_opt.policies.rollout import too_slow
+
+    big = sh_opt.generate(31, n_objects=10, min_locations=3, max_locations=3, seed=0,
+                          exclude_start=True, disjoint=True)
+    assert "30 support nodes exceed 24" in too_slow(get("table-rollout"), big)
+    assert too_slow(get("table-rollout"), box4()) is None
