@@ -105,6 +105,7 @@ class ProblemData(NamedTuple):
     sub_obj_ns: np.ndarray
     sub_pat2dig: np.ndarray
     sub_radix: np.ndarray
+    sub_members: np.ndarray
 
 
 class Scratch(NamedTuple):

@@ -66,11 +66,15 @@ class SubsetTables:
         An object's digit: the rank of its observed pattern among the *possible* ones (those
         leaving a placement alive), ``radix - 1`` once found; ``pat2dig`` is -1 for an
         impossible pattern.
+    members : numpy.ndarray
+        ``(n_sub, k)`` the objects of each tabled subset.
     """
 
     def __init__(self, k, masks, offset, stride, lookup, values, obj_nodes, obj_ns, pat2dig,
-                 dig2pat, radix):
+                 dig2pat, radix, members=None):
         self.k = k
+        self.members = (np.zeros((len(masks), max(k, 1)), dtype=np.int64) if members is None
+                        else members)
         self.masks, self.offset, self.stride = masks, offset, stride
         self.lookup, self.values = lookup, values
         self.obj_nodes, self.obj_ns = obj_nodes, obj_ns
@@ -80,14 +84,15 @@ class SubsetTables:
     def nbytes(self) -> int:
         return sum(a.nbytes for a in (self.masks, self.offset, self.stride, self.lookup,
                                       self.values, self.obj_nodes, self.obj_ns, self.pat2dig,
-                                      self.dig2pat, self.radix))
+                                      self.dig2pat, self.radix, self.members))
 
     def fields(self) -> dict[str, object]:
         """The ``sub_*`` fields of :class:`~sh_opt.exact._problem.ProblemData`."""
         return dict(sub_k=self.k, sub_masks=self.masks, sub_offset=self.offset,
                     sub_stride=self.stride, sub_lookup=self.lookup, sub_values=self.values,
                     sub_obj_nodes=self.obj_nodes, sub_obj_ns=self.obj_ns,
-                    sub_pat2dig=self.pat2dig, sub_radix=self.radix)
+                    sub_pat2dig=self.pat2dig, sub_radix=self.radix,
+                    sub_members=self.members)
 
     @classmethod
     def empty(cls, n_obj: int) -> SubsetTables:
@@ -189,7 +194,7 @@ def build_tables(prob_data, obj_nodes_list: list[list[int]], max_entries: int,
     lookup = np.full(1 << n_obj, -1, dtype=np.int64)
     _fill_lookup(lookup, masks)
     return SubsetTables(k, masks, offset, stride, lookup, values, obj_nodes, ns, pat2dig,
-                        dig2pat, rad)
+                        dig2pat, rad, members)
 
 
 @njit(cache=True)
@@ -342,42 +347,50 @@ def _fill_one(s, values, members, stride, sizes, offset, obj_nodes, ns, pat2dig,
 
 
 @njit(cache=True)
+def object_digits(visited, found, pb, digits):  # pragma: no cover
+    """Each tabled object's digit for a state into ``digits`` (found: ``radix - 1``)."""
+    for o in range(pb.n_obj):
+        if (found >> o) & 1:
+            digits[o] = pb.sub_radix[o] - 1
+        else:
+            p = np.int64(0)
+            for i in range(pb.sub_obj_ns[o]):
+                if (visited >> pb.sub_obj_nodes[o, i]) & 1:
+                    p |= np.int64(1) << i
+            digits[o] = pb.sub_pat2dig[o, p]
+
+
+@njit(cache=True)
 def table_bound(cur, visited, found, pb):  # pragma: no cover
     """``(value, exact)`` from the subset tables for a state; ``(0, False)`` without tables.
 
     Exact when every unfound object is in one tabled subset; otherwise the largest value over
-    the tabled subsets of unfound objects (each a valid bound).
+    the tabled subsets of unfound objects (each a valid bound). The objects' digits are
+    computed once; each subset's code is then a sum over its ``k`` members.
     """
     if pb.sub_k == 0:
         return 0.0, False
+    digits = np.empty(pb.n_obj, dtype=np.int64)
+    object_digits(visited, found, pb, digits)
     unfound = pb.full & ~found
     idx = pb.sub_lookup[unfound]
     if idx >= 0:
-        return _table_value(idx, cur, visited, found, pb), True
+        return _subset_value(idx, cur, digits, pb), True
     best = 0.0
     for s in range(len(pb.sub_masks)):
         if pb.sub_masks[s] & found:
             continue
-        v = _table_value(s, cur, visited, found, pb)
+        v = _subset_value(s, cur, digits, pb)
         if v > best:
             best = v
     return best, False
 
 
 @njit(cache=True)
-def _table_value(s, cur, visited, found, pb):  # pragma: no cover
+def _subset_value(s, cur, digits, pb):  # pragma: no cover
     code = np.int64(0)
-    for o in range(pb.n_obj):
-        st = pb.sub_stride[s, o]
-        if st == 0:
-            continue
-        if (found >> o) & 1:
-            d = pb.sub_radix[o] - 1
-        else:
-            p = np.int64(0)
-            for i in range(pb.sub_obj_ns[o]):
-                if (visited >> pb.sub_obj_nodes[o, i]) & 1:
-                    p |= np.int64(1) << i
-            d = pb.sub_pat2dig[o, p]
-        code += d * st
+    members = pb.sub_members[s]
+    for r in range(len(members)):
+        o = members[r]
+        code += digits[o] * pb.sub_stride[s, o]
     return pb.sub_values[pb.sub_offset[s] + code * pb.n_nodes + cur]
