@@ -43,12 +43,17 @@ class SearchConfig:
         Store the bounds of children that are not expanded (faster, more memo entries).
     max_arrangements : int
         Most arrangements the perfect-information bound enumerates per state.
+    table_layout : str
+        ``"auto"`` (the compact layout of :class:`~sh_opt.exact.tablebase.CompactLayout`
+        when the tabled objects' supports are pairwise disjoint, else dense), ``"dense"`` or
+        ``"compact"`` (an error if the supports overlap).
     """
 
     max_table_entries: int | None = None
     max_table_k: int | None = None
     store_child_bounds: bool = bool(_STORE_CHILD_BOUNDS)
     max_arrangements: int = _OFFLINE_MAX_ARRANGEMENTS
+    table_layout: str = "auto"
 
     def __post_init__(self) -> None:
         for name in ("max_table_entries", "max_table_k"):
@@ -59,6 +64,9 @@ class SearchConfig:
         if not isinstance(self.max_arrangements, int) or self.max_arrangements < 1:
             raise ValueError(f"SearchConfig.max_arrangements = {self.max_arrangements!r} not "
                              "understood; expected an integer >= 1")
+        if self.table_layout not in ("auto", "dense", "compact"):
+            raise ValueError(f"SearchConfig.table_layout = {self.table_layout!r} not "
+                             "understood; expected 'auto', 'dense' or 'compact'")
 
 
 class ProblemData(NamedTuple):
@@ -106,6 +114,11 @@ class ProblemData(NamedTuple):
     sub_pat2dig: np.ndarray
     sub_radix: np.ndarray
     sub_members: np.ndarray
+    sub_compact: int
+    sub_unobs: np.ndarray
+    sub_nunobs: np.ndarray
+    sub_cum: np.ndarray
+    sub_ctot: np.ndarray
 
 
 class Scratch(NamedTuple):
@@ -302,7 +315,7 @@ class Problem:
         cfg = self.config
         budget = DEFAULT_MAX_ENTRIES if cfg.max_table_entries is None else cfg.max_table_entries
         self.tables = build_tables(self.pb, self._obj_nodes, budget, cfg.max_table_k,
-                                   max_seconds=max_seconds)
+                                   max_seconds=max_seconds, layout=cfg.table_layout)
         self.pb = self.pb._replace(**self.tables.fields())
         self._tables_built = True
 

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit, prange
@@ -33,14 +34,52 @@ __all__ = ["SubsetTables", "plan_subsets", "build_tables", "table_bound", "MAX_S
 MAX_SUPPORT = 8
 #: Instances with more objects than this get no tables (the dense subset lookup is 2**K).
 MAX_OBJECTS = 20
-#: Default budget of the tables (float64 entries): 2 GiB (the solver caps it at half its
-#: memory limit).
-DEFAULT_MAX_ENTRIES = 1 << 28
+#: Default budget of the tables (float64 entries): 4 GiB (the solver caps it at half its
+#: memory limit: 2 GiB under its default limit of 4 GiB).
+DEFAULT_MAX_ENTRIES = 1 << 29
 #: Construction speed assumed when a time limit caps the tables: table entries times
 #: candidate moves per second (measured 7e7 on a loaded 2-core machine; taken at 4e7).
 BUILD_RATE = 4e7
+#: The same for the compact layout: table entries times twice the mean slots per digit state
+#: per second (measured 6.1e7 per CPU second on 10 x 3, k = 6: 8.9e9 in 146 CPU s on two
+#: threads; taken at 5e7 for the wall clock).
+BUILD_RATE_COMPACT = 5e7
 #: Tables of at least this many entries are filled on every core (subsets in parallel).
 PARALLEL_MIN_ENTRIES = 1 << 22
+
+
+class CompactLayout(NamedTuple):
+    """The *compact* layout of the tables (objects with pairwise disjoint supports).
+
+    Instead of :math:`V_A(c, D)` for every robot node ``c`` (``L`` floats per digit state
+    ``D``), a compact table stores, per ``D``, one *slot* per unobserved support node ``m`` of
+    each unfound member: :math:`E_m(D) = \\sum_S P(S \\mid m) V_A(m, D'_S)`, the expected
+    value after moving to ``m`` (``inf`` if ``m`` is in no live placement). Then
+    :math:`V_A(c, D) = \\min_m e_{cm} + E_m(D)` is read in the search. Only the node's owner
+    changes at ``m`` (supports are disjoint), so the slots of a ``D`` are its members'
+    unobserved nodes in member order: about 9 per ``D`` for 6 objects x 3 single-node
+    placements instead of ``L = 31``. The start of ``D``'s slots is a closed-form prefix
+    count (:func:`_compact_base`).
+
+    Attributes
+    ----------
+    on : int
+        1 if ``values`` is in this layout.
+    unobs : numpy.ndarray
+        ``(K, R, w)`` the unobserved support nodes (solver numbering) of each object's digit.
+    nunobs : numpy.ndarray
+        ``(K, R)`` their number (0 for the found digit).
+    cum : numpy.ndarray
+        ``(K, R + 1)`` prefix sums of ``nunobs`` over the digits.
+    ctot : numpy.ndarray
+        ``(K,)`` the total of ``nunobs`` over an object's digits.
+    """
+
+    on: int
+    unobs: np.ndarray
+    nunobs: np.ndarray
+    cum: np.ndarray
+    ctot: np.ndarray
 
 
 class SubsetTables:
@@ -68,13 +107,19 @@ class SubsetTables:
         impossible pattern.
     members : numpy.ndarray
         ``(n_sub, k)`` the objects of each tabled subset.
+    compact : CompactLayout
+        The slot layout of ``values`` when ``compact.on`` (see :class:`CompactLayout`).
     """
 
     def __init__(self, k, masks, offset, stride, lookup, values, obj_nodes, obj_ns, pat2dig,
-                 dig2pat, radix, members=None):
+                 dig2pat, radix, members=None, compact=None):
         self.k = k
         self.members = (np.zeros((len(masks), max(k, 1)), dtype=np.int64) if members is None
                         else members)
+        n_obj = len(radix)
+        self.compact = compact if compact is not None else CompactLayout(
+            0, np.zeros((n_obj, 1, 1), dtype=np.int64), np.zeros((n_obj, 1), dtype=np.int64),
+            np.zeros((n_obj, 2), dtype=np.int64), np.zeros(n_obj, dtype=np.int64))
         self.masks, self.offset, self.stride = masks, offset, stride
         self.lookup, self.values = lookup, values
         self.obj_nodes, self.obj_ns = obj_nodes, obj_ns
@@ -84,7 +129,8 @@ class SubsetTables:
     def nbytes(self) -> int:
         return sum(a.nbytes for a in (self.masks, self.offset, self.stride, self.lookup,
                                       self.values, self.obj_nodes, self.obj_ns, self.pat2dig,
-                                      self.dig2pat, self.radix, self.members))
+                                      self.dig2pat, self.radix, self.members))\
+            + sum(a.nbytes for a in self.compact[1:])
 
     def fields(self) -> dict[str, object]:
         """The ``sub_*`` fields of :class:`~sh_opt.exact._problem.ProblemData`."""
@@ -92,7 +138,9 @@ class SubsetTables:
                     sub_stride=self.stride, sub_lookup=self.lookup, sub_values=self.values,
                     sub_obj_nodes=self.obj_nodes, sub_obj_ns=self.obj_ns,
                     sub_pat2dig=self.pat2dig, sub_radix=self.radix,
-                    sub_members=self.members)
+                    sub_members=self.members, sub_compact=self.compact.on,
+                    sub_unobs=self.compact.unobs, sub_nunobs=self.compact.nunobs,
+                    sub_cum=self.compact.cum, sub_ctot=self.compact.ctot)
 
     @classmethod
     def empty(cls, n_obj: int) -> SubsetTables:
@@ -117,7 +165,8 @@ def digit_radix(obj_nodes: list[int], placements: list[int]) -> list[int]:
 
 def plan_subsets(radix: list[int], eligible: list[int], n_nodes: int, max_entries: int,
                  max_k: int | None = None, max_seconds: float | None = None,
-                 n_moves: list[int] | None = None) -> tuple[int, list[tuple[int, ...]]]:
+                 n_moves: list[int] | None = None,
+                 slots: list[int] | None = None) -> tuple[int, list[tuple[int, ...]]]:
     """The largest ``k`` whose ``k``-subsets of the eligible objects fit in ``max_entries``.
 
     ``radix[o]`` is the number of digit values of object ``o`` (possible patterns + found).
@@ -125,6 +174,9 @@ def plan_subsets(radix: list[int], eligible: list[int], n_nodes: int, max_entrie
     one-object case of the solver, not tabled), or if there are more than
     :data:`MAX_OBJECTS` objects. With ``max_seconds``, also the estimated construction time
     (entries times the subset's support nodes ``n_moves``, at :data:`BUILD_RATE`) must fit.
+    With ``slots`` (each object's slot total, :class:`CompactLayout`), the sizes are those
+    of the compact layout and its work is entries times twice the mean slots per digit
+    state, at :data:`BUILD_RATE_COMPACT`.
     """
     if len(radix) > MAX_OBJECTS:
         return 0, []
@@ -133,37 +185,81 @@ def plan_subsets(radix: list[int], eligible: list[int], n_nodes: int, max_entrie
         subs = list(itertools.combinations(eligible, k))
         if len(subs) > max_entries:
             continue
-        sizes = [n_nodes * math.prod(radix[o] for o in s) for s in subs]
+        if slots is None:
+            sizes = [n_nodes * math.prod(radix[o] for o in s) for s in subs]
+        else:
+            sizes = [compact_size([radix[o] for o in s], [slots[o] for o in s]) for s in subs]
         if sum(sizes) > max_entries:
             continue
         if max_seconds is not None:
-            moves = n_moves or [1] * len(radix)
-            work = sum(z * sum(moves[o] for o in s) for z, s in zip(sizes, subs, strict=True))
-            if work > BUILD_RATE * max_seconds:
+            if slots is None:
+                moves = n_moves or [1] * len(radix)
+                work = sum(z * sum(moves[o] for o in s)
+                           for z, s in zip(sizes, subs, strict=True))
+                rate = BUILD_RATE
+            else:
+                work = sum(2 * z * z / math.prod(radix[o] for o in s)
+                           for z, s in zip(sizes, subs, strict=True))
+                rate = BUILD_RATE_COMPACT
+            if work > rate * max_seconds:
                 continue
         return k, subs
     return 0, []
 
 
+def compact_size(radix: list[int], slots: list[int]) -> int:
+    """Entries of a compact table: the slots of every digit state,
+    :math:`\\sum_r C_r \\prod_{r' \\ne r} R_{r'}` (``slots[r]`` = :math:`C_r`, the slots of
+    member ``r`` summed over its digits)."""
+    total = math.prod(radix)
+    return sum(c * (total // r) for r, c in zip(radix, slots, strict=True))
+
+
 def build_tables(prob_data, obj_nodes_list: list[list[int]], max_entries: int,
-                 max_k: int | None = None, max_seconds: float | None = None) -> SubsetTables:
+                 max_k: int | None = None, max_seconds: float | None = None,
+                 layout: str = "auto") -> SubsetTables:
     """Compute the subset tables of an instance (``prob_data`` a
-    :class:`~sh_opt.exact._problem.ProblemData`; its ``sub_*`` fields are not read)."""
+    :class:`~sh_opt.exact._problem.ProblemData`; its ``sub_*`` fields are not read).
+
+    ``layout``: ``"dense"`` (:math:`V_A(c, D)` for every node), ``"compact"``
+    (:class:`CompactLayout`; needs the eligible objects' supports pairwise disjoint, else
+    ``ValueError``) or ``"auto"`` (compact where possible).
+    """
     n_obj, n = prob_data.n_obj, prob_data.n_nodes
     obj_ns = [len(x) for x in obj_nodes_list]
+    if layout not in ("auto", "dense", "compact"):
+        raise ValueError(f"table layout {layout!r} not understood; expected 'auto', 'dense' "
+                         "or 'compact'")
     if n_obj > MAX_OBJECTS or max_entries < 1:
         return SubsetTables.empty(n_obj)
     eligible = [o for o in range(n_obj) if 0 < obj_ns[o] <= MAX_SUPPORT]
+    disjoint = all(not set(obj_nodes_list[a]) & set(obj_nodes_list[b])
+                   for a, b in itertools.combinations(eligible, 2))
+    if layout == "compact" and not disjoint:
+        raise ValueError("the compact table layout needs the tabled objects' supports to be "
+                         "pairwise disjoint")
+    compact = layout != "dense" and disjoint
     pats: list[list[int]] = [[] for _ in range(n_obj)]
     for o in eligible:
         first, count = int(prob_data.obj_first[o]), int(prob_data.obj_count[o])
         pats[o] = digit_radix(obj_nodes_list[o],
                               [int(m) for m in prob_data.pl_mask[first:first + count]])
     radix = [len(p) + 1 for p in pats]
-    k, subs = plan_subsets(radix, eligible, n, max_entries, max_k, max_seconds, obj_ns)
+    width = max(1, max(obj_ns))
+    unobs = np.full((n_obj, max(radix), width), -1, dtype=np.int64)
+    nunobs = np.zeros((n_obj, max(radix)), dtype=np.int64)
+    for o in eligible:
+        for d, p in enumerate(pats[o]):
+            free = [v for i, v in enumerate(obj_nodes_list[o]) if not p >> i & 1]
+            unobs[o, d, :len(free)] = free
+            nunobs[o, d] = len(free)
+    cum = np.zeros((n_obj, max(radix) + 1), dtype=np.int64)
+    cum[:, 1:] = np.cumsum(nunobs, axis=1)
+    ctot = nunobs.sum(axis=1)
+    k, subs = plan_subsets(radix, eligible, n, max_entries, max_k, max_seconds, obj_ns,
+                           slots=ctot.tolist() if compact else None)
     if k == 0:
         return SubsetTables.empty(n_obj)
-    width = max(1, max(obj_ns))
     obj_nodes = np.full((n_obj, width), -1, dtype=np.int64)
     pat2dig = np.full((n_obj, 1 << width), -1, dtype=np.int64)
     dig2pat = np.full((n_obj, max(radix)), -1, dtype=np.int64)
@@ -184,17 +280,170 @@ def build_tables(prob_data, obj_nodes_list: list[list[int]], max_entries: int,
             stride[i, o] = st
             st *= radix[o]
         sizes[i] = st
-    offset = np.concatenate([[0], np.cumsum(sizes * n)[:-1]]).astype(np.int64)
-    values = np.zeros(int((sizes * n).sum()))
+    layout_arrays = CompactLayout(int(compact), unobs, nunobs, cum, ctot)
+    if compact:
+        entries = np.array([compact_size([radix[o] for o in s], [int(ctot[o]) for o in s])
+                            for s in subs], dtype=np.int64)
+    else:
+        entries = sizes * n
+    offset = np.concatenate([[0], np.cumsum(entries)[:-1]]).astype(np.int64)
+    values = np.zeros(int(entries.sum()))
     # both cores where they pay: threads cost more than they give on small tables
-    fill = _fill if len(values) >= PARALLEL_MIN_ENTRIES and len(subs) > 1 else _fill_serial
-    fill(values, members, stride, sizes, offset, obj_nodes, ns, pat2dig, dig2pat, rad,
-         prob_data.cost, prob_data.pl_obj, prob_data.pl_prob, prob_data.pl_mask,
-         prob_data.obj_first, prob_data.obj_count, n)
+    parallel = len(values) >= PARALLEL_MIN_ENTRIES and len(subs) > 1
+    if compact:
+        fill = _fill_compact if parallel else _fill_compact_serial
+        fill(values, members, stride, sizes, offset, obj_nodes, ns, pat2dig, dig2pat, rad,
+             unobs, nunobs, cum, ctot, prob_data.cost, prob_data.pl_obj, prob_data.pl_prob,
+             prob_data.pl_mask, prob_data.obj_first, prob_data.obj_count)
+    else:
+        fill = _fill if parallel else _fill_serial
+        fill(values, members, stride, sizes, offset, obj_nodes, ns, pat2dig, dig2pat, rad,
+             prob_data.cost, prob_data.pl_obj, prob_data.pl_prob, prob_data.pl_mask,
+             prob_data.obj_first, prob_data.obj_count, n)
     lookup = np.full(1 << n_obj, -1, dtype=np.int64)
     _fill_lookup(lookup, masks)
     return SubsetTables(k, masks, offset, stride, lookup, values, obj_nodes, ns, pat2dig,
-                        dig2pat, rad, members)
+                        dig2pat, rad, members, layout_arrays)
+
+
+@njit(cache=True)
+def _compact_base(members, stride_s, radix, nunobs, cum, ctot, dig):  # pragma: no cover
+    """Index of the first slot of the digit state ``dig`` (digits by member position) in its
+    compact table: the slots of every smaller code, counted by the highest differing digit
+    ``j`` (digits above equal, digit ``j`` smaller, digits below free)."""
+    k = len(members)
+    total = np.int64(0)
+    for j in range(k):
+        oj = members[j]
+        w = stride_s[oj]
+        above = np.int64(0)
+        for r in range(j + 1, k):
+            above += nunobs[members[r], dig[r]]
+        below = np.int64(0)
+        for r in range(j):
+            orr = members[r]
+            below += ctot[orr] * (w // radix[orr])
+        total += dig[j] * (above * w + below) + cum[oj, dig[j]] * w
+    return total
+
+
+@njit(cache=True)
+def _compact_min(values, start, members, unobs, nunobs, dig, c, cost):  # pragma: no cover
+    """:math:`V_A(c, D) = \\min_m e_{cm} + E_m(D)` from the slots at ``start`` (0 once every
+    member is found)."""
+    best = np.inf
+    slot = start
+    any_slot = False
+    for r in range(len(members)):
+        o = members[r]
+        d = dig[r]
+        for i in range(nunobs[o, d]):
+            any_slot = True
+            v = cost[c, unobs[o, d, i]] + values[slot]
+            slot += 1
+            if v < best:
+                best = v
+    return best if any_slot else 0.0
+
+
+@njit(cache=True, parallel=True)
+def _fill_compact(values, members, stride, sizes, offset, obj_nodes, ns, pat2dig, dig2pat,
+                  radix, unobs, nunobs, cum, ctot, cost, pl_obj, pl_prob, pl_mask, obj_first,
+                  obj_count):  # pragma: no cover
+    """Backward induction of every compact table, the subsets in parallel."""
+    for s in prange(len(members)):
+        _fill_compact_one(s, values, members, stride, sizes, offset, obj_nodes, ns, pat2dig,
+                          dig2pat, radix, unobs, nunobs, cum, ctot, cost, pl_obj, pl_prob,
+                          pl_mask, obj_first, obj_count)
+
+
+@njit(cache=True)
+def _fill_compact_serial(values, members, stride, sizes, offset, obj_nodes, ns, pat2dig,
+                         dig2pat, radix, unobs, nunobs, cum, ctot, cost, pl_obj, pl_prob,
+                         pl_mask, obj_first, obj_count):  # pragma: no cover
+    """:func:`_fill_compact` on one thread."""
+    for s in range(len(members)):
+        _fill_compact_one(s, values, members, stride, sizes, offset, obj_nodes, ns, pat2dig,
+                          dig2pat, radix, unobs, nunobs, cum, ctot, cost, pl_obj, pl_prob,
+                          pl_mask, obj_first, obj_count)
+
+
+@njit(cache=True)
+def _fill_compact_one(s, values, members, stride, sizes, offset, obj_nodes, ns, pat2dig,
+                      dig2pat, radix, unobs, nunobs, cum, ctot, cost, pl_obj, pl_prob, pl_mask,
+                      obj_first, obj_count):  # pragma: no cover
+    """Backward induction of the compact table of subset ``s`` (every digit state, highest
+    code first; a move to ``m`` changes only the digit of ``m``'s owner)."""
+    mem = members[s]
+    k = len(mem)
+    n_pl = len(pl_obj)
+    digit = np.zeros(k, dtype=np.int64)
+    post = np.zeros(n_pl)
+    nlive = np.zeros(k, dtype=np.int64)
+    base_s = offset[s]
+    st_s = stride[s]
+    for code in range(sizes[s] - 1, -1, -1):
+        x = code
+        for r in range(k):
+            o = mem[r]
+            digit[r] = x % radix[o]
+            x //= radix[o]
+        start = base_s + _compact_base(mem, st_s, radix, nunobs, cum, ctot, digit)
+        slot = start
+        for r in range(k):
+            o = mem[r]
+            d = digit[r]
+            if d == radix[o] - 1:
+                continue  # found: no slots
+            pattern = dig2pat[o, d]
+            vm = np.int64(0)
+            for i in range(ns[o]):
+                if (pattern >> i) & 1:
+                    vm |= np.int64(1) << obj_nodes[o, i]
+            tot = 0.0
+            nlive[r] = 0
+            for j in range(obj_first[o], obj_first[o] + obj_count[o]):
+                if pl_mask[j] & vm:
+                    post[j] = 0.0
+                else:
+                    post[j] = pl_prob[j]
+                    tot += pl_prob[j]
+            for j in range(obj_first[o], obj_first[o] + obj_count[o]):
+                if post[j] > 0.0:
+                    post[j] /= tot
+                    nlive[r] += 1
+            for i in range(nunobs[o, d]):
+                m = unobs[o, d, i]
+                hit = 0.0
+                nhit = 0
+                for j in range(obj_first[o], obj_first[o] + obj_count[o]):
+                    if post[j] > 0.0 and (pl_mask[j] >> m) & 1:
+                        hit += post[j]
+                        nhit += 1
+                if nhit == 0:  # in no live placement: not a candidate
+                    values[slot] = np.inf
+                    slot += 1
+                    continue
+                # found here (the digit becomes "found")
+                digit[r] = radix[o] - 1
+                v_found = _compact_min(values, base_s + _compact_base(
+                    mem, st_s, radix, nunobs, cum, ctot, digit), mem, unobs, nunobs, digit, m,
+                    cost)
+                if nhit == nlive[r] or hit >= 1.0:  # certainly seen (as in the search)
+                    e = v_found
+                else:  # not seen: the pattern gains m (still possible)
+                    bit = -1
+                    for i2 in range(ns[o]):
+                        if obj_nodes[o, i2] == m:
+                            bit = i2
+                    digit[r] = pat2dig[o, pattern | (np.int64(1) << bit)]
+                    v_seen = _compact_min(values, base_s + _compact_base(
+                        mem, st_s, radix, nunobs, cum, ctot, digit), mem, unobs, nunobs, digit,
+                        m, cost)
+                    e = hit * v_found + (1.0 - hit) * v_seen
+                digit[r] = d
+                values[slot] = e
+                slot += 1
 
 
 @njit(cache=True)
@@ -388,8 +637,16 @@ def table_bound(cur, visited, found, pb):  # pragma: no cover
 
 @njit(cache=True)
 def _subset_value(s, cur, digits, pb):  # pragma: no cover
-    code = np.int64(0)
     members = pb.sub_members[s]
+    if pb.sub_compact:
+        dig = np.empty(len(members), dtype=np.int64)
+        for r in range(len(members)):
+            dig[r] = digits[members[r]]
+        start = pb.sub_offset[s] + _compact_base(members, pb.sub_stride[s], pb.sub_radix,
+                                                 pb.sub_nunobs, pb.sub_cum, pb.sub_ctot, dig)
+        return _compact_min(pb.sub_values, start, members, pb.sub_unobs, pb.sub_nunobs, dig,
+                            cur, pb.cost)
+    code = np.int64(0)
     for r in range(len(members)):
         o = members[r]
         code += digits[o] * pb.sub_stride[s, o]
