@@ -52,6 +52,9 @@ __all__ = ["solve", "SolveResult", "SolveStatus", "PolicyTable", "SearchConfig",
 #: Relative tolerance of the consistency checks between bounds and values.
 _RTOL = 1e-9
 _FIRST_CHUNK = 1 << 14
+#: Under a time limit the first run is short, so that the expansion rate that sizes the next
+#: runs is measured early (a long first run overshot a 60 s limit by 20 s at load 10).
+_FIRST_CHUNK_TIMED = 1 << 11
 #: With a limit, each run asks "is the optimum below lower + _BISECT * (upper - lower)?"
 _BISECT = 0.25
 #: Default limit on the solver's memory: memo table, subset tables (at most half) and data.
@@ -449,7 +452,8 @@ def _search(
     peak = prob.nbytes + memo.nbytes + greedy.nbytes
     beta = incumbent * (1 + 1e-9) + 1e-12  # the optimum lies below: the search settles it
     target, bisect = beta, time_limit is not None or max_states is not None
-    lower, status, chunk, rate = 0.0, None, _FIRST_CHUNK, None
+    chunk = _FIRST_CHUNK if deadline is None else _FIRST_CHUNK_TIMED
+    lower, status, rate = 0.0, None, None
     cur, visited, found, observe = root
     memo_limit = None if max_memory_bytes is None else max_memory_bytes - prob.nbytes
     while status is None:

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import time
 from typing import NamedTuple
 
 import numpy as np
@@ -44,6 +45,10 @@ BUILD_RATE = 4e7
 #: per second (measured 6.1e7 per CPU second on 10 x 3, k = 6: 8.9e9 in 146 CPU s on two
 #: threads; taken at 5e7 for the wall clock).
 BUILD_RATE_COMPACT = 5e7
+#: Under a time limit, the construction time of plans of at least this many subsets is
+#: projected from the measured time of their first subset (and ``k`` lowered if it does not
+#: fit).
+CALIBRATE_MIN_SUBSETS = 8
 #: Tables of at least this many entries are filled on every core (subsets in parallel).
 PARALLEL_MIN_ENTRIES = 1 << 22
 
@@ -253,77 +258,137 @@ def build_tables(prob_data, obj_nodes_list: list[list[int]], max_entries: int,
             free = [v for i, v in enumerate(obj_nodes_list[o]) if not p >> i & 1]
             unobs[o, d, :len(free)] = free
             nunobs[o, d] = len(free)
+    # what a move to the i-th unobserved node of object o at digit d shows: the posterior
+    # mass there (hit), whether certainly (sure), the digit if not seen (dseen); hit < 0: the
+    # node is in no live placement (not a candidate)
+    hit = np.zeros((n_obj, max(radix), width))
+    sure = np.zeros((n_obj, max(radix), width), dtype=np.int64)
+    dseen = np.full((n_obj, max(radix), width), -1, dtype=np.int64)
+    for o in eligible:
+        first, count = int(prob_data.obj_first[o]), int(prob_data.obj_count[o])
+        masks_o = [int(m) for m in prob_data.pl_mask[first:first + count]]
+        prior = [float(p) for p in prob_data.pl_prob[first:first + count]]
+        index = {p: d for d, p in enumerate(pats[o])}
+        for d, p in enumerate(pats[o]):
+            seen = sum(1 << v for i, v in enumerate(obj_nodes_list[o]) if p >> i & 1)
+            live = [j for j, m in enumerate(masks_o) if not m & seen]
+            tot = sum(prior[j] for j in live)
+            post = {j: prior[j] / tot for j in live}  # (as the search: normalised, summed)
+            for i in range(nunobs[o, d]):
+                v = int(unobs[o, d, i])
+                at = [j for j in live if masks_o[j] >> v & 1]
+                if not at:
+                    hit[o, d, i] = -1.0
+                    continue
+                h = 0.0
+                for j in at:
+                    h += post[j]
+                hit[o, d, i] = h
+                sure[o, d, i] = int(len(at) == len(live) or h >= 1.0)
+                if not sure[o, d, i]:
+                    bit = obj_nodes_list[o].index(v)
+                    dseen[o, d, i] = index[p | (1 << bit)]
     cum = np.zeros((n_obj, max(radix) + 1), dtype=np.int64)
     cum[:, 1:] = np.cumsum(nunobs, axis=1)
     ctot = nunobs.sum(axis=1)
-    k, subs = plan_subsets(radix, eligible, n, max_entries, max_k, max_seconds, obj_ns,
-                           slots=ctot.tolist() if compact else None)
-    if k == 0:
-        return SubsetTables.empty(n_obj)
-    obj_nodes = np.full((n_obj, width), -1, dtype=np.int64)
-    pat2dig = np.full((n_obj, 1 << width), -1, dtype=np.int64)
-    dig2pat = np.full((n_obj, max(radix)), -1, dtype=np.int64)
-    for o, nodes in enumerate(obj_nodes_list):
-        obj_nodes[o, :len(nodes)] = nodes
-        for d, p in enumerate(pats[o]):
-            pat2dig[o, p] = d
-            dig2pat[o, d] = p
-    ns = np.array(obj_ns, dtype=np.int64)
-    rad = np.array(radix, dtype=np.int64)
-    masks = np.array([sum(1 << o for o in s) for s in subs], dtype=np.int64)
-    members = np.array(subs, dtype=np.int64)
-    stride = np.zeros((len(subs), n_obj), dtype=np.int64)
-    sizes = np.zeros(len(subs), dtype=np.int64)
-    for i, s in enumerate(subs):
-        st = 1
-        for o in s:
-            stride[i, o] = st
-            st *= radix[o]
-        sizes[i] = st
-    layout_arrays = CompactLayout(int(compact), unobs, nunobs, cum, ctot)
-    if compact:
-        entries = np.array([compact_size([radix[o] for o in s], [int(ctot[o]) for o in s])
-                            for s in subs], dtype=np.int64)
-    else:
-        entries = sizes * n
-    offset = np.concatenate([[0], np.cumsum(entries)[:-1]]).astype(np.int64)
-    values = np.zeros(int(entries.sum()))
-    # both cores where they pay: threads cost more than they give on small tables
-    parallel = len(values) >= PARALLEL_MIN_ENTRIES and len(subs) > 1
-    if compact:
-        fill = _fill_compact if parallel else _fill_compact_serial
-        fill(values, members, stride, sizes, offset, obj_nodes, ns, pat2dig, dig2pat, rad,
-             unobs, nunobs, cum, ctot, prob_data.cost, prob_data.pl_obj, prob_data.pl_prob,
-             prob_data.pl_mask, prob_data.obj_first, prob_data.obj_count)
-    else:
-        fill = _fill if parallel else _fill_serial
-        fill(values, members, stride, sizes, offset, obj_nodes, ns, pat2dig, dig2pat, rad,
-             prob_data.cost, prob_data.pl_obj, prob_data.pl_prob, prob_data.pl_mask,
-             prob_data.obj_first, prob_data.obj_count, n)
+    t_start = time.perf_counter()
+    while True:
+        left = None if max_seconds is None else max_seconds - (time.perf_counter() - t_start)
+        k, subs = plan_subsets(radix, eligible, n, max_entries, max_k, left, obj_ns,
+                               slots=ctot.tolist() if compact else None)
+        if k == 0:
+            return SubsetTables.empty(n_obj)
+        obj_nodes = np.full((n_obj, width), -1, dtype=np.int64)
+        pat2dig = np.full((n_obj, 1 << width), -1, dtype=np.int64)
+        dig2pat = np.full((n_obj, max(radix)), -1, dtype=np.int64)
+        for o, nodes in enumerate(obj_nodes_list):
+            obj_nodes[o, :len(nodes)] = nodes
+            for d, p in enumerate(pats[o]):
+                pat2dig[o, p] = d
+                dig2pat[o, d] = p
+        ns = np.array(obj_ns, dtype=np.int64)
+        rad = np.array(radix, dtype=np.int64)
+        masks = np.array([sum(1 << o for o in s) for s in subs], dtype=np.int64)
+        members = np.array(subs, dtype=np.int64)
+        stride = np.zeros((len(subs), n_obj), dtype=np.int64)
+        sizes = np.zeros(len(subs), dtype=np.int64)
+        for i, s in enumerate(subs):
+            st = 1
+            for o in s:
+                stride[i, o] = st
+                st *= radix[o]
+            sizes[i] = st
+        layout_arrays = CompactLayout(int(compact), unobs, nunobs, cum, ctot)
+        if compact:
+            entries = np.array([compact_size([radix[o] for o in s], [int(ctot[o]) for o in s])
+                                for s in subs], dtype=np.int64)
+        else:
+            entries = sizes * n
+        offset = np.concatenate([[0], np.cumsum(entries)[:-1]]).astype(np.int64)
+        values = np.zeros(int(entries.sum()))
+
+        if compact:
+            rest = (rad, unobs, nunobs, cum, ctot, hit, sure, dseen, prob_data.cost)
+        else:
+            rest = (obj_nodes, ns, pat2dig, dig2pat, rad, prob_data.cost, prob_data.pl_obj,
+                    prob_data.pl_prob, prob_data.pl_mask, prob_data.obj_first,
+                    prob_data.obj_count, n)
+        tabs = (values, members, stride, sizes, offset)
+
+        # both cores where they pay: threads cost more than they give on small tables
+        parallel = len(values) >= PARALLEL_MIN_ENTRIES and len(subs) > 1
+        if max_seconds is None or len(subs) < CALIBRATE_MIN_SUBSETS:
+            _fill_range(tabs, rest, 0, len(subs), parallel, compact)
+            break
+        # calibrate on the machine as loaded now: time the first subset (on one thread); if
+        # the rest would not fit the time on one thread, take the next smaller k
+        t1 = time.perf_counter()
+        _fill_range(tabs, rest, 0, 1, False, compact)
+        projected = (time.perf_counter() - t1) * (len(subs) - 1)
+        if projected <= max_seconds - (time.perf_counter() - t_start):
+            _fill_range(tabs, rest, 1, len(subs), parallel, compact)
+            break
+        max_k = k - 1
+        del values, tabs
     lookup = np.full(1 << n_obj, -1, dtype=np.int64)
     _fill_lookup(lookup, masks)
     return SubsetTables(k, masks, offset, stride, lookup, values, obj_nodes, ns, pat2dig,
                         dig2pat, rad, members, layout_arrays)
 
 
+def _fill_range(tabs: tuple, rest: tuple, lo: int, hi: int, parallel: bool,
+                compact: bool) -> None:
+    """Fill the tables of subsets ``lo..hi-1`` (``tabs``: values and the per-subset arrays;
+    ``rest``: the layout's other arguments)."""
+    values, members, stride, sizes, offset = tabs
+    sl = slice(lo, hi)
+    if compact:
+        f = _fill_compact if parallel else _fill_compact_serial
+    else:
+        f = _fill if parallel else _fill_serial
+    f(values, members[sl], stride[sl], sizes[sl], offset[sl], *rest)
+
+
 @njit(cache=True)
 def _compact_base(members, stride_s, radix, nunobs, cum, ctot, dig):  # pragma: no cover
     """Index of the first slot of the digit state ``dig`` (digits by member position) in its
     compact table: the slots of every smaller code, counted by the highest differing digit
-    ``j`` (digits above equal, digit ``j`` smaller, digits below free)."""
+    ``j`` (digits above equal, digit ``j`` smaller, digits below free):
+    :math:`\\sum_j W_j (d_j\\,\\mathrm{above}_j + \\mathrm{cum}_j(d_j)) + d_j B_j`, with
+    :math:`W_j` the stride, :math:`\\mathrm{above}_j = \\sum_{r>j} n_r(d_r)` and
+    :math:`B_j = \\sum_{r<j} C_r W_j / R_r` (:math:`B_{j+1} = R_j B_j + C_j W_j`)."""
     k = len(members)
+    above = np.int64(0)
+    for r in range(k):
+        above += nunobs[members[r], dig[r]]
     total = np.int64(0)
+    below = np.int64(0)
     for j in range(k):
         oj = members[j]
         w = stride_s[oj]
-        above = np.int64(0)
-        for r in range(j + 1, k):
-            above += nunobs[members[r], dig[r]]
-        below = np.int64(0)
-        for r in range(j):
-            orr = members[r]
-            below += ctot[orr] * (w // radix[orr])
+        above -= nunobs[oj, dig[j]]
         total += dig[j] * (above * w + below) + cum[oj, dig[j]] * w
+        below = radix[oj] * below + ctot[oj] * w
     return total
 
 
@@ -347,39 +412,36 @@ def _compact_min(values, start, members, unobs, nunobs, dig, c, cost):  # pragma
 
 
 @njit(cache=True, parallel=True)
-def _fill_compact(values, members, stride, sizes, offset, obj_nodes, ns, pat2dig, dig2pat,
-                  radix, unobs, nunobs, cum, ctot, cost, pl_obj, pl_prob, pl_mask, obj_first,
-                  obj_count):  # pragma: no cover
+def _fill_compact(values, members, stride, sizes, offset, radix, unobs, nunobs, cum, ctot, hit,
+                  sure, dseen, cost):  # pragma: no cover
     """Backward induction of every compact table, the subsets in parallel."""
     for s in prange(len(members)):
-        _fill_compact_one(s, values, members, stride, sizes, offset, obj_nodes, ns, pat2dig,
-                          dig2pat, radix, unobs, nunobs, cum, ctot, cost, pl_obj, pl_prob,
-                          pl_mask, obj_first, obj_count)
+        _fill_compact_one(s, values, members, stride, sizes, offset, radix, unobs, nunobs, cum,
+                          ctot, hit, sure, dseen, cost)
 
 
 @njit(cache=True)
-def _fill_compact_serial(values, members, stride, sizes, offset, obj_nodes, ns, pat2dig,
-                         dig2pat, radix, unobs, nunobs, cum, ctot, cost, pl_obj, pl_prob,
-                         pl_mask, obj_first, obj_count):  # pragma: no cover
+def _fill_compact_serial(values, members, stride, sizes, offset, radix, unobs, nunobs, cum,
+                         ctot, hit, sure, dseen, cost):  # pragma: no cover
     """:func:`_fill_compact` on one thread."""
     for s in range(len(members)):
-        _fill_compact_one(s, values, members, stride, sizes, offset, obj_nodes, ns, pat2dig,
-                          dig2pat, radix, unobs, nunobs, cum, ctot, cost, pl_obj, pl_prob,
-                          pl_mask, obj_first, obj_count)
+        _fill_compact_one(s, values, members, stride, sizes, offset, radix, unobs, nunobs, cum,
+                          ctot, hit, sure, dseen, cost)
 
 
 @njit(cache=True)
-def _fill_compact_one(s, values, members, stride, sizes, offset, obj_nodes, ns, pat2dig,
-                      dig2pat, radix, unobs, nunobs, cum, ctot, cost, pl_obj, pl_prob, pl_mask,
-                      obj_first, obj_count):  # pragma: no cover
+def _fill_compact_one(s, values, members, stride, sizes, offset, radix, unobs, nunobs, cum,
+                      ctot, hit, sure, dseen, cost):  # pragma: no cover
     """Backward induction of the compact table of subset ``s`` (every digit state, highest
-    code first; a move to ``m`` changes only the digit of ``m``'s owner)."""
+    code first). A move to ``m`` changes only the digit of ``m``'s owner, to "found" with the
+    probability ``hit`` of its live placements at ``m``, else to ``dseen`` (``m`` observed);
+    the start of that state's slots differs from this one's by a closed form (see
+    :func:`_compact_base`)."""
     mem = members[s]
     k = len(mem)
-    n_pl = len(pl_obj)
     digit = np.zeros(k, dtype=np.int64)
-    post = np.zeros(n_pl)
-    nlive = np.zeros(k, dtype=np.int64)
+    above = np.zeros(k, dtype=np.int64)
+    bel = np.zeros(k, dtype=np.int64)
     base_s = offset[s]
     st_s = stride[s]
     for code in range(sizes[s] - 1, -1, -1):
@@ -390,57 +452,42 @@ def _fill_compact_one(s, values, members, stride, sizes, offset, obj_nodes, ns, 
             x //= radix[o]
         start = base_s + _compact_base(mem, st_s, radix, nunobs, cum, ctot, digit)
         slot = start
+        # above[r]: slots of the digits above r; bel[r]: B_r of _compact_base
+        tot_n = np.int64(0)
+        for r in range(k):
+            tot_n += nunobs[mem[r], digit[r]]
+        below = np.int64(0)
+        for r in range(k):
+            o = mem[r]
+            tot_n -= nunobs[o, digit[r]]
+            above[r] = tot_n
+            bel[r] = below
+            below = radix[o] * below + ctot[o] * st_s[o]
         for r in range(k):
             o = mem[r]
             d = digit[r]
-            if d == radix[o] - 1:
-                continue  # found: no slots
-            pattern = dig2pat[o, d]
-            vm = np.int64(0)
-            for i in range(ns[o]):
-                if (pattern >> i) & 1:
-                    vm |= np.int64(1) << obj_nodes[o, i]
-            tot = 0.0
-            nlive[r] = 0
-            for j in range(obj_first[o], obj_first[o] + obj_count[o]):
-                if pl_mask[j] & vm:
-                    post[j] = 0.0
-                else:
-                    post[j] = pl_prob[j]
-                    tot += pl_prob[j]
-            for j in range(obj_first[o], obj_first[o] + obj_count[o]):
-                if post[j] > 0.0:
-                    post[j] /= tot
-                    nlive[r] += 1
+            w = st_s[o]
+            low = code % w
             for i in range(nunobs[o, d]):
-                m = unobs[o, d, i]
-                hit = 0.0
-                nhit = 0
-                for j in range(obj_first[o], obj_first[o] + obj_count[o]):
-                    if post[j] > 0.0 and (pl_mask[j] >> m) & 1:
-                        hit += post[j]
-                        nhit += 1
-                if nhit == 0:  # in no live placement: not a candidate
+                h = hit[o, d, i]
+                if h < 0.0:  # in no live placement: not a candidate
                     values[slot] = np.inf
                     slot += 1
                     continue
-                # found here (the digit becomes "found")
-                digit[r] = radix[o] - 1
-                v_found = _compact_min(values, base_s + _compact_base(
-                    mem, st_s, radix, nunobs, cum, ctot, digit), mem, unobs, nunobs, digit, m,
-                    cost)
-                if nhit == nlive[r] or hit >= 1.0:  # certainly seen (as in the search)
-                    e = v_found
-                else:  # not seen: the pattern gains m (still possible)
-                    bit = -1
-                    for i2 in range(ns[o]):
-                        if obj_nodes[o, i2] == m:
-                            bit = i2
-                    digit[r] = pat2dig[o, pattern | (np.int64(1) << bit)]
-                    v_seen = _compact_min(values, base_s + _compact_base(
-                        mem, st_s, radix, nunobs, cum, ctot, digit), mem, unobs, nunobs, digit,
-                        m, cost)
-                    e = hit * v_found + (1.0 - hit) * v_seen
+                m = unobs[o, d, i]
+                d2 = radix[o] - 1  # found here
+                digit[r] = d2
+                e = _compact_min(values, start + (d2 - d) * (above[r] * w + bel[r])
+                                 + (cum[o, d2] - cum[o, d]) * w
+                                 + (nunobs[o, d2] - nunobs[o, d]) * low,
+                                 mem, unobs, nunobs, digit, m, cost)
+                if not sure[o, d, i]:  # not seen: the pattern gains m
+                    d2 = dseen[o, d, i]
+                    digit[r] = d2
+                    e = h * e + (1.0 - h) * _compact_min(
+                        values, start + (d2 - d) * (above[r] * w + bel[r])
+                        + (cum[o, d2] - cum[o, d]) * w + (nunobs[o, d2] - nunobs[o, d]) * low,
+                        mem, unobs, nunobs, digit, m, cost)
                 digit[r] = d
                 values[slot] = e
                 slot += 1
