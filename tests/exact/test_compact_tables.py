@@ -171,3 +171,28 @@ def test_compact_and_dense_solves_agree_on_a_6x3_hunt():
     b = solve(inst, config=SearchConfig(max_table_k=4, table_layout="dense"))
     assert a.status is b.status is SolveStatus.OPTIMAL
     assert a.expected_cost == pytest.approx(b.expected_cost, rel=1e-12)
+
+
+def test_a_build_that_would_not_fit_its_time_takes_a_smaller_k(monkeypatch):
+    """With the estimate fooled (an enormous assumed rate) and a clock that advances 1 s per
+    reading, the first subset "takes" 1 s, so the 20 triples project 19 s over a 10 s budget:
+    the pairs (15 subsets, below the calibration threshold of 16) are built instead, and
+    they equal the pairs built without a time limit."""
+    import types
+
+    import sh_opt.exact.tablebase as tb
+
+    inst = sh_opt.generate(19, n_objects=6, min_locations=3, max_locations=3, seed=2,
+                           exclude_start=True, disjoint=True)
+    ticks = iter(range(10**6))
+    monkeypatch.setattr(tb, "time", types.SimpleNamespace(perf_counter=lambda: next(ticks)))
+    monkeypatch.setattr(tb, "BUILD_RATE_COMPACT", 1e30)
+    monkeypatch.setattr(tb, "CALIBRATE_MIN_SUBSETS", 16)
+    quick = Problem(inst, config=SearchConfig(max_table_k=3))
+    quick.ensure_tables(max_seconds=10.0)
+    pairs = _tables(inst, "auto", 2)
+    assert quick.tables.k == 2 and len(quick.tables.masks) == 15
+    np.testing.assert_array_equal(quick.tables.values, pairs.tables.values)
+    triples = Problem(inst, config=SearchConfig(max_table_k=3))
+    triples.ensure_tables(max_seconds=100.0)  # 19 s projected: fits
+    assert triples.tables.k == 3
