@@ -22,6 +22,12 @@ Usage::
     .venv/bin/python benchmarks/bench_optimal.py --base /tmp/exact-base
     .venv/bin/python benchmarks/bench_optimal.py --base /tmp/exact-base --family k8x3 --seeds 6
     .venv/bin/python benchmarks/bench_optimal.py --family k10x3 --seeds 2   # no baseline
+    # a 10 x 3 row and its baseline in two calls of about 10 minutes each (bench lock):
+    .venv/bin/python benchmarks/bench_optimal.py --family k10x3 --seeds 1
+    .venv/bin/python benchmarks/bench_optimal.py --family k10x3 --seeds 1 \
+        --base /tmp/exact-base --solver base
+
+``--solver base`` runs only the baseline (its numbers in the table's main columns).
 """
 
 from __future__ import annotations
@@ -143,6 +149,9 @@ def main(argv: list[str] | None = None) -> int:
                     help="memory limit passed to solve (default 8)")
     ap.add_argument("--base", metavar="PATH",
                     help="checkout of the baseline sh_opt (e.g. a worktree of main)")
+    ap.add_argument("--solver", choices=["both", "new", "base"], default="both",
+                    help="with --base: run both (default), only this checkout, or only the "
+                         "baseline (to split a long family into two runs)")
     ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--is-base", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--seed-list", help=argparse.SUPPRESS)
@@ -163,8 +172,21 @@ def main(argv: list[str] | None = None) -> int:
         seeds = list(range(args.first_seed, args.first_seed + n_seeds))
         limit = args.time_limit if args.time_limit is not None else limit
         limits[name] = limit
+        if args.solver == "base":
+            if not args.base:
+                raise SystemExit("--solver base needs --base PATH")
+            new = _child(name, seeds, limit, mem, args.base)
+            print(f"  (baseline only: {new['module']})", flush=True)
+            results.append((name, new, None))
+            for row in new["rows"]:
+                print(f"  {name} seed {row['seed']}: baseline {row['status']} cost "
+                      f"{row['expected_cost']:.6g} lower {row['lower']:.6g} gap "
+                      f"{100 * row['gap']:.2f}% {row['time_s']:.3g} s (CPU {row['cpu_s']:.3g} s)",
+                      flush=True)
+            continue
         new = _child(name, seeds, limit, mem, None)
-        base = _child(name, seeds, limit, mem, args.base) if args.base else None
+        base = (_child(name, seeds, limit, mem, args.base)
+                if args.base and args.solver == "both" else None)
         if base is not None and os.path.dirname(base["module"]) == os.path.dirname(
                 new["module"]):
             raise SystemExit("the baseline imported this checkout's sh_opt; check --base")
