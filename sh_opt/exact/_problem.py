@@ -45,7 +45,8 @@ class SearchConfig:
         Most arrangements the perfect-information bound enumerates per state.
     table_layout : str
         ``"auto"`` (the compact layout of :class:`~sh_opt.exact.tablebase.CompactLayout`
-        when the tabled objects' supports are pairwise disjoint, else dense), ``"dense"`` or
+        when the tabled objects' supports are pairwise disjoint and it fits larger subsets
+        than the dense one, whose reads are faster; else dense), ``"dense"`` or
         ``"compact"`` (an error if the supports overlap).
     """
 

@@ -228,7 +228,8 @@ def build_tables(prob_data, obj_nodes_list: list[list[int]], max_entries: int,
 
     ``layout``: ``"dense"`` (:math:`V_A(c, D)` for every node), ``"compact"``
     (:class:`CompactLayout`; needs the eligible objects' supports pairwise disjoint, else
-    ``ValueError``) or ``"auto"`` (compact where possible).
+    ``ValueError``) or ``"auto"`` (compact where possible and where it fits a larger ``k``
+    than dense).
     """
     n_obj, n = prob_data.n_obj, prob_data.n_nodes
     obj_ns = [len(x) for x in obj_nodes_list]
@@ -291,6 +292,13 @@ def build_tables(prob_data, obj_nodes_list: list[list[int]], max_entries: int,
     cum = np.zeros((n_obj, max(radix) + 1), dtype=np.int64)
     cum[:, 1:] = np.cumsum(nunobs, axis=1)
     ctot = nunobs.sum(axis=1)
+    if compact and layout == "auto":
+        # compact only where it tables larger subsets: its reads cost more (a minimum over
+        # the slots; 10 x 3, k = 5: 80 us per table_bound instead of 36 us dense)
+        k_dense, _ = plan_subsets(radix, eligible, n, max_entries, max_k, max_seconds, obj_ns)
+        k_compact, _ = plan_subsets(radix, eligible, n, max_entries, max_k, max_seconds,
+                                    obj_ns, slots=ctot.tolist())
+        compact = k_compact > k_dense
     t_start = time.perf_counter()
     while True:
         left = None if max_seconds is None else max_seconds - (time.perf_counter() - t_start)
@@ -668,25 +676,27 @@ def table_bound(cur, visited, found, pb):  # pragma: no cover
         return 0.0, False
     digits = np.empty(pb.n_obj, dtype=np.int64)
     object_digits(visited, found, pb, digits)
+    dig = np.empty(pb.sub_k, dtype=np.int64)  # (the compact layout's digits by member)
     unfound = pb.full & ~found
     idx = pb.sub_lookup[unfound]
     if idx >= 0:
-        return _subset_value(idx, cur, digits, pb), True
+        return _subset_value(idx, cur, digits, pb, dig), True
     best = 0.0
     for s in range(len(pb.sub_masks)):
         if pb.sub_masks[s] & found:
             continue
-        v = _subset_value(s, cur, digits, pb)
+        v = _subset_value(s, cur, digits, pb, dig)
         if v > best:
             best = v
     return best, False
 
 
 @njit(cache=True)
-def _subset_value(s, cur, digits, pb):  # pragma: no cover
+def _subset_value(s, cur, digits, pb, dig):  # pragma: no cover
+    """:math:`V_A(c, D)` of subset ``s`` from the objects' ``digits`` (``dig``: scratch of
+    ``k`` ints)."""
     members = pb.sub_members[s]
     if pb.sub_compact:
-        dig = np.empty(len(members), dtype=np.int64)
         for r in range(len(members)):
             dig[r] = digits[members[r]]
         start = pb.sub_offset[s] + _compact_base(members, pb.sub_stride[s], pb.sub_radix,

@@ -75,7 +75,8 @@ def _entries(prob: Problem, s: int) -> np.ndarray:
     for digs in itertools.product(*[range(int(t.radix[o])) for o in members]):
         digits = np.zeros(pb.n_obj, dtype=np.int64)
         digits[members] = digs
-        out.extend(_subset_value(s, c, digits, pb) for c in range(pb.n_nodes))
+        dig = np.zeros(len(members), dtype=np.int64)
+        out.extend(_subset_value(s, c, digits, pb, dig) for c in range(pb.n_nodes))
     return np.array(out)
 
 
@@ -151,9 +152,12 @@ def test_solve_with_compact_tables_equals_brute_force(inst, k):
 def test_auto_layout_is_compact_on_disjoint_supports_and_dense_otherwise():
     disjoint = sh_opt.generate(13, n_objects=4, min_locations=3, max_locations=3, seed=1,
                                exclude_start=True, disjoint=True)
-    prob = _tables(disjoint, "auto")
+    assert _tables(disjoint, "auto").tables.compact.on == 0  # dense fits k = 4: faster reads
+    # 4 objects x 3 single-node placements: 12 slots per object over its 8 digits; under a
+    # budget of 30,000 floats dense fits only k = 3 (4 x 13 x 8**3), compact k = 4
+    prob = Problem(disjoint, config=SearchConfig(max_table_entries=30_000))
+    prob.ensure_tables()
     assert prob.tables.compact.on == 1 and prob.tables.k == 4
-    # 4 objects x 3 single-node placements: 12 slots per object over its 8 digits
     assert len(prob.tables.values) == compact_size([8] * 4, [12] * 4) == 4 * 12 * 8**3
     shared = Instance.from_matrix([[0, 1, 2], [1, 0, 1], [2, 1, 0]],
                                   {"a": {"1": 0.5, "2": 0.5}, "b": {"2": 1.0}})
@@ -188,11 +192,11 @@ def test_a_build_that_would_not_fit_its_time_takes_a_smaller_k(monkeypatch):
     monkeypatch.setattr(tb, "time", types.SimpleNamespace(perf_counter=lambda: next(ticks)))
     monkeypatch.setattr(tb, "BUILD_RATE_COMPACT", 1e30)
     monkeypatch.setattr(tb, "CALIBRATE_MIN_SUBSETS", 16)
-    quick = Problem(inst, config=SearchConfig(max_table_k=3))
+    quick = Problem(inst, config=SearchConfig(max_table_k=3, table_layout="compact"))
     quick.ensure_tables(max_seconds=10.0)
-    pairs = _tables(inst, "auto", 2)
+    pairs = _tables(inst, "compact", 2)
     assert quick.tables.k == 2 and len(quick.tables.masks) == 15
     np.testing.assert_array_equal(quick.tables.values, pairs.tables.values)
-    triples = Problem(inst, config=SearchConfig(max_table_k=3))
+    triples = Problem(inst, config=SearchConfig(max_table_k=3, table_layout="compact"))
     triples.ensure_tables(max_seconds=100.0)  # 19 s projected: fits
     assert triples.tables.k == 3
