@@ -292,16 +292,17 @@ def build_tables(prob_data, obj_nodes_list: list[list[int]], max_entries: int,
     cum = np.zeros((n_obj, max(radix) + 1), dtype=np.int64)
     cum[:, 1:] = np.cumsum(nunobs, axis=1)
     ctot = nunobs.sum(axis=1)
-    if compact and layout == "auto":
-        # compact only where it tables larger subsets: its reads cost more (a minimum over
-        # the slots; 10 x 3, k = 5: 80 us per table_bound instead of 36 us dense)
-        k_dense, _ = plan_subsets(radix, eligible, n, max_entries, max_k, max_seconds, obj_ns)
-        k_compact, _ = plan_subsets(radix, eligible, n, max_entries, max_k, max_seconds,
-                                    obj_ns, slots=ctot.tolist())
-        compact = k_compact > k_dense
     t_start = time.perf_counter()
+    may_compact = compact
     while True:
         left = None if max_seconds is None else max_seconds - (time.perf_counter() - t_start)
+        if may_compact and layout == "auto":
+            # compact only where it tables larger subsets: its reads cost more (a minimum
+            # over the slots; 10 x 3, k = 5: 80 us per table_bound instead of 36 us dense)
+            k_dense, _ = plan_subsets(radix, eligible, n, max_entries, max_k, left, obj_ns)
+            k_compact, _ = plan_subsets(radix, eligible, n, max_entries, max_k, left, obj_ns,
+                                        slots=ctot.tolist())
+            compact = k_compact > k_dense
         k, subs = plan_subsets(radix, eligible, n, max_entries, max_k, left, obj_ns,
                                slots=ctot.tolist() if compact else None)
         if k == 0:
