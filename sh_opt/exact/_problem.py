@@ -45,8 +45,9 @@ class SearchConfig:
         Most arrangements the perfect-information bound enumerates per state.
     table_layout : str
         ``"auto"`` (the compact layout of :class:`~sh_opt.exact.tablebase.CompactLayout`
-        when the tabled objects' supports are pairwise disjoint and it fits larger subsets
-        than the dense one, whose reads are faster; else dense), ``"dense"`` or
+        when the tabled objects' supports are pairwise disjoint, it fits larger subsets than
+        the dense one, whose reads are faster, and the dense tables would leave at least
+        4 objects to the search; else dense), ``"dense"`` or
         ``"compact"`` (an error if the supports overlap).
     """
 

@@ -45,6 +45,12 @@ BUILD_RATE = 4e7
 #: per second (measured 6.1e7 per CPU second on 10 x 3, k = 6: 8.9e9 in 146 CPU s on two
 #: threads; taken at 5e7 for the wall clock).
 BUILD_RATE_COMPACT = 5e7
+#: The ``auto`` layout is compact (for a larger ``k``) only if the dense tables would leave at
+#: least this many objects to the search. Measured: 8 x 3 (dense k = 5 leaves 3) is certified
+#: faster with dense k = 5 than compact k = 6 (6.6 s of build CPU against about 3 s of
+#: search; same-run previous release 6.6 s wall, compact 12.2 s); 10 x 3 (dense k = 5 leaves
+#: 5) ends 600 s at 14% with dense k = 5 and at 6.6-6.9% with compact k = 6.
+COMPACT_MIN_UNTABLED = 4
 #: Under a time limit, the construction time of plans of at least this many subsets is
 #: projected from the measured time of their first subset (and ``k`` lowered if it does not
 #: fit).
@@ -228,8 +234,8 @@ def build_tables(prob_data, obj_nodes_list: list[list[int]], max_entries: int,
 
     ``layout``: ``"dense"`` (:math:`V_A(c, D)` for every node), ``"compact"``
     (:class:`CompactLayout`; needs the eligible objects' supports pairwise disjoint, else
-    ``ValueError``) or ``"auto"`` (compact where possible and where it fits a larger ``k``
-    than dense).
+    ``ValueError``) or ``"auto"`` (compact where possible, where it fits a larger ``k``
+    than dense and the dense ``k`` leaves :data:`COMPACT_MIN_UNTABLED` objects untabled).
     """
     n_obj, n = prob_data.n_obj, prob_data.n_nodes
     obj_ns = [len(x) for x in obj_nodes_list]
@@ -297,12 +303,15 @@ def build_tables(prob_data, obj_nodes_list: list[list[int]], max_entries: int,
     while True:
         left = None if max_seconds is None else max_seconds - (time.perf_counter() - t_start)
         if may_compact and layout == "auto":
-            # compact only where it tables larger subsets: its reads cost more (a minimum
-            # over the slots; 10 x 3, k = 5: 80 us per table_bound instead of 36 us dense)
+            # compact only where it tables larger subsets and the dense ones would leave a
+            # large search: its reads cost more (10 x 3, k = 5: 80 us per table_bound
+            # instead of 36 us dense) and its larger k costs build time (see
+            # COMPACT_MIN_UNTABLED)
             k_dense, _ = plan_subsets(radix, eligible, n, max_entries, max_k, left, obj_ns)
             k_compact, _ = plan_subsets(radix, eligible, n, max_entries, max_k, left, obj_ns,
                                         slots=ctot.tolist())
-            compact = k_compact > k_dense
+            compact = (k_compact > k_dense
+                       and len(eligible) - k_dense >= COMPACT_MIN_UNTABLED)
         k, subs = plan_subsets(radix, eligible, n, max_entries, max_k, left, obj_ns,
                                slots=ctot.tolist() if compact else None)
         if k == 0:

@@ -154,11 +154,24 @@ def test_auto_layout_is_compact_on_disjoint_supports_and_dense_otherwise():
                                exclude_start=True, disjoint=True)
     assert _tables(disjoint, "auto").tables.compact.on == 0  # dense fits k = 4: faster reads
     # 4 objects x 3 single-node placements: 12 slots per object over its 8 digits; under a
-    # budget of 30,000 floats dense fits only k = 3 (4 x 13 x 8**3), compact k = 4
-    prob = Problem(disjoint, config=SearchConfig(max_table_entries=30_000))
+    # budget of 30,000 floats dense fits only k = 3 (4 x 13 x 8**3), compact k = 4, but dense
+    # leaves 1 object to the search (fewer than COMPACT_MIN_UNTABLED): dense
+    small = Problem(disjoint, config=SearchConfig(max_table_entries=30_000))
+    small.ensure_tables()
+    assert small.tables.compact.on == 0 and small.tables.k == 3
+    forced = Problem(disjoint, config=SearchConfig(max_table_entries=30_000,
+                                                   table_layout="compact"))
+    forced.ensure_tables()
+    assert forced.tables.k == 4
+    assert len(forced.tables.values) == compact_size([8] * 4, [12] * 4) == 4 * 12 * 8**3
+    # 6 objects, 50,000 floats: dense pairs (15 x 19 x 8**2 = 18,240; triples need 194,560)
+    # leave 4 objects: compact triples (20 x 3 x 12 x 8**2 = 46,080)
+    six = sh_opt.generate(19, n_objects=6, min_locations=3, max_locations=3, seed=0,
+                          exclude_start=True, disjoint=True)
+    prob = Problem(six, config=SearchConfig(max_table_entries=50_000))
     prob.ensure_tables()
-    assert prob.tables.compact.on == 1 and prob.tables.k == 4
-    assert len(prob.tables.values) == compact_size([8] * 4, [12] * 4) == 4 * 12 * 8**3
+    assert prob.tables.compact.on == 1 and prob.tables.k == 3
+    assert len(prob.tables.values) == 20 * compact_size([8] * 3, [12] * 3) == 46_080
     shared = Instance.from_matrix([[0, 1, 2], [1, 0, 1], [2, 1, 0]],
                                   {"a": {"1": 0.5, "2": 0.5}, "b": {"2": 1.0}})
     assert _tables(shared, "auto").tables.compact.on == 0
