@@ -57,6 +57,10 @@ def add_parser(subparsers: Any, name: str = "solve", help_text: str | None = Non
                    help="wall-time limit in seconds (default: none)")
     p.add_argument("--max-states", type=_nonneg(int), default=None, metavar="N",
                    help="limit on the state expansions (default: none)")
+    p.add_argument("--max-memory", type=_nonneg(batch_cli.parse_size), default=None, metavar="SIZE",
+                   help="memory budget of the search and its exact sub-hunt tables, e.g. 8G "
+                   "(default: 4G; 0 = no limit); a larger budget lets 10 x 3 hunts use "
+                   "6-object tables")
     p.add_argument("--movement", choices=("direct", "walk"), default="direct",
                    help="movement model (the optimum is the same under both)")
     p.add_argument("--json", action="store_true", help="print one JSON object per file")
@@ -115,8 +119,10 @@ def run(args: argparse.Namespace) -> int:
     records = []
     for path in args.paths:
         instance = read_instance(path)
+        memory = {} if args.max_memory is None else {
+            "max_memory_bytes": args.max_memory or None}
         res = solve(instance, args.time_limit, max_states=args.max_states,
-                    movement=args.movement)
+                    movement=args.movement, **memory)
         records.append(record(instance.name, res, args.movement))
         if save:
             res.policy.save(save)

@@ -636,3 +636,25 @@ def test_a_time_limit_caps_the_tables():
     full = solve(inst)
     assert full.table_k == 4 and full.status is SolveStatus.OPTIMAL
     assert res.lower_bound <= full.expected_cost * (1 + 1e-9) <= res.expected_cost * (1 + 1e-9)
+
+
+def test_cli_solve_max_memory_is_the_searchs_budget(capsys):
+    """`--max-memory` reaches the solver: a tiny budget ends in `memory-limit` with a certified
+    bound below the optimum (4943.56, proved by `sh-opt solve` and equal to `evaluate`); a bad
+    or negative size exits 2 naming the option."""
+    import json
+
+    from _paths import REPO
+
+    from sh_opt.cli import main
+
+    path = REPO / "instances" / "generated" / "hard-6x3-s0.json"
+    assert main(["solve", str(path), "--max-memory", "1K", "--json"]) == 0
+    tight = json.loads(capsys.readouterr().out)
+    assert tight["status"] == "memory-limit"
+    assert tight["lower_bound"] <= 4943.56 <= tight["expected_cost"]
+    for bad in ("lots", "-5"):
+        with pytest.raises(SystemExit) as exc:
+            main(["solve", str(path), "--max-memory", bad])
+        assert exc.value.code == 2
+        assert "--max-memory" in capsys.readouterr().err
