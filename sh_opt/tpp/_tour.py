@@ -169,6 +169,7 @@ class PurchaseTable:
         self.p = np.take_along_axis(p.T, self.order, axis=1)
         self.d = d
         self.products = keep
+        self.u_orig = u  # (n, K') unsorted, for shortfalls
 
     def cost(self, masks: np.ndarray, deadline: float = math.inf) -> np.ndarray:
         """Purchase cost of each visited set (rows of a bool ``(B, n)`` array; ``inf`` if some
@@ -230,9 +231,99 @@ def _insertion(route: list[int], w: np.ndarray, d: np.ndarray,
     return delta.min(axis=0), delta.argmin(axis=0)
 
 
+def _shortfall(table: PurchaseTable, masks: np.ndarray) -> np.ndarray:
+    """Units of demand that each visited set (rows of ``masks``) cannot supply, summed."""
+    have = masks.astype(float) @ table.u_orig  # (B, K')
+    return np.maximum(table.d[None, :] - have, 0.0).sum(axis=1)
+
+
+def _repair(route: list[int], mask: np.ndarray, d: np.ndarray, table: PurchaseTable,
+            cand: np.ndarray, closed: bool, deadline: float) -> list[int]:
+    """Make an infeasible visited set feasible: insert, one at a time, the candidate market
+    with the most shortfall removed per unit of insertion cost (cheapest position)."""
+    import time
+
+    short = float(_shortfall(table, mask[None, :])[0])
+    while short > 1e-9 and time.perf_counter() < deadline:
+        w = np.flatnonzero(cand & ~mask)
+        if len(w) == 0:
+            break
+        masks = np.repeat(mask[None, :], len(w), axis=0)
+        masks[np.arange(len(w)), w] = True
+        gain = short - _shortfall(table, masks)
+        if not np.any(gain > 1e-9):
+            break
+        ins, at = _insertion(route, w, d, closed)
+        score = np.where(gain > 1e-9, gain / (np.maximum(ins, 0.0) + 1.0), -np.inf)
+        k = int(np.argmax(score))
+        route.insert(int(at[k]) + 1, int(w[k]))
+        mask[int(w[k])] = True
+        short -= float(gain[k])
+    return route
+
+
+def _best_swap(route: list[int], mask: np.ndarray, d: np.ndarray, table: PurchaseTable,
+               cand: np.ndarray, closed: bool, rc: float,
+               deadline: float) -> tuple[float, int, int, int] | None:
+    """The best exchange of a visited market ``route[p]`` for an unvisited one ``j``.
+
+    ``j`` goes to its cheapest position in the route without ``route[p]`` (the gap it left,
+    or an old leg not touching it: the best of the three cheapest legs for ``j``, at most two
+    of which touch ``route[p]``). Returns ``(total cost, p, j, insert after position)`` in
+    the positions of the route without ``route[p]``, or ``None``.
+    """
+    m = len(route)
+    w = np.flatnonzero(cand & ~mask)
+    if m < 2 or len(w) == 0:
+        return None
+    r = np.asarray(route, dtype=np.int64)
+    nleg = m if closed else m - 1
+    left = r[:nleg]
+    right = r[(np.arange(nleg) + 1) % m]
+    ins = d[left][:, w] + d[w][:, right].T - d[left, right][:, None]  # (legs, |w|)
+    if not closed:  # append after the last node
+        ins = np.vstack([ins, d[r[-1], w][None, :]])
+    legs = ins.shape[0]
+    top = np.argsort(ins, axis=0, kind="stable")[: min(3, legs)]  # (<=3, |w|) leg indices
+    p = np.arange(1, m)
+    prev = r[p - 1]
+    nxt_idx = (p + 1) % m if closed else np.minimum(p + 1, m - 1)
+    nxt = r[nxt_idx]
+    end = (p == m - 1) & (not closed)
+    save = np.where(end, d[prev, r[p]], d[prev, r[p]] + d[r[p], nxt] - d[prev, nxt])
+    # insertion of j into the gap left by route[p]: between prev and nxt (or after prev)
+    gap = np.where(end[:, None], d[prev][:, w],
+                   d[prev][:, w] + d[w][:, nxt].T - d[prev, nxt][:, None])  # (m-1, |w|)
+    best = gap.copy()
+    where = np.repeat((p - 1)[:, None], len(w), axis=1)  # after prev = position p-1
+    # legs touching route[p]: leg p-1 (prev -> r[p]) and leg p (r[p] -> nxt)
+    for t in range(top.shape[0]):
+        leg = top[t]  # (|w|,)
+        val = ins[leg, np.arange(len(w))]
+        touch = (leg[None, :] == (p - 1)[:, None]) | (leg[None, :] == p[:, None])
+        ok = ~touch & (val[None, :] < best)
+        best = np.where(ok, val[None, :], best)
+        # leg ell inserts after route[ell]; in the route without route[p], positions after
+        # p shift down by one
+        pos = np.where(leg[None, :] > p[:, None] - 1, leg[None, :] - 1, leg[None, :])
+        pos = np.where(leg[None, :] < p[:, None], leg[None, :], pos)
+        where = np.where(ok, pos, where)
+    route_cost = rc - save[:, None] + best  # (m-1, |w|)
+    masks = np.repeat(mask[None, :], (m - 1) * len(w), axis=0).reshape(m - 1, len(w), -1)
+    masks[np.arange(m - 1)[:, None], :, r[p][:, None]] = False
+    masks[:, np.arange(len(w)), w] = True
+    pc = table.cost(masks.reshape((m - 1) * len(w), -1), deadline).reshape(m - 1, len(w))
+    tot = route_cost + pc
+    flat = int(np.argmin(tot))
+    a, b = divmod(flat, len(w))
+    if not math.isfinite(float(tot[a, b])):
+        return None
+    return float(tot[a, b]), int(p[a]), int(w[b]), int(where[a, b])
+
+
 def improve_tpp(route: list[int], d: np.ndarray, table: PurchaseTable, closed: bool, *,
                 candidates: np.ndarray | None = None, deadline: float = math.inf,
-                max_moves: int = 10_000) -> tuple[list[int], float, float]:
+                max_moves: int = 10_000, swap: bool = True) -> tuple[list[int], float, float]:
     """Local search on the visited set: drop and add markets while the total cost falls.
 
     Starting from ``route`` (``route[0]`` the depot), repeatedly takes the best of: dropping
@@ -241,6 +332,11 @@ def improve_tpp(route: list[int], d: np.ndarray, table: PurchaseTable, closed: b
     move improves, the route is re-optimised (2-opt, or-opt) and the search goes on if that
     shortened it. Every step checks ``deadline``; every move must improve by more than the
     relative tolerance, so the number of moves is finite.
+
+    With ``swap=True`` a third move exchanges a visited market for an unvisited one (the
+    move that a capacitated product needs when neither a drop nor an add pays alone); it is
+    tried only when no drop or add improves. An infeasible start (a visited set that cannot
+    supply every demand) is first repaired by inserting markets (:func:`_repair`).
 
     Returns
     -------
@@ -255,6 +351,10 @@ def improve_tpp(route: list[int], d: np.ndarray, table: PurchaseTable, closed: b
     mask = np.zeros(n, bool)
     mask[route] = True
     pc = float(table.cost(mask[None, :])[0])
+    if not math.isfinite(pc):
+        route = _repair(list(route), mask, d, table, cand, closed, deadline)
+        route = improve_route(route, d, closed, deadline=deadline, keep_order=True)
+        pc = float(table.cost(mask[None, :])[0])
     rc = route_length(route, d, closed)
     for _ in range(max_moves):
         if time.perf_counter() >= deadline:
@@ -286,6 +386,10 @@ def improve_tpp(route: list[int], d: np.ndarray, table: PurchaseTable, closed: b
             k = int(np.argmin(tot))
             if _better(float(tot[k]), best_total):
                 best_total, best_move = float(tot[k]), ("add", int(w[k]), int(at[k]))
+        if best_move is None and swap:
+            sw = _best_swap(route, mask, d, table, cand, closed, rc, deadline)
+            if sw is not None and _better(sw[0], best_total):
+                best_total, best_move = sw[0], ("swap", sw[1], sw[2], sw[3])
         if best_move is None:  # stuck: re-optimise the route, go on if it got shorter
             new_route = improve_route(route, d, closed, deadline=deadline, keep_order=True)
             new_rc = route_length(new_route, d, closed)
@@ -296,6 +400,11 @@ def improve_tpp(route: list[int], d: np.ndarray, table: PurchaseTable, closed: b
         if best_move[0] == "drop":
             v = route.pop(best_move[1])
             mask[v] = False
+        elif best_move[0] == "swap":
+            _, p_out, v, after = best_move
+            mask[route.pop(p_out)] = False
+            route.insert(after + 1, v)
+            mask[v] = True
         else:
             _, v, after = best_move
             route.insert(after + 1, v)
