@@ -2,6 +2,7 @@
 
     .venv/bin/python benchmarks/bench_tpp.py [--dir /work/shared/tpplib] [--only REGEX]
         [--time-limit S] [--time-limit-100 S] [--baseline REGEX] [--no-baseline]
+        [--baseline-ref REV]
         [--connectivity auto] [--jsonl FILE] [--no-bench]
 
 Runs every ``*.tpp`` of ``--dir`` and of ``--dir/bench`` (119 files) whose name matches
@@ -16,7 +17,8 @@ that a miss is measured rather than cut off), and compares with OPT of the Basel
   it, is printed loudly (stdout and stderr) and the exit code is 1. (The tables' rows with
   ``Sec >= 18000`` are best known values, not proven; a cost below one is reported as
   ``BETTER`` and is not a mismatch.)
-* **Baseline in the same run**: the current ``main``'s solver (``git show main:...`` of
+* **Baseline in the same run**: the solver of ``--baseline-ref`` (default ``27b34f0``, the
+  previous release; ``git show REF:...`` of
   ``sh_opt/tpp/{_milp,_formulation,_tour}.py`` into a temporary package, nothing committed)
   on the files matching ``--baseline`` (default: the 15 files of ``--dir`` itself), same
   limits, same process, interleaved with ours file by file.
@@ -72,7 +74,7 @@ def class_of(name: str) -> str:
     return "other"
 
 
-def load_baseline(ref: str = "main"):
+def load_baseline(ref: str = "27b34f0"):
     """``solve_arrays`` of ``ref``'s solver, from ``git show`` into a temporary package."""
     root = Path(__file__).resolve().parents[1]
     tmp = Path(tempfile.mkdtemp(prefix="tpp-base-"))
@@ -126,8 +128,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--time-limit-100", type=float, default=240.0,
                     help="seconds, 100-node files")
     ap.add_argument("--baseline", default=None, metavar="REGEX",
-                    help="files on which main's solver runs too (default: those of --dir)")
+                    help="files on which the baseline solver runs too (default: those of --dir)")
     ap.add_argument("--no-baseline", action="store_true")
+    ap.add_argument("--baseline-ref", default="27b34f0",
+                    help="git revision whose solver is the baseline (default: the release)")
     ap.add_argument("--connectivity", default="auto", choices=["auto", "flow", "cuts"])
     ap.add_argument("--jsonl", default=None, help="also append one JSON object per file here")
     ap.add_argument("--no-bench", action="store_true",
@@ -139,12 +143,12 @@ def main(argv: list[str] | None = None) -> int:
     files = sorted(list(folder.glob("*.tpp")) + extra,
                    key=lambda p: (class_of(p.stem), p.name))
     files = [p for p in files if re.search(args.only, p.name)]
-    base = None if args.no_baseline else load_baseline()
+    base = None if args.no_baseline else load_baseline(args.baseline_ref)
     top = {p.name for p in folder.glob("*.tpp")}
     print(f"load average at start: {' '.join(f'{v:.2f}' for v in os.getloadavg())} "
           f"({os.cpu_count()} cores); {len(files)} files", flush=True)
     print("| instance | nodes | K | published OPT | ours | lower bound | status | time (s) "
-          "| CPU (s) | main: status | main: time (s) | main: CPU (s) |")
+          "| CPU (s) | base: status | base: time (s) | base: CPU (s) |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     rows: list[dict] = []
     mismatches: list[str] = []
@@ -194,11 +198,12 @@ def main(argv: list[str] | None = None) -> int:
     based = [r for r in rows if "base_status" in r]
     if based:
         print()
-        print(f"Same run, the {len(based)} files on which main's solver also ran:")
+        print(f"Same run, the {len(based)} files on which the baseline ({args.baseline_ref}) "
+              "also ran:")
         print("| solver | solved / count | median time (s) | worst time (s) | total CPU (s) |")
         print("|---|---|---|---|---|")
         for label, kt, ks, kc in (("this branch", "runtime_s", "status", "cpu_s"),
-                                  ("main", "base_time", "base_status", "base_cpu")):
+                                  (args.baseline_ref, "base_time", "base_status", "base_cpu")):
             times = [r[kt] for r in based]
             print(f"| {label} | {sum(r[ks] == 'optimal' for r in based)} / {len(based)} | "
                   f"{statistics.median(times):.1f} | {max(times):.1f} | "

@@ -199,30 +199,40 @@ class Model:
         self.h.addRows(len(rows), lo, hi, len(idx), starts, idx, val)
 
     def add_flow(self) -> None:
-        """Single-commodity flow rows: make every integer point one tour (no re-solves)."""
+        """Single-commodity flow rows: make every integer point one tour (no re-solves).
+
+        Arcs only on the edges not fixed at 0 (reduced-cost fixing happens before, and a
+        fixed edge carries no flow anyway): ``f_ij + f_ji <= (n-1) x_e`` and, at every node
+        but the root, inflow - outflow ``= y_v``.
+        """
         n, root = self.n, self.root
         self.foff = self.h.getNumCol()
-        arcs = [(i, j) for i, j in self.edges] + [(j, i) for i, j in self.edges]
+        live = np.flatnonzero(self.col_ub[: self.ne] > 0)
+        nl = len(live)
+        self.flow_pos = np.full(self.ne, -1, dtype=np.int64)
+        self.flow_pos[live] = np.arange(nl)
+        self.n_flow_edges = nl
         big = float(n - 1)
-        self.h.addCols(len(arcs), np.zeros(len(arcs)), np.zeros(len(arcs)),
-                       np.full(len(arcs), big), 0, np.zeros(1, np.int32),
-                       np.zeros(0, np.int32), np.zeros(0))
-        rows = []
-        for e in range(self.ne):
-            rows.append((-math.inf, 0.0, np.array([self.foff + e, self.foff + self.ne + e, e]),
-                         np.array([1.0, 1.0, -big])))
-        out: dict[int, list[int]] = {v: [] for v in range(n)}
-        inn: dict[int, list[int]] = {v: [] for v in range(n)}
-        for a, (i, j) in enumerate(arcs):
-            out[i].append(a)
-            inn[j].append(a)
-        for v in range(n):
-            if v == root:
-                continue
-            idx = [self.foff + a for a in inn[v]] + [self.foff + a for a in out[v]]
-            rows.append((0.0, 0.0, np.array(idx + [self.yoff + v]),
-                         np.array([1.0] * len(inn[v]) + [-1.0] * len(out[v]) + [-1.0])))
-        self.add_rows(rows)
+        self.h.addCols(2 * nl, np.zeros(2 * nl), np.zeros(2 * nl), np.full(2 * nl, big), 0,
+                       np.zeros(1, np.int32), np.zeros(0, np.int32), np.zeros(0))
+        t = np.arange(nl)
+        self._add_matrix(np.full(nl, -math.inf), np.zeros(nl), np.concatenate([t, t, t]),
+                         np.concatenate([self.foff + t, self.foff + nl + t, live]),
+                         np.concatenate([np.ones(2 * nl), np.full(nl, -big)]), nl)
+        # arc a = (tail, head): forward arcs ei -> ej, then backward ej -> ei
+        tail = np.concatenate([self.ei[live], self.ej[live]])
+        head = np.concatenate([self.ej[live], self.ei[live]])
+        arcs = self.foff + np.arange(2 * nl)
+        keep_in, keep_out = head != root, tail != root
+        row_of = np.full(n, -1, dtype=np.int64)
+        others = np.array([v for v in range(n) if v != root], dtype=np.int64)
+        row_of[others] = np.arange(len(others))
+        rows = np.concatenate([row_of[head[keep_in]], row_of[tail[keep_out]], row_of[others]])
+        cols = np.concatenate([arcs[keep_in], arcs[keep_out], self.yoff + others])
+        vals = np.concatenate([np.ones(int(keep_in.sum())), -np.ones(int(keep_out.sum())),
+                               -np.ones(len(others))])
+        zero = np.zeros(len(others))
+        self._add_matrix(zero, zero, rows, cols, vals, len(others))
 
     # ------------------------------------------------------------------ cut rows
     def delta(self, t_mask: np.ndarray) -> np.ndarray:
@@ -486,6 +496,7 @@ class Model:
             seq = route + ([self.dummy] if self.open else [])
             k = len(seq) - 1
             for t, (a, b) in enumerate(zip(seq[:-1], seq[1:], strict=True)):
-                e = self.eid[a, b]
-                col[self.foff + e + (0 if a < b else self.ne)] = k - t
+                pos = int(self.flow_pos[self.eid[a, b]])
+                if pos >= 0:  # an edge fixed at 0 carries no flow (nor the tour)
+                    col[self.foff + pos + (0 if a < b else self.n_flow_edges)] = k - t
         return col

@@ -247,6 +247,8 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
         def on_interrupt(e) -> None:  # the flag persists in HiGHS: set it both ways
             e.interrupt(bool(state["stop"] or time.perf_counter() > deadline))
 
+        subtour_runs = 0
+        flow_after = int(os.environ.get("SH_OPT_TPP_FLOW_AFTER", "2"))
         h.cbMipImprovingSolution.subscribe(on_solution)
         h.cbMipInterrupt.subscribe(on_interrupt)
         while left() > 0:
@@ -296,6 +298,13 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
                 break
             if left() <= 0 or ms == highspy.HighsModelStatus.kTimeLimit:
                 break
+            subtour_runs += bool(found)
+            if (connectivity == "auto" and m.foff is None and subtour_runs >= flow_after
+                    and new_cuts):
+                # measured (formulations/tpp.md): after a few subtour restarts, flow rows
+                # end them (each restart redoes HiGHS's root)
+                m.add_flow()
+                _log("mip: flow rows added")
             if new_cuts == 0:  # pragma: no cover - a finished run without a new cut is proven
                 _log("mip: no new cut and not proven; stopping")
                 break
