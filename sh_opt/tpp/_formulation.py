@@ -145,40 +145,6 @@ class Model:
         self.n_cuts = 0
         self.family_counts = {"link": 0, "gsec": 0, "conn": 0, "cover": 0}
         self.record: list[tuple[str, Row]] | None = None
-        self.n_base_rows = self.h.getNumRow()  # cut rows follow, keyed by row_keys
-        self.row_keys: list = []
-        self._last_key = None
-
-    def _cut(self, cuts: list, family: str, row: Row) -> None:
-        """Queue a cut row with the pool key its row function just registered."""
-        cuts.append((family, row, self._last_key))
-
-    def purge_slack_cuts(self, row_value: np.ndarray, row_dual: np.ndarray) -> int:
-        """Delete the cut rows that are slack and have a zero dual at an LP optimum (their
-        pool keys are released, so a later separation may add them again); return how many.
-
-        Removing rows that are not binding leaves the LP optimum optimal, so the bound at
-        that LP does not change; it keeps the MILP's LP small.
-        """
-        nb = self.n_base_rows
-        rv, rd = np.asarray(row_value)[nb:], np.asarray(row_dual)[nb:]
-        n_cut = len(self.row_keys)
-        if n_cut == 0 or len(rv) != n_cut:
-            return 0
-        lo = np.asarray(self.h.getLp().row_lower_)[nb:]
-        hi = np.asarray(self.h.getLp().row_upper_)[nb:]
-        scale = np.maximum(1.0, np.abs(lo[np.isfinite(lo)]).max(initial=1.0))
-        slack = np.minimum(np.where(np.isfinite(lo), rv - lo, np.inf),
-                           np.where(np.isfinite(hi), hi - rv, np.inf))
-        drop = np.flatnonzero((slack > 1e-6 * scale) & (np.abs(rd) <= 1e-9))
-        if len(drop) == 0:
-            return 0
-        self.h.deleteRows(len(drop), (nb + drop).astype(np.int32))
-        gone = set(drop.tolist())
-        for t in drop.tolist():
-            self.cut_keys.discard(self.row_keys[t])
-        self.row_keys = [k for t, k in enumerate(self.row_keys) if t not in gone]
-        return int(len(drop))
 
     # ------------------------------------------------------------------ rows
     def _add_matrix(self, lo, hi, r, c, v, nrows) -> None:
@@ -247,7 +213,6 @@ class Model:
             return None
         self.cut_keys.add(key)
         idx = self.delta(t_mask)
-        self._last_key = key
         return (0.0, math.inf, np.append(idx, self.yoff + i),
                 np.append(np.ones(len(idx)), -2.0))
 
@@ -258,7 +223,6 @@ class Model:
             return None
         self.cut_keys.add(key)
         idx = self.delta(t_mask)
-        self._last_key = key
         return (2.0, math.inf, idx, np.ones(len(idx)))
 
     def cover_row(self, c_mask: np.ndarray) -> Row | None:
@@ -268,7 +232,6 @@ class Model:
             return None
         self.cut_keys.add(key)
         idx = np.flatnonzero(c_mask)
-        self._last_key = key
         return (1.0, math.inf, self.yoff + idx, np.ones(len(idx)))
 
     def short_products(self, s_mask: np.ndarray) -> np.ndarray:
@@ -300,10 +263,8 @@ class Model:
                     key = ("e", e, int(end[e]))
                     if key not in self.cut_keys:
                         self.cut_keys.add(key)
-                        self._last_key = key
-                        self._cut(cuts, "link", (-math.inf, 0.0,
-                                                 np.array([e, self.yoff + end[e]]),
-                                                 np.array([1.0, -1.0])))
+                        cuts.append(("link", (-math.inf, 0.0, np.array([e, self.yoff + end[e]]),
+                                              np.array([1.0, -1.0]))))
         on = x > _EPS
         g = csr_matrix((np.ones(int(on.sum())), (self.ei[on], self.ej[on])), shape=(n, n))
         ncomp, label = connected_components(g, directed=False)
@@ -322,23 +283,22 @@ class Model:
                     if y[v] > _VIOL:
                         row = self.gsec_row(t_mask, int(v))
                         if row is not None:
-                            self._cut(cuts, "gsec", row)
+                            cuts.append(("gsec", row))
                 in_cut |= t_mask
             # the root's component cannot supply a product: the rest must be reached
             if "conn" in families and len(self.short_products(root_side)):
                 row = self.conn_row(~root_side)
                 if row is not None:
-                    self._cut(cuts, "conn", row)
+                    cuts.append(("conn", row))
         if not integral:
             gsec_flow = "gsec" in families and not cuts
             fams = tuple(f for f in families if f != "gsec" or gsec_flow)
             cuts += self._separate_flow(x, y, fams, max_flow_nodes, deadline)
-        rows = [r for _, r, _ in cuts]
+        rows = [r for _, r in cuts]
         if self.record is not None:  # tests check every cut against brute force
-            self.record.extend((fam, r) for fam, r, _ in cuts)
+            self.record.extend(cuts)
         self.add_rows(rows)
-        self.row_keys.extend(key for _, _, key in cuts)
-        for fam, _, _ in cuts:
+        for fam, _ in cuts:
             self.family_counts[fam] += 1
         self.n_cuts += len(rows)
         return len(rows)
@@ -388,7 +348,7 @@ class Model:
                     full[: self.n_real] = cmask
                     row = self.cover_row(full)
                     if row is not None:
-                        self._cut(cuts, "cover", row)
+                        cuts.append(("cover", row))
                 if "conn" not in families:
                     continue
                 sink = np.zeros(n, bool)
@@ -402,7 +362,7 @@ class Model:
                 t_mask = self._sink_side(g2, res.flow, n)[:n]
                 row = self.conn_row(t_mask)
                 if row is not None:
-                    self._cut(cuts, "conn", row)
+                    cuts.append(("conn", row))
         if "gsec" in families:
             graph = self._capacity_graph(x)
             covered = np.zeros(n, bool)
@@ -424,7 +384,7 @@ class Model:
                     if 2 * y[w] > x[self.delta(t_mask)].sum() + _VIOL:
                         row = self.gsec_row(t_mask, w)
                         if row is not None:
-                            self._cut(cuts, "gsec", row)
+                            cuts.append(("gsec", row))
                 covered |= t_mask
         return cuts
 

@@ -209,13 +209,6 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
     if proven():
         status = "OPTIMAL"
     else:
-        if os.environ.get("SH_OPT_TPP_PURGE", "1") == "1" and left() > 0:
-            h.setOptionValue("time_limit", float(min(max(left(), 1e-3), 1e7)))
-            h.run()
-            if h.getModelStatus() == highspy.HighsModelStatus.kOptimal:
-                sol = h.getSolution()
-                purged = m.purge_slack_cuts(sol.row_value, sol.row_dual)
-                _log(f"purged {purged} slack cut rows, {h.getNumRow()} rows left")
         ints = np.concatenate([np.arange(m.ne), m.yoff + np.arange(m.n)]).astype(np.int32)
         h.changeColsIntegrality(len(ints), ints, np.ones(len(ints), np.uint8))
         if connectivity == "flow":
