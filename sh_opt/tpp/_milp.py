@@ -72,6 +72,7 @@ class RawResult:
     history: list[tuple[float, float]] = field(default_factory=list)
     cut_counts: dict[str, int] = field(default_factory=dict)
     fixed: int = 0
+    flow_added: bool = False  # "auto" switched to flow rows after subtour restarts
 
 
 class _Incumbent:
@@ -94,13 +95,16 @@ class _Incumbent:
 
 
 def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None,
-                 integral=False, connectivity="auto", max_root_rounds=300) -> RawResult:
+                 integral=False, connectivity="auto", max_root_rounds=300,
+                 flow_after: int = 2) -> RawResult:
     """Solve one TPP given as arrays (see :func:`sh_opt.tpp.solve` for the meaning).
 
     ``connectivity``: ``"auto"`` and ``"cuts"`` re-solve the MILP after cutting off each
     integer subtour point (``auto`` interrupts HiGHS at the first such point, ``cuts`` lets
     it finish); ``"flow"`` adds single-commodity flow rows before branching, so that every
     integer point is one tour. All are exact; ``benchmarks/bench_tpp.py`` measures them.
+    ``flow_after``: in ``"auto"`` mode, the flow rows are added once this many MILP runs
+    have been interrupted by a subtour point (``formulations/tpp.md``).
     """
     if connectivity not in CONNECTIVITY:
         raise ValueError(
@@ -205,7 +209,7 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
          f"t={time.perf_counter() - t0:.2f} incumbent={inc.cost:.3f}")
 
     # 4. MILP rounds
-    status, iterations = "TIME_LIMIT", 0
+    status, iterations, flow_added = "TIME_LIMIT", 0, False
     if proven():
         status = "OPTIMAL"
     else:
@@ -241,7 +245,6 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
             e.interrupt(bool(state["stop"] or time.perf_counter() > deadline))
 
         subtour_runs = 0
-        flow_after = int(os.environ.get("SH_OPT_TPP_FLOW_AFTER", "2"))
         h.cbMipImprovingSolution.subscribe(on_solution)
         h.cbMipInterrupt.subscribe(on_interrupt)
         while left() > 0:
@@ -297,13 +300,15 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
                 # measured (formulations/tpp.md): after a few subtour restarts, flow rows
                 # end them (each restart redoes HiGHS's root)
                 m.add_flow()
+                flow_added = True
                 _log("mip: flow rows added")
             if new_cuts == 0:  # pragma: no cover - a finished run without a new cut is proven
                 _log("mip: no new cut and not proven; stopping")
                 break
     if not inc.route:
         return RawResult([], math.nan, math.nan, lb, status, time.perf_counter() - t0,
-                         iterations, m.n_cuts, inc.history, dict(m.family_counts), fixed)
+                         iterations, m.n_cuts, inc.history, dict(m.family_counts), fixed,
+                         flow_added)
     total, rc, pc = inc.cost, inc.rc, inc.pc
     if tol_int:  # integer data: the objective is an integer, so is the best bound
         total, rc, pc = float(round(total)), float(round(rc)), float(round(pc))
@@ -312,7 +317,7 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
         lb = total
     return RawResult(inc.route, rc, pc, float(min(lb, total)), status,
                      time.perf_counter() - t0, iterations, m.n_cuts, inc.history,
-                     dict(m.family_counts), fixed)
+                     dict(m.family_counts), fixed, flow_added)
 
 
 def _round(search_from, y: np.ndarray) -> None:

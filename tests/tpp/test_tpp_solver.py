@@ -466,3 +466,36 @@ def test_every_connectivity_mode_is_exact(mode):
             res = solve(t, open_path=open_path, connectivity=mode)
             assert res.status == SolveStatus.OPTIMAL
             assert res.cost == pytest.approx(_brute_force(t, open_path))
+
+
+def test_auto_switch_to_flow_rows_is_exact():
+    """``"auto"`` with ``flow_after=0`` (flow rows after the first subtour restart) reaches
+    the brute-force optimum on random 5-7 node instances and the ``"cuts"`` optimum on 22
+    random 10-24 node ones (capacitated or not, closed or open); the switch really happens
+    on some of them (two of the second set)."""
+    from sh_opt.tpp._milp import solve_arrays
+
+    def raw(t, open_path, mode, flow_after=2):
+        r = solve_arrays(t.dist, t.depot, t.price, t.quantity, t.demand, open_path=open_path,
+                         integral=True, connectivity=mode, flow_after=flow_after)
+        assert r.status == "OPTIMAL"
+        return r
+
+    rng = np.random.default_rng(7)
+    switched = 0
+    for i in range(6):
+        t = _random_tpp(rng, int(rng.integers(5, 8)), 3, bool(i % 2))
+        for open_path in (False, True):
+            r = raw(t, open_path, "auto", flow_after=0)
+            switched += r.flow_added
+            assert r.routing_cost + r.purchase_cost == pytest.approx(_brute_force(t, open_path))
+    rng = np.random.default_rng(17)
+    for i in range(22):
+        t = _random_tpp(rng, int(rng.integers(10, 25)), int(rng.integers(2, 6)), bool(i % 2))
+        open_path = i % 3 == 0
+        r = raw(t, open_path, "auto", flow_after=0)
+        switched += r.flow_added
+        ref = raw(t, open_path, "cuts")
+        assert r.routing_cost + r.purchase_cost == pytest.approx(
+            ref.routing_cost + ref.purchase_cost)
+    assert switched >= 2
