@@ -120,3 +120,32 @@ def test_tpp_instance_helpers_agree_with_the_table():
         want = table.cost(mask[None, :])[0]
         if np.isfinite(want):
             assert want == pytest.approx(t.purchase_cost([int(v) for v in np.flatnonzero(mask)]))
+
+
+@pytest.mark.parametrize("cap", [True, False])
+def test_single_market_products_fast_path_equals_the_greedy(cap):
+    """PurchaseTable's fast path (products every offering market can supply alone) and its
+    general path give the greedy purchase cost (TPPInstance.purchase_cost) on random visited
+    sets, and ``inf`` exactly where some demand cannot be met; the fast path is really taken
+    for some products and not for others."""
+    rng = np.random.default_rng(8 + cap)
+    t_any = 0
+    for _ in range(10):
+        d, price, qty, demand = _random(rng, 12, 6, cap)
+        if cap:  # make some products single-market: demand 1
+            demand[: 3] = 1
+        t = TPPInstance("r", rng.integers(0, 100, (12, 2)).astype(float), 0, price, qty,
+                        demand, "floor")
+        table = PurchaseTable(price, qty, demand)
+        t_any += int(table.single.any()) + int(table.general.any())
+        masks = rng.random((40, 12)) < 0.5
+        masks[:, 0] = True
+        got = table.cost(masks)
+        for mask, value in zip(masks, got, strict=True):
+            nodes = [int(v) for v in np.flatnonzero(mask)]
+            have = qty[nodes].sum(axis=0)
+            if np.any(have < demand):
+                assert value == np.inf
+            else:
+                assert value == pytest.approx(t.purchase_cost(nodes))
+    assert t_any >= 10 + (10 if cap else 0)
