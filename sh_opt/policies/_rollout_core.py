@@ -70,6 +70,12 @@ class HuntArrays(NamedTuple):
     sub_obj_ns: np.ndarray
     sub_pat2dig: np.ndarray
     sub_radix: np.ndarray
+    sub_members: np.ndarray
+    sub_compact: int
+    sub_unobs: np.ndarray
+    sub_nunobs: np.ndarray
+    sub_cum: np.ndarray
+    sub_ctot: np.ndarray
 
 
 class Scratch(NamedTuple):
@@ -193,12 +199,19 @@ def _tables(instance, pl_nodes, cost, obj_first, obj_count, pl_mask, pl_obj, pl_
     k = instance.n_objects
     cap = k - 2 if max_k is None else min(max_k, k - 2)
     if cap < 2 or max_entries < 1:
-        return tuple(SubsetTables.empty(k).fields().values())
+        return _sub_fields(SubsetTables.empty(k))
     obj_nodes = [sorted({i for p in pl_nodes[int(obj_first[o]):int(obj_first[o] + obj_count[o])]
                          for i in p}) for o in range(k)]
     data = _TableInput(k, len(cost), cost, pl_obj, pl_prob, pl_mask, obj_first, obj_count)
-    tables = build_tables(data, obj_nodes, max_entries, cap)
-    return tuple(tables.fields().values())
+    # The kernels read the dense layout (V_A(c, D) for every node), never the compact one.
+    tables = build_tables(data, obj_nodes, max_entries, cap, layout="dense")
+    return _sub_fields(tables)
+
+
+def _sub_fields(tables) -> tuple:
+    """The ``sub_*`` fields of :class:`HuntArrays`, in its order, from a table set."""
+    fields = tables.fields()
+    return tuple(fields[name] for name in HuntArrays._fields if name.startswith("sub_"))
 
 
 def local_state(belief, local: dict[int, int]) -> tuple[int, int]:
