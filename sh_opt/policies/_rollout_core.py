@@ -70,12 +70,6 @@ class HuntArrays(NamedTuple):
     sub_obj_ns: np.ndarray
     sub_pat2dig: np.ndarray
     sub_radix: np.ndarray
-    sub_members: np.ndarray
-    sub_compact: int
-    sub_unobs: np.ndarray
-    sub_nunobs: np.ndarray
-    sub_cum: np.ndarray
-    sub_ctot: np.ndarray
 
 
 class Scratch(NamedTuple):
@@ -209,7 +203,10 @@ def _tables(instance, pl_nodes, cost, obj_first, obj_count, pl_mask, pl_obj, pl_
 
 
 def _sub_fields(tables) -> tuple:
-    """The ``sub_*`` fields of :class:`HuntArrays`, in its order, from a table set."""
+    """The ``sub_*`` fields of :class:`HuntArrays`, in its order, from a (dense) table set.
+
+    Only the fields the kernels read: the compact layout's fields are left out (numba passes a
+    NamedTuple by value, so every array field costs reference counting on each call)."""
     fields = tables.fields()
     return tuple(fields[name] for name in HuntArrays._fields if name.startswith("sub_"))
 

@@ -6,6 +6,7 @@ A write is acknowledged only after its transaction committed.
 
 from __future__ import annotations
 
+import asyncio
 from typing import Any, Literal
 
 from fastapi import APIRouter, Body, Depends, Header, Query, Request, Response
@@ -337,13 +338,16 @@ async def upload_proof(
         if writer is not None:
             writer.abort()
         raise
-    image = await run_in_threadpool(writer.finish)
+    committer = request.app.state.committer
+    with committer.incoming():  # a batch being formed may wait a moment for this job
+        image = await run_in_threadpool(writer.finish)
 
     def _write(s: Session) -> tuple[dict[str, Any], bool]:
         return fastpath.insert_proof(s.connection(), ctx, obj, node, image, key)
 
-    # committed (file and folder fsync'd before) before it is acknowledged
-    body, created = await request.app.state.committer.run(_write)
+    # committed (file and folder fsync'd before) before it is acknowledged; queued with no
+    # await after the announcement ends, so a batch never waits for a job it already holds
+    body, created = await asyncio.wrap_future(committer.submit(_write))
     return JSONResponse(body, status_code=201 if created else 200)
 
 

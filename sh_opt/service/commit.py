@@ -8,8 +8,14 @@ each in its own SAVEPOINT (one upload's refusal rolls back only its own part), f
 folders its jobs name (the upload path names none: each upload has fsync'd its file and its
 folder itself, in parallel, before queueing), commits once, and only then resolves each
 upload's future — so an answer still follows its commit, and under load 8 robots cost one
-fsync instead of eight. An upload that is alone in the queue is committed at once (no waiting
-for a batch to fill).
+fsync instead of eight. An upload that is alone in the queue is committed at once, unless
+other uploads have *announced* themselves (:meth:`GroupCommitter.incoming`: their pictures are
+being fsync'd and their jobs will be queued in a moment): then the writer lingers up to
+``linger_s`` (default 2 ms) for them, as PostgreSQL's ``commit_delay`` does when
+``commit_siblings`` transactions are active. Without it a lightly loaded server commits nearly
+every upload alone, one WAL fsync each, and 8 robots were slower on an idle machine (about
+195 proofs/s) than on a busy one, where the queue fills by itself. The wait is bounded per
+batch, and only taken while an announced upload has not been queued yet.
 """
 
 from __future__ import annotations
@@ -18,7 +24,9 @@ import asyncio
 import concurrent.futures
 import queue
 import threading
-from collections.abc import Callable, Iterable
+import time
+from collections.abc import Callable, Iterable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -38,11 +46,18 @@ class GroupCommitter:
         The :class:`~sh_opt.service.db.Database`.
     max_batch
         Most jobs in one transaction.
+    linger_s
+        Longest wait of one batch for announced jobs (``0``: never wait).
     """
 
-    def __init__(self, db: Any, max_batch: int = 64) -> None:
+    def __init__(self, db: Any, max_batch: int = 64, linger_s: float = 0.002) -> None:
+        if not 0 <= linger_s <= 1:
+            raise ValueError(f"linger_s={linger_s!r} not understood; expected 0 to 1 seconds")
         self.db = db
         self.max_batch = max_batch
+        self.linger_s = linger_s
+        self._incoming = 0
+        self._incoming_lock = threading.Lock()
         self._queue: queue.Queue = queue.Queue()
         self._thread: threading.Thread | None = None
         self._start_lock = threading.Lock()
@@ -64,6 +79,19 @@ class GroupCommitter:
         self._queue.put((fn, tuple(dirs), fut))
         return fut
 
+    @contextmanager
+    def incoming(self) -> Iterator[None]:
+        """Announce a job that will be submitted right after the block ends (its picture is
+        fsync'd inside it): a batch being formed meanwhile may wait up to ``linger_s`` for
+        it. Submit with no ``await`` between the block's end and :meth:`submit`."""
+        with self._incoming_lock:
+            self._incoming += 1
+        try:
+            yield
+        finally:
+            with self._incoming_lock:
+                self._incoming -= 1
+
     async def run(self, fn: Callable[[Session], Any], dirs: Iterable[Path] = ()) -> Any:
         """Await ``fn(session)`` committed (or its exception)."""
         return await asyncio.wrap_future(self.submit(fn, dirs))
@@ -81,11 +109,18 @@ class GroupCommitter:
                 return
             batch = [item]
             stop = False
+            deadline = time.monotonic() + self.linger_s
             while len(batch) < self.max_batch:
                 try:
                     nxt = self._queue.get_nowait()
                 except queue.Empty:
-                    break
+                    left = deadline - time.monotonic()
+                    if self._incoming == 0 or left <= 0:
+                        break
+                    try:
+                        nxt = self._queue.get(timeout=left)
+                    except queue.Empty:
+                        break
                 if nxt is None:
                     stop = True
                     break

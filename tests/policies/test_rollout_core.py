@@ -84,6 +84,22 @@ def test_compiled_posterior_p_any_and_outcomes_equal_belief_py(n_nodes, n_object
             assert got[m] == pytest.approx(p, abs=1e-12)
 
 
+def _with_dense_layout_fields(d):
+    """``d`` with the fields ``tablebase.table_bound`` reads besides those of ``HuntArrays``:
+    each subset's members (from its mask) and the compact layout switched off."""
+    from collections import namedtuple
+
+    from sh_opt.exact.tablebase import SubsetTables
+
+    members = np.array([[o for o in range(d.n_obj) if m >> o & 1] for m in d.sub_masks],
+                       dtype=np.int64)
+    extra = {k: v for k, v in SubsetTables.empty(d.n_obj).fields().items()
+             if k not in d._fields}
+    extra.update(sub_members=members, sub_compact=0)
+    full = namedtuple("TableView", d._fields + tuple(extra))
+    return full(*d, *extra.values())
+
+
 def test_compiled_table_lookup_equals_tablebase():
     """``bound``/``exact_table`` read the sub-hunt tables as ``tablebase.table_bound`` does."""
     for seed in range(3):
@@ -91,6 +107,7 @@ def test_compiled_table_lookup_equals_tablebase():
                                exclude_start=True, disjoint=True)
         d, nodes = build_arrays(inst, 1 << 20)
         assert d.sub_k == 3  # n_objects - 2
+        full = _with_dense_layout_fields(d)
         local = {int(g): i for i, g in enumerate(nodes)}
         for s in range(20):
             b = _walk(inst, 100 * seed + s, s % 6)
@@ -98,7 +115,7 @@ def test_compiled_table_lookup_equals_tablebase():
                 continue
             visited, cur = local_state(b, local)
             lb, exact = _tables(cur, np.int64(visited), np.int64(b.found), d)
-            v, is_exact = table_bound(cur, np.int64(visited), np.int64(b.found), d)
+            v, is_exact = table_bound(cur, np.int64(visited), np.int64(b.found), full)
             assert lb == v
             assert (exact >= 0) == is_exact and (not is_exact or exact == v)
 
