@@ -459,7 +459,7 @@ def _cost(row, exact: bool) -> str:
 
 
 def summary(rows: list[dict]) -> None:
-    """One row per instance: the README table of ``notes/mcts2-readme.md``."""
+    """One row per instance: the README table of ``formulations/results/anytime-mcts.md``."""
     print("\n| family | instance | support | hunts | best paper policy | mcts | ms per "
           "decision | mcts vs best paper, paired 95% | POUCT, same time | POUCT vs mcts, "
           "paired 95% | optimum / LB | mcts gap to it |")

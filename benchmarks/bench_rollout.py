@@ -2,7 +2,7 @@
 best policy, exact expected costs, and milliseconds per decision (issue 10's first target).
 
     .venv/bin/python benchmarks/bench_rollout.py --part cost            # exact costs table
-    flock /work/notes/bench.lock .venv/bin/python benchmarks/bench_rollout.py --part time
+    .venv/bin/python benchmarks/bench_rollout.py --part time
 
 Instances: ``paper10`` (``instances/generated/paper-n10-s*``, paper rule, 10 nodes), ``kx3``
 (K objects x 3 disjoint places, K = 4..8, 12-24 support, ``--seeds`` seeds per K, generated

@@ -43,7 +43,7 @@ __all__ = ["TableRollout", "TableBase", "DEFAULT_TABLE_ENTRIES", "DEFAULT_BASES"
 
 #: Default bases: the paper's ratio rule, the nearest candidate and one step on the tables'
 #: bound (the min over the three: measured, each alone leaves some hunt > 1% above the optimum;
-#: ``notes/rollout2-readme.md``).
+#: ``formulations/results/table-rollout.md``).
 DEFAULT_BASES = ("prob-prox", "proximity", "table-greedy")
 
 #: Default budget of the sub-hunt tables: 2**26 float64 entries (512 MiB at most; 8 x 3
@@ -148,8 +148,8 @@ class TableRollout(_TableCore):
     """
 
     name = "table-rollout"
-    #: Measured up to 24 support nodes (``notes/rollout2-readme.md``); a batch that honours
-    #: ``expensive`` skips it beyond (:func:`sh_opt.policies.rollout.too_slow`).
+    #: Measured up to 24 support nodes (``formulations/results/table-rollout.md``); a batch
+    #: that honours ``expensive`` skips it beyond (:func:`sh_opt.policies.rollout.too_slow`).
     max_support: ClassVar[int] = 24
 
     def __init__(self, bases: tuple[str, ...] | list[str] = DEFAULT_BASES, top: int = 4,
