@@ -167,6 +167,24 @@ def box() -> Instance:
     return box4()
 
 
+def random_instance(n_nodes: int, n_objects: int, seed: int, walls: bool) -> Instance:
+    """``sh_opt.generate``'s instance, or with ``walls`` the same objects on a sparser random
+    map (a path plus random chords), whose closure costs differ from the Euclidean ones."""
+    import sh_opt
+
+    inst = sh_opt.generate(n_nodes, n_objects=n_objects, seed=seed, max_locations=3)
+    if not walls:
+        return inst
+    rng = np.random.default_rng(seed)
+    names = inst.nodes
+    edges = [(names[i], names[i + 1], float(rng.uniform(1, 10))) for i in range(n_nodes - 1)]
+    edges += [(names[i], names[j], float(rng.uniform(1, 20)))
+              for i in range(n_nodes) for j in range(i + 2, n_nodes) if rng.random() < 0.3]
+    objects = {o.name: {names[p.nodes[0]]: p.prob for p in o.placements}
+               for o in inst.objects}
+    return Instance.from_edges(edges, objects, start=names[0], name="walls")
+
+
 def paper_rule(n_nodes: int, n_objects: int = 4, seed: int = 0) -> Instance:
     """A random instance after the paper's rules (built with numpy, independent of generate).
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import box4, corridor, paper_rule, two_objects4
+from conftest import box4, corridor, paper_rule, random_instance, two_objects4
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -45,21 +45,6 @@ def test_two_step_lookahead_on_box4_is_the_optimum():
     assert sh_opt.evaluate(inst, pol).expected_cost == pytest.approx(opt)
 
 
-def _random_instance(n_nodes, n_objects, seed, walls):
-    inst = sh_opt.generate(n_nodes, n_objects=n_objects, seed=seed, max_locations=3)
-    if not walls:
-        return inst
-    # a sparser map (closure costs then differ from the Euclidean ones)
-    rng = np.random.default_rng(seed)
-    names = inst.nodes
-    edges = [(names[i], names[i + 1], float(rng.uniform(1, 10))) for i in range(n_nodes - 1)]
-    edges += [(names[i], names[j], float(rng.uniform(1, 20)))
-              for i in range(n_nodes) for j in range(i + 2, n_nodes) if rng.random() < 0.3]
-    objects = {o.name: {names[p.nodes[0]]: p.prob for p in o.placements}
-               for o in inst.objects}
-    return sh_opt.Instance.from_edges(edges, objects, start=names[0], name="walls")
-
-
 BASES = ["salesman-replan", "proximity", "prob-prox", "salesman", "probability"]
 
 
@@ -69,7 +54,7 @@ BASES = ["salesman-replan", "proximity", "prob-prox", "salesman", "probability"]
 def test_exact_rollout_is_never_worse_than_its_base(n_nodes, n_objects, seed, base, depth,
                                                     walls):
     """The cost-improvement property (formulations/anytime.md), evaluated exactly."""
-    inst = _random_instance(n_nodes, n_objects, seed, walls)
+    inst = random_instance(n_nodes, n_objects, seed, walls)
     base_cost = sh_opt.evaluate(inst, base).expected_cost
     pol = get("rollout", base=base, estimator="exact", depth=depth,
               prune=2 if depth == 2 else None)

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import box4, corridor, paper_rule, two_objects4
+from conftest import box4, corridor, paper_rule, random_instance, two_objects4
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -58,20 +58,6 @@ def test_the_base_value_is_its_exact_evaluation():
             assert j == pytest.approx(cost, rel=1e-12)
 
 
-def _random_instance(n_nodes, n_objects, seed, walls):
-    inst = sh_opt.generate(n_nodes, n_objects=n_objects, seed=seed, max_locations=3)
-    if not walls:
-        return inst
-    rng = np.random.default_rng(seed)
-    names = inst.nodes
-    edges = [(names[i], names[i + 1], float(rng.uniform(1, 10))) for i in range(n_nodes - 1)]
-    edges += [(names[i], names[j], float(rng.uniform(1, 20)))
-              for i in range(n_nodes) for j in range(i + 2, n_nodes) if rng.random() < 0.3]
-    objects = {o.name: {names[p.nodes[0]]: p.prob for p in o.placements}
-               for o in inst.objects}
-    return sh_opt.Instance.from_edges(edges, objects, start=names[0], name="walls")
-
-
 @settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(n_nodes=st.integers(3, 8), n_objects=st.integers(1, 4), seed=st.integers(0, 10**6),
        bases=st.lists(st.sampled_from(BASE_NAMES), min_size=1, max_size=3, unique=True),
@@ -81,7 +67,7 @@ def test_never_worse_than_any_of_its_bases(n_nodes, n_objects, seed, bases, top,
                                            walls):
     """The cost-improvement property (formulations/anytime.md, section 6), evaluated exactly,
     for every setting of the lookahead (one, two, three steps; pruned or not)."""
-    inst = _random_instance(n_nodes, n_objects, seed, walls)
+    inst = random_instance(n_nodes, n_objects, seed, walls)
     pol = get("table-rollout", bases=bases, top=top, top3=top3, prune=prune,
               table_entries=SMALL)
     cost = sh_opt.evaluate(inst, pol).expected_cost
