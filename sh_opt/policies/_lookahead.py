@@ -32,6 +32,7 @@ from ..belief import Belief, outcome_distribution
 from ..errors import PolicyError
 from ..instance import Instance
 from .base import Policy
+from .replan import same_instance
 
 __all__ = ["CostToGo", "key_stream", "n_live_arrangements", "base_settings", "ESTIMATORS"]
 
@@ -284,3 +285,21 @@ class BeliefView:
         """``(e, first, inc_ptr, inc_pl, pl_obj, pl_prob, n_obj)`` for the kernels."""
         return (self.e, self.first, self.inc_ptr, self.inc_pl, self.pl_obj, self.pl_prob,
                 self.n_obj)
+
+
+def prepared(policy: Policy, belief: Belief) -> CostToGo:
+    """The cost-to-go of a prepared ``rollout``/``mcts`` policy (its ``ctg_``), after checking
+    that it was prepared, and for ``belief``'s instance.
+
+    Raises
+    ------
+    PolicyError
+        Not prepared, or prepared for another instance (both named).
+    """
+    ctg = getattr(policy, "ctg_", None)
+    if ctg is None:
+        raise PolicyError(f"policy {policy.name!r} is not prepared; call prepare first")
+    if not same_instance(belief.instance, policy.instance_):
+        raise PolicyError(f"policy {policy.name!r} was prepared for {policy.instance_.name!r}, "
+                          f"not for {belief.instance.name!r}")
+    return ctg

@@ -52,10 +52,9 @@ import numpy as np
 from ..belief import Belief, _has_alive_elsewhere, outcome_distribution
 from ..errors import PolicyError
 from ..instance import Instance
-from ._lookahead import ESTIMATORS, MEMO_LIMIT, CostToGo, base_settings, key_stream
+from ._lookahead import ESTIMATORS, MEMO_LIMIT, CostToGo, base_settings, key_stream, prepared
 from ._mcts_plan import PlanLeaf
 from .base import Policy, get, register, select
-from .replan import same_instance
 from .rollout import check_base, check_settings, too_slow
 
 __all__ = ["MCTS", "MCTS_ESTIMATORS"]
@@ -229,15 +228,6 @@ class MCTS(Policy):
                        "exact_chance_nodes": 0, "sampled_chance_nodes": 0}
         self.decisions_: dict[tuple[int, int, int], int] = {}
 
-    def _check(self, belief: Belief) -> CostToGo:
-        ctg = getattr(self, "ctg_", None)
-        if ctg is None:
-            raise PolicyError(f"policy {self.name!r} is not prepared; call prepare first")
-        if not same_instance(belief.instance, self.instance_):
-            raise PolicyError(f"policy {self.name!r} was prepared for {self.instance_.name!r}, "
-                              f"not for {belief.instance.name!r}")
-        return ctg
-
     # ------------------------------------------------------------------ search
     def _node(self, belief: Belief, u: np.ndarray | None,
               parent_plan: np.ndarray | None) -> _Node | None:
@@ -377,7 +367,7 @@ class MCTS(Policy):
         included); the last simulation started before the deadline finishes.
         """
         start = time.perf_counter()
-        self._check(belief)
+        prepared(self, belief)
         if belief.done:
             raise PolicyError("the hunt is over: nothing to search")
         if self.reuse and belief.key in self.tree_:
@@ -423,7 +413,7 @@ class MCTS(Policy):
 
     def choose(self, belief: Belief) -> int:
         if self.deterministic:  # a function of the key: decide each key once
-            self._check(belief)
+            prepared(self, belief)
             hit = self.decisions_.get(belief.key)
             if hit is None:
                 if len(self.decisions_) >= MEMO_LIMIT:

@@ -30,11 +30,9 @@ from typing import Any, ClassVar
 import numpy as np
 
 from ..belief import Belief, outcome_distribution
-from ..errors import PolicyError
 from ..instance import Instance
-from ._lookahead import ESTIMATORS, MEMO_LIMIT, CostToGo, base_settings, key_stream
+from ._lookahead import ESTIMATORS, MEMO_LIMIT, CostToGo, base_settings, key_stream, prepared
 from .base import Policy, get, register, select
-from .replan import same_instance
 
 __all__ = ["Rollout", "too_slow", "check_settings"]
 
@@ -165,18 +163,9 @@ class Rollout(Policy):
         self.ctg_ = CostToGo(instance, base, self.exact_max_arrangements)
         self.decisions_: dict[tuple[int, int, int], int] = {}
 
-    def _check(self, belief: Belief) -> CostToGo:
-        ctg = getattr(self, "ctg_", None)
-        if ctg is None:
-            raise PolicyError(f"policy {self.name!r} is not prepared; call prepare first")
-        if not same_instance(belief.instance, self.instance_):
-            raise PolicyError(f"policy {self.name!r} was prepared for {self.instance_.name!r}, "
-                              f"not for {belief.instance.name!r}")
-        return ctg
-
     def q_values(self, belief: Belief) -> tuple[np.ndarray, np.ndarray]:
         """The scored candidates and their lookahead values :math:`Q_k(b, a)`."""
-        ctg = self._check(belief)
+        ctg = prepared(self, belief)
         u = None
         if self.estimator in ("auto", "sample"):
             u = key_stream(self.seed, belief.key).random((self.n_samples,
@@ -199,7 +188,7 @@ class Rollout(Policy):
         return float(belief.instance.cost[belief.node, a]) + total
 
     def choose(self, belief: Belief) -> int:
-        self._check(belief)
+        prepared(self, belief)
         hit = self.decisions_.get(belief.key)  # a function of the key: decide each key once
         if hit is None:
             if len(self.decisions_) >= MEMO_LIMIT:
