@@ -4,6 +4,7 @@ node's own plan, determinism with a seeded budget, the time budget, tree reuse."
 
 from __future__ import annotations
 
+import gc
 import time
 
 import numpy as np
@@ -179,6 +180,8 @@ def test_the_time_budget_is_held_at_90_support():
     warm.choose(b)  # compile the kernels outside the timing
     pol = get("mcts", time_budget_s=0.15, tour=False)
     pol.prepare(inst, np.random.default_rng(0))
+    gc.collect()  # the earlier tests' garbage is not the policy's time (a full collection
+    # inside the timed call took this decision to 0.65 s once in a whole-suite run)
     t0 = time.perf_counter()
     a = pol.choose(b)
     took = time.perf_counter() - t0
