@@ -30,8 +30,11 @@ from .tablebase import table_bound
 
 mask_posterior = njit(cache=True)(_mask_posterior_py)
 
-C_ENTRIES, C_EXPANDED, C_MAX_EXPAND, C_ABORT, C_FULL, C_MAX_LOAD = range(6)
-N_COUNTERS = 6
+C_ENTRIES, C_EXPANDED, C_MAX_EXPAND, C_ABORT, C_FULL, C_MAX_LOAD, C_STOP = range(7)
+#: ``C_STOP`` is set (to 1) from another thread at a deadline (:class:`sh_opt.exact._deadline.
+#: Deadline`): the entry points run without the GIL (``nogil``), read it at every expansion or
+#: evaluated state and stop; it is never cleared by the kernel.
+N_COUNTERS = 7
 _EMPTY = -1
 _HASH = np.uint64(0x9E3779B97F4A7C15)
 #: ``False`` as a global, not a literal: a literal argument in a recursive call makes numba
@@ -126,12 +129,13 @@ def _child_bound(m, visited, found, pb, tb, sc, ctr):  # pragma: no cover
 
 
 @njit(cache=True)
-def _build_action(d, a, cur, m, visited, found, pb, tb, sc, ctr):  # pragma: no cover
-    """Fill slot ``a`` of depth ``d`` with the move to ``m``: outcomes, child bounds, Q bound."""
-    cost, pl_obj, node_ptr, node_pl = pb.cost, pb.pl_obj, pb.node_ptr, pb.node_pl
+def _outcomes(d, a, cur, m, found, pb, sc):  # pragma: no cover
+    """Fill slot ``a`` of depth ``d`` with the move to ``m`` and its outcomes (probabilities
+    ``o_p``, found masks ``o_f``; posterior ``sc.post[d]`` and ``sc.nlive`` prepared by
+    :func:`prepare_state`); return their number."""
+    pl_obj, node_ptr, node_pl = pb.pl_obj, pb.node_ptr, pb.node_pl
     post = sc.post[d]
-    a_node, a_cost, a_q, a_nout = sc.a_node[d], sc.a_cost[d], sc.a_q[d], sc.a_nout[d]
-    o_p, o_f, o_lb, o_ex = sc.o_p[d, a], sc.o_f[d, a], sc.o_lb[d, a], sc.o_ex[d, a]
+    o_p, o_f = sc.o_p[d, a], sc.o_f[d, a]
     hit, nhit, nlive = sc.hit, sc.nhit, sc.nlive
     n_obj = pb.n_obj
     hit[:] = 0.0
@@ -160,18 +164,26 @@ def _build_action(d, a, cur, m, visited, found, pb, tb, sc, ctr):  # pragma: no 
                 o_f[n + i] = o_f[i] | bit
                 o_p[i] = o_p[i] * (1.0 - q)
             n *= 2
+    sc.a_node[d][a] = m
+    sc.a_cost[d][a] = pb.cost[cur, m]
+    sc.a_nout[d][a] = n
+    return n
+
+
+@njit(cache=True)
+def _build_action(d, a, cur, m, visited, found, pb, tb, sc, ctr):  # pragma: no cover
+    """Fill slot ``a`` of depth ``d`` with the move to ``m``: outcomes, child bounds, Q bound."""
+    n = _outcomes(d, a, cur, m, found, pb, sc)
+    o_p, o_f, o_lb, o_ex = sc.o_p[d, a], sc.o_f[d, a], sc.o_lb[d, a], sc.o_ex[d, a]
     v2 = visited | (np.int64(1) << m)
-    c = cost[cur, m]
+    c = pb.cost[cur, m]
     total = c
     for i in range(n):
         lb, ex = _child_bound(m, v2, o_f[i], pb, tb, sc, ctr)
         o_lb[i] = lb
         o_ex[i] = 1 if ex else 0
         total += o_p[i] * lb
-    a_node[a] = m
-    a_cost[a] = c
-    a_q[a] = total
-    a_nout[a] = n
+    sc.a_q[d][a] = total
 
 
 @njit(cache=True)
@@ -209,7 +221,7 @@ def build_actions(d, cur, visited, found, pb, tb, sc, ctr):  # pragma: no cover
     return na
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def search(cur, visited, found, beta, d, observe, pb, tb, sc, ctr):  # pragma: no cover
     """Optimal expected remaining cost of a state if below ``beta`` (see the module docstring).
 
@@ -238,7 +250,7 @@ def search(cur, visited, found, beta, d, observe, pb, tb, sc, ctr):  # pragma: n
             if lb0 >= beta:
                 return lb0, False
         ctr[C_EXPANDED] += 1
-        if ctr[C_EXPANDED] >= ctr[C_MAX_EXPAND]:
+        if ctr[C_EXPANDED] >= ctr[C_MAX_EXPAND] or ctr[C_STOP]:
             ctr[C_ABORT] = 1
         if lb0 < 0.0:
             mask_posterior(pb.pl_obj, pb.pl_prob, pb.pl_mask, visited, found, sc.mass, sc.post[d])
@@ -311,7 +323,7 @@ def search(cur, visited, found, beta, d, observe, pb, tb, sc, ctr):  # pragma: n
     return lb, False
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def policy_value(  # pragma: no cover
     cur, visited, found, d, observe, pb, memo, bt, ev, sc, ctr, frozen
 ):
@@ -336,15 +348,16 @@ def policy_value(  # pragma: no cover
         i = _slot(ek, key)
         if ek[i] == key:
             return ev.vals[i]
-        if ctr[C_FULL]:
+        if ctr[C_FULL] or ctr[C_STOP]:
             return np.nan
-        na = build_actions(d, cur, visited, found, pb, bt, sc, frozen)
-        a = sc.order[d][0]
         j = _slot(memo.keys, key)
-        if memo.keys[j] == key and memo.flags[j] == 1:
-            for b in range(na):
-                if sc.a_node[d][b] == memo.acts[j]:
-                    a = b
+        mv = memo.acts[j] if memo.keys[j] == key and memo.flags[j] == 1 else -1
+        a = 0
+        if mv >= 0 and (prepare_state(d, visited, found, pb, sc) >> mv) & 1:
+            _outcomes(d, 0, cur, mv, found, pb, sc)  # the memo's optimal move: no bounds
+        else:
+            build_actions(d, cur, visited, found, pb, bt, sc, frozen)
+            a = sc.order[d][0]
     m = sc.a_node[d][a]
     v2 = visited | (np.int64(1) << m)
     value = sc.a_cost[d][a]
@@ -352,6 +365,55 @@ def policy_value(  # pragma: no cover
         value += sc.o_p[d, a, i] * policy_value(
             m, v2, sc.o_f[d, a, i], d + 1, _NO, pb, memo, bt, ev, sc, ctr, frozen
         )
+    if not observe:
+        _store(ev, ctr, key, value, 1, m)
+    return value
+
+
+@njit(cache=True, nogil=True)
+def greedy_value(cur, visited, found, d, observe, pb, ev, sc, ctr):  # pragma: no cover
+    """Exact expected remaining cost of the *ratio* policy; records its moves in ``ev``.
+
+    The ratio policy moves to the candidate node with the least travel cost per expected
+    number of unfound objects seen there (ties: the lowest solver index). It reads no bound,
+    so its evaluation costs a few microseconds per state: the incumbent that every solve
+    evaluates, whatever its time limit. ``observe``, ``ctr`` (the counters of ``ev``) as in
+    :func:`policy_value`; returns NaN once ``ev`` is full or ``C_STOP`` is set.
+    """
+    key = np.int64(-1)
+    if observe:
+        prepare_state(d, visited, found, pb, sc)
+        m = cur
+    else:
+        if found == pb.full:
+            return 0.0
+        key = canonical_key(cur, visited, found, pb)
+        ek = ev.keys
+        i = _slot(ek, key)
+        if ek[i] == key:
+            return ev.vals[i]
+        if ctr[C_FULL] or ctr[C_STOP]:
+            return np.nan
+        cand = prepare_state(d, visited, found, pb, sc)
+        post = sc.post[d]
+        m = -1
+        best = np.inf
+        for g in range(pb.n_nodes):
+            if not (cand >> g) & 1:
+                continue
+            mass = 0.0
+            for r in range(pb.node_ptr[g], pb.node_ptr[g + 1]):
+                mass += post[pb.node_pl[r]]
+            ratio = pb.cost[cur, g] / mass
+            if m < 0 or ratio < best:
+                best = ratio
+                m = g
+    n = _outcomes(d, 0, cur, m, found, pb, sc)
+    v2 = visited | (np.int64(1) << m)
+    value = pb.cost[cur, m]
+    for i in range(n):
+        value += sc.o_p[d, 0, i] * greedy_value(m, v2, sc.o_f[d, 0, i], d + 1, _NO, pb, ev, sc,
+                                                ctr)
     if not observe:
         _store(ev, ctr, key, value, 1, m)
     return value

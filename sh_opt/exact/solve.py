@@ -39,6 +39,7 @@ from ..errors import PolicyError
 from ..hunt import check_movement
 from ..instance import Instance
 from ..status import SolveStatus
+from ._deadline import Deadline
 from ._problem import Problem, SearchConfig, _kernel, _Table
 
 if TYPE_CHECKING:
@@ -238,7 +239,8 @@ class SolveResult:
     runtime_s : float
         Wall time.
     incumbent : float
-        Exact value of the one-step look-ahead policy used as the initial upper bound.
+        Exact value of the initial upper bound: the better of the ratio policy and the
+        one-step look-ahead on the bounds (if its evaluation fitted the time limit).
     table : PolicyTable
         The search outcome the policy plays.
     instance : str
@@ -329,18 +331,38 @@ class SolveResult:
 
 
 def _policy_value(
-    prob: Problem, memo: _Table, root: tuple[int, int, int, bool], bounds: _Table | None = None
-) -> tuple[float, _Table]:
+    prob: Problem, memo: _Table, root: tuple[int, int, int, bool], bounds: _Table | None = None,
+    deadline: Deadline | None = None,
+) -> tuple[float, _Table] | None:
     """Exact value and table of the hybrid policy: the memo's optimal moves, else the
-    look-ahead on the child bounds of ``bounds`` (default: the memo's)."""
+    look-ahead on the child bounds of ``bounds`` (default: the memo's). ``None`` if
+    ``deadline`` stopped the evaluation first."""
     K = _kernel()
     bounds = memo if bounds is None else bounds
     ev = _Table()
     frozen = np.zeros(K.N_COUNTERS, dtype=np.int64)  # no room: the memo gets no new entries
     while True:
+        if deadline is not None:
+            deadline.arm(ev.ctr)
         cur, visited, found, observe = root
         value = K.policy_value(cur, visited, found, 0 if observe else 1, observe, prob.pb,
                                memo.arrays, bounds.arrays, ev.arrays, prob.sc, ev.ctr, frozen)
+        if ev.ctr[K.C_STOP]:
+            return None
+        if not ev.ctr[K.C_FULL]:
+            return float(value), ev
+        ev.grow()
+
+
+def _ratio_value(prob: Problem, root: tuple[int, int, int, bool]) -> tuple[float, _Table]:
+    """Exact value and table of the ratio policy (:func:`sh_opt.exact._kernel.greedy_value`):
+    cheap, evaluated under any time limit so that a solve always has a policy to return."""
+    K = _kernel()
+    ev = _Table()
+    while True:
+        cur, visited, found, observe = root
+        value = K.greedy_value(cur, visited, found, 0 if observe else 1, observe, prob.pb,
+                               ev.arrays, prob.sc, ev.ctr)
         if not ev.ctr[K.C_FULL]:
             return float(value), ev
         ev.grow()
@@ -439,68 +461,43 @@ def _search(
     prob: Problem, root: tuple, time_limit, max_states, t0: float,
     max_memory_bytes: int | None = MAX_MEMORY_BYTES,
 ) -> dict:
-    """The search loop: budgeted runs from the root until settled or out of budget."""
+    """The search loop: budgeted runs from the root until settled or out of budget.
+
+    Under a time limit every phase is bounded by the wall clock: the subset tables by their
+    share (:meth:`Problem.ensure_tables`), the kernel calls by a :class:`Deadline` (the search
+    stops at the limit minus a reserve for the final evaluation, the evaluations at the
+    limit; a stopped evaluation is discarded). The ratio policy alone is evaluated whatever
+    the limit (microseconds per state), so that there is always a policy with an exact value
+    to return.
+    """
     K = _kernel()
-    deadline0 = None if time_limit is None else t0 + time_limit
-    prob.ensure_tables(None if deadline0 is None else 0.5 * (deadline0 - time.perf_counter()))
+    end = None if time_limit is None else t0 + time_limit
+    prob.ensure_tables(None if end is None else 0.5 * (end - time.perf_counter()))
     memo = _Table()
-    t_eval = time.perf_counter()
-    incumbent, greedy = _policy_value(prob, memo, root)
-    # keep time for the final evaluation of the returned policy (a few times the incumbent's)
-    reserve = 3 * (time.perf_counter() - t_eval)
-    deadline = None if time_limit is None else max(0.0, time_limit - reserve)
-    peak = prob.nbytes + memo.nbytes + greedy.nbytes
-    beta = incumbent * (1 + 1e-9) + 1e-12  # the optimum lies below: the search settles it
-    target, bisect = beta, time_limit is not None or max_states is not None
-    chunk = _FIRST_CHUNK if deadline is None else _FIRST_CHUNK_TIMED
-    lower, status, rate = 0.0, None, None
-    cur, visited, found, observe = root
-    memo_limit = None if max_memory_bytes is None else max_memory_bytes - prob.nbytes
-    while status is None:
-        ctr = memo.ctr
-        allowed = chunk
-        if max_states is not None:
-            allowed = min(allowed, max_states - int(ctr[K.C_EXPANDED]))
-        if deadline is not None:
-            left = deadline - (time.perf_counter() - t0)
-            if left <= 0:
-                allowed = 0
-            elif rate:  # (rate * left is infinite under an infinite time limit)
-                allowed = min(allowed, int(min(rate * left, allowed)) + 1)
-        ctr[K.C_MAX_EXPAND] = ctr[K.C_EXPANDED] + max(allowed, 0)
-        ctr[K.C_ABORT] = 0
-        t1, e1 = time.perf_counter(), int(ctr[K.C_EXPANDED])
-        value, exact = K.search(cur, visited, found, target, 0 if observe else 1, observe,
-                                prob.pb, memo.arrays, prob.sc, ctr)
-        peak = max(peak, prob.nbytes + memo.nbytes + greedy.nbytes)
-        if ctr[K.C_FULL]:
-            if memo_limit is None or 3 * memo.nbytes <= memo_limit:
-                memo.grow()  # (old and new table coexist while growing)
-                continue
-            lower = max(lower, value)  # stopped by the full table: still a lower bound
-            status = SolveStatus.MEMORY_LIMIT
-            break
-        rate = (int(ctr[K.C_EXPANDED]) - e1) / max(time.perf_counter() - t1, 1e-6)
-        if exact:  # the optimum (it is below the target)
-            lower, status = value, SolveStatus.OPTIMAL
-            break
-        lower = max(lower, value)  # a fail-high (>= target) or, if stopped, a weaker bound
-        if lower >= incumbent * (1 - 1e-9):  # the incumbent is proven optimal
-            status = SolveStatus.OPTIMAL
-        elif ctr[K.C_ABORT]:
-            chunk *= 2
-            if max_states is not None and ctr[K.C_EXPANDED] >= max_states:
-                status = SolveStatus.STATE_LIMIT
-            elif deadline is not None and time.perf_counter() - t0 >= deadline:
-                status = SolveStatus.TIME_LIMIT
-        if bisect:  # anytime bounds: settle "optimum < target?" half-way up the gap
-            target = lower + _BISECT * (beta - lower)
-    value, table = _policy_value(prob, memo, root)
-    peak = max(peak, prob.nbytes + memo.nbytes + greedy.nbytes + table.nbytes)
-    candidates = [(value, table), (incumbent, greedy)]
-    if status is not SolveStatus.OPTIMAL:
-        # the memo's optimal moves, else the incumbent's own rule: never worse than it
-        candidates.append(_policy_value(prob, memo, root, bounds=_Table()))
+    ratio = _ratio_value(prob, root)
+    with Deadline(end) as hard:
+        t_eval = time.perf_counter()
+        look = _policy_value(prob, memo, root, deadline=hard)
+        # keep time for the final evaluation of the returned policy (its bounds come from the
+        # memo, the moves of settled states are read without bounds: cheaper than this one)
+        reserve = 2 * (time.perf_counter() - t_eval)
+        found_ = [ratio] + ([look] if look is not None else [])
+        incumbent, greedy = min(found_, key=lambda c: c[0])
+        peak = prob.nbytes + memo.nbytes + sum(t.nbytes for _, t in found_)
+        with Deadline(None if end is None else end - reserve) as soft:
+            soft.arm(memo.ctr)
+            lower, status, peak = _run(prob, root, memo, incumbent, soft, max_states,
+                                       max_memory_bytes, peak,
+                                       bisect=time_limit is not None or max_states is not None)
+        candidates = [(incumbent, greedy)]
+        value_table = _policy_value(prob, memo, root, deadline=hard)
+        if value_table is not None:
+            candidates.append(value_table)
+        if status is not SolveStatus.OPTIMAL:
+            # the memo's optimal moves, else the incumbent's own rule: never worse than it
+            other = _policy_value(prob, memo, root, bounds=_Table(), deadline=hard)
+            if other is not None:
+                candidates.append(other)
     peak = max(peak, prob.nbytes + memo.nbytes + sum(t.nbytes for _, t in candidates))
     value, table = min(candidates, key=lambda c: c[0])
     if lower > value * (1 + _RTOL) + 1e-12 or (
@@ -519,3 +516,57 @@ def _search(
         incumbent=incumbent,
         actions=table.actions(),
     )
+
+
+def _run(prob: Problem, root: tuple, memo: _Table, incumbent: float, deadline: Deadline,
+         max_states: int | None, max_memory_bytes: int | None, peak: int,
+         bisect: bool) -> tuple[float, SolveStatus, int]:
+    """Budgeted kernel runs from the root until the optimum is settled or a limit is reached;
+    returns ``(lower_bound, status, peak_bytes)``."""
+    K = _kernel()
+    beta = incumbent * (1 + 1e-9) + 1e-12  # the optimum lies below: the search settles it
+    target = beta
+    chunk = _FIRST_CHUNK if deadline.at is None else _FIRST_CHUNK_TIMED
+    lower, status, rate = 0.0, None, None
+    cur, visited, found, observe = root
+    memo_limit = None if max_memory_bytes is None else max_memory_bytes - prob.nbytes
+    while status is None:
+        ctr = memo.ctr
+        allowed = chunk
+        if max_states is not None:
+            allowed = min(allowed, max_states - int(ctr[K.C_EXPANDED]))
+        if deadline.at is not None:
+            left = deadline.left()
+            if left <= 0:
+                allowed = 0
+            elif rate:  # (rate * left is infinite under an infinite time limit)
+                allowed = min(allowed, int(min(rate * left, allowed)) + 1)
+        ctr[K.C_MAX_EXPAND] = ctr[K.C_EXPANDED] + max(allowed, 0)
+        ctr[K.C_ABORT] = 0
+        t1, e1 = time.perf_counter(), int(ctr[K.C_EXPANDED])
+        value, exact = K.search(cur, visited, found, target, 0 if observe else 1, observe,
+                                prob.pb, memo.arrays, prob.sc, ctr)
+        peak = max(peak, prob.nbytes + memo.nbytes)
+        if ctr[K.C_FULL]:
+            if memo_limit is None or 3 * memo.nbytes <= memo_limit:
+                memo.grow()  # (old and new table coexist while growing)
+                continue
+            lower = max(lower, value)  # stopped by the full table: still a lower bound
+            status = SolveStatus.MEMORY_LIMIT
+            break
+        rate = (int(ctr[K.C_EXPANDED]) - e1) / max(time.perf_counter() - t1, 1e-6)
+        if exact:  # the optimum (it is below the target)
+            lower, status = value, SolveStatus.OPTIMAL
+            break
+        lower = max(lower, value)  # a fail-high (>= target) or, if stopped, a weaker bound
+        if lower >= incumbent * (1 - 1e-9):  # the incumbent is proven optimal
+            status = SolveStatus.OPTIMAL
+        elif ctr[K.C_ABORT]:
+            chunk *= 2
+            if max_states is not None and ctr[K.C_EXPANDED] >= max_states:
+                status = SolveStatus.STATE_LIMIT
+            elif deadline.passed:
+                status = SolveStatus.TIME_LIMIT
+        if bisect:  # anytime bounds: settle "optimum < target?" half-way up the gap
+            target = lower + _BISECT * (beta - lower)
+    return lower, status, peak

@@ -236,6 +236,11 @@ def build_tables(prob_data, obj_nodes_list: list[list[int]], max_entries: int,
     (:class:`CompactLayout`; needs the eligible objects' supports pairwise disjoint, else
     ``ValueError``) or ``"auto"`` (compact where possible, where it fits a larger ``k``
     than dense and the dense ``k`` leaves :data:`COMPACT_MIN_UNTABLED` objects untabled).
+
+    ``max_seconds`` (wall time) caps the planned construction (:func:`plan_subsets`, then the
+    calibration on the first subset) and is also a hard stop: no chunk of subsets starts
+    after it (:func:`_fill_until`); the subsets filled by then are the tables (each tabled
+    subset is a bound on its own, and the exact lookup only names filled ones).
     """
     n_obj, n = prob_data.n_obj, prob_data.n_nodes
     obj_ns = [len(x) for x in obj_nodes_list]
@@ -355,8 +360,9 @@ def build_tables(prob_data, obj_nodes_list: list[list[int]], max_entries: int,
 
         # both cores where they pay: threads cost more than they give on small tables
         parallel = len(values) >= PARALLEL_MIN_ENTRIES and len(subs) > 1
+        stop_at = None if max_seconds is None else t_start + max_seconds
         if max_seconds is None or len(subs) < CALIBRATE_MIN_SUBSETS:
-            _fill_range(tabs, rest, 0, len(subs), parallel, compact)
+            n_done = _fill_until(tabs, rest, 0, len(subs), parallel, compact, stop_at)
             break
         # calibrate on the machine as loaded now: time the first subset (on one thread); if
         # the rest would not fit the time on one thread, take the next smaller k
@@ -364,14 +370,45 @@ def build_tables(prob_data, obj_nodes_list: list[list[int]], max_entries: int,
         _fill_range(tabs, rest, 0, 1, False, compact)
         projected = (time.perf_counter() - t1) * (len(subs) - 1)
         if projected <= max_seconds - (time.perf_counter() - t_start):
-            _fill_range(tabs, rest, 1, len(subs), parallel, compact)
+            n_done = _fill_until(tabs, rest, 1, len(subs), parallel, compact, stop_at)
             break
         max_k = k - 1
         del values, tabs
+    if n_done == 0:
+        return SubsetTables.empty(n_obj)
+    if n_done < len(subs):  # out of time: the filled subsets are the tables (each is a bound)
+        masks, members, stride = masks[:n_done], members[:n_done], stride[:n_done]
+        offset = offset[:n_done]
+        values = values[:int(offset[-1] + entries[n_done - 1])].copy()
     lookup = np.full(1 << n_obj, -1, dtype=np.int64)
     _fill_lookup(lookup, masks)
     return SubsetTables(k, masks, offset, stride, lookup, values, obj_nodes, ns, pat2dig,
                         dig2pat, rad, members, layout_arrays)
+
+
+def _fill_until(tabs: tuple, rest: tuple, lo: int, hi: int, parallel: bool, compact: bool,
+                stop_at: float | None) -> int:
+    """Fill the tables of subsets ``lo..hi-1`` in chunks, none started after ``stop_at``
+    (a :func:`time.perf_counter` value; ``None``: all at once); return the index after the
+    last filled subset (``hi`` if all).
+
+    Each chunk is sized from the measured time per subset to take at most half the time
+    left (and at most twice the previous chunk), so the fill ends at most about one chunk
+    after ``stop_at`` even if the machine slows down meanwhile.
+    """
+    if stop_at is None:
+        _fill_range(tabs, rest, lo, hi, parallel, compact)
+        return hi
+    i, chunk = lo, 2 if parallel else 1
+    now = time.perf_counter()  # (one clock reading per chunk)
+    while i < hi and now < stop_at:
+        j = min(hi, i + chunk)
+        _fill_range(tabs, rest, i, j, parallel and j - i > 1, compact)
+        t, now = now, time.perf_counter()
+        per = (now - t) / (j - i)
+        i = j
+        chunk = max(1, min(2 * chunk, int(0.5 * (stop_at - now) / max(per, 1e-9))))
+    return i
 
 
 def _fill_range(tabs: tuple, rest: tuple, lo: int, hi: int, parallel: bool,

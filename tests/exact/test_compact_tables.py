@@ -194,7 +194,8 @@ def test_a_build_that_would_not_fit_its_time_takes_a_smaller_k(monkeypatch):
     """With the estimate fooled (an enormous assumed rate) and a clock that advances 1 s per
     reading, the first subset "takes" 1 s, so the 20 triples project 19 s over a 10 s budget:
     the pairs (15 subsets, below the calibration threshold of 16) are built instead, and
-    they equal the pairs built without a time limit."""
+    they equal the pairs built without a time limit. (The hard stop of the fill is switched
+    off here: under this clock every chunk "takes" 1 s; it has its own test below.)"""
     import types
 
     import sh_opt.exact.tablebase as tb
@@ -203,6 +204,8 @@ def test_a_build_that_would_not_fit_its_time_takes_a_smaller_k(monkeypatch):
                            exclude_start=True, disjoint=True)
     ticks = iter(range(10**6))
     monkeypatch.setattr(tb, "time", types.SimpleNamespace(perf_counter=lambda: next(ticks)))
+    real_fill = tb._fill_until
+    monkeypatch.setattr(tb, "_fill_until", lambda *a: real_fill(*a[:-1], None))
     monkeypatch.setattr(tb, "BUILD_RATE_COMPACT", 1e30)
     monkeypatch.setattr(tb, "CALIBRATE_MIN_SUBSETS", 16)
     quick = Problem(inst, config=SearchConfig(max_table_k=3, table_layout="compact"))
@@ -213,3 +216,39 @@ def test_a_build_that_would_not_fit_its_time_takes_a_smaller_k(monkeypatch):
     triples = Problem(inst, config=SearchConfig(max_table_k=3, table_layout="compact"))
     triples.ensure_tables(max_seconds=100.0)  # 19 s projected: fits
     assert triples.tables.k == 3
+
+
+def test_the_table_fill_stops_at_its_time_and_keeps_the_filled_subsets(monkeypatch):
+    """A hard stop: with a clock that advances 1 s per reading and 4.5 s to build (no
+    calibration: 15 pairs are below its threshold of 16), the fill (chunks of one subset:
+    each "takes" 1 s, so the next is sized to half the time left) stops after a few of the
+    15 pairs (3 with the present clock readings); they are kept (equal to the full build's), the exact
+    lookup names only them, and the solve with them is still optimal with the same value."""
+    import types
+
+    import sh_opt.exact.tablebase as tb
+
+    inst = sh_opt.generate(19, n_objects=6, min_locations=3, max_locations=3, seed=2,
+                           exclude_start=True, disjoint=True)
+    full = _tables(inst, "compact", 2)
+    ticks = iter(range(10**6))
+    monkeypatch.setattr(tb, "time", types.SimpleNamespace(perf_counter=lambda: next(ticks)))
+    monkeypatch.setattr(tb, "BUILD_RATE_COMPACT", 1e30)
+    monkeypatch.setattr(tb, "CALIBRATE_MIN_SUBSETS", 16)
+    part = Problem(inst, config=SearchConfig(max_table_k=2, table_layout="compact"))
+    part.ensure_tables(max_seconds=4.5)
+    monkeypatch.undo()
+    n = len(part.tables.masks)
+    assert part.tables.k == 2 and 0 < n < 15
+    np.testing.assert_array_equal(part.tables.masks, full.tables.masks[:n])
+    np.testing.assert_array_equal(part.tables.values,
+                                  full.tables.values[:len(part.tables.values)])
+    lookup = part.tables.lookup
+    assert set(lookup[lookup >= 0].tolist()) <= set(range(n))
+    assert lookup[int(full.tables.masks[-1])] == -1  # an unfilled pair is not "exact"
+    from sh_opt.exact.solve import _search
+
+    res = _search(part, (part.local[inst.start], 0, 0, True), None, None, 0.0)
+    ref = solve(inst, config=SearchConfig(max_table_entries=0))
+    assert res["status"] is SolveStatus.OPTIMAL
+    assert res["expected_cost"] == pytest.approx(ref.expected_cost, rel=1e-9)
