@@ -259,10 +259,20 @@ def _root_bounds(prob) -> dict[str, float]:
 
 def _search_bound(prob, deadline, max_memory_bytes, max_states):
     """Certified lower bound by the branch-and-bound search, ascending targets."""
+    from ._deadline import Deadline
+
+    with Deadline(deadline) as timer:  # stops a kernel call at the deadline (C_STOP)
+        return _search_bound_runs(prob, timer, max_memory_bytes, max_states)
+
+
+def _search_bound_runs(prob, timer, max_memory_bytes, max_states):
+    """The runs of :func:`_search_bound` under the armed ``timer``."""
     from . import _kernel as K
     from ._problem import _Table
 
+    deadline = timer.at
     memo = _Table()
+    timer.arm(memo.ctr)
     cur = prob.local[prob.instance.start]
     memo_limit = None if max_memory_bytes is None else max_memory_bytes - prob.nbytes
     lower, step, chunk, rate = 0.0, _FIRST_STEP, 1 << 14, None
@@ -303,7 +313,7 @@ def _search_bound(prob, deadline, max_memory_bytes, max_states):
             step = max(step / 2, 1e-4)
             if max_states is not None and ctr[K.C_EXPANDED] >= max_states:
                 status = SolveStatus.STATE_LIMIT
-            elif deadline is not None and time.perf_counter() >= deadline:
+            elif timer.passed:
                 status = SolveStatus.TIME_LIMIT
         elif value >= target:
             step *= 1.5

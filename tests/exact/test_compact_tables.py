@@ -222,8 +222,9 @@ def test_the_table_fill_stops_at_its_time_and_keeps_the_filled_subsets(monkeypat
     """A hard stop: with a clock that advances 1 s per reading and 4.5 s to build (no
     calibration: 15 pairs are below its threshold of 16), the fill (chunks of one subset:
     each "takes" 1 s, so the next is sized to half the time left) stops after a few of the
-    15 pairs (3 with the present clock readings); they are kept (equal to the full build's), the exact
-    lookup names only them, and the solve with them is still optimal with the same value."""
+    15 pairs (3 with the present clock readings); they are kept (equal to the full
+    build's), the exact lookup names only them, and the solve with them is still optimal
+    with the same value."""
     import types
 
     import sh_opt.exact.tablebase as tb
