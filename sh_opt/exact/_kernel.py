@@ -325,12 +325,14 @@ def search(cur, visited, found, beta, d, observe, pb, tb, sc, ctr):  # pragma: n
 
 @njit(cache=True, nogil=True)
 def policy_value(  # pragma: no cover
-    cur, visited, found, d, observe, pb, memo, bt, ev, sc, ctr, frozen
+    cur, visited, found, d, observe, pb, memo, ov, bt, ev, sc, ctr, frozen
 ):
     """Exact expected remaining cost of the *hybrid* policy; records its moves in ``ev``.
 
-    The hybrid policy takes the memo's optimal move where the memo holds an exact value and
-    otherwise the move with the least Q bound (one-step look-ahead on the lower bound).
+    The hybrid policy takes the move of the override table ``ov`` where it has one (the
+    improved moves of :func:`improved_value`; an empty table: none), else the memo's optimal
+    move where the memo holds an exact value, and otherwise the move with the least Q bound
+    (one-step look-ahead on the lower bound).
     The look-ahead reads its child bounds from the table ``bt`` (the memo, or an empty table
     for the bounds alone). ``observe`` as in :func:`search`; ``ctr`` are the counters of
     ``ev``; ``frozen`` are counters with no room, so that ``bt`` gets no new entries.
@@ -350,8 +352,12 @@ def policy_value(  # pragma: no cover
             return ev.vals[i]
         if ctr[C_FULL] or ctr[C_STOP]:
             return np.nan
-        j = _slot(memo.keys, key)
-        mv = memo.acts[j] if memo.keys[j] == key and memo.flags[j] == 1 else -1
+        j = _slot(ov.keys, key)
+        if ov.keys[j] == key:
+            mv = ov.acts[j]
+        else:
+            j = _slot(memo.keys, key)
+            mv = memo.acts[j] if memo.keys[j] == key and memo.flags[j] == 1 else -1
         a = 0
         if mv >= 0 and (prepare_state(d, visited, found, pb, sc) >> mv) & 1:
             _outcomes(d, 0, cur, mv, found, pb, sc)  # the memo's optimal move: no bounds
@@ -363,7 +369,7 @@ def policy_value(  # pragma: no cover
     value = sc.a_cost[d][a]
     for i in range(sc.a_nout[d][a]):
         value += sc.o_p[d, a, i] * policy_value(
-            m, v2, sc.o_f[d, a, i], d + 1, _NO, pb, memo, bt, ev, sc, ctr, frozen
+            m, v2, sc.o_f[d, a, i], d + 1, _NO, pb, memo, ov, bt, ev, sc, ctr, frozen
         )
     if not observe:
         _store(ev, ctr, key, value, 1, m)
@@ -417,3 +423,81 @@ def greedy_value(cur, visited, found, d, observe, pb, ev, sc, ctr):  # pragma: n
     if not observe:
         _store(ev, ctr, key, value, 1, m)
     return value
+
+
+@njit(cache=True)
+def _popcount(x):  # pragma: no cover
+    n = 0
+    while x:
+        x &= x - 1
+        n += 1
+    return n
+
+
+@njit(cache=True, nogil=True)
+def improved_value(  # pragma: no cover
+    cur, visited, found, d, observe, level, width, pb, memo, bt, ev, iv, sc, ctr, ictr, frozen
+):
+    """One-step policy improvement of the hybrid policy at the top states; moves into ``iv``.
+
+    At a state whose visited support nodes that still matter (``V & U(F)``, a part of the
+    canonical key) number at most ``level`` and whose memo entry is not exact, every move is
+    valued by its cost plus the expected value of its children (improved again, or the
+    hybrid policy of :func:`policy_value` with the improved moves found so far as its
+    overrides, memoised in ``ev``) and the least is kept in ``iv``. Only the ``width`` moves
+    of least Q lower bound are valued (the hybrid's own move is the first), and a move
+    whose Q lower bound is not below the best value found is skipped (its value cannot be
+    less). Elsewhere the value is the hybrid policy's. The returned value
+    guides the choice only: the caller evaluates the resulting policy exactly. ``ctr`` are the
+    counters of ``ev`` (C_STOP, C_FULL: NaN), ``ictr`` those of ``iv``, ``frozen`` as in
+    :func:`policy_value`.
+    """
+    key = np.int64(-1)
+    if observe:
+        prepare_state(d, visited, found, pb, sc)
+        n = _outcomes(d, 0, cur, cur, found, pb, sc)
+        v2 = visited | (np.int64(1) << cur)
+        value = 0.0
+        for i in range(n):
+            value += sc.o_p[d, 0, i] * improved_value(cur, v2, sc.o_f[d, 0, i], d + 1, _NO,
+                                                      level, width, pb, memo, bt, ev, iv, sc,
+                                                      ctr,
+                                                      ictr, frozen)
+        return value
+    if found == pb.full:
+        return 0.0
+    key = canonical_key(cur, visited, found, pb)
+    union = np.int64(0)
+    for k in range(pb.n_obj):
+        if not (found >> k) & 1:
+            union |= pb.obj_support[k]
+    j = _slot(memo.keys, key)
+    settled = memo.keys[j] == key and memo.flags[j] == 1
+    if settled or _popcount(visited & union) > level:
+        return policy_value(cur, visited, found, d, _NO, pb, memo, iv, bt, ev, sc, ctr, frozen)
+    i = _slot(iv.keys, key)
+    if iv.keys[i] == key:
+        return iv.vals[i]
+    if ctr[C_FULL] or ctr[C_STOP] or ictr[C_FULL]:
+        return np.nan
+    na = build_actions(d, cur, visited, found, pb, bt, sc, frozen)
+    best = np.inf
+    best_m = -1
+    for r in range(min(na, width)):
+        a = sc.order[d][r]
+        if sc.a_q[d][a] >= best:
+            break
+        m = sc.a_node[d][a]
+        v2 = visited | (np.int64(1) << m)
+        value = sc.a_cost[d][a]
+        for o in range(sc.a_nout[d][a]):
+            value += sc.o_p[d, a, o] * improved_value(m, v2, sc.o_f[d, a, o], d + 1, _NO, level,
+                                                      width, pb, memo, bt, ev, iv, sc, ctr, ictr,
+                                                      frozen)
+        if ctr[C_FULL] or ctr[C_STOP] or ictr[C_FULL]:
+            return np.nan
+        if value < best:
+            best = value
+            best_m = m
+    _store(iv, ictr, key, best, 1, best_m)
+    return best

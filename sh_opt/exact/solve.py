@@ -58,6 +58,16 @@ _FIRST_CHUNK = 1 << 14
 _FIRST_CHUNK_TIMED = 1 << 11
 #: With a limit, each run asks "is the optimum below lower + _BISECT * (upper - lower)?"
 _BISECT = 0.25
+#: The returned policy is improved (:func:`_improved_value`) at its states with at most this
+#: many relevant visited nodes (0: the first decision after the look at the start), among
+#: the ``_IMPROVE_WIDTH`` moves of least Q bound. Measured on 8 x 3 seed 0 after a 5 s search:
+#: level 1, width 2 took 0.66 s and gave 8,736.7 against 8,814.2 without (level 0: no gain;
+#: width 4: the same value in 4.2 s).
+_IMPROVE_LEVEL = 1
+_IMPROVE_WIDTH = 2
+#: Under a time limit, the search stops at least this share of it before the end, for the
+#: final evaluations (the hybrid policy, its improvement, the incumbent's rule).
+_RESERVE_SHARE = 0.1
 #: Default limit on the solver's memory: memo table, subset tables (at most half) and data.
 MAX_MEMORY_BYTES = 4 << 30
 #: Format tag of a saved policy file (``PolicyTable.save``).
@@ -332,13 +342,14 @@ class SolveResult:
 
 def _policy_value(
     prob: Problem, memo: _Table, root: tuple[int, int, int, bool], bounds: _Table | None = None,
-    deadline: Deadline | None = None,
+    deadline: Deadline | None = None, moves: _Table | None = None,
 ) -> tuple[float, _Table] | None:
-    """Exact value and table of the hybrid policy: the memo's optimal moves, else the
-    look-ahead on the child bounds of ``bounds`` (default: the memo's). ``None`` if
-    ``deadline`` stopped the evaluation first."""
+    """Exact value and table of the hybrid policy: the moves of ``moves`` (default: none),
+    else the memo's optimal moves, else the look-ahead on the child bounds of ``bounds``
+    (default: the memo's). ``None`` if ``deadline`` stopped the evaluation first."""
     K = _kernel()
     bounds = memo if bounds is None else bounds
+    moves = _Table(1) if moves is None else moves
     ev = _Table()
     frozen = np.zeros(K.N_COUNTERS, dtype=np.int64)  # no room: the memo gets no new entries
     while True:
@@ -346,12 +357,45 @@ def _policy_value(
             deadline.arm(ev.ctr)
         cur, visited, found, observe = root
         value = K.policy_value(cur, visited, found, 0 if observe else 1, observe, prob.pb,
-                               memo.arrays, bounds.arrays, ev.arrays, prob.sc, ev.ctr, frozen)
+                               memo.arrays, moves.arrays, bounds.arrays, ev.arrays, prob.sc,
+                               ev.ctr, frozen)
         if ev.ctr[K.C_STOP]:
             return None
         if not ev.ctr[K.C_FULL]:
             return float(value), ev
         ev.grow()
+
+
+def _improved_value(
+    prob: Problem, memo: _Table, root: tuple[int, int, int, bool], level: int,
+    deadline: Deadline | None = None, width: int = 1 << 30, bounds: _Table | None = None,
+) -> tuple[float, _Table] | None:
+    """Exact value and table of the hybrid policy improved at its top states (those with at
+    most ``level`` relevant visited nodes, valuing the ``width`` moves of least Q bound:
+    :func:`sh_opt.exact._kernel.improved_value`):
+    the improved moves are chosen first, then the policy they make is evaluated exactly.
+    ``None`` if ``deadline`` stopped either step."""
+    K = _kernel()
+    bounds = memo if bounds is None else bounds
+    ev, iv = _Table(), _Table()
+    frozen = np.zeros(K.N_COUNTERS, dtype=np.int64)
+    cur, visited, found, observe = root
+    while True:
+        if deadline is not None:
+            deadline.arm(ev.ctr)
+        K.improved_value(cur, visited, found, 0 if observe else 1, observe, level, width, prob.pb,
+                         memo.arrays, bounds.arrays, ev.arrays, iv.arrays, prob.sc, ev.ctr,
+                         iv.ctr, frozen)
+        if ev.ctr[K.C_STOP]:
+            return None
+        if ev.ctr[K.C_FULL]:
+            ev.grow()
+        elif iv.ctr[K.C_FULL]:
+            iv.grow()
+        else:
+            break
+    del ev
+    return _policy_value(prob, memo, root, bounds, deadline=deadline, moves=iv)
 
 
 def _ratio_value(prob: Problem, root: tuple[int, int, int, bool]) -> tuple[float, _Table]:
@@ -480,7 +524,8 @@ def _search(
         look = _policy_value(prob, memo, root, deadline=hard)
         # keep time for the final evaluation of the returned policy (its bounds come from the
         # memo, the moves of settled states are read without bounds: cheaper than this one)
-        reserve = 2 * (time.perf_counter() - t_eval)
+        reserve = max(3 * (time.perf_counter() - t_eval),
+                      0.0 if time_limit is None else _RESERVE_SHARE * time_limit)
         found_ = [ratio] + ([look] if look is not None else [])
         incumbent, greedy = min(found_, key=lambda c: c[0])
         peak = prob.nbytes + memo.nbytes + sum(t.nbytes for _, t in found_)
@@ -490,14 +535,24 @@ def _search(
                                        max_memory_bytes, peak,
                                        bisect=time_limit is not None or max_states is not None)
         candidates = [(incumbent, greedy)]
-        value_table = _policy_value(prob, memo, root, deadline=hard)
-        if value_table is not None:
-            candidates.append(value_table)
+        # the memo's optimal moves, else a look-ahead: on the static bounds (those of the
+        # memo favour the moves the search left unexplored: measured worse at 30 support),
+        # on the memo's, and on the static ones improved at the first decisions; each kept
+        # only if its exact evaluation fits the time limit
+        evals = [lambda: _policy_value(prob, memo, root, deadline=hard)]
         if status is not SolveStatus.OPTIMAL:
-            # the memo's optimal moves, else the incumbent's own rule: never worse than it
-            other = _policy_value(prob, memo, root, bounds=_Table(), deadline=hard)
-            if other is not None:
-                candidates.append(other)
+            evals = [lambda: _policy_value(prob, memo, root, bounds=_Table(), deadline=hard),
+                     evals[0],
+                     lambda: _improved_value(prob, memo, root, _IMPROVE_LEVEL, hard,
+                                             width=_IMPROVE_WIDTH, bounds=_Table())]
+        for evaluation in evals:
+            got = evaluation()
+            if got is not None:
+                candidates.append(got)
+    if status is SolveStatus.OPTIMAL and len(candidates) == 1 and (
+            abs(incumbent - lower) > 1e-7 * max(1.0, incumbent)):
+        # the optimum is proved but its policy's evaluation did not fit the time limit
+        status = SolveStatus.TIME_LIMIT
     peak = max(peak, prob.nbytes + memo.nbytes + sum(t.nbytes for _, t in candidates))
     value, table = min(candidates, key=lambda c: c[0])
     if lower > value * (1 + _RTOL) + 1e-12 or (

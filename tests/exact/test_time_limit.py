@@ -4,6 +4,7 @@ clock, and what is returned is still certified."""
 
 from __future__ import annotations
 
+import importlib
 import time
 
 import numpy as np
@@ -133,3 +134,39 @@ def test_the_deadline_timer_flags_armed_counters():
             c = dl.arm(np.zeros(K.N_COUNTERS, dtype=np.int64))
             assert dl.at is None and not dl.passed and dl.left() == np.inf
             assert c[K.C_STOP] == 0
+
+
+def test_the_improved_policy_is_evaluated_exactly_and_never_below_the_optimum():
+    """After a search stopped by its state budget, the hybrid improved at its first
+    decisions (levels 0 and 1, widths 2 and 30) has the value that ``evaluate`` gives its
+    table, and that value is at least the optimum."""
+    from sh_opt.exact.solve import PolicyTable, _search
+    from sh_opt.policies.optimal import OptimalPolicy
+
+    inst = _k6x3()
+    opt = sh_opt.solve(inst).expected_cost
+    prob = Problem(inst, config=NO_TABLES)
+    root = (prob.local[inst.start], 0, 0, True)
+    captured = {}
+    S = importlib.import_module("sh_opt.exact.solve")
+
+    real_run = S._run
+
+    def run(p, r, memo, *a, **k):
+        captured["memo"] = memo
+        return real_run(p, r, memo, *a, **k)
+
+    S._run = run
+    try:
+        out = _search(prob, root, None, 3000, time.perf_counter())
+    finally:
+        S._run = real_run
+    assert out["status"] is SolveStatus.STATE_LIMIT
+    memo = captured["memo"]
+    for level, width in ((0, 2), (1, 2), (1, 30)):
+        got = S._improved_value(prob, memo, root, level, width=width, bounds=_Table())
+        assert got is not None
+        value, table = got
+        policy = OptimalPolicy.from_table(PolicyTable(inst, prob, table.actions()))
+        assert sh_opt.evaluate(inst, policy).expected_cost == pytest.approx(value, rel=1e-9)
+        assert value >= opt * (1 - 1e-9)
