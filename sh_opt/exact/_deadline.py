@@ -32,7 +32,7 @@ class Deadline:
     >>> import numpy as np, time
     >>> ctr = np.zeros(7, dtype=np.int64)
     >>> with Deadline(time.perf_counter() + 0.01) as dl:
-    ...     dl.arm(ctr)
+    ...     _ = dl.arm(ctr)
     ...     time.sleep(0.2)
     >>> int(ctr[6]), dl.passed
     (1, True)
