@@ -1,8 +1,11 @@
 """``mcts``'s ``plan`` leaf value: a planned order inherited down the tree, scored open loop.
 
 At the root of a search the order is the base policy's planned path (``plan(belief)``, e.g.
-``salesman-replan``'s shortest open path through the candidates), improved by at most
-``root_passes`` scans of insertion moves on its open-loop expected cost
+``salesman-replan``'s shortest open path through the candidates) or the ``salesman`` tour
+restricted to the candidates, improved on its open-loop expected cost: by default
+(``root_search="opt"``) 2-opt and or-opt moves with neighbour lists until none gains
+(:func:`~sh_opt.policies._order_kernels.improve_order`, at most ``root_passes`` scans), or
+(``"insertion"``, the previous release) ``root_passes`` scans of insertion moves
 (:func:`~sh_opt.policies._anytime_kernels.improve_open_loop`, read-only import). A node created
 by moving to ``a`` and seeing ``m`` from a node with order ``π`` gets ``π`` without ``a``
 and without every node that can no longer show anything; its value is the expected travel cost
@@ -35,16 +38,38 @@ import numpy as np
 from ..belief import Belief
 from ..errors import PolicyError
 from ..instance import Instance
-from ._lookahead import MEMO_LIMIT, BeliefView
+from ._lookahead import MEMO_LIMIT, BeliefView, key_stream
 from .base import Policy
 
-__all__ = ["PlanLeaf", "PASSES_MAX_CANDIDATES"]
+__all__ = ["PlanLeaf", "PASSES_MAX_CANDIDATES", "ROOT_SEARCHES", "OPT_SCANS", "OPT_NEIGHBOURS"]
 
-#: ``root_passes=None``: two scans of insertion moves up to this many candidates, none beyond.
-#: A scan costs about ``candidates^3 x objects``: 0.03 s at 86 candidates x 100 objects, 0.48 s
-#: at 155 x 200 (CPU, ``process_time``, load 5 on 2 cores), while it changed the root's
-#: open-loop value by 0.9% there at 90 support and 0.1% at 155 x 200.
+#: How the root's order is improved: ``"opt"`` (2-opt + or-opt, neighbour lists) or
+#: ``"insertion"`` (insertion moves over the whole order, the previous release's).
+ROOT_SEARCHES = ("opt", "insertion", "skip")
+
+#: ``root_search="skip"``: sampled arrangements per decision (one matrix of uniforms from the
+#: root's key: every leaf of the decision meets the same ones), neighbour-list length, scans
+#: and horizon of the per-decision search (moves that change one of the first positions
+#: only; the a-priori order, computed once in ``prepare`` without a horizon, is global).
+SKIP_SAMPLES = 64
+SKIP_NEIGHBOURS = 8
+SKIP_SCANS = 10
+SKIP_HORIZON = 20
+
+#: ``root_search="insertion"``, ``root_passes=None``: two scans up to this many candidates,
+#: none beyond. A scan costs about ``candidates^3 x objects``: 0.03 s at 86 candidates x 100
+#: objects, 0.48 s at 155 x 200 (CPU, ``process_time``, load 5 on 2 cores).
 PASSES_MAX_CANDIDATES = 100
+
+#: ``root_search="opt"``, ``root_passes=None``: at most this many scans (in practice 2-4 until
+#: no move gains, from the tour or the base's path).
+OPT_SCANS = 20
+
+#: Neighbour-list length of ``root_search="opt"``: at the start of the TPP-derived hunts
+#: (48, 86, 155 candidates) 8 neighbours reach the same order as the full neighbourhood in
+#: 1/3 to 1/16 of its time (0.09 s against 1.4 s CPU at 155 candidates x 200 objects, from
+#: the base's path); 5 neighbours stop earlier and higher.
+OPT_NEIGHBOURS = 8
 
 
 class PlanLeaf:
@@ -57,16 +82,24 @@ class PlanLeaf:
     base
         The prepared base policy; it must have ``plan(belief)`` (e.g. ``salesman-replan``).
     root_passes
-        Scans of insertion moves on the root's order (0: the base's path as it is; ``None``:
-        2 up to :data:`PASSES_MAX_CANDIDATES` candidates, else 0).
+        Scans of the root's order search (0: the starting order as it is; ``None``:
+        :data:`OPT_SCANS` for ``"opt"``; for ``"insertion"`` 2 up to
+        :data:`PASSES_MAX_CANDIDATES` candidates, else 0).
     tour
         A fixed order of the support nodes (the ``salesman`` policy's tour, computed once per
         instance) or ``None``. When given, the root's order starts as this tour restricted to
-        the root's candidates instead of the base's path (then the insertion moves).
+        the root's candidates instead of the base's path (then the order search).
+    root_search
+        ``"opt"`` (2-opt + or-opt with neighbour lists, default) or ``"insertion"``.
     """
 
     def __init__(self, instance: Instance, base: Policy, root_passes: int | None,
-                 tour: np.ndarray | None = None) -> None:
+                 tour: np.ndarray | None = None, root_search: str = "opt",
+                 seed: int = 0) -> None:
+        if root_search not in ROOT_SEARCHES:
+            raise ValueError(f"root_search={root_search!r} not understood; expected one of "
+                             f"{', '.join(ROOT_SEARCHES)}")
+        self.root_search = root_search
         if getattr(base, "plan", None) is None:
             raise PolicyError(f"estimator 'plan' needs a base policy with plan(belief); "
                               f"{base.name!r} has none")
@@ -84,6 +117,40 @@ class PlanLeaf:
         self.tour = None if tour is None else np.asarray(tour, dtype=np.int64)
         self.roots: dict[tuple[int, int, int], tuple[float, np.ndarray]] = {}
         self.count = 0
+        self.seed = seed
+        self.skip = self.apriori = self.u = None
+        if root_search == "skip":
+            self._prepare_skip()
+
+    def _prepare_skip(self) -> None:
+        """The a-priori order: the starting order at the prior belief, improved on its skip
+        cost without a horizon (a function of the instance and the seed)."""
+        from ._order_skip import SkipOrder
+
+        inst = self.instance
+        self.skip = SkipOrder(inst)
+        prior = Belief.prior(inst)
+        order = self._start(prior)
+        order = order[order != inst.start]
+        u = key_stream(self.seed, prior.key, salt=3).random((SKIP_SAMPLES, self.n_obj))
+        scans = SKIP_SCANS if self.root_passes is None else self.root_passes
+        self.apriori = self.skip.improve(prior, order, u, scans, SKIP_NEIGHBOURS)[0]
+
+    def begin(self, belief: Belief) -> None:
+        """Start a search at ``belief``: ``skip`` draws the decision's uniforms from its key."""
+        if self.skip is not None:
+            self.u = key_stream(self.seed, belief.key, salt=2).random(
+                (SKIP_SAMPLES, self.n_obj))
+
+    def _start(self, belief: Belief) -> np.ndarray:
+        """The order a root starts from: the tour (or the a-priori order) restricted to the
+        candidates, the base's path without one."""
+        seed = self.apriori if self.apriori is not None else self.tour
+        if seed is None:
+            return np.asarray(self.base.plan(belief), dtype=np.int64)
+        cand = belief.candidates
+        order = seed[np.isin(seed, cand)]
+        return np.concatenate([order, np.setdiff1d(cand, order)]).astype(np.int64)
 
     def _score(self, belief: Belief, order: np.ndarray) -> tuple[float, np.ndarray]:
         from . import _mcts_kernels as kern
@@ -94,6 +161,10 @@ class PlanLeaf:
         value, kept = kern.plan_cost(order, belief.node, self.cost, self.np_ptr, self.np_pl,
                                      self.pl_obj, post, unf, self.n_obj, out)
         self.count += 1
+        if self.skip is not None:
+            if self.u is None:
+                raise PolicyError("a skip-valued search must begin() at its root first")
+            value = self.skip.value(belief, out[:kept], self.u)
         return float(value), out[:kept]
 
     def root(self, belief: Belief) -> tuple[float, np.ndarray]:
@@ -102,27 +173,41 @@ class PlanLeaf:
         hit = self.roots.get(belief.key)
         if hit is not None:
             return hit
-        if self.tour is None:
-            order = np.asarray(self.base.plan(belief), dtype=np.int64)
+        order = self._start(belief)
+        if self.skip is not None:
+            if len(order) > 1 and self.root_passes != 0:
+                scans = SKIP_SCANS if self.root_passes is None else self.root_passes
+                order = self.skip.improve(belief, order, self.u, scans, SKIP_NEIGHBOURS,
+                                          SKIP_HORIZON)[0]
+            out = self._score(belief, np.ascontiguousarray(order, dtype=np.int64))
         else:
-            cand = belief.candidates
-            order = self.tour[np.isin(self.tour, cand)]
-            order = np.concatenate([order, np.setdiff1d(cand, order)]).astype(np.int64)
-        passes = self.root_passes
-        if passes is None:
-            passes = 2 if len(order) <= PASSES_MAX_CANDIDATES else 0
-        if passes > 0 and len(order) > 1:
-            from . import _anytime_kernels as akern
-
-            view = BeliefView(belief)
-            pos, _ = akern.improve_open_loop(view.positions(order), *view.arrays(),
-                                             passes)
-            order = view.cand[pos]
-        out = self._score(belief, np.ascontiguousarray(order, dtype=np.int64))
+            order = self.improve(belief, order)
+            out = self._score(belief, np.ascontiguousarray(order, dtype=np.int64))
         if len(self.roots) >= MEMO_LIMIT:
             self.roots.clear()
         self.roots[belief.key] = out
         return out
+
+    def improve(self, belief: Belief, order: np.ndarray) -> np.ndarray:
+        """``order`` (every candidate once) improved on its open-loop expected cost by the
+        root search (``root_search``, ``root_passes``)."""
+        passes = self.root_passes
+        opt = self.root_search == "opt"
+        if passes is None:
+            passes = OPT_SCANS if opt else 2 if len(order) <= PASSES_MAX_CANDIDATES else 0
+        if passes == 0 or len(order) < 2:
+            return order
+        view = BeliefView(belief)
+        if opt:
+            from . import _order_kernels as okern
+
+            pos = okern.improve_order(view.positions(order), *view.arrays(), passes,
+                                      OPT_NEIGHBOURS)[0]
+        else:
+            from . import _anytime_kernels as akern
+
+            pos = akern.improve_open_loop(view.positions(order), *view.arrays(), passes)[0]
+        return view.cand[pos]
 
     def child(self, belief: Belief, parent_order: np.ndarray) -> tuple[float, np.ndarray]:
         """Value and order of a node created from a node whose order is ``parent_order``."""

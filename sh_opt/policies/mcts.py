@@ -53,7 +53,7 @@ from ..belief import Belief, _has_alive_elsewhere, outcome_distribution
 from ..errors import PolicyError
 from ..instance import Instance
 from ._lookahead import ESTIMATORS, MEMO_LIMIT, CostToGo, base_settings, key_stream, prepared
-from ._mcts_plan import PlanLeaf
+from ._mcts_plan import ROOT_SEARCHES, PlanLeaf
 from .base import Policy, get, register, select
 from .rollout import check_base, check_settings, too_slow
 
@@ -126,9 +126,14 @@ class MCTS(Policy):
         (see :class:`~sh_opt.policies._lookahead.CostToGo`). ``None`` (default): by size,
         ``open-loop`` up to :data:`PLAN_SUPPORT` (30) support nodes, ``plan`` beyond.
     root_passes
-        ``plan`` only: scans of insertion moves improving the root's order on its open-loop
-        cost (``None``: 2 when the root has at most
+        ``plan`` only: scans of the search improving the root's order on its open-loop
+        cost (``None``: :data:`~sh_opt.policies._mcts_plan.OPT_SCANS` for ``"opt"``; for
+        ``"insertion"`` 2 when the root has at most
         :data:`~sh_opt.policies._mcts_plan.PASSES_MAX_CANDIDATES` candidates, else 0).
+    root_search
+        ``plan`` only: ``"opt"`` (default; 2-opt and or-opt moves with neighbour lists until
+        none gains, :func:`~sh_opt.policies._order_kernels.improve_order`) or
+        ``"insertion"`` (the previous release's insertion moves).
     tour
         ``plan`` only: start every root's order from the ``salesman`` policy's tour through
         all support nodes (computed once in ``prepare``: OR-Tools with a solution limit, about
@@ -165,7 +170,8 @@ class MCTS(Policy):
                  n_samples: int = 8, exploration: float = 0.3, widening: float = 2.0,
                  widening_exponent: float = 0.5, reuse: bool = False, seed: int = 0,
                  max_support: int | None = None, root_passes: int | None = None,
-                 tour: bool | None = None, max_outcomes: int = 16) -> None:
+                 tour: bool | None = None, max_outcomes: int = 16,
+                 root_search: str = "opt") -> None:
         if not (isinstance(n_simulations, int) and n_simulations >= 1):
             raise ValueError(f"n_simulations={n_simulations!r} not understood; expected >= 1")
         if time_budget_s is not None and not time_budget_s > 0:
@@ -176,6 +182,9 @@ class MCTS(Policy):
         check_settings("exact" if estimator in (None, "plan") else estimator, seed, max_support)
         if root_passes is not None and not (isinstance(root_passes, int) and root_passes >= 0):
             raise ValueError(f"root_passes={root_passes!r} not understood; expected >= 0")
+        if root_search not in ROOT_SEARCHES:
+            raise ValueError(f"root_search={root_search!r} not understood; expected one of "
+                             f"{', '.join(ROOT_SEARCHES)}")
         if not (isinstance(max_outcomes, int) and max_outcomes >= 1):
             raise ValueError(f"max_outcomes={max_outcomes!r} not understood; expected >= 1")
         if not exploration >= 0:
@@ -199,6 +208,7 @@ class MCTS(Policy):
         self.root_passes = root_passes
         self.max_outcomes = max_outcomes
         self.tour = tour
+        self.root_search = root_search
 
     @property
     def deterministic(self) -> bool:  # type: ignore[override]
@@ -221,7 +231,8 @@ class MCTS(Policy):
                 sales = get("salesman")
                 sales.prepare(instance)
                 path = sales.path_.order
-            self.leaf_ = PlanLeaf(instance, base, self.root_passes, path)
+            self.leaf_ = PlanLeaf(instance, base, self.root_passes, path, self.root_search,
+                                  self.seed)
         self.tree_: dict[tuple[int, int, int], _Node] = {}
         self.rng_ = rng if rng is not None else np.random.default_rng(self.seed)
         self.stats_ = {"decisions": 0, "simulations": 0, "reused_nodes": 0,
@@ -382,6 +393,8 @@ class MCTS(Policy):
         if self.estimator_ in ("auto", "sample"):
             u = key_stream(self.seed, belief.key, salt=1).random(
                 (self.n_samples, self.instance_.n_objects))
+        if self.leaf_ is not None:
+            self.leaf_.begin(belief)
         root = self._node(belief, u, None)
         if self.time_budget_s is None:
             for _ in range(self.n_simulations):
