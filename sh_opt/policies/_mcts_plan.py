@@ -3,10 +3,13 @@
 At the root of a search the order is the base policy's planned path (``plan(belief)``, e.g.
 ``salesman-replan``'s shortest open path through the candidates) or the ``salesman`` tour
 restricted to the candidates, improved on its open-loop expected cost: by default
-(``root_search="opt"``) 2-opt and or-opt moves with neighbour lists until none gains
-(:func:`~sh_opt.policies._order_kernels.improve_order`, at most ``root_passes`` scans), or
-(``"insertion"``, the previous release) ``root_passes`` scans of insertion moves
-(:func:`~sh_opt.policies._anytime_kernels.improve_open_loop`, read-only import). A node created
+(``root_search="insertion"``, unchanged from the previous release) ``root_passes`` scans of
+insertion moves
+(:func:`~sh_opt.policies._anytime_kernels.improve_open_loop`, read-only import); the
+alternatives (``"opt"``: 2-opt and or-opt with neighbour lists,
+:func:`~sh_opt.policies._order_kernels.improve_order`; ``"skip"`` and ``"apriori"``: the
+sampled closed-loop cost of :mod:`~sh_opt.policies._order_skip`) are options, measured no
+better (``formulations/anytime.md`` §4.1). A node created
 by moving to ``a`` and seeing ``m`` from a node with order ``π`` gets ``π`` without ``a``
 and without every node that can no longer show anything; its value is the expected travel cost
 of following that order open loop until everything is found
@@ -43,9 +46,11 @@ from .base import Policy
 
 __all__ = ["PlanLeaf", "PASSES_MAX_CANDIDATES", "ROOT_SEARCHES", "OPT_SCANS", "OPT_NEIGHBOURS"]
 
-#: How the root's order is improved: ``"opt"`` (2-opt + or-opt, neighbour lists) or
-#: ``"insertion"`` (insertion moves over the whole order, the previous release's).
-ROOT_SEARCHES = ("opt", "insertion", "skip")
+#: How the root's order is improved: ``"insertion"`` (insertion moves over the whole order,
+#: the default), ``"opt"`` (2-opt + or-opt, neighbour lists), ``"skip"`` (moves on the sampled
+#: closed-loop cost, leaves valued the same way), ``"apriori"`` (the a-priori skip order seeds
+#: the root, then insertion moves; open-loop leaves).
+ROOT_SEARCHES = ("opt", "insertion", "skip", "apriori")
 
 #: ``root_search="skip"``: sampled arrangements per decision (one matrix of uniforms from the
 #: root's key: every leaf of the decision meets the same ones), neighbour-list length, scans
@@ -90,11 +95,13 @@ class PlanLeaf:
         instance) or ``None``. When given, the root's order starts as this tour restricted to
         the root's candidates instead of the base's path (then the order search).
     root_search
-        ``"opt"`` (2-opt + or-opt with neighbour lists, default) or ``"insertion"``.
+        One of :data:`ROOT_SEARCHES` (default ``"insertion"``).
+    seed
+        Seed of the sampled arrangements of ``"skip"`` and ``"apriori"`` (with the key).
     """
 
     def __init__(self, instance: Instance, base: Policy, root_passes: int | None,
-                 tour: np.ndarray | None = None, root_search: str = "opt",
+                 tour: np.ndarray | None = None, root_search: str = "insertion",
                  seed: int = 0) -> None:
         if root_search not in ROOT_SEARCHES:
             raise ValueError(f"root_search={root_search!r} not understood; expected one of "
@@ -119,8 +126,10 @@ class PlanLeaf:
         self.count = 0
         self.seed = seed
         self.skip = self.apriori = self.u = None
-        if root_search == "skip":
+        if root_search in ("skip", "apriori"):
             self._prepare_skip()
+        if root_search == "apriori":  # the a-priori order seeds the roots; open-loop leaves
+            self.skip = None
 
     def _prepare_skip(self) -> None:
         """The a-priori order: the starting order at the prior belief, improved on its skip
@@ -192,7 +201,7 @@ class PlanLeaf:
         """``order`` (every candidate once) improved on its open-loop expected cost by the
         root search (``root_search``, ``root_passes``)."""
         passes = self.root_passes
-        opt = self.root_search == "opt"
+        opt = self.root_search == "opt"  # "insertion" and "apriori": insertion moves
         if passes is None:
             passes = OPT_SCANS if opt else 2 if len(order) <= PASSES_MAX_CANDIDATES else 0
         if passes == 0 or len(order) < 2:

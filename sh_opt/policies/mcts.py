@@ -77,6 +77,12 @@ PLAN_SUPPORT = 30
 #: is good at 48 candidates and falls behind OR-Tools' tour beyond.
 TOUR_SUPPORT = 60
 
+#: ``max_support=None``: a batch runs ``mcts`` up to this many support nodes (rollout's
+#: :data:`~sh_opt.policies.rollout.EXPENSIVE_SUPPORT`, 120, skipped the 155-support TPP-250
+#: hunt). Measured there under the bench lock: 0.1-0.2 s per decision with its default 100
+#: simulations (``formulations/results/anytime-mcts.md``); nothing beyond 155 was measured.
+MAX_SUPPORT = 200
+
 
 class _Action:
     """A chance node: a move to ``a``; its outcomes exact (``outcomes``) or sampled."""
@@ -131,9 +137,15 @@ class MCTS(Policy):
         ``"insertion"`` 2 when the root has at most
         :data:`~sh_opt.policies._mcts_plan.PASSES_MAX_CANDIDATES` candidates, else 0).
     root_search
-        ``plan`` only: ``"opt"`` (default; 2-opt and or-opt moves with neighbour lists until
-        none gains, :func:`~sh_opt.policies._order_kernels.improve_order`) or
-        ``"insertion"`` (the previous release's insertion moves).
+        ``plan`` only: how the root's order is improved. ``"insertion"`` (default): insertion
+        moves on its open-loop cost (``root_passes`` scans); ``"opt"``: 2-opt and or-opt
+        moves with neighbour lists until none gains
+        (:func:`~sh_opt.policies._order_kernels.improve_order`); ``"skip"``: insertion and
+        2-opt moves on the order's sampled closed-loop cost (nodes that can show nothing
+        skipped, :mod:`~sh_opt.policies._order_skip`), from an a-priori order improved
+        once in ``prepare``, leaves valued the same way; ``"apriori"``: that a-priori order
+        seeds the root, then as ``"insertion"``. Measured (``formulations/anytime.md``
+        §4.1): none of the three alternatives beat the default on the TPP-derived hunts.
     tour
         ``plan`` only: start every root's order from the ``salesman`` policy's tour through
         all support nodes (computed once in ``prepare``: OR-Tools with a solution limit, about
@@ -157,8 +169,8 @@ class MCTS(Policy):
         Seed of the search streams (combined with the belief key).
     max_support
         Support size beyond which a batch skips the policy as too slow (``None``:
-        :data:`sh_opt.policies.rollout.EXPENSIVE_SUPPORT`, 120); it still runs when asked
-        for directly through ``simulate``, ``evaluate`` or a session.
+        :data:`MAX_SUPPORT`, 200); it still runs when asked for directly through
+        ``simulate``, ``evaluate`` or a session.
     """
 
     name = "mcts"
@@ -171,7 +183,7 @@ class MCTS(Policy):
                  widening_exponent: float = 0.5, reuse: bool = False, seed: int = 0,
                  max_support: int | None = None, root_passes: int | None = None,
                  tour: bool | None = None, max_outcomes: int = 16,
-                 root_search: str = "opt") -> None:
+                 root_search: str = "insertion") -> None:
         if not (isinstance(n_simulations, int) and n_simulations >= 1):
             raise ValueError(f"n_simulations={n_simulations!r} not understood; expected >= 1")
         if time_budget_s is not None and not time_budget_s > 0:
@@ -192,7 +204,7 @@ class MCTS(Policy):
         if not (widening > 0 and 0 <= widening_exponent <= 1):
             raise ValueError(f"widening={widening!r}, widening_exponent={widening_exponent!r}"
                              " not understood; expected widening > 0, exponent in [0, 1]")
-        self.max_support = max_support
+        self.max_support = MAX_SUPPORT if max_support is None else max_support
         self.n_simulations = n_simulations
         self.time_budget_s = time_budget_s
         self.rollout = rollout

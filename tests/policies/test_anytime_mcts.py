@@ -128,3 +128,20 @@ def test_mcts_settings_are_checked():
             get("mcts", **bad)
     with pytest.raises(PolicyError, match="not prepared"):
         get("mcts").choose(_after_start(box4()))
+
+
+def test_mcts_runs_in_batches_up_to_200_support_nodes():
+    """``max_support=None`` is MAX_SUPPORT (200, the 155-support TPP-250 hunt included);
+    beyond, too_slow names the size; an explicit setting wins."""
+    from sh_opt.policies.mcts import MAX_SUPPORT
+    from sh_opt.policies.rollout import EXPENSIVE_SUPPORT, too_slow
+
+    assert MAX_SUPPORT == 200 > EXPENSIVE_SUPPORT
+    for k, slow in [(155, False), (201, True)]:
+        inst = sh_opt.generate(k + 1, n_objects=k, max_locations=1, exclude_start=True,
+                               disjoint=True, seed=0)
+        msg = too_slow(get("mcts"), inst)
+        assert (msg is not None and f"{k} support nodes" in msg) if slow else msg is None
+        assert too_slow(get("rollout"), inst) is not None
+    assert too_slow(get("mcts", max_support=100), inst) is not None
+    assert get("mcts").get_params()["max_support"] == 200

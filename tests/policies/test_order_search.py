@@ -212,7 +212,7 @@ def test_mcts_root_search_settings_are_checked_and_named():
         get("mcts", root_search="fast")
 
 
-@pytest.mark.parametrize("search", ["opt", "insertion", "skip"])
+@pytest.mark.parametrize("search", ["opt", "insertion", "skip", "apriori"])
 def test_every_root_search_gives_a_deterministic_valid_mcts(search):
     """A seeded budget: two fresh policies choose the same move at every belief visited."""
     inst = paper_rule(10, n_objects=4, seed=4)
