@@ -7,6 +7,7 @@ policies, the Bayes optimum or a lower bound, and pomdp-py's POUCT, side by side
     .venv/bin/python benchmarks/bench_anytime.py --families tpp50 tpp100    # issue names, each
     .venv/bin/python benchmarks/bench_anytime.py --families tpp250          # under 10 minutes
     .venv/bin/python benchmarks/bench_anytime.py --first-decision   # cold decision times
+    .venv/bin/python benchmarks/bench_anytime.py --decision-times tpp250 --big-hunts 2
 
 Families: ``paper10`` (paper rule, 10 nodes, ``instances/generated/paper-n10-s*``); ``kx3``
 (K objects x 3 places, K = 4..8, 12-24 support, generated like ``hard-KxS``); ``big36`` and
@@ -357,6 +358,33 @@ def first_decisions(sizes=(4, 5, 6, 8), runs: int = 5) -> None:
             print(f"| {3 * k} | {name} {kw or ''} | {txt} |", flush=True)
 
 
+def decision_times(family: str, hunts: int) -> None:
+    """Every decision of the default ``mcts`` (the benchmark's settings) on ``hunts`` hunts of
+    ``family``'s first instance, freshly prepared: wall and CPU median, p95, max (ms)."""
+    inst = instances(family, False)[0]
+    support = len(inst.support - {inst.start})
+    params = anytime_policies(support)["mcts"]
+    pol = get("mcts", **params)
+    t0 = time.perf_counter()
+    pol.prepare(inst)
+    prep = time.perf_counter() - t0
+    wall, cpu = [], []
+    for arr in sample_arrangements(inst, hunts, 0):
+        fm = found_masks(inst, tuple(int(j) for j in arr))
+        b = Belief.prior(inst).observe_mask(inst.start, fm.get(inst.start, 0))
+        while not b.done:
+            w0, c0 = time.perf_counter(), time.process_time()
+            a = pol.choose(b)
+            wall.append(1e3 * (time.perf_counter() - w0))
+            cpu.append(1e3 * (time.process_time() - c0))
+            b = b.observe_mask(a, fm.get(a, 0))
+    w, c = np.array(wall), np.array(cpu)
+    print(f"{family} ({support} support) mcts {params}: prepare {prep:.1f} s; {len(w)} "
+          f"decisions; wall ms median {np.median(w):.0f} p95 {np.percentile(w, 95):.0f} max "
+          f"{w.max():.0f}; CPU ms median {np.median(c):.0f} p95 {np.percentile(c, 95):.0f} "
+          f"max {c.max():.0f}", flush=True)
+
+
 def uptime() -> str:
     """The load line of ``uptime`` (the machine is shared: every number needs it)."""
     import subprocess
@@ -506,9 +534,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--first-decision", action="store_true",
                     help="only time the cold first decision on K x 3 hunts (K = 4, 5, 6, 8)")
+    ap.add_argument("--decision-times", metavar="FAMILY", default=None,
+                    help="only time every decision of the default mcts on --big-hunts hunts "
+                         "of FAMILY's instance (median, p95, max)")
     args = ap.parse_args(argv)
     print(f"start: {uptime()}", flush=True)
     cpu0 = time.process_time()
+    if args.decision_times:
+        warm_up()
+        decision_times(args.decision_times, args.big_hunts)
+        print(f"end: {uptime()}", flush=True)
+        return 0
     if args.first_decision:
         warm_up()
         first_decisions()
