@@ -76,8 +76,12 @@ class Scratch(NamedTuple):
     """Work arrays of the base-value loop: one row per stack frame (``f_*``: the state, its
     move, memo key, next outcome and running total; ``out_p``/``out_m``: its outcomes) and
     flat buffers used while a frame is opened (``post``, ``nlive``, ``mass``, ``pany``,
-    ``nexp``, ``hit``, ``nhit``; ``hard_i``/``hard_v``, ``rule_p``/``rule_m`` for
-    ``table-greedy``)."""
+    ``nexp``, ``hit``, ``nhit``; ``hard_i``/``hard_v`` for ``table-greedy``), and the
+    successor bounds of one state (:func:`~sh_opt.policies._rollout_kernels.successor_bounds`:
+    ``dig`` the objects' table digits, ``code`` each sub-hunt's table address, ``g_p``/``g_m``/
+    ``g_n`` every node's outcomes, ``g_lb`` their bounds, ``g_ncg``/``g_cgo``/``g_cgd`` the
+    objects whose digit a look changes and by how much, ``pend_a``/``pend_i`` the outcomes
+    still to bound over every sub-hunt)."""
 
     f_cur: np.ndarray
     f_vis: np.ndarray
@@ -98,13 +102,22 @@ class Scratch(NamedTuple):
     nhit: np.ndarray
     hard_i: np.ndarray
     hard_v: np.ndarray
-    rule_p: np.ndarray
-    rule_m: np.ndarray
+    dig: np.ndarray
+    code: np.ndarray
+    g_p: np.ndarray
+    g_m: np.ndarray
+    g_n: np.ndarray
+    g_lb: np.ndarray
+    g_ncg: np.ndarray
+    g_cgo: np.ndarray
+    g_cgd: np.ndarray
+    pend_a: np.ndarray
+    pend_i: np.ndarray
 
 
 def new_scratch(d: HuntArrays, n_hard: int) -> Scratch:
     """Scratch arrays sized for ``d``; ``table-greedy`` ranks ``n_hard`` sub-hunts."""
-    rows, k, n = d.n_nodes + 2, d.n_obj, d.n_nodes
+    rows, k, n, mo = d.n_nodes + 2, d.n_obj, d.n_nodes, d.max_out
 
     def ints(*shape):
         return np.zeros(shape, dtype=np.int64)
@@ -113,7 +126,9 @@ def new_scratch(d: HuntArrays, n_hard: int) -> Scratch:
                    ints(rows), np.zeros(rows), np.zeros((rows, d.max_out)),
                    ints(rows, d.max_out), np.zeros(len(d.pl_obj)), ints(k), np.zeros(k),
                    np.zeros(n), np.zeros(n), np.zeros(k), ints(k), ints(max(1, n_hard)),
-                   np.zeros(max(1, n_hard)), np.zeros(d.max_out), ints(d.max_out))
+                   np.zeros(max(1, n_hard)), ints(k), ints(max(1, len(d.sub_masks))),
+                   np.zeros((n, mo)), ints(n, mo), ints(n), np.zeros((n, mo)), ints(n),
+                   ints(n, k), ints(n, k), ints(n * mo), ints(n * mo))
 
 
 def _local_nodes(instance: Instance) -> np.ndarray:

@@ -228,25 +228,145 @@ def _cheap_rule(rule, first, post, d, pany, nexp):  # pragma: no cover
 
 
 @njit(**_INLINE)
+def state_codes(visited, found, d, sc):  # pragma: no cover
+    """Every object's table digit at a state (``sc.dig``) and the address (``sc.code``, the
+    mixed-radix code without the robot's node) of every tabled sub-hunt of unfound objects
+    (-1 for one that holds a found object): what :func:`table_value` computes, once per state.
+    """
+    dig, code = sc.dig, sc.code
+    for o in range(d.n_obj):
+        dig[o] = digit(o, visited, found, d)
+    masks, stride = d.sub_masks, d.sub_stride
+    for s in range(len(masks)):
+        if masks[s] & found:
+            code[s] = -1
+            continue
+        c = np.int64(0)
+        for o in range(d.n_obj):
+            st = stride[s, o]
+            if st != 0:
+                c += dig[o] * st
+        code[s] = c
+
+
+@njit(**_INLINE)
+def successor_bounds(visited, found, post, nlive, pany, d, sc, n_hard):  # pragma: no cover
+    """Tabled lower bounds on the cost-to-go after every look: for each local node ``a`` with
+    ``pany[a] > 0``, its outcomes (``sc.g_n[a]``, ``sc.g_p[a]``, ``sc.g_m[a]``) and, in
+    ``sc.g_lb[a, i]``, :func:`bound` of the successor of outcome ``i`` (-1 where every object
+    is found) — except that with ``n_hard > 0`` an outcome without a find gets the best of the
+    ``n_hard`` sub-hunts ``sc.hard_i`` (``table-greedy``'s bound) instead.
+
+    The same numbers as calling :func:`bound` per successor (the same integer addresses, the
+    same maximum), computed faster: :func:`state_codes` (called first, by the caller) gives
+    every sub-hunt's address at the state, a look at ``a`` changes only the digits of the
+    unfound objects that may be seen at ``a`` (added as deltas), and the maxima over all
+    sub-hunts run sub-hunt by sub-hunt, so the values read for the successive ``a`` are
+    neighbours in memory (the tables store the robot's node lowest).
+    """
+    n, full = d.n_nodes, d.full
+    masks, stride, off, vals, lookup = (d.sub_masks, d.sub_stride, d.sub_offset, d.sub_values,
+                                        d.sub_lookup)
+    of_node = d.obj_support_of_node
+    dig, code, hard_i = sc.dig, sc.code, sc.hard_i
+    g_p, g_m, g_n, g_lb = sc.g_p, sc.g_m, sc.g_n, sc.g_lb
+    g_ncg, g_cgo, g_cgd, pend_a, pend_i = sc.g_ncg, sc.g_cgo, sc.g_cgd, sc.pend_a, sc.pend_i
+    tabled = d.sub_k > 0
+    n_pend = 0
+    for a in range(n):
+        g_n[a] = 0
+        if pany[a] <= 0.0:
+            continue
+        n_out = outcomes(a, post, nlive, d, sc.hit, sc.nhit, g_p[a], g_m[a])
+        g_n[a] = n_out
+        vis = visited | (np.int64(1) << a)
+        chg = of_node[a] & ~found
+        nc = 0
+        if tabled:
+            for o in range(d.n_obj):
+                if (chg >> o) & 1:
+                    dd = digit(o, vis, found, d) - dig[o]
+                    if dd != 0:
+                        g_cgo[a, nc] = o
+                        g_cgd[a, nc] = dd
+                        nc += 1
+        g_ncg[a] = nc
+        for i in range(n_out):
+            m = g_m[a, i]
+            f = found | m
+            if f == full:
+                g_lb[a, i] = -1.0
+                continue
+            if not tabled:
+                g_lb[a, i] = 0.0
+                continue
+            s = lookup[full & ~f]
+            if s >= 0:
+                g_lb[a, i] = table_value(s, a, vis, f, d)
+                continue
+            if n_hard > 0 and not (m & ~found):
+                lb = 0.0
+                for h in range(n_hard):
+                    s = hard_i[h]
+                    if s < 0:
+                        break
+                    c = code[s]
+                    for j in range(nc):
+                        c += g_cgd[a, j] * stride[s, g_cgo[a, j]]
+                    v = vals[off[s] + c * n + a]
+                    if v > lb:
+                        lb = v
+                g_lb[a, i] = lb
+                continue
+            g_lb[a, i] = 0.0
+            pend_a[n_pend] = a
+            pend_i[n_pend] = i
+            n_pend += 1
+    if n_pend == 0:
+        return
+    for s in range(len(masks)):
+        cs = code[s]
+        if cs < 0:
+            continue
+        ms = masks[s]
+        base = off[s]
+        for r in range(n_pend):
+            a = pend_a[r]
+            i = pend_i[r]
+            if ms & g_m[a, i]:
+                continue
+            c = cs
+            for j in range(g_ncg[a]):
+                c += g_cgd[a, j] * stride[s, g_cgo[a, j]]
+            v = vals[base + c * n + a]
+            if v > g_lb[a, i]:
+                g_lb[a, i] = v
+
+
+@njit(**_INLINE)
 def _table_rule(cur, first, visited, found, post, nlive, d, sc):  # pragma: no cover
     """Rule 3 (``table-greedy``): least ``first[a] + sum_m p(m) LB(a, m)``, ``LB`` a tabled
     lower bound of the successor: after a find the best tabled sub-hunt of the unfound objects
     (:func:`bound`); when nothing is found the best of the ``len(sc.hard_i)`` sub-hunts that
     are hardest at this state (ranked by their optimum at the robot's node; all of them if
     there are fewer). The optimal move once one table holds the unfound objects. Ties as in
-    :func:`_cheap_rule`.
+    :func:`_cheap_rule`. The bounds come from :func:`successor_bounds`.
     """
     masks = d.sub_masks
     n_sub = len(masks)
-    hard_i, hard_v, pany, hit, nhit = sc.hard_i, sc.hard_v, sc.pany, sc.hit, sc.nhit
+    n = d.n_nodes
+    off, vals = d.sub_offset, d.sub_values
+    hard_i, hard_v, pany = sc.hard_i, sc.hard_v, sc.pany
     n_hard = len(hard_i)
+    state_codes(visited, found, d, sc)
+    code = sc.code
     for i in range(n_hard):
         hard_i[i] = -1
         hard_v[i] = -1.0
     for s in range(n_sub):
-        if masks[s] & found:
+        if code[s] < 0:
             continue
-        v = table_value(s, cur, visited, found, d)
+        v = vals[off[s] + code[s] * n + cur]
         if v > hard_v[n_hard - 1]:
             j = n_hard - 1
             while j > 0 and hard_v[j - 1] < v:
@@ -256,32 +376,18 @@ def _table_rule(cur, first, visited, found, post, nlive, d, sc):  # pragma: no c
             hard_v[j] = v
             hard_i[j] = s
     p_any(post, d, pany)
+    successor_bounds(visited, found, post, nlive, pany, d, sc, n_hard)
+    g_p, g_lb = sc.g_p, sc.g_lb
     best = -1
     bs = np.inf
     bc = np.inf
-    out_p, out_m = sc.rule_p, sc.rule_m
-    for a in range(d.n_nodes):
+    for a in range(n):
         if pany[a] <= 0.0:
             continue
-        n_out = outcomes(a, post, nlive, d, hit, nhit, out_p, out_m)
-        vis = visited | (np.int64(1) << a)
         tot = 0.0
-        for i in range(n_out):
-            f = found | out_m[i]
-            if f == d.full:
-                continue
-            if out_m[i] & ~found:  # a find: the hardest sub-hunts may hold it, bound anew
-                lb = bound(a, vis, f, d)
-            else:
-                lb = 0.0
-                for h in range(n_hard):
-                    s = hard_i[h]
-                    if s < 0:
-                        break
-                    v = table_value(s, a, vis, f, d)
-                    if v > lb:
-                        lb = v
-            tot += out_p[i] * lb
+        for i in range(sc.g_n[a]):
+            if g_lb[a, i] >= 0.0:
+                tot += g_p[a, i] * g_lb[a, i]
         c = first[a]
         score = c + tot
         if (best < 0 or score < bs - _REL * abs(bs)
@@ -420,9 +526,11 @@ def candidates(cur, visited, found, first, d, bases, prune, post, nlive, sc,
 
 
 @njit(cache=True)
-def _q1(cur, visited, found, first, d, memo, bases, prune, keep, cand, q, sc):  # pragma: no cover
+def _q1(cur, visited, found, first, d, memo, bases, prune, keep, cand, q, lbq,
+        sc):  # pragma: no cover
     """Depth-1 values ``Q1(a) = first[a] + sum_m p(m) V0(a, visited + a, found + m)`` of the
-    candidates (pruned to ``prune``, 0: all); fills ``cand``/``q``, returns their number.
+    candidates (pruned to ``prune``, 0: all); fills ``cand``/``q`` and ``lbq`` (each
+    candidate's lower bound, below), returns their number.
 
     Branch and bound: candidates are scored in the order of a lower bound on ``Q1`` (the
     tables' :func:`bound` of each successor); one whose bound exceeds the ``keep``-th best
@@ -432,21 +540,24 @@ def _q1(cur, visited, found, first, d, memo, bases, prune, keep, cand, q, sc):  
     post = np.empty(len(d.pl_obj))
     nlive = np.empty(d.n_obj, dtype=np.int64)
     nc = candidates(cur, visited, found, first, d, bases, prune, post, nlive, sc, cand)
-    hit = np.empty(d.n_obj)
-    nhit = np.empty(d.n_obj, dtype=np.int64)
     out_p = np.empty((nc, d.max_out))
     out_m = np.empty((nc, d.max_out), dtype=np.int64)
     n_out = np.empty(nc, dtype=np.int64)
-    lbq = np.empty(nc)
-    for i in range(nc):
+    state_codes(visited, found, d, sc)
+    p_any(post, d, sc.pany)
+    successor_bounds(visited, found, post, nlive, sc.pany, d, sc, 0)
+    g_p, g_m, g_lb = sc.g_p, sc.g_m, sc.g_lb
+    for i in range(nc):  # copied out: the base values below reuse the scratch
         a = cand[i]
-        n_out[i] = outcomes(a, post, nlive, d, hit, nhit, out_p[i], out_m[i])
-        vis = visited | (np.int64(1) << a)
+        n_out[i] = sc.g_n[a]
         total = 0.0
         for r in range(n_out[i]):
-            total += out_p[i, r] * bound(a, vis, found | out_m[i, r], d)
+            out_p[i, r] = g_p[a, r]
+            out_m[i, r] = g_m[a, r]
+            if g_lb[a, r] >= 0.0:
+                total += g_p[a, r] * g_lb[a, r]
         lbq[i] = first[a] + total
-    order = np.argsort(lbq, kind="mergesort")
+    order = np.argsort(lbq[:nc], kind="mergesort")
     best = np.full(max(keep, 1), np.inf)  # the keep smallest Q1 so far, ascending
     for r0 in range(nc):
         i = order[r0]
@@ -491,7 +602,8 @@ def _v1(cur, visited, found, d, memo, bases, prune, sc):  # pragma: no cover
         return v
     cand = np.empty(d.n_nodes, dtype=np.int64)
     q = np.empty(d.n_nodes)
-    nc = _q1(cur, visited, found, d.cost[cur], d, memo, bases, prune, 1, cand, q, sc)
+    nc = _q1(cur, visited, found, d.cost[cur], d, memo, bases, prune, 1, cand, q,
+             np.empty(d.n_nodes), sc)
     best = np.inf
     for i in range(nc):
         if q[i] < best:
@@ -500,23 +612,40 @@ def _v1(cur, visited, found, d, memo, bases, prune, sc):  # pragma: no cover
     return best
 
 
-@njit(cache=True)
-def _q2(cur, visited, found, first, d, memo, bases, top, prune, cand, q,
-        sc):  # pragma: no cover
-    """Lookahead values of the candidates of a state; fills ``cand``/``q``, returns their
-    number (``inf``: not scored, bound above the best).
+@njit(**_INLINE)
+def _pruned(i, q, lbq, nc, least):  # pragma: no cover
+    """Whether :func:`_refine1`/:func:`_refine2` may leave candidate ``i`` as it is: its lower
+    bound ``lbq[i]`` exceeds (beyond the 1e-9 tie tolerance) the ``len(least)``-th least value
+    of the *other* candidates as they stand (``least``: work array)."""
+    least[:] = np.inf
+    for j in range(nc):
+        v = q[j]
+        if j == i or v >= least[-1]:
+            continue
+        h = len(least) - 1
+        while h > 0 and least[h - 1] > v:
+            least[h] = least[h - 1]
+            h -= 1
+        least[h] = v
+    thr = least[-1]
+    return lbq[i] > thr + _REL * abs(thr)
 
-    Every candidate gets ``Q1``; the ``top`` best of them by ``Q1`` (0: none) get
-    ``Q2(a) = first[a] + sum_m p(m) V1(a, visited + a, found + m)`` instead, ``V1`` over the
-    successor's candidates pruned to ``prune``. ``Q2 <= Q1`` (``V1 <= V0``: the bases' moves
-    are among the pruned candidates), which keeps the improvement property
-    (``formulations/anytime.md``, section 7). ``first[a]`` is the travel cost from the robot
-    (which may stand off the local numbering under ``walk``; ``cur`` is then any local node:
-    it only ranks the sub-hunts of ``table-greedy``).
+
+@njit(cache=True)
+def _refine1(visited, found, first, d, memo, bases, prune, cand, q, lbq, nc, count, keep,
+             sc):  # pragma: no cover
+    """One more step for the ``count`` best candidates by ``q`` (0: none): ``q[i]`` becomes
+    ``min(q[i], first[a] + sum_m p(m) V1(a, visited + a, found + m))`` (:func:`_v1`).
+
+    Branch and bound (:func:`_pruned`): a candidate whose lower bound ``lbq[i]`` exceeds the
+    ``keep``-th least value of the others as they stand is left as it is. The others' values
+    only decrease, so its refined value, at least ``lbq[i]``, could not have been among the
+    ``keep`` least, nor within the tie tolerance of the least: the ``keep`` best candidates,
+    their order, their values and the least value are those of refining every one
+    (``formulations/anytime.md``, section 7). :func:`_refine2` is the same step with ``V2``.
     """
-    nc = _q1(cur, visited, found, first, d, memo, bases, 0, max(top, 1), cand, q, sc)
-    if top <= 0 or nc == 0:
-        return nc
+    if count <= 0 or nc == 0:
+        return
     post = np.empty(len(d.pl_obj))
     nlive = np.empty(d.n_obj, dtype=np.int64)
     posterior(visited, found, d, np.empty(d.n_obj), post, nlive)
@@ -524,11 +653,14 @@ def _q2(cur, visited, found, first, d, memo, bases, top, prune, cand, q,
     nhit = np.empty(d.n_obj, dtype=np.int64)
     out_p = np.empty(d.max_out)
     out_m = np.empty(d.max_out, dtype=np.int64)
+    least = np.empty(max(keep, 1))
     order = np.argsort(q[:nc], kind="mergesort")
-    for r in range(min(top, nc)):
+    for r in range(min(count, nc)):
         i = order[r]
         if q[i] == np.inf:
             break
+        if _pruned(i, q, lbq, nc, least):
+            continue
         a = cand[i]
         n_out = outcomes(a, post, nlive, d, hit, nhit, out_p, out_m)
         vis = visited | (np.int64(1) << a)
@@ -536,6 +668,55 @@ def _q2(cur, visited, found, first, d, memo, bases, top, prune, cand, q,
         for o in range(n_out):
             total += out_p[o] * _v1(a, vis, found | out_m[o], d, memo, bases, prune, sc)
         q[i] = min(q[i], first[a] + total)
+
+
+@njit(cache=True)
+def _refine2(visited, found, first, d, memo, bases, top, prune, cand, q, lbq, nc, count, keep,
+             sc):  # pragma: no cover
+    """:func:`_refine1` with ``V2`` (:func:`_v2`, inner ``top``) instead of ``V1``."""
+    if count <= 0 or nc == 0:
+        return
+    post = np.empty(len(d.pl_obj))
+    nlive = np.empty(d.n_obj, dtype=np.int64)
+    posterior(visited, found, d, np.empty(d.n_obj), post, nlive)
+    hit = np.empty(d.n_obj)
+    nhit = np.empty(d.n_obj, dtype=np.int64)
+    out_p = np.empty(d.max_out)
+    out_m = np.empty(d.max_out, dtype=np.int64)
+    least = np.empty(max(keep, 1))
+    order = np.argsort(q[:nc], kind="mergesort")
+    for r in range(min(count, nc)):
+        i = order[r]
+        if q[i] == np.inf:
+            break
+        if _pruned(i, q, lbq, nc, least):
+            continue
+        a = cand[i]
+        n_out = outcomes(a, post, nlive, d, hit, nhit, out_p, out_m)
+        vis = visited | (np.int64(1) << a)
+        total = 0.0
+        for o in range(n_out):
+            total += out_p[o] * _v2(a, vis, found | out_m[o], d, memo, bases, top, prune, sc)
+        q[i] = min(q[i], first[a] + total)
+
+
+@njit(cache=True)
+def _q2(cur, visited, found, first, d, memo, bases, top, prune, keep, cand, q, lbq,
+        sc):  # pragma: no cover
+    """Lookahead values of the candidates of a state; fills ``cand``/``q``/``lbq``, returns
+    their number (``inf``: not scored, bound above the best).
+
+    Every candidate gets ``Q1``; the ``top`` best of them by ``Q1`` (0: none) get
+    ``Q2(a) = first[a] + sum_m p(m) V1(a, visited + a, found + m)`` instead, ``V1`` over the
+    successor's candidates pruned to ``prune`` (:func:`_refine1`; the caller needs the
+    ``keep`` best afterwards). ``Q2 <= Q1`` (``V1 <= V0``: the bases' moves are among the
+    pruned candidates), which keeps the improvement property (``formulations/anytime.md``,
+    section 7). ``first[a]`` is the travel cost from the robot (which may stand off the local
+    numbering under ``walk``; ``cur`` is then any local node: it only ranks the sub-hunts of
+    ``table-greedy``).
+    """
+    nc = _q1(cur, visited, found, first, d, memo, bases, 0, max(top, 1), cand, q, lbq, sc)
+    _refine1(visited, found, first, d, memo, bases, prune, cand, q, lbq, nc, top, keep, sc)
     return nc
 
 
@@ -553,7 +734,8 @@ def _v2(cur, visited, found, d, memo, bases, top, prune, sc):  # pragma: no cove
         return v
     cand = np.empty(d.n_nodes, dtype=np.int64)
     q = np.empty(d.n_nodes)
-    nc = _q2(cur, visited, found, d.cost[cur], d, memo, bases, top, prune, cand, q, sc)
+    nc = _q2(cur, visited, found, d.cost[cur], d, memo, bases, top, prune, 1, cand, q,
+             np.empty(d.n_nodes), sc)
     best = np.inf
     for i in range(nc):
         if q[i] < best:
@@ -571,30 +753,14 @@ def q_values(cur, visited, found, first, d, memo, bases, top, prune, top3, cand,
     :func:`_q2` (``Q1`` for all, ``Q2`` for the ``top`` best), then for the ``top3`` best of
     those (0: none) ``Q3(a) = first[a] + sum_m p(m) V2(a, visited + a, found + m)``.
     ``Q3 <= Q2 <= Q1`` and each level's arg-min is among the next level's scored ones, which
-    keeps the improvement property (``formulations/anytime.md``, section 7).
+    keeps the improvement property (``formulations/anytime.md``, section 7). A candidate the
+    branch and bound of :func:`_refine2` leaves unrefined keeps its last value, above the
+    least: the arg-min and the least value are those without pruning.
     """
-    nc = _q2(cur, visited, found, first, d, memo, bases, max(top, top3), prune, cand, q, sc)
-    if top3 <= 0 or nc == 0:
-        return nc
-    post = np.empty(len(d.pl_obj))
-    nlive = np.empty(d.n_obj, dtype=np.int64)
-    posterior(visited, found, d, np.empty(d.n_obj), post, nlive)
-    hit = np.empty(d.n_obj)
-    nhit = np.empty(d.n_obj, dtype=np.int64)
-    out_p = np.empty(d.max_out)
-    out_m = np.empty(d.max_out, dtype=np.int64)
-    order = np.argsort(q[:nc], kind="mergesort")
-    for r in range(min(top3, nc)):
-        i = order[r]
-        if q[i] == np.inf:
-            break
-        a = cand[i]
-        n_out = outcomes(a, post, nlive, d, hit, nhit, out_p, out_m)
-        vis = visited | (np.int64(1) << a)
-        total = 0.0
-        for o in range(n_out):
-            total += out_p[o] * _v2(a, vis, found | out_m[o], d, memo, bases, top, prune, sc)
-        q[i] = min(q[i], first[a] + total)
+    lbq = np.empty(d.n_nodes)
+    nc = _q2(cur, visited, found, first, d, memo, bases, max(top, top3), prune, max(top3, 1),
+             cand, q, lbq, sc)
+    _refine2(visited, found, first, d, memo, bases, top, prune, cand, q, lbq, nc, top3, 1, sc)
     return nc
 
 
