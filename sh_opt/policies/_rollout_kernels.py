@@ -489,6 +489,35 @@ def min_base_value(cur, visited, found, d, memo, bases, sc):  # pragma: no cover
 
 
 # ---------------------------------------------------------------------- lookahead
+@njit(**_INLINE)
+def work(visited, found, d):  # pragma: no cover
+    """The lookahead's work estimate at a state: the unvisited nodes of the unfound objects'
+    support times the finds still to make before one table holds the unfound objects (0 once
+    one does). Neither factor grows along a hunt (:func:`lookahead_plan` needs that)."""
+    union = np.int64(0)
+    n_unfound = 0
+    for k in range(d.n_obj):
+        if not (found >> k) & 1:
+            union |= d.obj_support[k]
+            n_unfound += 1
+    x = union & ~visited
+    n_open = 0
+    while x:
+        x &= x - 1
+        n_open += 1
+    return n_open * max(n_unfound - d.sub_k, 0)
+
+
+@njit(**_INLINE)
+def heavy(level, visited, found, d, limits):  # pragma: no cover
+    """Whether a state is too large for a part of the full lookahead: its :func:`work`
+    reaches ``limits[level]`` (0: never). Level 0: any refinement (one step only); level 1:
+    the three-step refinement; level 2: every base's value for every candidate (only the
+    bases' own moves then get them, the other candidates the cheap rules')."""
+    lim = limits[level]
+    return lim > 0 and work(visited, found, d) >= lim
+
+
 @njit(cache=True)
 def candidates(cur, visited, found, first, d, bases, prune, post, nlive, sc,
                cand):  # pragma: no cover
@@ -526,7 +555,7 @@ def candidates(cur, visited, found, first, d, bases, prune, post, nlive, sc,
 
 
 @njit(cache=True)
-def _q1(cur, visited, found, first, d, memo, bases, prune, keep, cand, q, lbq,
+def _q1(cur, visited, found, first, d, memo, bases, limits, prune, keep, cand, q, lbq,
         sc):  # pragma: no cover
     """Depth-1 values ``Q1(a) = first[a] + sum_m p(m) V0(a, visited + a, found + m)`` of the
     candidates (pruned to ``prune``, 0: all); fills ``cand``/``q`` and ``lbq`` (each
@@ -557,6 +586,23 @@ def _q1(cur, visited, found, first, d, memo, bases, prune, keep, cand, q, lbq,
             if g_lb[a, r] >= 0.0:
                 total += g_p[a, r] * g_lb[a, r]
         lbq[i] = first[a] + total
+    light = bases
+    own = np.zeros(d.n_nodes, dtype=np.bool_)
+    if heavy(2, visited, found, d, limits):
+        # only the bases' own moves get every base's value; the others the cheap rules'
+        n_cheap = 0
+        for b in bases:
+            if b <= 2:
+                n_cheap += 1
+        if 0 < n_cheap < len(bases):
+            light = np.empty(n_cheap, dtype=np.int64)
+            n_cheap = 0
+            for b in bases:
+                if b <= 2:
+                    light[n_cheap] = b
+                    n_cheap += 1
+            for b in bases:
+                own[base_choice(b, cur, visited, found, first, post, nlive, d, sc)] = True
     order = np.argsort(lbq[:nc], kind="mergesort")
     best = np.full(max(keep, 1), np.inf)  # the keep smallest Q1 so far, ascending
     for r0 in range(nc):
@@ -574,7 +620,7 @@ def _q1(cur, visited, found, first, d, memo, bases, prune, keep, cand, q, lbq,
                 continue
             t = exact_table(a, vis, f, d)
             if t < 0.0:
-                t = min_base_value(a, vis, f, d, memo, bases, sc)
+                t = min_base_value(a, vis, f, d, memo, bases if own[a] else light, sc)
             total += out_p[i, r] * t
         v = first[a] + total
         q[i] = v
@@ -588,7 +634,7 @@ def _q1(cur, visited, found, first, d, memo, bases, prune, keep, cand, q, lbq,
 
 
 @njit(cache=True)
-def _v1(cur, visited, found, d, memo, bases, prune, sc):  # pragma: no cover
+def _v1(cur, visited, found, d, memo, bases, limits, prune, sc):  # pragma: no cover
     """``V1``: the least depth-1 value at a state over the candidates pruned to ``prune``
     (0 when done, the table where exact); memoised under the tag ``N_RULES``."""
     if found == d.full:
@@ -602,7 +648,7 @@ def _v1(cur, visited, found, d, memo, bases, prune, sc):  # pragma: no cover
         return v
     cand = np.empty(d.n_nodes, dtype=np.int64)
     q = np.empty(d.n_nodes)
-    nc = _q1(cur, visited, found, d.cost[cur], d, memo, bases, prune, 1, cand, q,
+    nc = _q1(cur, visited, found, d.cost[cur], d, memo, bases, limits, prune, 1, cand, q,
              np.empty(d.n_nodes), sc)
     best = np.inf
     for i in range(nc):
@@ -632,7 +678,7 @@ def _pruned(i, q, lbq, nc, least):  # pragma: no cover
 
 
 @njit(cache=True)
-def _refine1(visited, found, first, d, memo, bases, prune, cand, q, lbq, nc, count, keep,
+def _refine1(visited, found, first, d, memo, bases, limits, prune, cand, q, lbq, nc, count, keep,
              sc):  # pragma: no cover
     """One more step for the ``count`` best candidates by ``q`` (0: none): ``q[i]`` becomes
     ``min(q[i], first[a] + sum_m p(m) V1(a, visited + a, found + m))`` (:func:`_v1`).
@@ -666,13 +712,13 @@ def _refine1(visited, found, first, d, memo, bases, prune, cand, q, lbq, nc, cou
         vis = visited | (np.int64(1) << a)
         total = 0.0
         for o in range(n_out):
-            total += out_p[o] * _v1(a, vis, found | out_m[o], d, memo, bases, prune, sc)
+            total += out_p[o] * _v1(a, vis, found | out_m[o], d, memo, bases, limits, prune, sc)
         q[i] = min(q[i], first[a] + total)
 
 
 @njit(cache=True)
-def _refine2(visited, found, first, d, memo, bases, top, prune, cand, q, lbq, nc, count, keep,
-             sc):  # pragma: no cover
+def _refine2(visited, found, first, d, memo, bases, limits, top, prune, cand, q, lbq, nc, count,
+             keep, sc):  # pragma: no cover
     """:func:`_refine1` with ``V2`` (:func:`_v2`, inner ``top``) instead of ``V1``."""
     if count <= 0 or nc == 0:
         return
@@ -696,12 +742,13 @@ def _refine2(visited, found, first, d, memo, bases, top, prune, cand, q, lbq, nc
         vis = visited | (np.int64(1) << a)
         total = 0.0
         for o in range(n_out):
-            total += out_p[o] * _v2(a, vis, found | out_m[o], d, memo, bases, top, prune, sc)
+            total += out_p[o] * _v2(a, vis, found | out_m[o], d, memo, bases, limits, top, prune,
+                                    sc)
         q[i] = min(q[i], first[a] + total)
 
 
 @njit(cache=True)
-def _q2(cur, visited, found, first, d, memo, bases, top, prune, keep, cand, q, lbq,
+def _q2(cur, visited, found, first, d, memo, bases, limits, top, prune, keep, cand, q, lbq,
         sc):  # pragma: no cover
     """Lookahead values of the candidates of a state; fills ``cand``/``q``/``lbq``, returns
     their number (``inf``: not scored, bound above the best).
@@ -715,13 +762,16 @@ def _q2(cur, visited, found, first, d, memo, bases, top, prune, keep, cand, q, l
     numbering under ``walk``; ``cur`` is then any local node: it only ranks the sub-hunts of
     ``table-greedy``).
     """
-    nc = _q1(cur, visited, found, first, d, memo, bases, 0, max(top, 1), cand, q, lbq, sc)
-    _refine1(visited, found, first, d, memo, bases, prune, cand, q, lbq, nc, top, keep, sc)
+    if heavy(0, visited, found, d, limits):
+        top = 0
+    nc = _q1(cur, visited, found, first, d, memo, bases, limits, 0, max(top, 1), cand, q, lbq,
+             sc)
+    _refine1(visited, found, first, d, memo, bases, limits, prune, cand, q, lbq, nc, top, keep, sc)
     return nc
 
 
 @njit(cache=True)
-def _v2(cur, visited, found, d, memo, bases, top, prune, sc):  # pragma: no cover
+def _v2(cur, visited, found, d, memo, bases, limits, top, prune, sc):  # pragma: no cover
     """``V2``: the least value of :func:`_q2` at a state (memoised under ``N_RULES + 1``)."""
     if found == d.full:
         return 0.0
@@ -734,7 +784,7 @@ def _v2(cur, visited, found, d, memo, bases, top, prune, sc):  # pragma: no cove
         return v
     cand = np.empty(d.n_nodes, dtype=np.int64)
     q = np.empty(d.n_nodes)
-    nc = _q2(cur, visited, found, d.cost[cur], d, memo, bases, top, prune, 1, cand, q,
+    nc = _q2(cur, visited, found, d.cost[cur], d, memo, bases, limits, top, prune, 1, cand, q,
              np.empty(d.n_nodes), sc)
     best = np.inf
     for i in range(nc):
@@ -745,7 +795,7 @@ def _v2(cur, visited, found, d, memo, bases, top, prune, sc):  # pragma: no cove
 
 
 @njit(cache=True)
-def q_values(cur, visited, found, first, d, memo, bases, top, prune, top3, cand, q,
+def q_values(cur, visited, found, first, d, memo, bases, limits, top, prune, top3, cand, q,
              sc):  # pragma: no cover
     """Lookahead values of the candidates of a state; fills ``cand``/``q``, returns their
     number (``inf``: not scored, its bound is above the best).
@@ -758,9 +808,12 @@ def q_values(cur, visited, found, first, d, memo, bases, top, prune, top3, cand,
     least: the arg-min and the least value are those without pruning.
     """
     lbq = np.empty(d.n_nodes)
-    nc = _q2(cur, visited, found, first, d, memo, bases, max(top, top3), prune, max(top3, 1),
-             cand, q, lbq, sc)
-    _refine2(visited, found, first, d, memo, bases, top, prune, cand, q, lbq, nc, top3, 1, sc)
+    if heavy(1, visited, found, d, limits):
+        top3 = 0
+    nc = _q2(cur, visited, found, first, d, memo, bases, limits, max(top, top3), prune,
+             max(top3, 1), cand, q, lbq, sc)
+    _refine2(visited, found, first, d, memo, bases, limits, top, prune, cand, q, lbq, nc, top3, 1,
+             sc)
     return nc
 
 

@@ -50,6 +50,13 @@ DEFAULT_BASES = ("prob-prox", "proximity", "table-greedy")
 #: hunts get k = 5, 367 MiB, built in about 10 s; 7 x 3: k = 5, 120 MiB).
 DEFAULT_TABLE_ENTRIES = 1 << 26
 
+#: Default work limits of the lookahead (:class:`TableRollout`'s ``work_q1``, ``work_q3``,
+#: ``work_cheap``; chosen on ``benchmarks/bench_rollout.py``,
+#: ``formulations/results/table-rollout.md``).
+WORK_Q1 = 60
+WORK_Q3 = 40
+WORK_CHEAP = 0
+
 
 def _check_int(name: str, value: Any, low: int) -> None:
     if isinstance(value, bool) or not isinstance(value, int) or value < low:
@@ -106,8 +113,8 @@ class _TableCore(Policy):
         q = np.empty(d.n_nodes)
         first = np.zeros(d.n_nodes)
         bases = np.zeros(1, dtype=np.int64)
-        kern.q_values(0, np.int64(0), np.int64(d.full), first, d, kern.new_memo(), bases, 1, 1,
-                      1, cand, q, self.scratch_)
+        kern.q_values(0, np.int64(0), np.int64(d.full), first, d, kern.new_memo(), bases,
+                      np.zeros(3, dtype=np.int64), 1, 1, 1, cand, q, self.scratch_)
         kern.base_move(0, 0, np.int64(0), np.int64(d.full), first, d, self.scratch_)
 
     def info(self) -> dict[str, Any]:
@@ -145,6 +152,15 @@ class TableRollout(_TableCore):
     hard
         ``table-greedy`` bounds a successor where nothing is found by the ``hard`` tabled
         sub-hunts that are hardest at the state.
+    work_q1, work_q3, work_cheap
+        Work limits of the lookahead (0: never). A state's work estimate is its open nodes
+        (unvisited, of the unfound objects' support) times the finds still to make before one
+        table holds the unfound objects. Where it reaches ``work_q1`` the lookahead stops at
+        one step, where it reaches ``work_q3`` at two; where it reaches ``work_cheap`` only
+        the bases' own moves get every base's value, the other candidates the cheap rules'
+        (``prob-prox``, ``proximity``, ``ratio-path`` among ``bases``). The estimate is a
+        function of the state that never grows along a hunt, so the improvement property and
+        determinism stay (``formulations/anytime.md``, section 7).
     """
 
     name = "table-rollout"
@@ -154,7 +170,8 @@ class TableRollout(_TableCore):
 
     def __init__(self, bases: tuple[str, ...] | list[str] = DEFAULT_BASES, top: int = 4,
                  top3: int = 2, prune: int = 0, table_entries: int = DEFAULT_TABLE_ENTRIES,
-                 table_k: int | None = None, hard: int = 4) -> None:
+                 table_k: int | None = None, hard: int = 4, work_q1: int = WORK_Q1,
+                 work_q3: int = WORK_Q3, work_cheap: int = WORK_CHEAP) -> None:
         from ._rollout_core import BASE_NAMES
 
         bases = tuple(bases)
@@ -168,6 +185,9 @@ class TableRollout(_TableCore):
         if table_k is not None:
             _check_int("table_k", table_k, 2)
         _check_int("hard", hard, 1)
+        _check_int("work_q1", work_q1, 0)
+        _check_int("work_q3", work_q3, 0)
+        _check_int("work_cheap", work_cheap, 0)
         self.bases = bases
         self.top = top
         self.top3 = top3
@@ -175,12 +195,16 @@ class TableRollout(_TableCore):
         self.table_entries = table_entries
         self.table_k = table_k
         self.hard = hard
+        self.work_q1 = work_q1
+        self.work_q3 = work_q3
+        self.work_cheap = work_cheap
 
     def prepare(self, instance: Instance, rng: np.random.Generator | None = None) -> None:
         super().prepare(instance, rng)
         from ._rollout_core import BASE_NAMES
 
         self.base_ids_ = np.array([BASE_NAMES.index(b) for b in self.bases], dtype=np.int64)
+        self.limits_ = np.array([self.work_q1, self.work_q3, self.work_cheap], dtype=np.int64)
 
     def q_values(self, belief: Belief) -> tuple[np.ndarray, np.ndarray]:
         """The candidates (global node indices, in order) and their lookahead values
@@ -192,7 +216,7 @@ class TableRollout(_TableCore):
         cand = np.empty(d.n_nodes, dtype=np.int64)
         q = np.empty(d.n_nodes)
         nc = kern.q_values(cur, np.int64(visited), np.int64(found), first, d, self.memo_,
-                           self.base_ids_, self.top, self.prune, self.top3, cand, q,
+                           self.base_ids_, self.limits_, self.top, self.prune, self.top3, cand, q,
                            self.scratch_)
         glob = self.nodes_[cand[:nc]]
         order = np.argsort(glob)
@@ -213,7 +237,8 @@ class TableRollout(_TableCore):
                      else f"3-step (top {self.top}, {self.top3})" if self.top3
                      else f"2-step (top {self.top})")
             out = {"method": f"{steps} rollout of table-completed {', '.join(self.bases)}",
-                   **out}
+                   "work_limits": {"q1": self.work_q1, "q3": self.work_q3,
+                                   "cheap": self.work_cheap}, **out}
         return out
 
 
