@@ -55,7 +55,7 @@ DEFAULT_TABLE_ENTRIES = 1 << 26
 #: ``formulations/results/table-rollout.md``).
 WORK_Q1 = 60
 WORK_Q3 = 40
-WORK_CHEAP = 0
+WORK_CHEAP = 60
 
 
 def _check_int(name: str, value: Any, low: int) -> None:
