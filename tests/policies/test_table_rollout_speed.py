@@ -104,9 +104,7 @@ def test_branch_and_bound_decides_as_the_plain_lookahead(n_nodes, n_objects, see
 
 def test_successor_bounds_equal_the_tables_bound_per_successor():
     """successor_bounds (one address pass per state, deltas per look) gives bound() of every
-    successor, bit for bit, at the beliefs of a hunt of a 6 x 3 instance."""
-    from sh_opt.policies import _rollout_kernels as kern
-
+    successor, bit for bit, at the beliefs of three hunts of a 6 x 3 instance."""
     inst = _kx3(6, 1)
     pol = get("table-rollout")
     pol.prepare(inst)
