@@ -28,7 +28,7 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import breadth_first_order, connected_components, maximum_flow
 
-__all__ = ["Model", "new_highs"]
+__all__ = ["Model", "new_highs", "set_time_limit"]
 
 _EPS = 1e-6
 _VIOL = 1e-4  # a cut is added if violated by more than this (absolute, rows are O(1))
@@ -52,6 +52,18 @@ def new_highs() -> highspy.Highs:
         os.close(saved)
         os.close(null)
         _quiet = True
+
+
+def set_time_limit(h: highspy.Highs, seconds: float) -> None:
+    """Let the next ``h.run()`` take at most ``seconds`` more.
+
+    HiGHS compares its ``time_limit`` option with the object's *cumulative* run time
+    (``getRunTime``: every earlier ``run`` of the same object counts), not with the time of
+    the run at hand; a bare ``time_limit = seconds left`` would stop a later run early by
+    all the time the earlier runs took.
+    """
+    limit = h.getRunTime() + min(max(seconds, 1e-3), 1e7)
+    h.setOptionValue("time_limit", float(limit))
 
 
 Row = tuple[float, float, np.ndarray, np.ndarray]
@@ -319,6 +331,22 @@ class Model:
             size = n + 1
         return csr_matrix((vv.astype(np.int32), (rr, cc)), shape=(size, size))
 
+    def _sink_template(self, x: np.ndarray):
+        """The capacity graph of ``x`` plus a super-sink ``n`` with an arc (capacity to be
+        set) from every real node; returns the graph and, per real node, the position of
+        its sink arc in ``graph.data``."""
+        n, nr = self.n, self.n_real
+        cap = np.rint(x * _FLOW_SCALE).astype(np.int64)
+        keep = cap > 0
+        rr = np.concatenate([self.ei[keep], self.ej[keep], np.arange(nr)])
+        cc = np.concatenate([self.ej[keep], self.ei[keep], np.full(nr, n)])
+        vv = np.concatenate([cap[keep], cap[keep], np.ones(nr, np.int64)])
+        g = csr_matrix((vv.astype(np.int32), (rr, cc)), shape=(n + 1, n + 1))
+        g.sort_indices()
+        pos = g.indptr[1 : nr + 1] - 1  # the sink column n is the last of each row
+        assert np.all(g.indices[pos] == n)
+        return g, pos
+
     def _sink_side(self, graph, flow, sink: int) -> np.ndarray:
         """The smallest sink side of a minimum cut: the nodes that reach ``sink`` in the
         residual graph (small sides give sparse cut rows)."""
@@ -336,14 +364,21 @@ class Model:
         cuts: list[tuple[str, Row]] = []
         n, root = self.n, self.root
         if "conn" in families or "cover" in families:
-            graph = None
-            for k in self.products.tolist():
+            g2, sink_pos = None, None
+            seen: set[bytes] = set()
+            # every cover of a product that the markets at y = 1 can supply alone contains
+            # one of them: y(C) >= 1, and x(delta(T)) >= 2 y_i = 2 through gsec; skip it
+            sure = y[: self.n_real] >= 1.0 - _EPS
+            cap = self.u[: self.n_real][sure].sum(axis=0)
+            todo = self.products[cap[self.products] < self.demand[self.products]]
+            for k in todo.tolist():
                 if time.perf_counter() > deadline:
                     return cuts
                 cmask = self._min_cover(k, y)
                 if cmask is None:
                     continue
-                if "cover" in families and y[: self.n_real][cmask].sum() < 1.0 - _VIOL:
+                ysum = y[: self.n_real][cmask]
+                if "cover" in families and ysum.sum() < 1.0 - _VIOL:
                     full = np.zeros(n, bool)
                     full[: self.n_real] = cmask
                     row = self.cover_row(full)
@@ -351,11 +386,19 @@ class Model:
                         cuts.append(("cover", row))
                 if "conn" not in families:
                     continue
-                sink = np.zeros(n, bool)
-                sink[: self.n_real] = cmask
-                if graph is None:
-                    graph = self._capacity_graph(x)
-                g2 = self._capacity_graph(x, extra_sink=sink)
+                # a node i of C_k with y_i = 1 already forces x(delta(T)) >= 2 y_i = 2 for
+                # every T containing it through the gsec rows (separated in the same round):
+                # such a product cannot give a violated conn cut that gsec does not
+                if "gsec" in families and ysum.max() >= 1.0 - _EPS:
+                    continue
+                key = cmask.tobytes()
+                if key in seen:  # the same sink set as an earlier product: the same cut
+                    continue
+                seen.add(key)
+                if g2 is None:  # one graph for every product: only the sink arcs change
+                    g2, sink_pos = self._sink_template(x)
+                g2.data[sink_pos] = 0
+                g2.data[sink_pos[np.flatnonzero(cmask)]] = 4 * _FLOW_SCALE
                 res = maximum_flow(g2, root, n, method="dinic")
                 if res.flow_value >= (2.0 - _VIOL) * _FLOW_SCALE:
                     continue

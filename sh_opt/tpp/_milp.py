@@ -38,12 +38,14 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
-from ._formulation import Model
+from ._bnb import branch_and_cut
+from ._formulation import Model, set_time_limit
 from ._tour import PurchaseTable, _nearest_neighbour, cycle_from_edges, improve_tpp, route_length
 
 __all__ = ["RawResult", "solve_arrays"]
 
 CONNECTIVITY = ("auto", "flow", "cuts")
+TREES = ("ours", "highs")
 _MIP_OPTIONS: dict[str, bool | float] = {
     "mip_allow_restart": False,
     "mip_heuristic_effort": 0.0,
@@ -96,7 +98,8 @@ class _Incumbent:
 
 def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None,
                  integral=False, connectivity="auto", max_root_rounds=300,
-                 flow_after: int = 2) -> RawResult:
+                 flow_after: int = 2, tree: str = "ours",
+                 local_search: bool = True) -> RawResult:
     """Solve one TPP given as arrays (see :func:`sh_opt.tpp.solve` for the meaning).
 
     ``connectivity``: ``"auto"`` and ``"cuts"`` re-solve the MILP after cutting off each
@@ -105,7 +108,12 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
     integer point is one tour. All are exact; ``benchmarks/bench_tpp.py`` measures them.
     ``flow_after``: in ``"auto"`` mode, the flow rows are added once this many MILP runs
     have been interrupted by a subtour point (``formulations/tpp.md``).
+    ``tree``: ``"ours"`` (:mod:`._bnb`) or ``"highs"`` (HiGHS's MILP, with ``connectivity``).
+    ``local_search=False`` keeps only the first tour (every market, nearest neighbour) and
+    the tours of integral points: tests use it so that the tree must find the optimum itself.
     """
+    if tree not in TREES:
+        raise ValueError(f"tree={tree!r} not understood; expected ours or highs")
     if connectivity not in CONNECTIVITY:
         raise ValueError(
             f"connectivity={connectivity!r} not understood; expected auto, flow or cuts"
@@ -149,7 +157,7 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
         """Local search from a visited set (root first); offer the result. Bounded by moves,
         not by a share of the time, so that the run is the same whatever the time limit up
         to where the limit cuts it (more time never gives a worse incumbent)."""
-        if left() <= 0:
+        if left() <= 0 or not local_search:
             return
         start = [root] + [int(v) for v in visited if v != root]
         route, rc, pc = improve_tpp(start, dist, table, closed, candidates=cand,
@@ -178,7 +186,7 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
     rounds, last, stall, fixed = 0, -math.inf, 0, 0
     heur_rounds = {2, 5, 10, 20, 40, 80, 160}
     while rounds < max_root_rounds and left() > 0:
-        h.setOptionValue("time_limit", float(min(max(left(), 1e-3), 1e7)))
+        set_time_limit(h, left())
         h.run()
         rounds += 1
         if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
@@ -208,11 +216,36 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
     _log(f"root: lb={lb:.3f} rounds={rounds} cuts={m.family_counts} fixed={fixed} "
          f"t={time.perf_counter() - t0:.2f} incumbent={inc.cost:.3f}")
 
-    # 4. MILP rounds
+    def offer_point(xr: np.ndarray, yr: np.ndarray) -> None:
+        """Offer the tour of an integral one-tour point (its greedy purchase)."""
+        route = cycle_from_edges(root, {m.edges[k]: int(xr[k])
+                                        for k in np.flatnonzero(xr).tolist()})
+        if open_path:
+            route = _orient_open(route, root, m.dummy)
+        mask = np.zeros(n, bool)
+        mask[route] = True
+        inc.offer(route, route_length(route, dist, closed), float(table.cost(mask[None, :])[0]))
+
+    # 3. the tree: ours (LPs by HiGHS, our cuts at every node) or HiGHS's MILP (4.)
     status, iterations, flow_added = "TIME_LIMIT", 0, False
     if proven():
         status = "OPTIMAL"
-    else:
+    elif tree == "ours" and left() > 0:
+        res = branch_and_cut(m, h, incumbent=lambda: inc.cost, offer=offer_point,
+                             search_from=search_from, to_bound=bound, root_lb=lb,
+                             integral=tol_int, scale=scale, deadline=deadline,
+                             strong=int(os.environ.get("SH_OPT_TPP_STRONG", 0)),
+                             heur_every=int(os.environ.get("SH_OPT_TPP_HEUR", 10)),
+                             heur_first=int(os.environ.get("SH_OPT_TPP_HEUR1", 3)),
+                             log=_log if os.environ.get("SH_OPT_TPP_DEBUG") else None)
+        iterations = res.nodes
+        lb = max(lb, res.lower_bound)
+        _log(f"tree: nodes={res.nodes} depth={res.max_depth} closed={res.closed} "
+             f"lb={lb:.3f} incumbent={inc.cost:.3f} t={time.perf_counter() - t0:.2f}")
+        if res.closed or proven():
+            status = "OPTIMAL"
+            lb = max(lb, inc.cost)
+    elif tree == "highs":
         ints = np.concatenate([np.arange(m.ne), m.yoff + np.arange(m.n)]).astype(np.int32)
         h.changeColsIntegrality(len(ints), ints, np.ones(len(ints), np.uint8))
         if connectivity == "flow":
@@ -252,7 +285,7 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
             state["stop"] = False
             cutoff = scale * (inc.cost + (0.5 if tol_int else 1e-7 * max(1.0, abs(inc.cost))))
             h.setOptionValue("objective_bound", float(cutoff))
-            h.setOptionValue("time_limit", float(min(max(left(), 1e-3), 1e7)))
+            set_time_limit(h, left())
             h.run()
             iterations += 1
             info = h.getInfo()

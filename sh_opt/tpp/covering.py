@@ -73,6 +73,7 @@ def covering_path(
     open: bool = True,  # noqa: A002 - the name the brief and the routing hook use
     time_limit: float | None = None,
     connectivity: str = "cuts",
+    tree: str = "highs",
 ) -> CoveringResult:
     """Shortest route from ``start`` visiting at least one node of every group.
 
@@ -90,6 +91,10 @@ def covering_path(
         Seconds; on expiry the best route is returned with a certified lower bound.
     connectivity : str
         As in :func:`sh_opt.tpp.solve`; default ``"cuts"`` (see ``formulations/tpp.md``).
+    tree : str
+        As in :func:`sh_opt.tpp.solve`; default ``"highs"`` here (HiGHS's MILP): the
+        covering TPPs are uncapacitated TSP-like paths, on which our tree was not measured
+        to pay (``formulations/tpp.md``).
 
     Raises
     ------
@@ -127,7 +132,8 @@ def covering_path(
             q[pos[v], k] = 1
     price = np.where(q > 0, 0.0, np.inf)
     raw = solve_arrays(sub, 0, price, q, np.ones(len(todo), dtype=np.int64), open_path=open,
-                       time_limit=time_limit, integral=_integral(sub), connectivity=connectivity)
+                       time_limit=time_limit, integral=_integral(sub), connectivity=connectivity,
+                       tree=tree)
     order = tuple(nodes[i] for i in raw.route)
     legs = zip(order[:-1], order[1:], strict=True)
     cost = math.fsum(c[a, b] for a, b in legs) + (c[order[-1], start] if not open else 0.0)

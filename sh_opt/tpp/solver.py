@@ -146,6 +146,7 @@ def solve(
     open_path: bool = False,
     time_limit: float | None = None,
     connectivity: str = "auto",
+    tree: str = "ours",
 ) -> TPPResult:
     """Solve a TPP to proven optimality (or to a time limit, with a certified lower bound).
 
@@ -166,6 +167,12 @@ def solve(
         subtour, which is cut off, and re-solved; ``"cuts"``: the same but each MILP runs to
         its end before the subtours are cut; ``"flow"``: single-commodity flow rows before
         branching so that one MILP solve gives a tour. All exact (``formulations/tpp.md``).
+        Used by ``tree="highs"`` only.
+    tree : str
+        ``"ours"`` (default): after the root cut loop, our own branch-and-cut on the LP
+        (HiGHS solves the node LPs, every cut family is separated at every node,
+        :mod:`sh_opt.tpp._bnb`); ``"highs"``: HiGHS's MILP on the root relaxation, re-solved
+        after each subtour (``connectivity``). Both exact; measured in ``formulations/tpp.md``.
 
     Returns
     -------
@@ -185,7 +192,7 @@ def solve(
     integral = _integral(tpp.dist, tpp.price)
     raw = solve_arrays(tpp.dist, tpp.depot, tpp.price, tpp.quantity, tpp.demand,
                        open_path=open_path, time_limit=time_limit, integral=integral,
-                       connectivity=connectivity)
+                       connectivity=connectivity, tree=tree)
     extra = dict(history=tuple(raw.history), cut_counts=dict(raw.cut_counts))
     if raw.status == "INFEASIBLE" or not raw.route:
         return TPPResult(tpp.name, (), math.nan, math.nan, raw.lower_bound,

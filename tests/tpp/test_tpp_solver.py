@@ -463,7 +463,7 @@ def test_every_connectivity_mode_is_exact(mode):
     for i in range(8):
         t = _random_tpp(rng, int(rng.integers(4, 7)), 3, bool(i % 2))
         for open_path in (False, True):
-            res = solve(t, open_path=open_path, connectivity=mode)
+            res = solve(t, open_path=open_path, connectivity=mode, tree="highs")
             assert res.status == SolveStatus.OPTIMAL
             assert res.cost == pytest.approx(_brute_force(t, open_path))
 
@@ -472,12 +472,13 @@ def test_auto_switch_to_flow_rows_is_exact():
     """``"auto"`` with ``flow_after=0`` (flow rows after the first subtour restart) reaches
     the brute-force optimum on random 5-7 node instances and the ``"cuts"`` optimum on 22
     random 10-24 node ones (capacitated or not, closed or open); the switch really happens
-    on some of them (two of the second set)."""
+    on some of them (the second set runs "auto" after a weak root of 1-2 cut rounds)."""
     from sh_opt.tpp._milp import solve_arrays
 
-    def raw(t, open_path, mode, flow_after=2):
+    def raw(t, open_path, mode, flow_after=2, rounds=300):
         r = solve_arrays(t.dist, t.depot, t.price, t.quantity, t.demand, open_path=open_path,
-                         integral=True, connectivity=mode, flow_after=flow_after)
+                         integral=True, connectivity=mode, flow_after=flow_after, tree="highs",
+                         max_root_rounds=rounds)
         assert r.status == "OPTIMAL"
         return r
 
@@ -493,7 +494,7 @@ def test_auto_switch_to_flow_rows_is_exact():
     for i in range(22):
         t = _random_tpp(rng, int(rng.integers(10, 25)), int(rng.integers(2, 6)), bool(i % 2))
         open_path = i % 3 == 0
-        r = raw(t, open_path, "auto", flow_after=0)
+        r = raw(t, open_path, "auto", flow_after=0, rounds=1 + i % 2)  # a weak root
         switched += r.flow_added
         ref = raw(t, open_path, "cuts")
         assert r.routing_cost + r.purchase_cost == pytest.approx(

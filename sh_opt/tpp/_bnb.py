@@ -1,0 +1,350 @@
+"""Our own branch-and-cut on the TPP LP: HiGHS solves LPs only, we branch and separate.
+
+HiGHS 1.16 has no user-cut callback, so inside its MIP tree no cut of ours can be added;
+here the tree is ours: every node is the root LP (with every cut found so far, all globally
+valid) under the node's bound changes, re-solved by HiGHS's dual simplex from the basis of
+the previous node (``changeColsBounds`` keeps the basis), and the families of
+:meth:`sh_opt.tpp._formulation.Model.separate` are separated at every node. See
+``formulations/tpp.md`` ("Our own tree") for the rules and why they are exact:
+
+* a node is pruned when its LP bound (every row is valid for every tour, so the node LP is a
+  relaxation of the node's tours) cannot beat the incumbent (by 1 on integer data);
+* branching on a fractional ``y_i`` first (``y_i = 0`` / ``y_i = 1``), then on a fractional
+  ``x_e`` (``x_e <= floor`` / ``x_e >= ceil``), so every point reached at a leaf is integral;
+* an integral LP point at which no cut is violated is one tour (the component separation is
+  exact on integral points), whose cost is its greedy purchase: it is offered to the
+  incumbent and the node is closed (its LP value is the best in its subtree);
+* the global lower bound is the least bound of the open nodes (the bound of their parent),
+  so a time limit returns a valid bound.
+
+Node order: depth-first dive into the child on the side of the LP value, the sibling is
+queued; when a dive ends, the open node of least bound is taken next (best-bound with
+dives). Local search from the node's LP ``y`` at the first nodes and then every
+``heur_every`` nodes.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import highspy
+import numpy as np
+
+from ._formulation import Model, set_time_limit
+
+__all__ = ["TreeResult", "branch_and_cut"]
+
+_INT_TOL = 1e-6
+# an LP that is infeasible, or whose dual simplex passed the cutoff (objective_bound)
+_PRUNED = (highspy.HighsModelStatus.kInfeasible, highspy.HighsModelStatus.kObjectiveBound)
+_SB_ITER = 400  # simplex iterations per strong-branching LP
+
+
+@dataclass
+class TreeResult:
+    """What the tree returns: the global lower bound (original units), the node count, and
+    whether it closed (every node pruned or solved)."""
+
+    lower_bound: float
+    nodes: int
+    closed: bool
+    max_depth: int = 0
+
+
+def branch_and_cut(m: Model, h: highspy.Highs, *, incumbent: Callable[[], float],
+                   offer: Callable[[np.ndarray, np.ndarray], None],
+                   search_from: Callable[[list[int]], None],
+                   to_bound: Callable[[float], float], root_lb: float, integral: bool,
+                   scale: float, deadline: float, max_rounds: int = 8,
+                   heur_every: int = 10, heur_first: int = 3, strong: int = 0,
+                   log: Callable[[str], None] | None = None) -> TreeResult:
+    """Branch-and-cut on the LP already in ``h`` (the root relaxation with its cuts).
+
+    Parameters
+    ----------
+    m, h : Model, highspy.Highs
+        The model and its HiGHS object (continuous columns; the global bounds are
+        ``m.col_lb``/``m.col_ub``, reduced-cost fixings included).
+    incumbent : callable
+        The current incumbent cost (original units; ``inf`` if none).
+    offer : callable
+        Called with the rounded ``(x, y)`` of an integral one-tour LP point (the caller
+        rebuilds the route and offers it to the incumbent).
+    search_from : callable
+        Local search from a list of visited nodes (by decreasing LP ``y``).
+    to_bound : callable
+        HiGHS objective (scaled units) to a valid bound in the original units.
+    root_lb : float
+        The bound before the tree (the root LP).
+    integral, scale : bool, float
+        Integer data (prune at ``UB - 1``); the cost scale of the HiGHS model.
+    deadline : float
+        :func:`time.perf_counter` time at which the tree stops (bound: the open nodes').
+    max_rounds : int
+        Separation rounds per node (cut loop stops earlier if nothing is violated or the
+        bound stalls).
+    heur_every : int
+        Local search from the LP ``y`` every this many nodes and at the first
+        ``heur_first``.
+    strong : int
+        Strong branching on at most this many candidates whose pseudocosts are not yet
+        known (reliability branching; 0: pseudocosts only).
+
+    Returns
+    -------
+    TreeResult
+    """
+    n_real = m.n_real
+
+    def prunable(b: float) -> bool:
+        ub = incumbent()
+        if not math.isfinite(ub):
+            return False
+        if integral:
+            return math.ceil(b - 1e-6) >= ub - 1e-9
+        return b >= ub - 1e-9 * max(1.0, abs(ub))
+
+    def set_bounds(changes: dict[int, tuple[float, float]], prev: dict) -> None:
+        cols = set(prev) | set(changes)
+        if not cols:
+            return
+        idx = np.fromiter(cols, np.int32, len(cols))
+        lo = np.array([changes.get(c, (m.col_lb[c], m.col_ub[c]))[0] for c in idx.tolist()])
+        hi = np.array([changes.get(c, (m.col_lb[c], m.col_ub[c]))[1] for c in idx.tolist()])
+        # a global fixing found after the node was queued wins
+        hi = np.minimum(hi, m.col_ub[idx])
+        lo = np.minimum(lo, hi)
+        h.changeColsBounds(len(idx), idx, lo, hi)
+
+    cutoff_set = [math.nan]
+
+    def set_cutoff() -> None:
+        """HiGHS's dual simplex stops at ``objective_bound``: a node LP above the cutoff
+        ends early with ``kObjectiveBound`` (pruned)."""
+        ub = incumbent()
+        if ub == cutoff_set[0] or not math.isfinite(ub):
+            return
+        cut = (ub - 1.0 + 1e-6) if integral else ub
+        h.setOptionValue("objective_bound", float(cut * scale + 1e-9 * max(1.0, abs(cut))))
+        cutoff_set[0] = ub
+
+    pseudo = _Pseudocosts(m.ne + m.n)
+    heap: list[tuple] = []  # (bound, -depth, id, changes, how)
+    counter = 0
+    heapq.heappush(heap, (root_lb, 0, counter, {}, None))
+    current: dict[int, tuple[float, float]] = {}
+    nodes, max_depth = 0, 0
+    dive: tuple | None = None
+    while heap or dive is not None:
+        if time.perf_counter() > deadline:
+            break
+        if dive is not None:
+            parent_lb, depth, changes, how = dive
+            dive = None
+        else:
+            parent_lb, negd, _, changes, how = heapq.heappop(heap)
+            depth = -negd
+            if prunable(parent_lb):
+                continue
+        set_bounds(changes, current)
+        current = changes
+        set_cutoff()
+        nodes += 1
+        max_depth = max(max_depth, depth)
+        node_lb, point = _solve_node(m, h, deadline, max_rounds, prunable, to_bound)
+        if how is not None and node_lb is not None:
+            pseudo.observe(how[0], how[1], how[2], node_lb - parent_lb)
+        if point is None:  # infeasible, pruned by bound, or out of time
+            if node_lb is None:  # out of time: the node stays open
+                heapq.heappush(heap, (parent_lb, -depth, counter, changes, None))
+                counter += 1
+                break
+            continue
+        node_lb = max(node_lb, parent_lb)
+        x, y = point
+        if nodes <= heur_first or nodes % heur_every == 0:
+            order = np.argsort(-y[:n_real], kind="stable")
+            before = incumbent()
+            search_from([int(v) for v in order if y[v] > 0.5])
+            if log is not None and incumbent() < before:
+                log(f"  tree: node {nodes} local search {before:.1f} -> {incumbent():.1f}")
+            set_cutoff()
+            if prunable(node_lb):
+                continue
+        cands = _candidates(m, x, y)
+        if cands is None:  # integral with a subtour (tolerances): cut off, solve again
+            dive = (node_lb, depth, changes, None)
+            nodes -= 1
+            continue
+        if len(cands) == 0:  # integral and no violated cut: one tour
+            before = incumbent()
+            offer(np.rint(x).astype(int), np.rint(y).astype(int))
+            if log is not None and incumbent() < before:
+                log(f"  tree: node {nodes} integral LP {before:.1f} -> {incumbent():.1f}")
+            set_cutoff()
+            continue
+        val_of = np.concatenate([x, y])
+        col = pseudo.choose(cands, val_of, h, node_lb, to_bound, strong, deadline)
+        val = float(val_of[col])
+        frac = val - math.floor(val)
+        lo_c, hi_c = changes.get(col, (m.col_lb[col], m.col_ub[col]))
+        down = dict(changes)
+        down[col] = (lo_c, float(math.floor(val)))
+        up = dict(changes)
+        up[col] = (float(math.ceil(val)), hi_c)
+        kids = [(up, (col, 1, 1.0 - frac)), (down, (col, 0, frac))]
+        if frac < 0.5:
+            kids.reverse()
+        (first, how1), (second, how2) = kids
+        heapq.heappush(heap, (node_lb, -(depth + 1), counter, second, how2))
+        counter += 1
+        dive = (node_lb, depth + 1, first, how1)
+        if log is not None and nodes % 50 == 0:
+            lo_open = min([b for b, *_ in heap], default=node_lb)
+            log(f"  tree: nodes={nodes} open={len(heap)} depth={depth} node_lb={node_lb:.2f} "
+                f"global_lb={lo_open:.2f} ub={incumbent():.1f}")
+    if dive is not None:
+        heapq.heappush(heap, (dive[0], -dive[1], counter, dive[2], None))
+    # back to the global bounds and no cutoff (the caller may go on with the model)
+    set_bounds({}, current)
+    h.setOptionValue("objective_bound", math.inf)
+    open_lbs = [b for b, *_ in heap if not prunable(b)]
+    closed = not open_lbs
+    ub = incumbent()
+    lb = min(open_lbs) if open_lbs else ub
+    return TreeResult(float(max(min(lb, ub), root_lb) if not closed else ub), nodes, closed,
+                      max_depth)
+
+
+def _solve_node(m: Model, h: highspy.Highs, deadline: float, max_rounds: int,
+                prunable: Callable[[float], bool], to_bound: Callable[[float], float]):
+    """The node's cut loop: ``(bound, (x, y))``, ``(bound, None)`` if pruned or infeasible,
+    ``(None, None)`` if out of time."""
+    last = -math.inf
+    stall = 0
+    for _ in range(max_rounds):
+        left = deadline - time.perf_counter()
+        if left <= 0:
+            return None, None
+        set_time_limit(h, left)
+        h.run()
+        ms = h.getModelStatus()
+        if ms in _PRUNED:
+            return math.inf, None
+        if ms != highspy.HighsModelStatus.kOptimal:
+            return None, None
+        obj = h.getInfo().objective_function_value
+        b = to_bound(obj)
+        if prunable(b):
+            return b, None
+        col = np.asarray(h.getSolution().col_value)
+        x, y, _ = m.split(col)
+        added = m.separate(x, y, integral=False, deadline=deadline)
+        if added == 0:
+            return b, (x, y)
+        stall = stall + 1 if obj < last + 1e-5 * max(1.0, abs(obj)) else 0
+        last = obj
+        if stall >= 2:
+            break
+    # cuts were added in the last round: re-solve once so that the point is the LP's
+    left = deadline - time.perf_counter()
+    if left <= 0:
+        return None, None
+    set_time_limit(h, left)
+    h.run()
+    ms = h.getModelStatus()
+    if ms in _PRUNED:
+        return math.inf, None
+    if ms != highspy.HighsModelStatus.kOptimal:
+        return None, None
+    b = to_bound(h.getInfo().objective_function_value)
+    if prunable(b):
+        return b, None
+    col = np.asarray(h.getSolution().col_value)
+    x, y, _ = m.split(col)
+    return b, (x, y)
+
+
+def _candidates(m: Model, x: np.ndarray, y: np.ndarray) -> np.ndarray | None:
+    """Branching candidates (column indices): the fractional market ``y``, else the
+    fractional ``x``; empty if the point is integral and one tour, ``None`` if it is
+    integral but cuts were still violated (added; the node must be solved again)."""
+    fy = np.abs(y - np.rint(y))
+    fy[m.root] = 0.0
+    if m.dummy is not None:
+        fy[m.dummy] = 0.0
+    cy = np.flatnonzero(fy > _INT_TOL)
+    if len(cy):
+        return m.yoff + cy
+    fx = np.abs(x - np.rint(x))
+    cx = np.flatnonzero(fx > _INT_TOL)
+    if len(cx):
+        return cx
+    # integral: one tour unless a component without the root is visited (the separation
+    # is exact on integral points, so this only guards against tolerances)
+    if m.separate(np.rint(x), np.rint(y), integral=True) > 0:
+        return None
+    return cx
+
+
+class _Pseudocosts:
+    """Per-column average bound gain per unit change, down (0) and up (1); strong
+    branching (a few dual simplex iterations per side) on the candidates not yet seen."""
+
+    def __init__(self, ncol: int):
+        self.sum = np.zeros((2, ncol))
+        self.cnt = np.zeros((2, ncol))
+
+    def observe(self, col: int, side: int, delta: float, gain: float) -> None:
+        if delta > _INT_TOL and math.isfinite(gain):
+            self.sum[side, col] += max(gain, 0.0) / delta
+            self.cnt[side, col] += 1
+
+    def _mean(self, side: int) -> float:
+        c = self.cnt[side].sum()
+        return float(self.sum[side].sum() / c) if c else 1.0
+
+    def choose(self, cands: np.ndarray, val: np.ndarray, h: highspy.Highs, node_lb: float,
+               to_bound: Callable[[float], float], strong: int, deadline: float) -> int:
+        f = val[cands] - np.floor(val[cands])
+        est = np.empty((2, len(cands)))
+        for side in (0, 1):
+            cnt = self.cnt[side, cands]
+            mean = np.where(cnt > 0, self.sum[side, cands] / np.maximum(cnt, 1), self._mean(side))
+            est[side] = mean * (f if side == 0 else 1.0 - f)
+        unknown = np.flatnonzero((self.cnt[0, cands] == 0) | (self.cnt[1, cands] == 0))
+        if strong and len(unknown) and time.perf_counter() < deadline:
+            closest = unknown[np.argsort(np.abs(f[unknown] - 0.5), kind="stable")][:strong]
+            basis = h.getBasis()
+            h.setOptionValue("simplex_iteration_limit", _SB_ITER)
+            try:
+                for t in closest.tolist():
+                    col = int(cands[t])
+                    lo, hi = h.getLp().col_lower_[col], h.getLp().col_upper_[col]
+                    v = float(val[col])
+                    for side, (a, b) in enumerate(((lo, math.floor(v)), (math.ceil(v), hi))):
+                        h.changeColBounds(col, float(a), float(b))
+                        h.run()
+                        ms = h.getModelStatus()
+                        if ms in _PRUNED:
+                            gain = math.inf
+                        elif ms in (highspy.HighsModelStatus.kOptimal,
+                                    highspy.HighsModelStatus.kIterationLimit):
+                            gain = max(0.0, to_bound(h.getInfo().objective_function_value)
+                                       - node_lb)
+                        else:
+                            gain = 0.0
+                        est[side, t] = gain
+                        delta = (v - math.floor(v)) if side == 0 else (math.ceil(v) - v)
+                        if ms == highspy.HighsModelStatus.kOptimal:
+                            self.observe(col, side, delta, gain)
+                        h.changeColBounds(col, float(lo), float(hi))
+                        h.setBasis(basis)
+            finally:
+                h.setOptionValue("simplex_iteration_limit", 2_147_483_647)
+        score = np.maximum(est[0], 1e-6) * np.maximum(est[1], 1e-6)
+        return int(cands[int(np.argmax(score))])

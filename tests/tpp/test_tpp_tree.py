@@ -1,0 +1,104 @@
+"""Our own branch-and-cut tree (``sh_opt.tpp._bnb``): brute force, HiGHS's MILP, limits."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+from test_tpp_solver import SHARED, _brute_force, _random_tpp
+
+from sh_opt.tpp import SolveStatus, read_tpp, solve
+from sh_opt.tpp._milp import solve_arrays
+
+
+def _raw(t, open_path, **kw):
+    return solve_arrays(t.dist, t.depot, t.price, t.quantity, t.demand, open_path=open_path,
+                        integral=True, **kw)
+
+
+@pytest.mark.parametrize("cap", [False, True])
+def test_tree_alone_finds_the_brute_force_optimum(cap):
+    """No local search and one root round: the tree must find the optimal tour itself (at
+    an integral LP point) and prove it; on 16 random 5-8 node instances, closed and open,
+    it equals full enumeration, and it branched on some of them."""
+    rng = np.random.default_rng(11 + cap)
+    branched = 0
+    for i in range(16):
+        t = _random_tpp(rng, int(rng.integers(5, 9)), int(rng.integers(1, 5)), cap)
+        open_path = bool(i % 2)
+        r = _raw(t, open_path, max_root_rounds=1, local_search=False)
+        assert r.status == "OPTIMAL"
+        assert r.routing_cost + r.purchase_cost == pytest.approx(_brute_force(t, open_path))
+        assert r.lower_bound == pytest.approx(r.routing_cost + r.purchase_cost)
+        # the returned route really costs that
+        assert t.tour_cost(r.route, closed=not open_path) + t.purchase_cost(r.route) == \
+            pytest.approx(r.routing_cost + r.purchase_cost)
+        branched += r.iterations > 1
+    assert branched >= 2
+
+
+def test_tree_equals_the_highs_milp_on_larger_instances():
+    """On 16 random 10-22 node instances (capacitated or not, closed or open) our tree and
+    HiGHS's MILP (``tree="highs"``) prove the same optimum, with and without local search."""
+    rng = np.random.default_rng(23)
+    nodes = 0
+    for i in range(16):
+        t = _random_tpp(rng, int(rng.integers(10, 23)), int(rng.integers(2, 6)), bool(i % 2))
+        open_path = i % 3 == 0
+        ref = _raw(t, open_path, tree="highs")
+        assert ref.status == "OPTIMAL"
+        for ls in (True, False):
+            r = _raw(t, open_path, max_root_rounds=2, local_search=ls)
+            assert r.status == "OPTIMAL"
+            assert r.routing_cost + r.purchase_cost == pytest.approx(
+                ref.routing_cost + ref.purchase_cost)
+            nodes += r.iterations
+    assert nodes > 2 * 16  # the tree did real work, not only the root
+
+
+def test_tree_is_the_default_and_highs_is_an_option():
+    t = _random_tpp(np.random.default_rng(5), 7, 3, True)
+    a, b = solve(t), solve(t, tree="highs")
+    assert a.status == b.status == SolveStatus.OPTIMAL
+    assert a.cost == pytest.approx(b.cost)
+    with pytest.raises(ValueError, match="tree='nope' not understood"):
+        solve(t, tree="nope")
+
+
+@pytest.mark.skipif(not SHARED.is_dir(), reason="shared TPPLIB files not present")
+def test_tree_time_limit_gives_a_valid_bound():
+    """Stopped inside the tree (1.5 s, after a two-round root, on a 50x50 file), the
+    result is a feasible tour with a bound at most the published optimum, within the
+    limit."""
+    t = read_tpp(SHARED / "CapEuclideo.50.50.9.1.tpp")  # published OPT 3650
+    t0 = time.perf_counter()
+    r = _raw(t, False, time_limit=1.5, max_root_rounds=2)
+    wall = time.perf_counter() - t0
+    assert wall < 1.5 + 1.0
+    # not earlier either: HiGHS's time_limit counts the object's cumulative run time, so a
+    # bare "seconds left" stopped the node LPs at 1.2 s (set_time_limit fixes that)
+    assert r.status == "OPTIMAL" or wall > 1.5 - 0.1
+    assert math.isfinite(r.routing_cost + r.purchase_cost)
+    assert r.lower_bound <= 3650 <= r.routing_cost + r.purchase_cost
+    assert t.tour_cost(r.route) + t.purchase_cost(r.route) == pytest.approx(
+        r.routing_cost + r.purchase_cost)
+
+
+def test_set_time_limit_counts_from_now():
+    """``set_time_limit`` adds the seconds to HiGHS's cumulative run time (the clock that
+    HiGHS compares ``time_limit`` with)."""
+    from sh_opt.tpp._formulation import new_highs, set_time_limit
+
+    h = new_highs()
+    h.setOptionValue("output_flag", False)
+    n = 60
+    rng = np.random.default_rng(0)
+    h.addCols(n, rng.random(n), np.zeros(n), np.ones(n), 0, np.zeros(1, np.int32),
+              np.zeros(0, np.int32), np.zeros(0))
+    h.run()
+    spent = h.getRunTime()
+    assert spent > 0
+    set_time_limit(h, 2.0)
+    assert h.getOptionValue("time_limit")[1] == pytest.approx(spent + 2.0)
