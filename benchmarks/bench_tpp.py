@@ -3,7 +3,7 @@
     .venv/bin/python benchmarks/bench_tpp.py [--dir /work/shared/tpplib] [--only REGEX]
         [--time-limit S] [--time-limit-100 S] [--baseline REGEX] [--no-baseline]
         [--baseline-ref REV]
-        [--connectivity auto] [--jsonl FILE] [--no-bench]
+        [--connectivity auto] [--tree ours|highs] [--jsonl FILE] [--no-bench]
 
 Runs every ``*.tpp`` of ``--dir`` and of ``--dir/bench`` (119 files) whose name matches
 ``--only``, with the time limit of its size (``--time-limit`` for 50 nodes, default 30 s;
@@ -133,6 +133,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--baseline-ref", default="27b34f0",
                     help="git revision whose solver is the baseline (default: the release)")
     ap.add_argument("--connectivity", default="auto", choices=["auto", "flow", "cuts"])
+    ap.add_argument("--tree", default="ours", choices=["ours", "highs"],
+                    help="our branch-and-cut tree (default) or HiGHS's MILP")
     ap.add_argument("--jsonl", default=None, help="also append one JSON object per file here")
     ap.add_argument("--no-bench", action="store_true",
                     help="only the files of --dir itself, not those of --dir/bench")
@@ -146,7 +148,7 @@ def main(argv: list[str] | None = None) -> int:
     base = None if args.no_baseline else load_baseline(args.baseline_ref)
     top = {p.name for p in folder.glob("*.tpp")}
     print(f"load average at start: {' '.join(f'{v:.2f}' for v in os.getloadavg())} "
-          f"({os.cpu_count()} cores); {len(files)} files", flush=True)
+          f"({os.cpu_count()} cores); {len(files)} files; tree={args.tree}", flush=True)
     print("| instance | nodes | K | published OPT | ours | lower bound | status | time (s) "
           "| CPU (s) | base: status | base: time (s) | base: CPU (s) |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
@@ -157,12 +159,13 @@ def main(argv: list[str] | None = None) -> int:
         limit = args.time_limit if tpp.n_nodes <= 50 else args.time_limit_100
         pub, sec = opt.get(tpp.name, (None, None))
         c0 = time.process_time()
-        res = solve(tpp, time_limit=limit, connectivity=args.connectivity)
+        res = solve(tpp, time_limit=limit, connectivity=args.connectivity, tree=args.tree)
         cpu = time.process_time() - c0
         row = {"instance": tpp.name, "class": class_of(tpp.name), "nodes": tpp.n_nodes,
                "products": tpp.n_products, "published": pub, "cost": res.cost,
                "lower_bound": res.lower_bound, "status": res.status.value,
-               "runtime_s": res.runtime_s, "cpu_s": cpu, "cuts": res.cuts}
+               "runtime_s": res.runtime_s, "cpu_s": cpu, "cuts": res.cuts,
+               "tree": args.tree, "nodes_or_runs": res.iterations}
         flag = ""
         if pub is not None:
             if res.status.value == "optimal" and res.cost != pub:

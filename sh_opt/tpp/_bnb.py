@@ -61,6 +61,7 @@ def branch_and_cut(m: Model, h: highspy.Highs, *, incumbent: Callable[[], float]
                    to_bound: Callable[[float], float], root_lb: float, integral: bool,
                    scale: float, deadline: float, max_rounds: int = 8,
                    heur_every: int = 10, heur_first: int = 3, strong: int = 0,
+                   purge_every: int = 10,
                    log: Callable[[str], None] | None = None) -> TreeResult:
     """Branch-and-cut on the LP already in ``h`` (the root relaxation with its cuts).
 
@@ -90,6 +91,9 @@ def branch_and_cut(m: Model, h: highspy.Highs, *, incumbent: Callable[[], float]
     heur_every : int
         Local search from the LP ``y`` every this many nodes and at the first
         ``heur_first``.
+    purge_every : int
+        Delete the slack cut rows (:meth:`Model.purge_slack`) at node 1 and then every
+        this many nodes (0: never).
     strong : int
         Strong branching on at most this many candidates whose pseudocosts are not yet
         known (reliability branching; 0: pseudocosts only).
@@ -166,6 +170,11 @@ def branch_and_cut(m: Model, h: highspy.Highs, *, incumbent: Callable[[], float]
             continue
         node_lb = max(node_lb, parent_lb)
         x, y = point
+        if purge_every and nodes % purge_every == 1:  # slack cut rows slow every LP down
+            gone = m.purge_slack()
+            if log is not None and gone:
+                log(f"  tree: node {nodes} purged {gone} slack cut rows, "
+                    f"{h.getNumRow() - m.n_base_rows} left")
         if nodes <= heur_first or nodes % heur_every == 0:
             order = np.argsort(-y[:n_real], kind="stable")
             before = incumbent()
@@ -242,8 +251,8 @@ def _solve_node(m: Model, h: highspy.Highs, deadline: float, max_rounds: int,
         if prunable(b):
             return b, None
         col = np.asarray(h.getSolution().col_value)
-        x, y, _ = m.split(col)
-        added = m.separate(x, y, integral=False, deadline=deadline)
+        x, y, z = m.split(col)
+        added = m.separate(x, y, integral=False, deadline=deadline, families=m.families, z=z)
         if added == 0:
             return b, (x, y)
         stall = stall + 1 if obj < last + 1e-5 * max(1.0, abs(obj)) else 0

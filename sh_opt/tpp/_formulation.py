@@ -152,10 +152,16 @@ class Model:
             idx = np.flatnonzero(u[:, k] > 0)
             rows.append((float(demand[k]), math.inf, self.yoff + idx, u[idx, k]))
         self.add_rows(rows)
+        self.n_base_rows = self.h.getNumRow()  # cut rows come after these
+        self.row_keys: list = []  # the pool key of every cut row, in row order
+        self._pending: list = []
         self.foff = None
         self.cut_keys: set = set()
         self.n_cuts = 0
-        self.family_counts = {"link": 0, "gsec": 0, "conn": 0, "cover": 0}
+        self.family_counts = {"link": 0, "gsec": 0, "conn": 0, "cover": 0, "fcover": 0}
+        # offers of each capacitated product (flow cover separation)
+        self.offers_of = {k: np.flatnonzero(self.ok == k) for k in self.capacitated}
+        self.families: tuple[str, ...] = ("link", "gsec", "conn", "cover")
         self.record: list[tuple[str, Row]] | None = None
 
     # ------------------------------------------------------------------ rows
@@ -175,6 +181,35 @@ class Model:
         idx = np.concatenate([np.asarray(r[2], np.int32) for r in rows])
         val = np.concatenate([np.asarray(r[3], float) for r in rows])
         self.h.addRows(len(rows), lo, hi, len(idx), starts, idx, val)
+
+    def _new_key(self, key) -> None:
+        self.cut_keys.add(key)
+        self._pending.append(key)
+
+    def purge_slack(self, min_slack: float = 1e-3) -> int:
+        """Delete the cut rows that are slack (by more than ``min_slack``) and have a zero
+        dual at the current LP solution; their keys leave the pool, so a deleted cut can be
+        separated again. Returns how many rows were deleted (the basis stays valid: a
+        slack row is basic)."""
+        if self.foff is not None or not self.row_keys:
+            return 0
+        sol = self.h.getSolution()
+        lp = self.h.getLp()
+        base = self.n_base_rows
+        act = np.asarray(sol.row_value)[base:]
+        lo = np.asarray(lp.row_lower_)[base:]
+        hi = np.asarray(lp.row_upper_)[base:]
+        dual = np.asarray(sol.row_dual)[base:] if sol.dual_valid else np.zeros(len(act))
+        slack = np.minimum(act - lo, hi - act)
+        drop = np.flatnonzero((slack > min_slack) & (np.abs(dual) < 1e-9))
+        if len(drop) == 0:
+            return 0
+        self.h.deleteRows(len(drop), (base + drop).astype(np.int32))
+        gone = set(drop.tolist())
+        for i in drop.tolist():
+            self.cut_keys.discard(self.row_keys[i])
+        self.row_keys = [k for i, k in enumerate(self.row_keys) if i not in gone]
+        return int(len(drop))
 
     def add_flow(self) -> None:
         """Single-commodity flow rows: make every integer point one tour (no re-solves).
@@ -223,7 +258,7 @@ class Model:
         key = ("g", t_mask.tobytes(), int(i))
         if key in self.cut_keys:
             return None
-        self.cut_keys.add(key)
+        self._new_key(key)
         idx = self.delta(t_mask)
         return (0.0, math.inf, np.append(idx, self.yoff + i),
                 np.append(np.ones(len(idx)), -2.0))
@@ -233,7 +268,7 @@ class Model:
         key = ("c", t_mask.tobytes())
         if key in self.cut_keys:
             return None
-        self.cut_keys.add(key)
+        self._new_key(key)
         idx = self.delta(t_mask)
         return (2.0, math.inf, idx, np.ones(len(idx)))
 
@@ -242,7 +277,7 @@ class Model:
         key = ("v", c_mask.tobytes())
         if key in self.cut_keys:
             return None
-        self.cut_keys.add(key)
+        self._new_key(key)
         idx = np.flatnonzero(c_mask)
         return (1.0, math.inf, self.yoff + idx, np.ones(len(idx)))
 
@@ -254,7 +289,8 @@ class Model:
     # ------------------------------------------------------------------ separation
     def separate(self, x: np.ndarray, y: np.ndarray, integral: bool,
                  families: tuple[str, ...] = ("link", "gsec", "conn", "cover"),
-                 max_flow_nodes: int | None = None, deadline: float = math.inf) -> int:
+                 max_flow_nodes: int | None = None, deadline: float = math.inf,
+                 z: np.ndarray | None = None) -> int:
         """Add the violated cuts of ``families`` at the point ``(x, y)``; return how many.
 
         ``integral``: the point is a MILP solution (every root-free component of the support
@@ -274,7 +310,7 @@ class Model:
                 for e in viol.tolist():
                     key = ("e", e, int(end[e]))
                     if key not in self.cut_keys:
-                        self.cut_keys.add(key)
+                        self._new_key(key)
                         cuts.append(("link", (-math.inf, 0.0, np.array([e, self.yoff + end[e]]),
                                               np.array([1.0, -1.0]))))
         on = x > _EPS
@@ -306,9 +342,15 @@ class Model:
             gsec_flow = "gsec" in families and not cuts
             fams = tuple(f for f in families if f != "gsec" or gsec_flow)
             cuts += self._separate_flow(x, y, fams, max_flow_nodes, deadline)
+            if "fcover" in families and z is not None:
+                cuts += self._separate_fcover(y, z)
         rows = [r for _, r in cuts]
         if self.record is not None:  # tests check every cut against brute force
             self.record.extend(cuts)
+        if len(self._pending) != len(rows):  # pragma: no cover - a programming error
+            raise RuntimeError("cut keys and cut rows out of step")
+        self.row_keys.extend(self._pending)
+        self._pending = []
         self.add_rows(rows)
         for fam, _ in cuts:
             self.family_counts[fam] += 1
@@ -431,6 +473,49 @@ class Model:
                 covered |= t_mask
         return cuts
 
+    def _separate_fcover(self, y: np.ndarray, z: np.ndarray) -> list[tuple[str, Row]]:
+        """Flow cover cuts of each capacitated product's purchase set
+        ``{sum_i z_ik = d_k, 0 <= z_ik <= u_ik y_i}``: for a market set ``C`` with
+        ``lam = u(C) - d_k > 0``, ``sum_C z_ik + sum_C (u_ik - lam)^+ (1 - y_i) <= d_k``
+        (``formulations/tpp.md``). Candidates: the least ``sum_C (1 - y_i)`` with
+        ``u(C) >= d_k + 1`` (knapsack DP), and the markets by decreasing ``z`` until
+        ``u(C) > d_k``."""
+        cuts: list[tuple[str, Row]] = []
+        for k, offs in self.offers_of.items():
+            dk = float(self.demand[k])
+            mk = self.oi[offs]
+            u = self.u[mk, k]
+            yy = np.clip(y[mk], 0.0, 1.0)
+            zz = z[offs]
+            cands = []
+            c1 = _knapsack_min(1.0 - yy, u.astype(np.int64), int(dk) + 1)
+            if c1 is not None:
+                cands.append(c1)
+            order = np.lexsort((-yy, -zz))
+            cum = np.cumsum(u[order])
+            stop = int(np.searchsorted(cum, dk, side="right"))
+            if stop < len(order):
+                c2 = np.zeros(len(u), bool)
+                c2[order[: stop + 1]] = True
+                cands.append(c2)
+            for cm in cands:
+                lam = float(u[cm].sum()) - dk
+                if lam <= _EPS:
+                    continue
+                coef = np.maximum(u[cm] - lam, 0.0)
+                lhs = float(zz[cm].sum() + (coef * (1.0 - yy[cm])).sum())
+                if lhs <= dk + _VIOL * max(1.0, dk):
+                    continue
+                key = ("f", int(k), cm.tobytes())
+                if key in self.cut_keys:
+                    continue
+                self._new_key(key)
+                keep = coef > 0
+                cols = np.concatenate([self.zoff + offs[cm], self.yoff + mk[cm][keep]])
+                vals = np.concatenate([np.ones(int(cm.sum())), -coef[keep]])
+                cuts.append(("fcover", (-math.inf, dk - float(coef.sum()), cols, vals)))
+        return cuts
+
     def _min_cover(self, k: int, y: np.ndarray) -> np.ndarray | None:
         """The market set ``C`` of least ``y(C)`` whose complement cannot supply ``k``.
 
@@ -503,3 +588,39 @@ class Model:
                 if pos >= 0:  # an edge fixed at 0 carries no flow (nor the tour)
                     col[self.foff + pos + (0 if a < b else self.n_flow_edges)] = k - t
         return col
+
+
+def _knapsack_min(cost: np.ndarray, weight: np.ndarray, need: int) -> np.ndarray | None:
+    """The 0-1 set of least total ``cost`` (``>= 0``) whose integer ``weight`` sums to at
+    least ``need`` (dynamic programme over the capacity, capped at ``need``); ``None`` if
+    even every item together is too light."""
+    m = len(cost)
+    if need <= 0:
+        return np.zeros(m, bool)
+    if int(weight.sum()) < need:
+        return None
+    table = np.full((m + 1, need + 1), math.inf)
+    table[0, 0] = 0.0
+    for t in range(m):
+        prev, wt = table[t], int(weight[t])
+        cur = prev.copy()
+        if wt < need:
+            cur[wt:need] = np.minimum(cur[wt:need], prev[: need - wt] + cost[t])
+        lo = max(0, need - wt)
+        cur[need] = min(cur[need], float(prev[lo:].min()) + cost[t])
+        table[t + 1] = cur
+    mask = np.zeros(m, bool)
+    c = need
+    for t in range(m - 1, -1, -1):
+        if c == 0:
+            break
+        if table[t + 1, c] == table[t, c]:
+            continue
+        mask[t] = True
+        wt = int(weight[t])
+        if c < need:
+            c -= wt
+        else:
+            lo = max(0, need - wt)
+            c = lo + int(np.argmin(table[t, lo:]))
+    return mask

@@ -135,6 +135,9 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
         scale = 2.0 ** -math.ceil(math.log2(big / 1e6))
         d, price, integral = d * scale, price * scale, False
     m = Model(d, root, price, quantity, demand, open_path)
+    fam = os.environ.get("SH_OPT_TPP_FAMILIES")
+    if fam:
+        m.families = tuple(fam.split(","))
     h = m.h
     closed = not open_path
     n = m.n_real
@@ -194,7 +197,7 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
         col = np.asarray(h.getSolution().col_value)
         obj = h.getInfo().objective_function_value
         lb = max(lb, bound(obj))
-        x, y, _ = m.split(col)
+        x, y, z = m.split(col)
         if proven():
             break
         if rounds in heur_rounds:
@@ -202,7 +205,7 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
         if math.isfinite(inc.cost):  # duals of this LP: fix before new rows are added
             fixed += _fix_by_reduced_cost(m, h, inc.cost * scale, tol_int)
         ta = time.perf_counter()
-        added = m.separate(x, y, integral=False, deadline=deadline)
+        added = m.separate(x, y, integral=False, deadline=deadline, families=m.families, z=z)
         _log(f"  round {rounds}: lp={obj:.3f} cuts={added} sep={time.perf_counter() - ta:.2f}s "
              f"fixed={fixed} t={ta - t0:.2f}")
         if added == 0 and rounds not in heur_rounds:
@@ -237,6 +240,8 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
                              strong=int(os.environ.get("SH_OPT_TPP_STRONG", 0)),
                              heur_every=int(os.environ.get("SH_OPT_TPP_HEUR", 10)),
                              heur_first=int(os.environ.get("SH_OPT_TPP_HEUR1", 3)),
+                             purge_every=int(os.environ.get("SH_OPT_TPP_PURGE",
+                                                            10 if n > 60 else 0)),
                              log=_log if os.environ.get("SH_OPT_TPP_DEBUG") else None)
         iterations = res.nodes
         lb = max(lb, res.lower_bound)

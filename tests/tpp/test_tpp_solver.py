@@ -293,11 +293,11 @@ def test_the_cut_families_are_all_exercised_on_a_capacitated_file():
         t = _random_tpp(np.random.default_rng(100 + seed), 9, 4, True)
         res = solve(t)
         assert res.status == SolveStatus.OPTIMAL
-        for k, v in res.cut_counts.items():
-            counts[k] += v
+        for k in counts:
+            counts[k] += res.cut_counts[k]
     res = solve(random_tpp(25, 10, seed=3))
-    for k, v in res.cut_counts.items():
-        counts[k] += v
+    for k in counts:
+        counts[k] += res.cut_counts[k]
     assert all(v > 0 for v in counts.values()), counts
 
 

@@ -1,0 +1,127 @@
+"""The flow cover family and the pool purge of ``sh_opt.tpp._formulation.Model``."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+from hypothesis import HealthCheck, given, settings
+from test_tpp_solver import _random_tpp, tiny_tpps
+
+from sh_opt.tpp._formulation import Model, _knapsack_min
+from sh_opt.tpp._tour import PurchaseTable
+
+ALL = ("link", "gsec", "conn", "cover", "fcover")
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(tiny_tpps())
+def test_every_flow_cover_holds_at_every_feasible_purchase(case):
+    """Every ``fcover`` row (separated at random points with random ``z`` and at the root
+    LP points) holds for every visited set that can supply the demand and EVERY purchase
+    vertex of its product (fill the visited markets in every order: a row is linear in
+    ``z``, so the vertices are all that need checking)."""
+    t, open_path, seed = case
+    m = Model(t.dist, 0, t.price, t.quantity, t.demand, open_path)
+    m.record = []
+    rng = np.random.default_rng(seed)
+    for _ in range(6):
+        x = rng.random(m.ne) * (rng.random(m.ne) < 0.6)
+        y = np.clip(rng.random(m.n) + 0.1, 0, 1)
+        y[0] = 1.0
+        z = rng.random(len(m.oi)) * m.u[m.oi, m.ok] * y[m.oi]
+        m.separate(x, y, integral=False, families=ALL, z=z)
+    for _ in range(10):
+        m.h.run()
+        x, y, z = m.split(np.asarray(m.h.getSolution().col_value))
+        if m.separate(x, y, integral=False, families=ALL, z=z) == 0:
+            break
+    rows = [r for fam, r in m.record if fam == "fcover"]
+    table = PurchaseTable(t.price, t.quantity, t.demand)
+    markets = range(1, t.n_nodes)
+    for r in range(t.n_nodes):
+        for subset in itertools.combinations(markets, r):
+            mask = np.zeros(t.n_nodes, bool)
+            mask[[0, *subset]] = True
+            if table.plan(mask) is None:
+                continue
+            for lo, hi, idx, val in rows:
+                k = int(m.ok[idx[0] - m.zoff])
+                offs = np.flatnonzero(m.ok == k)
+                here = [int(i) for i in np.flatnonzero(mask) if m.u[i, k] > 0]
+                for order in itertools.permutations(here):
+                    col = np.zeros(m.zoff + len(m.oi))
+                    col[m.yoff + np.flatnonzero(mask)] = 1.0
+                    left = float(t.demand[k])
+                    for i in order:
+                        take = min(left, float(m.u[i, k]))
+                        col[m.zoff + offs[m.oi[offs] == i][0]] = take
+                        left -= take
+                    act = float(np.dot(col[idx], val))
+                    assert lo - 1e-9 <= act <= hi + 1e-9, (lo, act, hi)
+
+
+def test_flow_covers_are_exercised_and_cut_off_the_point():
+    """On random capacitated 9-node TPPs the root LP point violates some flow cover, the
+    separated row really cuts it off, and the re-solved LP bound does not decrease."""
+    found = 0
+    for seed in range(8):
+        t = _random_tpp(np.random.default_rng(300 + seed), 9, 4, True)
+        m = Model(t.dist, 0, t.price, t.quantity, t.demand, False)
+        for _ in range(30):  # the root loop without flow covers
+            m.h.run()
+            x, y, z = m.split(np.asarray(m.h.getSolution().col_value))
+            if m.separate(x, y, integral=False) == 0:
+                break
+        before = m.h.getInfo().objective_function_value
+        col = np.asarray(m.h.getSolution().col_value)
+        m.record = []
+        m.separate(x, y, integral=False, families=("fcover",), z=z)
+        for _, (_lo, hi, idx, val) in m.record:
+            assert float(np.dot(col[idx], val)) > hi + 1e-6
+            found += 1
+        m.h.run()
+        assert m.h.getInfo().objective_function_value >= before - 1e-6
+    assert found > 0
+
+
+def test_knapsack_min_is_the_least_cost_set():
+    """``_knapsack_min`` against enumeration on random small knapsacks."""
+    rng = np.random.default_rng(4)
+    for _ in range(200):
+        m = int(rng.integers(1, 8))
+        cost = rng.random(m)
+        w = rng.integers(1, 6, m)
+        need = int(rng.integers(0, w.sum() + 2))
+        got = _knapsack_min(cost, w, need)
+        best = min((sum(cost[list(c)]) for r in range(m + 1)
+                    for c in itertools.combinations(range(m), r)
+                    if w[list(c)].sum() >= need), default=None)
+        if best is None:
+            assert got is None
+        else:
+            assert w[got].sum() >= need
+            assert abs(cost[got].sum() - best) < 1e-12
+
+
+def test_purge_slack_deletes_only_slack_rows_and_frees_their_keys():
+    """After the root loop, purging keeps the LP value, deletes only cut rows, removes their
+    keys from the pool (so they can be separated again) and keeps the keys of the rest."""
+    t = _random_tpp(np.random.default_rng(8), 12, 4, True)
+    m = Model(t.dist, 0, t.price, t.quantity, t.demand, False)
+    for _ in range(30):
+        m.h.run()
+        x, y, _ = m.split(np.asarray(m.h.getSolution().col_value))
+        if m.separate(x, y, integral=False) == 0:
+            break
+    m.h.run()
+    value = m.h.getInfo().objective_function_value
+    rows, keys = m.h.getNumRow(), set(m.cut_keys)
+    gone = m.purge_slack()
+    assert gone > 0
+    assert m.h.getNumRow() == rows - gone
+    assert len(m.row_keys) == m.h.getNumRow() - m.n_base_rows
+    assert set(m.row_keys) <= m.cut_keys <= keys
+    assert len(keys) - len(m.cut_keys) == gone
+    m.h.run()
+    assert abs(m.h.getInfo().objective_function_value - value) < 1e-6 * max(1.0, value)
