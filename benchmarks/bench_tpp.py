@@ -3,7 +3,7 @@
     .venv/bin/python benchmarks/bench_tpp.py [--dir /work/shared/tpplib] [--only REGEX]
         [--time-limit S] [--time-limit-100 S] [--baseline REGEX] [--no-baseline]
         [--baseline-ref REV]
-        [--connectivity auto] [--tree ours|highs] [--jsonl FILE] [--no-bench]
+        [--connectivity auto] [--tree auto|ours|highs] [--jsonl FILE] [--no-bench]
 
 Runs every ``*.tpp`` of ``--dir`` and of ``--dir/bench`` (119 files) whose name matches
 ``--only``, with the time limit of its size (``--time-limit`` for 50 nodes, default 30 s;
@@ -133,8 +133,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--baseline-ref", default="27b34f0",
                     help="git revision whose solver is the baseline (default: the release)")
     ap.add_argument("--connectivity", default="auto", choices=["auto", "flow", "cuts"])
-    ap.add_argument("--tree", default="ours", choices=["ours", "highs"],
-                    help="our branch-and-cut tree (default) or HiGHS's MILP")
+    ap.add_argument("--tree", default="auto", choices=["auto", "ours", "highs"],
+                    help="our branch-and-cut tree, HiGHS's MILP, or auto (the default: "
+                         "ours up to 60 nodes)")
     ap.add_argument("--jsonl", default=None, help="also append one JSON object per file here")
     ap.add_argument("--no-bench", action="store_true",
                     help="only the files of --dir itself, not those of --dir/bench")

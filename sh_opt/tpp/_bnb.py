@@ -137,6 +137,7 @@ def branch_and_cut(m: Model, h: highspy.Highs, *, incumbent: Callable[[], float]
         cutoff_set[0] = ub
 
     pseudo = _Pseudocosts(m.ne + m.n)
+    searched: set[bytes] = set()
     heap: list[tuple] = []  # (bound, -depth, id, changes, how)
     counter = 0
     heapq.heappush(heap, (root_lb, 0, counter, {}, None))
@@ -196,6 +197,14 @@ def branch_and_cut(m: Model, h: highspy.Highs, *, incumbent: Callable[[], float]
                 log(f"  tree: node {nodes} integral LP {before:.1f} -> {incumbent():.1f}")
             set_cutoff()
             continue
+        if cands[0] < m.ne:  # every y integral: the visited set is fixed below this node
+            key = np.flatnonzero(y[:n_real] > 0.5).tobytes()
+            if key not in searched:  # its best tour, once per visited set
+                searched.add(key)
+                search_from([int(v) for v in np.flatnonzero(y[:n_real] > 0.5)])
+                set_cutoff()
+                if prunable(node_lb):
+                    continue
         val_of = np.concatenate([x, y])
         col = pseudo.choose(cands, val_of, h, node_lb, to_bound, strong, deadline)
         val = float(val_of[col])

@@ -45,7 +45,8 @@ from ._tour import PurchaseTable, _nearest_neighbour, cycle_from_edges, improve_
 __all__ = ["RawResult", "solve_arrays"]
 
 CONNECTIVITY = ("auto", "flow", "cuts")
-TREES = ("ours", "highs")
+TREES = ("auto", "ours", "highs")
+AUTO_TREE_MAX_NODES = 60  # "auto": our tree up to this many nodes, HiGHS's MILP above
 _MIP_OPTIONS: dict[str, bool | float] = {
     "mip_allow_restart": False,
     "mip_heuristic_effort": 0.0,
@@ -98,7 +99,7 @@ class _Incumbent:
 
 def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None,
                  integral=False, connectivity="auto", max_root_rounds=300,
-                 flow_after: int = 2, tree: str = "ours",
+                 flow_after: int = 2, tree: str = "auto",
                  local_search: bool = True) -> RawResult:
     """Solve one TPP given as arrays (see :func:`sh_opt.tpp.solve` for the meaning).
 
@@ -108,12 +109,15 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
     integer point is one tour. All are exact; ``benchmarks/bench_tpp.py`` measures them.
     ``flow_after``: in ``"auto"`` mode, the flow rows are added once this many MILP runs
     have been interrupted by a subtour point (``formulations/tpp.md``).
-    ``tree``: ``"ours"`` (:mod:`._bnb`) or ``"highs"`` (HiGHS's MILP, with ``connectivity``).
+    ``tree``: ``"ours"`` (:mod:`._bnb`), ``"highs"`` (HiGHS's MILP, with ``connectivity``)
+    or ``"auto"`` (ours up to :data:`AUTO_TREE_MAX_NODES` nodes, HiGHS's above).
     ``local_search=False`` keeps only the first tour (every market, nearest neighbour) and
     the tours of integral points: tests use it so that the tree must find the optimum itself.
     """
     if tree not in TREES:
-        raise ValueError(f"tree={tree!r} not understood; expected ours or highs")
+        raise ValueError(f"tree={tree!r} not understood; expected auto, ours or highs")
+    if tree == "auto":  # measured (formulations/tpp.md, "Our own tree")
+        tree = "ours" if len(d) <= AUTO_TREE_MAX_NODES else "highs"
     if connectivity not in CONNECTIVITY:
         raise ValueError(
             f"connectivity={connectivity!r} not understood; expected auto, flow or cuts"

@@ -146,7 +146,7 @@ def solve(
     open_path: bool = False,
     time_limit: float | None = None,
     connectivity: str = "auto",
-    tree: str = "ours",
+    tree: str = "auto",
 ) -> TPPResult:
     """Solve a TPP to proven optimality (or to a time limit, with a certified lower bound).
 
@@ -169,10 +169,11 @@ def solve(
         branching so that one MILP solve gives a tour. All exact (``formulations/tpp.md``).
         Used by ``tree="highs"`` only.
     tree : str
-        ``"ours"`` (default): after the root cut loop, our own branch-and-cut on the LP
-        (HiGHS solves the node LPs, every cut family is separated at every node,
-        :mod:`sh_opt.tpp._bnb`); ``"highs"``: HiGHS's MILP on the root relaxation, re-solved
-        after each subtour (``connectivity``). Both exact; measured in ``formulations/tpp.md``.
+        ``"ours"``: after the root cut loop, our own branch-and-cut on the LP (HiGHS solves
+        the node LPs, every cut family is separated at every node, :mod:`sh_opt.tpp._bnb`);
+        ``"highs"``: HiGHS's MILP on the root relaxation, re-solved after each subtour
+        (``connectivity``); ``"auto"`` (default): ours up to 60 nodes, HiGHS's above (where
+        ours was not measured to be faster). All exact; measured in ``formulations/tpp.md``.
 
     Returns
     -------

@@ -58,11 +58,16 @@ def test_tree_equals_the_highs_milp_on_larger_instances():
     assert nodes > 2 * 16  # the tree did real work, not only the root
 
 
-def test_tree_is_the_default_and_highs_is_an_option():
+def test_tree_options_agree_and_a_bad_one_is_refused():
+    """``auto`` (default), ``ours`` and ``highs`` prove the same optimum; ``auto`` is our
+    tree on small instances (it branches: more than one node on this one)."""
     t = _random_tpp(np.random.default_rng(5), 7, 3, True)
-    a, b = solve(t), solve(t, tree="highs")
-    assert a.status == b.status == SolveStatus.OPTIMAL
-    assert a.cost == pytest.approx(b.cost)
+    a, b, c = solve(t), solve(t, tree="ours"), solve(t, tree="highs")
+    assert a.status == b.status == c.status == SolveStatus.OPTIMAL
+    assert a.cost == pytest.approx(b.cost) == pytest.approx(c.cost)
+    ra = _raw(t, False, max_root_rounds=1, local_search=False)
+    rb = _raw(t, False, max_root_rounds=1, local_search=False, tree="ours")
+    assert ra.iterations == rb.iterations
     with pytest.raises(ValueError, match="tree='nope' not understood"):
         solve(t, tree="nope")
 
