@@ -37,6 +37,9 @@ def add_parser(subparsers: Any) -> None:
                    help="open path from the depot (scavenger hunt) instead of a closed tour")
     s.add_argument("--distance", choices=DISTANCE_RULES, default="floor",
                    help="distance rule (default floor: the published TPPLIB optima)")
+    s.add_argument("--tree", choices=("auto", "ours", "highs"), default="auto",
+                   help="search tree: ours (our cuts at every node), HiGHS's MILP, or auto "
+                        "(default: ours up to 60 nodes; formulations/tpp.md)")
     s.add_argument("--json", action="store_true", help="one JSON object per file")
     s.add_argument("--out", default=None, metavar="FILE",
                    help="also write the results as one JSON list to FILE (atomic)")
@@ -95,7 +98,7 @@ def run(args: argparse.Namespace) -> int:
             else:
                 print(" ".join(f"{k}={v}" for k, v in row.items()), flush=True)
             continue
-        res = solve(tpp, open_path=args.open, time_limit=args.time_limit)
+        res = solve(tpp, open_path=args.open, time_limit=args.time_limit, tree=args.tree)
         row = res.to_dict()
         results.append(row)
         if args.json:
