@@ -22,7 +22,8 @@ not a callback: HiGHS 1.16 has no lazy-constraint or user-cut callback):
 Every HiGHS run gets the remaining time as its limit and a callback that interrupts it at
 the deadline; the deadline is checked between rounds; the best tour is kept (never replaced
 by a worse one) and its history returned. Set ``SH_OPT_TPP_DEBUG=1`` to log each phase on
-stderr.
+stderr; ``SH_OPT_TPP_FAMILIES=link,gsec,conn,cover,fcover`` (measurement only) chooses the
+cut families separated (the flow covers are off by default, ``formulations/tpp.md``).
 """
 
 from __future__ import annotations
@@ -241,11 +242,7 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
         res = branch_and_cut(m, h, incumbent=lambda: inc.cost, offer=offer_point,
                              search_from=search_from, to_bound=bound, root_lb=lb,
                              integral=tol_int, scale=scale, deadline=deadline,
-                             strong=int(os.environ.get("SH_OPT_TPP_STRONG", 0)),
-                             heur_every=int(os.environ.get("SH_OPT_TPP_HEUR", 10)),
-                             heur_first=int(os.environ.get("SH_OPT_TPP_HEUR1", 3)),
-                             purge_every=int(os.environ.get("SH_OPT_TPP_PURGE",
-                                                            10 if n > 60 else 0)),
+                             purge_every=10 if n > 60 else 0,
                              log=_log if os.environ.get("SH_OPT_TPP_DEBUG") else None)
         iterations = res.nodes
         lb = max(lb, res.lower_bound)
