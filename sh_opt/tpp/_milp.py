@@ -15,9 +15,11 @@ not a callback: HiGHS 1.16 has no lazy-constraint or user-cut callback):
    stalls; LP rounding and local search from the LP's ``y``;
 3. reduced-cost fixing against the incumbent (edges and nodes that cannot be in a better
    solution get upper bound 0);
-4. HiGHS branch-and-bound on the relaxation; a callback interrupts it as soon as it finds an
-   integer point with a subtour, whose components become cuts (and whose visited set seeds
-   the local search); re-solved until its optimum is one tour or the time runs out.
+4. the tree: ours (:mod:`._bnb`: HiGHS solves the node LPs, our cuts at every node; the
+   default up to 60 nodes) or HiGHS branch-and-bound on the relaxation, where a callback
+   interrupts it as soon as it finds an integer point with a subtour, whose components
+   become cuts (and whose visited set seeds the local search); re-solved until its optimum
+   is one tour or the time runs out.
 
 Every HiGHS run gets the remaining time as its limit and a callback that interrupts it at
 the deadline; the deadline is checked between rounds; the best tour is kept (never replaced

@@ -49,7 +49,8 @@ class TPPResult:
     purchases : dict
         ``{(node, product): units}`` bought (greedy: cheapest visited market first).
     iterations, cuts : int
-        MILP solves and cuts added (every family).
+        HiGHS MILP solves (``tree="highs"``) or nodes of our tree (``tree="ours"``), and
+        cuts added (every family).
     history : tuple of (float, float)
         ``(seconds, cost)`` each time the incumbent improved: strictly decreasing costs,
         the last one equal to :attr:`cost` (the incumbent never gets worse).
