@@ -171,7 +171,7 @@ def branch_and_cut(m: Model, h: highspy.Highs, *, incumbent: Callable[[], float]
             continue
         node_lb = max(node_lb, parent_lb)
         x, y = point
-        if purge_every and nodes % purge_every == 1:  # slack cut rows slow every LP down
+        if purge_every and (nodes - 1) % purge_every == 0:  # slack rows slow every LP down
             gone = m.purge_slack()
             if log is not None and gone:
                 log(f"  tree: node {nodes} purged {gone} slack cut rows, "

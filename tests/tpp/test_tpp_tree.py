@@ -107,3 +107,36 @@ def test_set_time_limit_counts_from_now():
     assert spent > 0
     set_time_limit(h, 2.0)
     assert h.getOptionValue("time_limit")[1] == pytest.approx(spent + 2.0)
+
+
+def test_tree_with_a_purge_at_every_node_stays_exact(monkeypatch):
+    """The slack-row purge (on above 60 nodes) deletes cuts that may be found again; with a
+    purge at every node, the tree still equals brute force on 12 random 5-8 node TPPs (no
+    local search, one root round, so the tree does the work)."""
+    import sh_opt.tpp._milp as milp
+
+    real = milp.branch_and_cut
+    purged = []
+
+    def every_node(*args, **kw):
+        kw["purge_every"] = 1
+        m = args[0]
+        before = m.purge_slack
+
+        def spy(*a, **k):
+            n = before(*a, **k)
+            purged.append(n)
+            return n
+
+        m.purge_slack = spy
+        return real(*args, **kw)
+
+    monkeypatch.setattr(milp, "branch_and_cut", every_node)
+    rng = np.random.default_rng(31)
+    for i in range(12):
+        t = _random_tpp(rng, int(rng.integers(5, 9)), int(rng.integers(1, 5)), bool(i % 2))
+        open_path = i % 3 == 0
+        r = _raw(t, open_path, max_root_rounds=1, local_search=False, tree="ours")
+        assert r.status == "OPTIMAL"
+        assert r.routing_cost + r.purchase_cost == pytest.approx(_brute_force(t, open_path))
+    assert sum(purged) > 0  # rows really were deleted along the way
