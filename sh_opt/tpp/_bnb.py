@@ -59,7 +59,7 @@ def branch_and_cut(m: Model, h: highspy.Highs, *, incumbent: Callable[[], float]
                    offer: Callable[[np.ndarray, np.ndarray], None],
                    search_from: Callable[[list[int]], None],
                    to_bound: Callable[[float], float], root_lb: float, integral: bool,
-                   scale: float, deadline: float, max_rounds: int = 8,
+                   scale: float, deadline: float, max_rounds: int = 1,
                    heur_every: int = 10, heur_first: int = 3, strong: int = 0,
                    purge_every: int = 10,
                    log: Callable[[str], None] | None = None) -> TreeResult:
@@ -86,8 +86,10 @@ def branch_and_cut(m: Model, h: highspy.Highs, *, incumbent: Callable[[], float]
     deadline : float
         :func:`time.perf_counter` time at which the tree stops (bound: the open nodes').
     max_rounds : int
-        Separation rounds per node (cut loop stops earlier if nothing is violated or the
-        bound stalls).
+        Separation rounds per node before the final re-solve (the cut loop stops earlier
+        if nothing is violated or the bound stalls). One by default: measured faster than
+        3 or 8 (``formulations/tpp.md``); a cut found after the last round is in the LP of
+        every later node anyway.
     heur_every : int
         Local search from the LP ``y`` every this many nodes and at the first
         ``heur_first``.
