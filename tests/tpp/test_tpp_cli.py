@@ -67,17 +67,3 @@ def test_solve_out_writes_the_json_list_atomically(tmp_path, capsys):
     captured = capsys.readouterr()
     assert captured.out == "" and captured.err.count("\n") == 1 and "--out" in captured.err
     assert not bad.parent.exists()
-
-
-def test_solve_tree_option_gives_the_same_optimum(capsys):
-    """--tree ours / highs / auto all prove tiny_cap's 20; a bad value is a usage error."""
-    for tree in ("ours", "highs", "auto"):
-        assert main(["tpp", "solve", "--json", "--tree", tree, str(DATA / "tiny_cap.tpp")]) == 0
-        row = json.loads(capsys.readouterr().out)
-        assert row["cost"] == 20 and row["status"] == "optimal"
-    try:
-        code = main(["tpp", "solve", "--tree", "nope", str(DATA / "tiny_cap.tpp")])
-    except SystemExit as exc:
-        code = exc.code
-    assert code == 2
-    assert "--tree" in capsys.readouterr().err

@@ -140,3 +140,24 @@ def test_tree_with_a_purge_at_every_node_stays_exact(monkeypatch):
         assert r.status == "OPTIMAL"
         assert r.routing_cost + r.purchase_cost == pytest.approx(_brute_force(t, open_path))
     assert sum(purged) > 0  # rows really were deleted along the way
+
+
+def test_cli_tree_option_gives_the_same_optimum(capsys):
+    """``sh-opt tpp solve --tree ours / highs / auto`` all prove tiny_cap's 20; a bad value
+    is a usage error (exit 2, the option named on stderr)."""
+    import json
+    from pathlib import Path
+
+    from sh_opt.cli import main
+
+    tiny = Path(__file__).parents[1] / "data" / "tpp" / "tiny_cap.tpp"
+    for tree in ("ours", "highs", "auto"):
+        assert main(["tpp", "solve", "--json", "--tree", tree, str(tiny)]) == 0
+        row = json.loads(capsys.readouterr().out)
+        assert row["cost"] == 20 and row["status"] == "optimal"
+    try:
+        code = main(["tpp", "solve", "--tree", "nope", str(tiny)])
+    except SystemExit as exc:
+        code = exc.code
+    assert code == 2
+    assert "--tree" in capsys.readouterr().err
