@@ -15,14 +15,17 @@ not a callback: HiGHS 1.16 has no lazy-constraint or user-cut callback):
    stalls; LP rounding and local search from the LP's ``y``;
 3. reduced-cost fixing against the incumbent (edges and nodes that cannot be in a better
    solution get upper bound 0);
-4. HiGHS branch-and-bound on the relaxation; a callback interrupts it as soon as it finds an
-   integer point with a subtour, whose components become cuts (and whose visited set seeds
-   the local search); re-solved until its optimum is one tour or the time runs out.
+4. the tree: ours (:mod:`._bnb`: HiGHS solves the node LPs, our cuts at every node; the
+   default up to 60 nodes) or HiGHS branch-and-bound on the relaxation, where a callback
+   interrupts it as soon as it finds an integer point with a subtour, whose components
+   become cuts (and whose visited set seeds the local search); re-solved until its optimum
+   is one tour or the time runs out.
 
 Every HiGHS run gets the remaining time as its limit and a callback that interrupts it at
 the deadline; the deadline is checked between rounds; the best tour is kept (never replaced
 by a worse one) and its history returned. Set ``SH_OPT_TPP_DEBUG=1`` to log each phase on
-stderr.
+stderr; ``SH_OPT_TPP_FAMILIES=link,gsec,conn,cover,fcover`` (measurement only) chooses the
+cut families separated (the flow covers are off by default, ``formulations/tpp.md``).
 """
 
 from __future__ import annotations
@@ -38,12 +41,15 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
-from ._formulation import Model
+from ._bnb import branch_and_cut
+from ._formulation import Model, set_time_limit
 from ._tour import PurchaseTable, _nearest_neighbour, cycle_from_edges, improve_tpp, route_length
 
 __all__ = ["RawResult", "solve_arrays"]
 
 CONNECTIVITY = ("auto", "flow", "cuts")
+TREES = ("auto", "ours", "highs")
+AUTO_TREE_MAX_NODES = 60  # "auto": our tree up to this many nodes, HiGHS's MILP above
 _MIP_OPTIONS: dict[str, bool | float] = {
     "mip_allow_restart": False,
     "mip_heuristic_effort": 0.0,
@@ -96,7 +102,8 @@ class _Incumbent:
 
 def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None,
                  integral=False, connectivity="auto", max_root_rounds=300,
-                 flow_after: int = 2) -> RawResult:
+                 flow_after: int = 2, tree: str = "auto",
+                 local_search: bool = True) -> RawResult:
     """Solve one TPP given as arrays (see :func:`sh_opt.tpp.solve` for the meaning).
 
     ``connectivity``: ``"auto"`` and ``"cuts"`` re-solve the MILP after cutting off each
@@ -105,7 +112,15 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
     integer point is one tour. All are exact; ``benchmarks/bench_tpp.py`` measures them.
     ``flow_after``: in ``"auto"`` mode, the flow rows are added once this many MILP runs
     have been interrupted by a subtour point (``formulations/tpp.md``).
+    ``tree``: ``"ours"`` (:mod:`._bnb`), ``"highs"`` (HiGHS's MILP, with ``connectivity``)
+    or ``"auto"`` (ours up to :data:`AUTO_TREE_MAX_NODES` nodes, HiGHS's above).
+    ``local_search=False`` keeps only the first tour (every market, nearest neighbour) and
+    the tours of integral points: tests use it so that the tree must find the optimum itself.
     """
+    if tree not in TREES:
+        raise ValueError(f"tree={tree!r} not understood; expected auto, ours or highs")
+    if tree == "auto":  # measured (formulations/tpp.md, "Our own tree")
+        tree = "ours" if len(d) <= AUTO_TREE_MAX_NODES else "highs"
     if connectivity not in CONNECTIVITY:
         raise ValueError(
             f"connectivity={connectivity!r} not understood; expected auto, flow or cuts"
@@ -127,6 +142,9 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
         scale = 2.0 ** -math.ceil(math.log2(big / 1e6))
         d, price, integral = d * scale, price * scale, False
     m = Model(d, root, price, quantity, demand, open_path)
+    fam = os.environ.get("SH_OPT_TPP_FAMILIES")
+    if fam:
+        m.families = tuple(fam.split(","))
     h = m.h
     closed = not open_path
     n = m.n_real
@@ -149,7 +167,7 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
         """Local search from a visited set (root first); offer the result. Bounded by moves,
         not by a share of the time, so that the run is the same whatever the time limit up
         to where the limit cuts it (more time never gives a worse incumbent)."""
-        if left() <= 0:
+        if left() <= 0 or not local_search:
             return
         start = [root] + [int(v) for v in visited if v != root]
         route, rc, pc = improve_tpp(start, dist, table, closed, candidates=cand,
@@ -178,7 +196,7 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
     rounds, last, stall, fixed = 0, -math.inf, 0, 0
     heur_rounds = {2, 5, 10, 20, 40, 80, 160}
     while rounds < max_root_rounds and left() > 0:
-        h.setOptionValue("time_limit", float(min(max(left(), 1e-3), 1e7)))
+        set_time_limit(h, left())
         h.run()
         rounds += 1
         if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
@@ -186,7 +204,7 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
         col = np.asarray(h.getSolution().col_value)
         obj = h.getInfo().objective_function_value
         lb = max(lb, bound(obj))
-        x, y, _ = m.split(col)
+        x, y, z = m.split(col)
         if proven():
             break
         if rounds in heur_rounds:
@@ -194,7 +212,7 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
         if math.isfinite(inc.cost):  # duals of this LP: fix before new rows are added
             fixed += _fix_by_reduced_cost(m, h, inc.cost * scale, tol_int)
         ta = time.perf_counter()
-        added = m.separate(x, y, integral=False, deadline=deadline)
+        added = m.separate(x, y, integral=False, deadline=deadline, families=m.families, z=z)
         _log(f"  round {rounds}: lp={obj:.3f} cuts={added} sep={time.perf_counter() - ta:.2f}s "
              f"fixed={fixed} t={ta - t0:.2f}")
         if added == 0 and rounds not in heur_rounds:
@@ -208,11 +226,34 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
     _log(f"root: lb={lb:.3f} rounds={rounds} cuts={m.family_counts} fixed={fixed} "
          f"t={time.perf_counter() - t0:.2f} incumbent={inc.cost:.3f}")
 
-    # 4. MILP rounds
+    def offer_point(xr: np.ndarray, yr: np.ndarray) -> None:
+        """Offer the tour of an integral one-tour point (its greedy purchase)."""
+        route = cycle_from_edges(root, {m.edges[k]: int(xr[k])
+                                        for k in np.flatnonzero(xr).tolist()})
+        if open_path:
+            route = _orient_open(route, root, m.dummy)
+        mask = np.zeros(n, bool)
+        mask[route] = True
+        inc.offer(route, route_length(route, dist, closed), float(table.cost(mask[None, :])[0]))
+
+    # 3. the tree: ours (LPs by HiGHS, our cuts at every node) or HiGHS's MILP (4.)
     status, iterations, flow_added = "TIME_LIMIT", 0, False
     if proven():
         status = "OPTIMAL"
-    else:
+    elif tree == "ours" and left() > 0:
+        res = branch_and_cut(m, h, incumbent=lambda: inc.cost, offer=offer_point,
+                             search_from=search_from, to_bound=bound, root_lb=lb,
+                             integral=tol_int, scale=scale, deadline=deadline,
+                             purge_every=10 if n > 60 else 0,
+                             log=_log if os.environ.get("SH_OPT_TPP_DEBUG") else None)
+        iterations = res.nodes
+        lb = max(lb, res.lower_bound)
+        _log(f"tree: nodes={res.nodes} depth={res.max_depth} closed={res.closed} "
+             f"lb={lb:.3f} incumbent={inc.cost:.3f} t={time.perf_counter() - t0:.2f}")
+        if res.closed or proven():
+            status = "OPTIMAL"
+            lb = max(lb, inc.cost)
+    elif tree == "highs":
         ints = np.concatenate([np.arange(m.ne), m.yoff + np.arange(m.n)]).astype(np.int32)
         h.changeColsIntegrality(len(ints), ints, np.ones(len(ints), np.uint8))
         if connectivity == "flow":
@@ -252,7 +293,7 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
             state["stop"] = False
             cutoff = scale * (inc.cost + (0.5 if tol_int else 1e-7 * max(1.0, abs(inc.cost))))
             h.setOptionValue("objective_bound", float(cutoff))
-            h.setOptionValue("time_limit", float(min(max(left(), 1e-3), 1e7)))
+            set_time_limit(h, left())
             h.run()
             iterations += 1
             info = h.getInfo()
