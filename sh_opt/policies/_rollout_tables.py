@@ -52,9 +52,12 @@ DEFAULT_TABLE_ENTRIES = 1 << 26
 
 #: Default work limits of the lookahead (:class:`TableRollout`'s ``work_q1``, ``work_q3``,
 #: ``work_cheap``; chosen on ``benchmarks/bench_rollout.py``,
-#: ``formulations/results/table-rollout.md``).
+#: ``formulations/results/table-rollout.md``). ``work_q3`` is off (0): with 40 the p95 per
+#: decision at 24 support was 3.2 ms, but on 8 x 3 seeds 6-11 (not those it was chosen on)
+#: four hunts ended 1.0-2.8% above the optimum; with 0 the worst of the 12 seeds is +1.02%
+#: and the p95 10-11 ms (``formulations/results/table-rollout-seeds12.log``).
 WORK_Q1 = 60
-WORK_Q3 = 40
+WORK_Q3 = 0
 WORK_CHEAP = 60
 
 
