@@ -8,6 +8,9 @@ policies, the Bayes optimum or a lower bound, and pomdp-py's POUCT, side by side
     .venv/bin/python benchmarks/bench_anytime.py --families tpp250          # under 10 minutes
     .venv/bin/python benchmarks/bench_anytime.py --first-decision   # cold decision times
     .venv/bin/python benchmarks/bench_anytime.py --decision-times tpp250 --big-hunts 2
+    .venv/bin/python benchmarks/bench_anytime.py --residual-sizes tpp100   # end-game sizes
+    .venv/bin/python benchmarks/bench_anytime.py --families tpp100 --no-pouct \\
+        --mcts-params '{"endgame_support": 16}'                          # an mcts option
 
 Families: ``paper10`` (paper rule, 10 nodes, ``instances/generated/paper-n10-s*``); ``kx3``
 (K objects x 3 places, K = 4..8, 12-24 support, generated like ``hard-KxS``); ``big36`` and
@@ -65,6 +68,9 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 PAPER = ["proximity", "probability", "prob-prox", "salesman", "bayes-open-loop"]
 
+#: Settings added to every ``mcts`` row (``--mcts-params JSON``: measure an option).
+MCTS_EXTRA: dict = {}
+
 
 # ---------------------------------------------------------------------- instances
 def kx3(k: int, seed: int) -> sh_opt.Instance:
@@ -118,6 +124,7 @@ def anytime_policies(support: int) -> dict[str, dict]:
         out["mcts"] = {"n_simulations": 200 if support <= 15 else 100}
     else:
         out["mcts"] = {"n_simulations": 200 if support <= 100 else 100}
+    out["mcts"].update(MCTS_EXTRA)
     return out
 
 
@@ -329,6 +336,7 @@ def warm_up() -> None:
     for name in ["salesman-replan", "rollout", "mcts", "bayes-open-loop"]:
         sh_opt.evaluate(inst, name, distribution=False)
     sh_opt.evaluate(inst, get("rollout", estimator="open-loop"), distribution=False)
+    sh_opt.evaluate(inst, "table-rollout", distribution=False)  # mcts's end-game runs it
     sh_opt.solve(inst)
 
 
@@ -383,6 +391,46 @@ def decision_times(family: str, hunts: int) -> None:
           f"decisions; wall ms median {np.median(w):.0f} p95 {np.percentile(w, 95):.0f} max "
           f"{w.max():.0f}; CPU ms median {np.median(c):.0f} p95 {np.percentile(c, 95):.0f} "
           f"max {c.max():.0f}", flush=True)
+
+
+def residual_sizes(family: str, hunts: int, policy: str = "salesman-replan",
+                   limits=(12, 16, 20, 24, 30)) -> None:
+    """Sizes of the residual hunts along ``policy``'s hunts of ``family``'s instance: at the
+    first decision with at most E candidates, the unfound objects and the residual's objects
+    once the certain ones at one node are merged (``sh_opt.policies._endgame``), the share of
+    the hunt's decisions left, and how many decisions of all hunts have at most E candidates."""
+    from sh_opt.policies._endgame import residual_instance
+
+    inst = instances(family, False)[0]
+    pol = get(policy)
+    pol.prepare(inst)
+    runs = []
+    for arr in sample_arrangements(inst, hunts, 0):
+        fm = found_masks(inst, tuple(int(j) for j in arr))
+        b = Belief.prior(inst).observe_mask(inst.start, fm.get(inst.start, 0))
+        seq = []
+        while not b.done:
+            seq.append(b)
+            a = pol.choose(b)
+            b = b.observe_mask(a, fm.get(a, 0))
+        runs.append(seq)
+    n_all = sum(len(s) for s in runs)
+    print(f"{family}: {hunts} hunts of {policy}, {n_all} decisions")
+    print("| E | decisions with <= E candidates | unfound objects at the first (mean, range) | "
+          "merged objects (mean, range) | decisions left (mean) |\n|---:|---:|---|---|---:|")
+    for lim in limits:
+        unf, obj, left = [], [], []
+        for seq in runs:
+            i = next((i for i, b in enumerate(seq) if len(b.candidates) <= lim), None)
+            if i is None:
+                continue
+            unf.append(len(seq[i].unfound))
+            obj.append(residual_instance(seq[i])[0].n_objects)
+            left.append(len(seq) - i)
+        n_le = sum(len(b.candidates) <= lim for s in runs for b in s)
+        print(f"| {lim} | {n_le} of {n_all} | {np.mean(unf):.1f} ({min(unf)}-{max(unf)}) | "
+              f"{np.mean(obj):.1f} ({min(obj)}-{max(obj)}) | {np.mean(left):.1f} |",
+              flush=True)
 
 
 def uptime() -> str:
@@ -532,12 +580,30 @@ def main(argv: list[str] | None = None) -> int:
                          "(to split a family into chunks under 10 minutes)")
     ap.add_argument("--no-pouct", action="store_true")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--residual-sizes", metavar="FAMILY", default=None,
+                    help="only print the residual hunts' sizes along salesman-replan's hunts "
+                         "of FAMILY's instance (--big-hunts hunts)")
+    ap.add_argument("--mcts-params", default=None, metavar="JSON",
+                    help='settings added to every mcts row, e.g. \'{"endgame_support": 16}\'')
     ap.add_argument("--first-decision", action="store_true",
                     help="only time the cold first decision on K x 3 hunts (K = 4, 5, 6, 8)")
     ap.add_argument("--decision-times", metavar="FAMILY", default=None,
                     help="only time every decision of the default mcts on --big-hunts hunts "
                          "of FAMILY's instance (median, p95, max)")
     args = ap.parse_args(argv)
+    if args.residual_sizes:
+        residual_sizes(args.residual_sizes, args.big_hunts)
+        return 0
+    if args.mcts_params:
+        import json
+
+        try:
+            extra = json.loads(args.mcts_params)
+        except json.JSONDecodeError as err:
+            ap.error(f"--mcts-params: not JSON ({err})")
+        if not isinstance(extra, dict):
+            ap.error(f"--mcts-params: expected a JSON object, got {args.mcts_params!r}")
+        MCTS_EXTRA.update(extra)
     print(f"start: {uptime()}", flush=True)
     cpu0 = time.process_time()
     if args.decision_times:

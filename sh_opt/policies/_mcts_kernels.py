@@ -15,7 +15,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-__all__ = ["plan_cost"]
+__all__ = ["plan_cost", "repair_cost"]
 
 
 @numba.njit(cache=True)
@@ -91,3 +91,45 @@ def plan_cost(order: np.ndarray, start: int, cost: np.ndarray, np_ptr: np.ndarra
             q = min(max(1.0 - seen, 0.0), 1.0)
     return total, kept
 
+
+
+@numba.njit(cache=True)
+def repair_cost(order: np.ndarray, start: int, cost: np.ndarray, np_ptr: np.ndarray,
+                np_pl: np.ndarray, pl_obj: np.ndarray, post: np.ndarray, unf: np.ndarray,
+                n_obj: int, horizon: int, out: np.ndarray) -> tuple:  # pragma: no cover
+    """:func:`plan_cost` of the best of ``order`` and its front moves; the kept order.
+
+    The front moves change the order's first arc only: for ``j`` in ``1 .. horizon``,
+    reversing the prefix ``order[0..j]`` (a 2-opt move with the robot's node) and moving
+    ``order[j]`` to the front (an insertion move). They repair an order inherited by a node
+    the robot reached off the order's first node, whose order otherwise starts by going back
+    to that first node. Ties keep the earlier candidate (``order`` itself first).
+
+    Returns
+    -------
+    (float, int)
+        The least :func:`plan_cost` and the length of its kept order, written to ``out``.
+    """
+    n = len(order)
+    tmp = np.empty(n, dtype=np.int64)
+    buf = np.empty(n, dtype=np.int64)
+    best, kept = plan_cost(order, start, cost, np_ptr, np_pl, pl_obj, post, unf, n_obj, out)
+    top = min(horizon, n - 1)
+    for move in range(2):
+        for j in range(1, top + 1):
+            if move == 0:  # reverse order[0..j]
+                for i in range(j + 1):
+                    tmp[i] = order[j - i]
+            else:  # order[j] first, then order without it
+                tmp[0] = order[j]
+                for i in range(j):
+                    tmp[i + 1] = order[i]
+            for i in range(j + 1, n):
+                tmp[i] = order[i]
+            c, k = plan_cost(tmp, start, cost, np_ptr, np_pl, pl_obj, post, unf, n_obj, buf)
+            if c < best - 1e-12 * max(1.0, abs(best)):
+                best = c
+                kept = k
+                for i in range(k):
+                    out[i] = buf[i]
+    return best, kept

@@ -102,11 +102,12 @@ class PlanLeaf:
 
     def __init__(self, instance: Instance, base: Policy, root_passes: int | None,
                  tour: np.ndarray | None = None, root_search: str = "insertion",
-                 seed: int = 0) -> None:
+                 seed: int = 0, repair: int = 0) -> None:
         if root_search not in ROOT_SEARCHES:
             raise ValueError(f"root_search={root_search!r} not understood; expected one of "
                              f"{', '.join(ROOT_SEARCHES)}")
         self.root_search = root_search
+        self.repair = int(repair)
         if getattr(base, "plan", None) is None:
             raise PolicyError(f"estimator 'plan' needs a base policy with plan(belief); "
                               f"{base.name!r} has none")
@@ -161,14 +162,20 @@ class PlanLeaf:
         order = seed[np.isin(seed, cand)]
         return np.concatenate([order, np.setdiff1d(cand, order)]).astype(np.int64)
 
-    def _score(self, belief: Belief, order: np.ndarray) -> tuple[float, np.ndarray]:
+    def _score(self, belief: Belief, order: np.ndarray,
+               repair: int = 0) -> tuple[float, np.ndarray]:
         from . import _mcts_kernels as kern
 
         out = np.empty(len(order), dtype=np.int64)
         unf = np.array(belief.unfound, dtype=np.int64)
         post = belief.placement_posterior
-        value, kept = kern.plan_cost(order, belief.node, self.cost, self.np_ptr, self.np_pl,
-                                     self.pl_obj, post, unf, self.n_obj, out)
+        if repair:
+            value, kept = kern.repair_cost(order, belief.node, self.cost, self.np_ptr,
+                                           self.np_pl, self.pl_obj, post, unf, self.n_obj,
+                                           repair, out)
+        else:
+            value, kept = kern.plan_cost(order, belief.node, self.cost, self.np_ptr,
+                                         self.np_pl, self.pl_obj, post, unf, self.n_obj, out)
         self.count += 1
         if self.skip is not None:
             if self.u is None:
@@ -219,5 +226,10 @@ class PlanLeaf:
         return view.cand[pos]
 
     def child(self, belief: Belief, parent_order: np.ndarray) -> tuple[float, np.ndarray]:
-        """Value and order of a node created from a node whose order is ``parent_order``."""
-        return self._score(belief, parent_order)
+        """Value and order of a node created from a node whose order is ``parent_order``.
+
+        With ``repair`` (a horizon) and the robot off the order's first node, the inherited
+        order is repaired by front moves first
+        (:func:`~sh_opt.policies._mcts_kernels.repair_cost`)."""
+        off = self.repair and len(parent_order) and belief.node != parent_order[0]
+        return self._score(belief, parent_order, self.repair if off else 0)

@@ -52,6 +52,7 @@ import numpy as np
 from ..belief import Belief, _has_alive_elsewhere, outcome_distribution
 from ..errors import PolicyError
 from ..instance import Instance
+from ._endgame import ENDGAME_OBJECTS, EndGame
 from ._lookahead import ESTIMATORS, MEMO_LIMIT, CostToGo, base_settings, key_stream, prepared
 from ._mcts_plan import ROOT_SEARCHES, PlanLeaf
 from .base import Policy, get, register, select
@@ -82,6 +83,10 @@ TOUR_SUPPORT = 60
 #: hunt). Measured there under the bench lock: 0.1-0.2 s per decision with its default 100
 #: simulations (``formulations/results/anytime-mcts.md``); nothing beyond 155 was measured.
 MAX_SUPPORT = 200
+
+#: The root's decision: the open action of least ``Q`` (``"q"``, default) or of most visits
+#: (``"visits"``, ties by least ``Q``).
+DECISIONS = ("q", "visits")
 
 
 class _Action:
@@ -183,7 +188,11 @@ class MCTS(Policy):
                  widening_exponent: float = 0.5, reuse: bool = False, seed: int = 0,
                  max_support: int | None = None, root_passes: int | None = None,
                  tour: bool | None = None, max_outcomes: int = 16,
-                 root_search: str = "insertion") -> None:
+                 root_search: str = "insertion", endgame_support: int = 0,
+                 endgame_objects: int = ENDGAME_OBJECTS,
+                 endgame_policy: str = "table-rollout",
+                 endgame_params: dict | None = None, leaf_repair: int = 0,
+                 decision: str = "q") -> None:
         if not (isinstance(n_simulations, int) and n_simulations >= 1):
             raise ValueError(f"n_simulations={n_simulations!r} not understood; expected >= 1")
         if time_budget_s is not None and not time_budget_s > 0:
@@ -204,6 +213,23 @@ class MCTS(Policy):
         if not (widening > 0 and 0 <= widening_exponent <= 1):
             raise ValueError(f"widening={widening!r}, widening_exponent={widening_exponent!r}"
                              " not understood; expected widening > 0, exponent in [0, 1]")
+        if not (isinstance(endgame_support, int) and endgame_support >= 0):
+            raise ValueError(f"endgame_support={endgame_support!r} not understood; "
+                             "expected >= 0")
+        if not (isinstance(endgame_objects, int) and endgame_objects >= 1):
+            raise ValueError(f"endgame_objects={endgame_objects!r} not understood; "
+                             "expected >= 1")
+        if not (isinstance(leaf_repair, int) and leaf_repair >= 0):
+            raise ValueError(f"leaf_repair={leaf_repair!r} not understood; expected >= 0")
+        self.leaf_repair = leaf_repair
+        if decision not in DECISIONS:
+            raise ValueError(f"decision={decision!r} not understood; expected one of "
+                             f"{', '.join(DECISIONS)}")
+        self.decision = decision
+        self.endgame_support = endgame_support
+        self.endgame_objects = endgame_objects
+        self.endgame_policy = endgame_policy
+        self.endgame_params = None if endgame_params is None else dict(endgame_params)
         self.max_support = MAX_SUPPORT if max_support is None else max_support
         self.n_simulations = n_simulations
         self.time_budget_s = time_budget_s
@@ -244,12 +270,15 @@ class MCTS(Policy):
                 sales.prepare(instance)
                 path = sales.path_.order
             self.leaf_ = PlanLeaf(instance, base, self.root_passes, path, self.root_search,
-                                  self.seed)
+                                  self.seed, self.leaf_repair)
         self.tree_: dict[tuple[int, int, int], _Node] = {}
         self.rng_ = rng if rng is not None else np.random.default_rng(self.seed)
         self.stats_ = {"decisions": 0, "simulations": 0, "reused_nodes": 0,
                        "exact_chance_nodes": 0, "sampled_chance_nodes": 0}
         self.decisions_: dict[tuple[int, int, int], int] = {}
+        self.endgame_ = (EndGame(self.endgame_policy, self.endgame_params,
+                                 self.endgame_support, self.endgame_objects)
+                         if self.endgame_support else None)
 
     # ------------------------------------------------------------------ search
     def _node(self, belief: Belief, u: np.ndarray | None,
@@ -448,6 +477,10 @@ class MCTS(Policy):
         return self._decide(belief)
 
     def _decide(self, belief: Belief) -> int:
+        if self.endgame_ is not None:
+            a = self.endgame_.choose(belief)
+            if a is not None:
+                return a
         root = self.search(belief)
         acts = root.actions
         cand = np.array([a.a for a in acts], dtype=np.int64)
@@ -455,6 +488,8 @@ class MCTS(Policy):
         q = np.array([a.q for a in acts])[order]
         n = np.array([-a.n for a in acts], dtype=float)[order]
         cand = cand[order]
+        if self.decision == "visits":  # the most visited action; ties: least Q
+            return select(cand, n, q, belief.instance.cost[belief.node, cand])
         return select(cand, q, n, belief.instance.cost[belief.node, cand])
 
     def info(self) -> dict[str, Any]:
@@ -469,6 +504,8 @@ class MCTS(Policy):
             "estimates": (dict(self.ctg_.counts) if self.leaf_ is None
                           else {"plan": self.leaf_.count}),
         }
+        if self.endgame_ is not None:
+            out["endgame"] = self.endgame_.info()
         slow = too_slow(self, self.instance_)
         if slow:
             out["too_slow"] = slow
