@@ -367,8 +367,9 @@ def first_decisions(sizes=(4, 5, 6, 8), runs: int = 5) -> None:
 
 
 def decision_times(family: str, hunts: int) -> None:
-    """Every decision of the default ``mcts`` (the benchmark's settings) on ``hunts`` hunts of
-    ``family``'s first instance, freshly prepared: wall and CPU median, p95, max (ms)."""
+    """Every decision of the default ``mcts`` (the benchmark's settings, with
+    ``--mcts-params``) on ``hunts`` hunts of ``family``'s first instance, freshly prepared:
+    wall and CPU mean, median, p95, max (ms)."""
     inst = instances(family, False)[0]
     support = len(inst.support - {inst.start})
     params = anytime_policies(support)["mcts"]
@@ -388,9 +389,9 @@ def decision_times(family: str, hunts: int) -> None:
             b = b.observe_mask(a, fm.get(a, 0))
     w, c = np.array(wall), np.array(cpu)
     print(f"{family} ({support} support) mcts {params}: prepare {prep:.1f} s; {len(w)} "
-          f"decisions; wall ms median {np.median(w):.0f} p95 {np.percentile(w, 95):.0f} max "
-          f"{w.max():.0f}; CPU ms median {np.median(c):.0f} p95 {np.percentile(c, 95):.0f} "
-          f"max {c.max():.0f}", flush=True)
+          f"decisions; wall ms mean {w.mean():.0f} median {np.median(w):.0f} p95 "
+          f"{np.percentile(w, 95):.0f} max {w.max():.0f}; CPU ms mean {c.mean():.0f} median "
+          f"{np.median(c):.0f} p95 {np.percentile(c, 95):.0f} max {c.max():.0f}", flush=True)
 
 
 def residual_sizes(family: str, hunts: int, policy: str = "salesman-replan",

@@ -176,6 +176,20 @@ class MCTS(Policy):
         Support size beyond which a batch skips the policy as too slow (``None``:
         :data:`MAX_SUPPORT`, 200); it still runs when asked for directly through
         ``simulate``, ``evaluate`` or a session.
+    endgame_support, endgame_objects, endgame_policy, endgame_params
+        End-game (off with ``endgame_support=0``, the default): at a belief with at most
+        ``endgame_support`` candidates whose residual hunt
+        (:func:`~sh_opt.policies._endgame.residual_instance`) has at most ``endgame_objects``
+        objects, decide with ``endgame_policy`` (``table-rollout``) prepared on the residual
+        hunt (:class:`~sh_opt.policies._endgame.EndGame`). Measured: no gain on TPP-100
+        (``formulations/anytime.md`` §4.3).
+    leaf_repair
+        ``plan`` only: a node reached off its parent's first node gets the best of its
+        inherited order and the order's front moves up to this position
+        (:func:`~sh_opt.policies._mcts_kernels.repair_cost`; 0, default: none). Measured no
+        better (§4.3).
+    decision
+        ``"q"`` (default): the open root action of least ``Q``; ``"visits"``: of most visits.
     """
 
     name = "mcts"
