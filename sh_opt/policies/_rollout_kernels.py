@@ -764,8 +764,9 @@ def _q2(cur, visited, found, first, d, memo, bases, limits, top, prune, keep, ca
     """
     if heavy(0, visited, found, d, limits):
         top = 0
-    nc = _q1(cur, visited, found, first, d, memo, bases, limits, 0, max(top, 1), cand, q, lbq,
-             sc)
+    # _q1's pruning must keep the top best exact for _refine1, and the keep best for the caller
+    nc = _q1(cur, visited, found, first, d, memo, bases, limits, 0, max(top, keep, 1), cand, q,
+             lbq, sc)
     _refine1(visited, found, first, d, memo, bases, limits, prune, cand, q, lbq, nc, top, keep, sc)
     return nc
 
@@ -795,13 +796,59 @@ def _v2(cur, visited, found, d, memo, bases, limits, top, prune, sc):  # pragma:
 
 
 @njit(cache=True)
-def q_values(cur, visited, found, first, d, memo, bases, limits, top, prune, top3, cand, q,
-             sc):  # pragma: no cover
+def _extend3(visited, found, first, d, memo, bases, limits, top, prune, cand, q, nc, done,
+             extra, close, sc):  # pragma: no cover
+    """Close calls at the decision itself: after :func:`_refine2`, up to ``extra`` more
+    candidates get ``Q3``, one at a time, the least-valued one not yet refined first (node
+    order on ties), as long as its value is within ``close`` (relative) of the least value.
+    ``done`` marks the candidates already refined (updated). A function of the state's values
+    (deterministic); values only decrease, so the improvement property stays
+    (``formulations/anytime.md``, section 7). Returns how many were refined."""
+    if extra <= 0 or nc == 0:
+        return 0
+    post = np.empty(len(d.pl_obj))
+    nlive = np.empty(d.n_obj, dtype=np.int64)
+    posterior(visited, found, d, np.empty(d.n_obj), post, nlive)
+    hit = np.empty(d.n_obj)
+    nhit = np.empty(d.n_obj, dtype=np.int64)
+    out_p = np.empty(d.max_out)
+    out_m = np.empty(d.max_out, dtype=np.int64)
+    n_ext = 0
+    while n_ext < extra:
+        best = np.inf
+        j = -1
+        for i in range(nc):
+            if q[i] < best:
+                best = q[i]
+            if not done[i] and q[i] < np.inf and (j < 0 or q[i] < q[j]):
+                j = i
+        if j < 0 or q[j] > best * (1.0 + close):
+            break
+        done[j] = True
+        n_ext += 1
+        a = cand[j]
+        n_out = outcomes(a, post, nlive, d, hit, nhit, out_p, out_m)
+        vis = visited | (np.int64(1) << a)
+        total = 0.0
+        for o in range(n_out):
+            total += out_p[o] * _v2(a, vis, found | out_m[o], d, memo, bases, limits, top, prune,
+                                    sc)
+        q[j] = min(q[j], first[a] + total)
+    return n_ext
+
+
+@njit(cache=True)
+def q_values(cur, visited, found, first, d, memo, bases, limits, top, prune, top3, far3, extra3,
+             close3, cand, q, sc):  # pragma: no cover
     """Lookahead values of the candidates of a state; fills ``cand``/``q``, returns their
     number (``inf``: not scored, its bound is above the best).
 
     :func:`_q2` (``Q1`` for all, ``Q2`` for the ``top`` best), then for the ``top3`` best of
-    those (0: none) ``Q3(a) = first[a] + sum_m p(m) V2(a, visited + a, found + m)``.
+    those (0: none) ``Q3(a) = first[a] + sum_m p(m) V2(a, visited + a, found + m)`` -- the best
+    always, the others only if their value is within ``far3`` (relative; 0: no such test) of
+    the best one's, both before refining -- then for up to ``extra3`` more whose values are
+    within ``close3`` of the least (:func:`_extend3`). Both tests read only values of the
+    state, so the decision stays a function of the state.
     ``Q3 <= Q2 <= Q1`` and each level's arg-min is among the next level's scored ones, which
     keeps the improvement property (``formulations/anytime.md``, section 7). A candidate the
     branch and bound of :func:`_refine2` leaves unrefined keeps its last value, above the
@@ -810,10 +857,28 @@ def q_values(cur, visited, found, first, d, memo, bases, limits, top, prune, top
     lbq = np.empty(d.n_nodes)
     if heavy(1, visited, found, d, limits):
         top3 = 0
-    nc = _q2(cur, visited, found, first, d, memo, bases, limits, max(top, top3), prune,
-             max(top3, 1), cand, q, lbq, sc)
-    _refine2(visited, found, first, d, memo, bases, limits, top, prune, cand, q, lbq, nc, top3, 1,
+    # the pruning of _q2 keeps the values of the top3 + extra3 best exact: the close calls of
+    # _extend3 only ever pick among them (at least that many lie below any candidate beyond)
+    keep = max(top3, 1) + (extra3 if top3 > 0 else 0)
+    nc = _q2(cur, visited, found, first, d, memo, bases, limits, max(top, top3), prune, keep,
+             cand, q, lbq, sc)
+    if top3 <= 0:
+        return nc
+    order = np.argsort(q[:nc], kind="mergesort")
+    count = min(top3, nc)
+    if far3 > 0.0:
+        lead = q[order[0]]
+        count = 1
+        while count < min(top3, nc) and q[order[count]] <= lead * (1.0 + far3):
+            count += 1
+    _refine2(visited, found, first, d, memo, bases, limits, top, prune, cand, q, lbq, nc, count, 1,
              sc)
+    if extra3 > 0:
+        done = np.zeros(nc, dtype=np.bool_)
+        for r in range(count):
+            done[order[r]] = True
+        _extend3(visited, found, first, d, memo, bases, limits, top, prune, cand, q, nc, done,
+                 extra3, close3, sc)
     return nc
 
 

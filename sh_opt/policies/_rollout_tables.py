@@ -59,6 +59,10 @@ DEFAULT_TABLE_ENTRIES = 1 << 26
 WORK_Q1 = 60
 WORK_Q3 = 0
 WORK_CHEAP = 60
+#: Default ``extra3``: close-call refinements at the decision itself (see :class:`TableRollout`).
+EXTRA3 = 2
+CLOSE3 = 0.025
+FAR3 = 0.05
 
 
 def _check_int(name: str, value: Any, low: int) -> None:
@@ -117,7 +121,7 @@ class _TableCore(Policy):
         first = np.zeros(d.n_nodes)
         bases = np.zeros(1, dtype=np.int64)
         kern.q_values(0, np.int64(0), np.int64(d.full), first, d, kern.new_memo(), bases,
-                      np.zeros(3, dtype=np.int64), 1, 1, 1, cand, q, self.scratch_)
+                      np.zeros(3, dtype=np.int64), 1, 1, 1, 0.0, 1, 0.0, cand, q, self.scratch_)
         kern.base_move(0, 0, np.int64(0), np.int64(d.full), first, d, self.scratch_)
 
     def info(self) -> dict[str, Any]:
@@ -174,7 +178,8 @@ class TableRollout(_TableCore):
     def __init__(self, bases: tuple[str, ...] | list[str] = DEFAULT_BASES, top: int = 4,
                  top3: int = 2, prune: int = 0, table_entries: int = DEFAULT_TABLE_ENTRIES,
                  table_k: int | None = None, hard: int = 4, work_q1: int = WORK_Q1,
-                 work_q3: int = WORK_Q3, work_cheap: int = WORK_CHEAP) -> None:
+                 work_q3: int = WORK_Q3, work_cheap: int = WORK_CHEAP,
+                 far3: float = FAR3, extra3: int = EXTRA3, close3: float = CLOSE3) -> None:
         from ._rollout_core import BASE_NAMES
 
         bases = tuple(bases)
@@ -191,6 +196,10 @@ class TableRollout(_TableCore):
         _check_int("work_q1", work_q1, 0)
         _check_int("work_q3", work_q3, 0)
         _check_int("work_cheap", work_cheap, 0)
+        _check_int("extra3", extra3, 0)
+        for name, x in (("far3", far3), ("close3", close3)):
+            if isinstance(x, bool) or not isinstance(x, int | float) or not 0 <= x < 1:
+                raise ValueError(f"{name}={x!r} not understood; expected a number in [0, 1)")
         self.bases = bases
         self.top = top
         self.top3 = top3
@@ -201,6 +210,9 @@ class TableRollout(_TableCore):
         self.work_q1 = work_q1
         self.work_q3 = work_q3
         self.work_cheap = work_cheap
+        self.extra3 = extra3
+        self.close3 = float(close3)
+        self.far3 = float(far3)
 
     def prepare(self, instance: Instance, rng: np.random.Generator | None = None) -> None:
         super().prepare(instance, rng)
@@ -219,8 +231,8 @@ class TableRollout(_TableCore):
         cand = np.empty(d.n_nodes, dtype=np.int64)
         q = np.empty(d.n_nodes)
         nc = kern.q_values(cur, np.int64(visited), np.int64(found), first, d, self.memo_,
-                           self.base_ids_, self.limits_, self.top, self.prune, self.top3, cand, q,
-                           self.scratch_)
+                           self.base_ids_, self.limits_, self.top, self.prune, self.top3,
+                           self.far3, self.extra3, self.close3, cand, q, self.scratch_)
         glob = self.nodes_[cand[:nc]]
         order = np.argsort(glob)
         return glob[order], q[:nc][order]

@@ -60,12 +60,26 @@ class _Plain:
         return float(b.instance.cost[b.node, a]) + sum(
             p * value(b.observe_mask(a, m)) for p, m in outcome_distribution(b, a))
 
-    def q(self, b, top, top3):
+    def q(self, b, top, top3, far3=0.0, extra3=0, close3=0.0):
         cands = [int(a) for a in b.candidates]
         q = {a: self._step(b, a, self.v0) for a in cands}
-        for depth, count in ((1, max(top, top3)), (2, top3)):
-            for a in sorted(cands, key=lambda a: q[a])[:count]:
-                q[a] = min(q[a], self._step(b, a, lambda nb, d=depth: self._v(nb, d)))
+        for a in sorted(cands, key=lambda a: q[a])[:max(top, top3)]:
+            q[a] = min(q[a], self._step(b, a, lambda nb: self._v(nb, 1)))
+        ranked = sorted(cands, key=lambda a: q[a])[:top3]
+        if far3 > 0 and ranked:  # the best always, the others only within far3 of it
+            ranked = [a for a in ranked if a == ranked[0] or q[a] <= q[ranked[0]] * (1 + far3)]
+        for a in ranked:
+            q[a] = min(q[a], self._step(b, a, lambda nb: self._v(nb, 2)))
+        done = set(ranked)
+        for _ in range(extra3 if top3 else 0):  # close calls: the least-valued unrefined one
+            rest = [a for a in cands if a not in done]
+            if not rest:
+                break
+            a = min(rest, key=lambda a: q[a])
+            if q[a] > min(q.values()) * (1 + close3):
+                break
+            done.add(a)
+            q[a] = min(q[a], self._step(b, a, lambda nb: self._v(nb, 2)))
         return cands, q
 
     def _v(self, b, depth):
@@ -79,21 +93,25 @@ class _Plain:
         return min(q.values())
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(n_nodes=st.integers(4, 8), n_objects=st.integers(2, 4), seed=st.integers(0, 10**6),
-       top=st.integers(0, 3), top3=st.integers(0, 2), walls=st.booleans())
+       top=st.integers(0, 3), top3=st.integers(0, 2),
+       far3=st.sampled_from([0.0, 0.001, 0.02, 0.05]), extra3=st.integers(0, 3),
+       close3=st.sampled_from([0.0, 0.005, 0.025, 0.2]), walls=st.booleans())
 def test_branch_and_bound_decides_as_the_plain_lookahead(n_nodes, n_objects, seed, top, top3,
-                                                         walls):
+                                                         far3, extra3, close3, walls):
     """The pruned kernels choose what the unpruned lookahead chooses, with the same least
-    value, at every belief of a hunt (work limits off: the plain lookahead has none)."""
+    value, at every belief of a hunt, close-call rules (``far3``, ``extra3``, ``close3``)
+    included (work limits off: the plain lookahead has none)."""
     inst = random_instance(n_nodes, n_objects, seed, walls)
-    pol = get("table-rollout", top=top, top3=top3, table_entries=SMALL, work_q1=0, work_q3=0)
+    pol = get("table-rollout", top=top, top3=top3, table_entries=SMALL, work_q1=0, work_q3=0,
+              far3=far3, extra3=extra3, close3=close3)
     pol.prepare(inst)
     plain = _Plain(pol)
     fm = found_masks(inst, [int(x) for x in sample_arrangements(inst, 1, seed)[0]])
     b = Belief.prior(inst).observe_mask(inst.start, fm.get(inst.start, 0))
     while not b.done:
-        cands, q = plain.q(b, top, top3)
+        cands, q = plain.q(b, top, top3, far3, extra3, close3)
         arr = np.array(cands)
         vals = np.array([q[a] for a in cands])
         assert pol.choose(b) == select(arr, vals, inst.cost[b.node, arr])
