@@ -3,6 +3,10 @@ best policy, exact expected costs, and milliseconds per decision (issue 10's fir
 
     .venv/bin/python benchmarks/bench_rollout.py --part cost            # exact costs table
     .venv/bin/python benchmarks/bench_rollout.py --part time
+    .venv/bin/python benchmarks/bench_rollout.py --part profile --families kx3 --ks 7 8
+
+``--part profile``: the first decision of each instance on a cold memo, CPU time and the
+states each part evaluated (memo entries per base rule, ``V1``, ``V2``).
 
 Instances: ``paper10`` (``instances/generated/paper-n10-s*``, paper rule, 10 nodes), ``kx3``
 (K objects x 3 disjoint places, K = 4..8, 12-24 support, ``--seeds`` seeds per K, generated
@@ -105,6 +109,7 @@ def _gap(v: float, opt: float) -> str:
 
 
 def run_cost(args) -> None:
+    NEW["table-rollout"] = args.settings
     print(f"# load: {uptime()}")
     print("| family | instance | support | optimum | table-rollout | fast | old rollout | best "
           "paper policy | prepare (s) | table k (MiB) |")
@@ -162,10 +167,13 @@ def time_hunts(inst: sh_opt.Instance, pol, arrangements: np.ndarray) -> dict[str
 def run_time(args) -> None:
     print(f"# load before: {uptime()}")
     rows: dict[tuple[str, str], dict[str, list]] = {}
-    specs = [("table-rollout", {}), ("table-rollout", NEW["fast"]), ("prob-prox", {})]
+    specs = [("table-rollout", args.settings), ("table-rollout", NEW["fast"]),
+             ("prob-prox", {})]
     if args.old:
         specs.append(("rollout", OLD_ROLLOUT))
     specs.append(("bayes-open-loop", {}))
+    if args.only:
+        specs = specs[:1]
     for fam, inst in instances(args.families, args.seeds, args.ks):
         arrs = sample_arrangements(inst, args.hunts, 0)
         for name, settings in specs:
@@ -193,9 +201,40 @@ def run_time(args) -> None:
     print(f"# load after: {uptime()}")
 
 
+def run_profile(args) -> None:
+    """The first decision of every instance on a cold memo: CPU ms (best of 3 fresh
+    sessions, compile excluded), the decision, and the memo entries it made per tag (one per
+    base rule, then V1, V2), i.e. how many states each part evaluated."""
+    from sh_opt.policies import _rollout_kernels as kern
+    from sh_opt.policies._rollout_core import BASE_NAMES
+
+    print(f"# load before: {uptime()}")
+    tags = [*BASE_NAMES, "V1", "V2"]
+    print("| instance | support | CPU ms | decision | memo entries | "
+          + " | ".join(tags) + " |")
+    print("|---|---:|---:|---:|---:|" + "---:|" * len(tags))
+    for _fam, inst in instances(args.families, args.seeds, args.ks):
+        pol = get("table-rollout", **args.settings)
+        b = Belief.prior(inst).observe_mask(inst.start, 0)
+        pol.prepare(inst)
+        pol.choose(b)  # compile, untimed
+        best = np.inf
+        for _ in range(3):
+            pol.prepare(inst)
+            c0 = time.process_time()
+            a = pol.choose(b)
+            best = min(best, time.process_time() - c0)
+        keys = np.fromiter(pol.memo_.keys(), dtype=np.int64)
+        per = np.bincount(keys % kern.N_TAGS, minlength=kern.N_TAGS)
+        support = len(inst.support - {inst.start})
+        print(f"| {inst.name} | {support} | {1e3 * best:.2f} | {a} | {len(keys)} | "
+              + " | ".join(str(int(x)) for x in per) + " |", flush=True)
+    print(f"# load after: {uptime()}")
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--part", choices=("cost", "time"), default="cost")
+    ap.add_argument("--part", choices=("cost", "time", "profile"), default="cost")
     ap.add_argument("--families", nargs="+", default=["paper10", "kx3"],
                     choices=("paper10", "kx3", "hard"))
     ap.add_argument("--seeds", type=int, default=6, help="seeds per K of the kx3 family")
@@ -207,8 +246,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--optima", type=Path, default=HERE / "rollout_optima.json",
                     help="cache of the optima (content hash -> solve result)")
     ap.add_argument("--solve-limit", type=float, default=300.0)
+    ap.add_argument("--settings", type=json.loads, default={},
+                    help="table-rollout's settings as JSON (default: its defaults), e.g. "
+                    "'{\"extra3\": 0}'")
+    ap.add_argument("--only-table-rollout", dest="only", action="store_true",
+                    help="--part time: time table-rollout only (no fast, prob-prox, "
+                    "bayes-open-loop baselines)")
     args = ap.parse_args(argv)
-    (run_cost if args.part == "cost" else run_time)(args)
+    {"cost": run_cost, "time": run_time, "profile": run_profile}[args.part](args)
     return 0
 
 
