@@ -59,10 +59,11 @@ DEFAULT_TABLE_ENTRIES = 1 << 26
 WORK_Q1 = 60
 WORK_Q3 = 0
 WORK_CHEAP = 60
-#: Default ``extra3``: close-call refinements at the decision itself (see :class:`TableRollout`).
+#: Defaults of the close calls at the decision itself (:class:`TableRollout`'s ``far3``,
+#: ``extra3``, ``close3``; ``formulations/results/table-rollout.md``, "rollout4").
+FAR3 = 0.05
 EXTRA3 = 2
 CLOSE3 = 0.025
-FAR3 = 0.05
 
 
 def _check_int(name: str, value: Any, low: int) -> None:
@@ -168,6 +169,17 @@ class TableRollout(_TableCore):
         (``prob-prox``, ``proximity``, ``ratio-path`` among ``bases``). The estimate is a
         function of the state that never grows along a hunt, so the improvement property and
         determinism stay (``formulations/anytime.md``, section 7).
+    far3
+        At the decision itself, the ``top3`` candidates after the best get the three-step
+        value only if their value is within ``far3`` (relative) of the best one's (0: always).
+    extra3, close3
+        Close calls at the decision itself: afterwards up to ``extra3`` more candidates get the
+        three-step value, the least-valued first, while within ``close3`` (relative) of the
+        least value. Chosen on 8 x 3 seed 11, whose first decision lost 1.02% by leaving the
+        third-best candidate (2.4% above the best, 3% better once refined) unrefined; both
+        rules read only values of the state, so determinism and the improvement property stay
+        (``formulations/anytime.md``, section 7; measured in
+        ``formulations/results/table-rollout.md``, "rollout4").
     """
 
     name = "table-rollout"
@@ -253,7 +265,9 @@ class TableRollout(_TableCore):
                      else f"2-step (top {self.top})")
             out = {"method": f"{steps} rollout of table-completed {', '.join(self.bases)}",
                    "work_limits": {"q1": self.work_q1, "q3": self.work_q3,
-                                   "cheap": self.work_cheap}, **out}
+                                   "cheap": self.work_cheap},
+                   "close_calls": {"far3": self.far3, "extra3": self.extra3,
+                                   "close3": self.close3}, **out}
         return out
 
 
