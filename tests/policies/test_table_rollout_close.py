@@ -91,9 +91,9 @@ def test_the_first_decision_of_8x3_seed_11():
     pol.prepare(inst)
     assert pol.choose(b) == 7
     cand, q = pol.q_values(b)
-    ref = get("table-rollout", top3=3, far3=0.0, extra3=0)
-    ref.prepare(inst)
-    c3, q3 = ref.q_values(b)
+    pol.top3, pol.far3, pol.extra3 = 3, 0.0, 0  # node 7 refined by a plain top3 = 3
+    pol.prepare(inst)
+    c3, q3 = pol.q_values(b)
     i = cand.tolist().index(7)
     assert q[i] == pytest.approx(q3[c3.tolist().index(7)], rel=1e-12)
     assert q[i] < q[cand.tolist().index(20)]
