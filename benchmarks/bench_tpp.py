@@ -81,8 +81,15 @@ def load_baseline(ref: str = "27b34f0"):
     pkg = tmp / "tpp_base"
     pkg.mkdir()
     (pkg / "__init__.py").write_text("")
-    for mod in ("_milp", "_formulation", "_tour"):
-        src = subprocess.run(["git", "show", f"{ref}:sh_opt/tpp/{mod}.py"], cwd=root,
+    # every private module of the package at ``ref`` (_milp, _formulation, _tour, and _bnb,
+    # _flow where they exist); the public ones (model) from the installed package
+    listing = subprocess.run(["git", "ls-tree", "--name-only", ref, "sh_opt/tpp/"], cwd=root,
+                             check=True, capture_output=True, text=True).stdout.split()
+    for path in listing:
+        mod = Path(path).stem
+        if not (mod.startswith("_") and not mod.startswith("__") and path.endswith(".py")):
+            continue
+        src = subprocess.run(["git", "show", f"{ref}:{path}"], cwd=root,
                              check=True, capture_output=True, text=True).stdout
         src = src.replace("from .model import", "from sh_opt.tpp.model import")
         (pkg / f"{mod}.py").write_text(src)

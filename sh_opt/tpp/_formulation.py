@@ -26,13 +26,14 @@ import time
 import highspy
 import numpy as np
 from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import breadth_first_order, connected_components, maximum_flow
+from scipy.sparse.csgraph import connected_components
+
+from ._kernels import min_cut
 
 __all__ = ["Model", "new_highs", "set_time_limit"]
 
 _EPS = 1e-6
 _VIOL = 1e-4  # a cut is added if violated by more than this (absolute, rows are O(1))
-_FLOW_SCALE = 1_000_000
 
 _quiet = False
 
@@ -357,62 +358,27 @@ class Model:
         self.n_cuts += len(rows)
         return len(rows)
 
-    def _capacity_graph(self, x: np.ndarray, extra_sink: np.ndarray | None = None):
-        n = self.n
-        cap = np.rint(x * _FLOW_SCALE).astype(np.int64)
-        keep = cap > 0
-        rr = np.concatenate([self.ei[keep], self.ej[keep]])
-        cc = np.concatenate([self.ej[keep], self.ei[keep]])
-        vv = np.concatenate([cap[keep], cap[keep]])
-        size = n
-        if extra_sink is not None:
-            src = np.flatnonzero(extra_sink)
-            rr = np.concatenate([rr, src])
-            cc = np.concatenate([cc, np.full(len(src), n)])
-            vv = np.concatenate([vv, np.full(len(src), 4 * _FLOW_SCALE)])
-            size = n + 1
-        return csr_matrix((vv.astype(np.int32), (rr, cc)), shape=(size, size))
-
-    def _sink_template(self, x: np.ndarray):
-        """The capacity graph of ``x`` plus a super-sink ``n`` with an arc (capacity to be
-        set) from every real node; returns the graph and, per real node, the position of
-        its sink arc in ``graph.data``."""
-        n, nr = self.n, self.n_real
-        cap = np.rint(x * _FLOW_SCALE).astype(np.int64)
-        keep = cap > 0
-        rr = np.concatenate([self.ei[keep], self.ej[keep], np.arange(nr)])
-        cc = np.concatenate([self.ej[keep], self.ei[keep], np.full(nr, n)])
-        vv = np.concatenate([cap[keep], cap[keep], np.ones(nr, np.int64)])
-        g = csr_matrix((vv.astype(np.int32), (rr, cc)), shape=(n + 1, n + 1))
-        g.sort_indices()
-        pos = g.indptr[1 : nr + 1] - 1  # the sink column n is the last of each row
-        assert np.all(g.indices[pos] == n)
-        return g, pos
-
-    def _sink_side(self, graph, flow, sink: int) -> np.ndarray:
-        """The smallest sink side of a minimum cut: the nodes that reach ``sink`` in the
-        residual graph (small sides give sparse cut rows)."""
-        resid = (graph - flow).tocsr()
-        resid.data[resid.data < 0] = 0
-        resid.eliminate_zeros()
-        reach = breadth_first_order(resid.T.tocsr(), sink, directed=True,
-                                    return_predecessors=False)
-        t = np.zeros(graph.shape[0], bool)
-        t[reach] = True
-        return t
+    def _dense_capacity(self, x: np.ndarray) -> np.ndarray:
+        """The ``(n + 1, n + 1)`` capacity matrix of the support graph of ``x`` (each edge
+        both ways), with an empty column ``n`` for a super-sink."""
+        cap = np.zeros((self.n + 1, self.n + 1))
+        xx = np.maximum(x, 0.0)
+        cap[self.ei, self.ej] = xx
+        cap[self.ej, self.ei] = xx
+        return cap
 
     def _separate_flow(self, x, y, families, max_flow_nodes,
                        deadline: float) -> list[tuple[str, Row]]:
         cuts: list[tuple[str, Row]] = []
         n, root = self.n, self.root
         if "conn" in families or "cover" in families:
-            g2, sink_pos = None, None
+            cap = None
             seen: set[bytes] = set()
             # every cover of a product that the markets at y = 1 can supply alone contains
             # one of them: y(C) >= 1, and x(delta(T)) >= 2 y_i = 2 through gsec; skip it
             sure = y[: self.n_real] >= 1.0 - _EPS
-            cap = self.u[: self.n_real][sure].sum(axis=0)
-            todo = self.products[cap[self.products] < self.demand[self.products]]
+            supply = self.u[: self.n_real][sure].sum(axis=0)
+            todo = self.products[supply[self.products] < self.demand[self.products]]
             for k in todo.tolist():
                 if time.perf_counter() > deadline:
                     return cuts
@@ -437,19 +403,21 @@ class Model:
                 if key in seen:  # the same sink set as an earlier product: the same cut
                     continue
                 seen.add(key)
-                if g2 is None:  # one graph for every product: only the sink arcs change
-                    g2, sink_pos = self._sink_template(x)
-                g2.data[sink_pos] = 0
-                g2.data[sink_pos[np.flatnonzero(cmask)]] = 4 * _FLOW_SCALE
-                res = maximum_flow(g2, root, n, method="dinic")
-                if res.flow_value >= (2.0 - _VIOL) * _FLOW_SCALE:
+                if cap is None:  # one matrix for every product: only the sink arcs change
+                    cap = self._dense_capacity(x)
+                cap[:, n] = 0.0
+                cap[: self.n_real, n][cmask] = 4.0
+                flow, side = min_cut(cap, root, n, stop_at=2.0 - _VIOL)
+                if flow >= 2.0 - _VIOL or side[root]:
                     continue
-                t_mask = self._sink_side(g2, res.flow, n)[:n]
+                t_mask = side[:n]
+                if x[self.delta(t_mask)].sum() >= 2.0 - _VIOL:  # pragma: no cover - rounding
+                    continue
                 row = self.conn_row(t_mask)
                 if row is not None:
                     cuts.append(("conn", row))
         if "gsec" in families:
-            graph = self._capacity_graph(x)
+            cap0 = self._dense_capacity(x)[:n, :n].copy()
             covered = np.zeros(n, bool)
             cand = [v for v in np.argsort(-y, kind="stable").tolist()
                     if v not in (root, self.dummy) and y[v] > 1e-3]
@@ -460,10 +428,9 @@ class Model:
                     continue
                 if time.perf_counter() > deadline:
                     break
-                res = maximum_flow(graph, root, v, method="dinic")
-                if res.flow_value >= (2 * y[v] - _VIOL) * _FLOW_SCALE:
+                flow, t_mask = min_cut(cap0, root, v, stop_at=2 * y[v] - _VIOL)
+                if flow >= 2 * y[v] - _VIOL or t_mask[root]:
                     continue
-                t_mask = self._sink_side(graph, res.flow, v)
                 members = np.flatnonzero(t_mask)
                 for w in members[np.argsort(-y[members], kind="stable")][:2].tolist():
                     if 2 * y[w] > x[self.delta(t_mask)].sum() + _VIOL:

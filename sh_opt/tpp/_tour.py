@@ -146,7 +146,9 @@ class PurchaseTable:
     For a visited set the purchase is a fractional knapsack per product with integer data,
     solved by buying at the cheapest visited market first
     (:func:`sh_opt.tpp.model.greedy_purchase`); here it is computed for many visited sets at
-    once with numpy (markets sorted once by price per product).
+    once (markets sorted once by price per product; the compiled loop
+    :func:`sh_opt.tpp._kernels.purchase_costs` reads, per set and product, the markets in
+    price order until the demand is met).
 
     Parameters
     ----------
@@ -170,10 +172,6 @@ class PurchaseTable:
         self.d = d
         self.products = keep
         self.u_orig = u  # (n, K') unsorted, for shortfalls
-        # products that every offering market can supply alone (all of TPPLIB's Class 3):
-        # their cost is d_k times the cheapest visited price, no cumulative sums needed
-        self.single = np.all((u >= d[None, :]) | (u == 0), axis=0)
-        self.general = ~self.single
 
     def cost(self, masks: np.ndarray, deadline: float = math.inf) -> np.ndarray:
         """Purchase cost of each visited set (rows of a bool ``(B, n)`` array; ``inf`` if some
@@ -195,25 +193,9 @@ class PurchaseTable:
         return out
 
     def _cost(self, masks: np.ndarray) -> np.ndarray:
-        out = np.zeros(len(masks))
-        short = np.zeros(len(masks), bool)
-        if self.single.any():  # the first visited market in price order supplies all
-            order, u, p = self.order[self.single], self.u[self.single], self.p[self.single]
-            hit = masks[:, order] & (u > 0)[None, :, :]  # (B, Ks, n)
-            first = hit.argmax(axis=2)
-            ok = np.take_along_axis(hit, first[:, :, None], axis=2)[:, :, 0]
-            price = np.take_along_axis(p[None, :, :], first[:, :, None], axis=2)[:, :, 0]
-            out += (np.where(ok, price, 0.0) * self.d[self.single][None, :]).sum(axis=1)
-            short |= ~ok.all(axis=1)
-        if self.general.any():
-            g = self.general
-            avail = self.u[g][None, :, :] * masks[:, self.order[g]]  # (B, Kg, n)
-            cum = np.cumsum(avail, axis=2)
-            take = np.clip(self.d[g][None, :, None] - (cum - avail), 0.0, avail)
-            out += np.einsum("bkn,kn->b", take, self.p[g])
-            short |= (cum[:, :, -1] < self.d[g][None, :] - 1e-9).any(axis=1)
-        out[short] = np.inf
-        return out
+        from ._kernels import purchase_costs  # numba, compiled on first use
+
+        return purchase_costs(masks, self.order, self.u, self.p, self.d)
 
     def plan(self, mask: np.ndarray) -> np.ndarray | None:
         """Units bought, ``(n, K)`` in the original product order, or ``None`` if infeasible."""

@@ -123,11 +123,10 @@ def test_tpp_instance_helpers_agree_with_the_table():
 
 
 @pytest.mark.parametrize("cap", [True, False])
-def test_single_market_products_fast_path_equals_the_greedy(cap):
-    """PurchaseTable's fast path (products every offering market can supply alone) and its
-    general path give the greedy purchase cost (TPPInstance.purchase_cost) on random visited
-    sets, and ``inf`` exactly where some demand cannot be met; the fast path is really taken
-    for some products and not for others."""
+def test_purchase_table_equals_the_greedy(cap):
+    """PurchaseTable's compiled loop gives the greedy purchase cost (TPPInstance.purchase_cost)
+    on random visited sets, products that one market can supply alone and products that
+    need several, and ``inf`` exactly where some demand cannot be met."""
     rng = np.random.default_rng(8 + cap)
     t_any = 0
     for _ in range(10):
@@ -137,7 +136,9 @@ def test_single_market_products_fast_path_equals_the_greedy(cap):
         t = TPPInstance("r", rng.integers(0, 100, (12, 2)).astype(float), 0, price, qty,
                         demand, "floor")
         table = PurchaseTable(price, qty, demand)
-        t_any += int(table.single.any()) + int(table.general.any())
+        u = np.minimum(qty, demand[None, :])
+        single = np.all((u >= demand[None, :]) | (qty == 0), axis=0)
+        t_any += int(single.any()) + int((~single).any())
         masks = rng.random((40, 12)) < 0.5
         masks[:, 0] = True
         got = table.cost(masks)
