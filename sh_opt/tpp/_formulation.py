@@ -14,6 +14,13 @@ the validity proof of each family. The families (``Model.separate``):
 ``cover``
     ``y(C) >= 1`` for a product ``k`` and a market set ``C`` whose complement cannot supply
     ``k``; separated exactly by a knapsack dynamic programme on the LP values ``y``.
+``fcover`` (off by default)
+    flow covers of a capacitated product's purchase set.
+``pconn`` (off by default)
+    ``sum_{i in T} z_ik <= (c / 2) x(delta(T))``, ``c = min(d_k, u_k(T))``: what is bought in
+    ``T`` needs a visit to ``T``; one max-flow per product.
+
+The max-flows run in the compiled :func:`sh_opt.tpp._kernels.min_cut`.
 """
 
 from __future__ import annotations
@@ -159,7 +166,8 @@ class Model:
         self.foff = None
         self.cut_keys: set = set()
         self.n_cuts = 0
-        self.family_counts = {"link": 0, "gsec": 0, "conn": 0, "cover": 0, "fcover": 0}
+        self.family_counts = {"link": 0, "gsec": 0, "conn": 0, "cover": 0, "fcover": 0,
+                              "pconn": 0}
         # offers of each capacitated product (flow cover separation)
         self.offers_of = {k: np.flatnonzero(self.ok == k) for k in self.capacitated}
         self.families: tuple[str, ...] = ("link", "gsec", "conn", "cover")
@@ -345,6 +353,8 @@ class Model:
             cuts += self._separate_flow(x, y, fams, max_flow_nodes, deadline)
             if "fcover" in families and z is not None:
                 cuts += self._separate_fcover(y, z)
+            if "pconn" in families and z is not None:
+                cuts += self._separate_pconn(x, z, deadline)
         rows = [r for _, r in cuts]
         if self.record is not None:  # tests check every cut against brute force
             self.record.extend(cuts)
@@ -438,6 +448,53 @@ class Model:
                         if row is not None:
                             cuts.append(("gsec", row))
                 covered |= t_mask
+        return cuts
+
+    def _separate_pconn(self, x: np.ndarray, z: np.ndarray,
+                        deadline: float) -> list[tuple[str, Row]]:
+        """Purchase connectivity cuts ``sum_{i in T} z_ik <= (c / 2) x(delta(T))``,
+        ``c = min(d_k, sum_{i in T} u_ik)``, for ``T`` without the root
+        (``formulations/tpp.md``): what is bought in ``T`` needs a visit to ``T``.
+
+        Separated exactly (for ``c = d_k``) per product by one maximum flow from the root to a
+        super-sink fed by every market ``i`` of ``k`` with capacity ``2 z_ik / d_k``: a flow
+        below 2 leaves a minimum cut ``T`` with ``(2 / d_k) z_k(T) > x(delta(T))``; the row
+        is written with ``c``, which only tightens it."""
+        cuts: list[tuple[str, Row]] = []
+        n, root = self.n, self.root
+        cap = None
+        for k in self.products.tolist():
+            if time.perf_counter() > deadline:
+                break
+            offs = np.flatnonzero(self.ok == k)
+            zz = z[offs]
+            dk = float(self.demand[k])
+            mk = self.oi[offs]
+            live = zz > _EPS * dk
+            if not live.any():
+                continue
+            if cap is None:
+                cap = self._dense_capacity(x)
+            cap[:, n] = 0.0
+            cap[mk[live], n] = 2.0 * zz[live] / dk
+            flow, side = min_cut(cap, root, n, stop_at=2.0 - _VIOL)
+            if flow >= 2.0 - _VIOL or side[root]:
+                continue
+            t_mask = side[:n]
+            inside = t_mask[mk]
+            c = min(dk, float(self.u[mk[inside], k].sum()))
+            if c <= 0:
+                continue
+            edges = self.delta(t_mask)
+            if (2.0 / c) * float(zz[inside].sum()) <= float(x[edges].sum()) + _VIOL:
+                continue
+            key = ("p", int(k), t_mask.tobytes())
+            if key in self.cut_keys:
+                continue
+            self._new_key(key)
+            cols = np.concatenate([self.zoff + offs[inside], edges])
+            vals = np.concatenate([np.full(int(inside.sum()), 2.0 / c), -np.ones(len(edges))])
+            cuts.append(("pconn", (-math.inf, 0.0, cols, vals)))
         return cuts
 
     def _separate_fcover(self, y: np.ndarray, z: np.ndarray) -> list[tuple[str, Row]]:

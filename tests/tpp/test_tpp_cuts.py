@@ -125,3 +125,83 @@ def test_purge_slack_deletes_only_slack_rows_and_frees_their_keys():
     assert len(keys) - len(m.cut_keys) == gone
     m.h.run()
     assert abs(m.h.getInfo().objective_function_value - value) < 1e-6 * max(1.0, value)
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(tiny_tpps())
+def test_every_purchase_connectivity_cut_holds_at_every_tour_and_purchase(case):
+    """Every ``pconn`` row (separated at random fractional points with random ``z`` and at
+    the root LP points) holds at EVERY feasible tour (every visited set that can supply the
+    demand, every visiting order) with EVERY purchase vertex of the row's product (fill the
+    visited markets in every order; the row is linear in ``z`` and has one product's ``z``
+    only, so the vertices are all that need checking)."""
+    t, open_path, seed = case
+    fams = ("link", "gsec", "conn", "cover", "pconn")
+    m = Model(t.dist, 0, t.price, t.quantity, t.demand, open_path)
+    m.record = []
+    rng = np.random.default_rng(seed)
+    for _ in range(8):
+        x = rng.random(m.ne) * (rng.random(m.ne) < 0.6)
+        y = np.clip(rng.random(m.n) + 0.1, 0, 1)
+        y[0] = 1.0
+        z = rng.random(len(m.oi)) * m.u[m.oi, m.ok] * y[m.oi]
+        m.separate(x, y, integral=False, families=fams, z=z)
+    for _ in range(10):
+        m.h.run()
+        x, y, z = m.split(np.asarray(m.h.getSolution().col_value))
+        if m.separate(x, y, integral=False, families=fams, z=z) == 0:
+            break
+    rows = [r for fam, r in m.record if fam == "pconn"]
+    table = PurchaseTable(t.price, t.quantity, t.demand)
+    for r in range(t.n_nodes):
+        for subset in itertools.combinations(range(1, t.n_nodes), r):
+            mask = np.zeros(t.n_nodes, bool)
+            mask[[0, *subset]] = True
+            plan = table.plan(mask)
+            if plan is None:
+                continue
+            for perm in itertools.permutations(subset):
+                base = m.start_vector([0, *perm], plan)
+                for lo, hi, idx, val in rows:
+                    k = int(m.ok[idx[0] - m.zoff])
+                    offs = np.flatnonzero(m.ok == k)
+                    here = [int(i) for i in np.flatnonzero(mask) if m.u[i, k] > 0]
+                    for order in itertools.permutations(here):
+                        col = base.copy()
+                        col[m.zoff + offs] = 0.0
+                        left = float(t.demand[k])
+                        for i in order:
+                            take = min(left, float(m.u[i, k]))
+                            col[m.zoff + offs[m.oi[offs] == i][0]] = take
+                            left -= take
+                        act = float(np.dot(col[idx], val))
+                        assert lo - 1e-9 <= act <= hi + 1e-9, (lo, act, hi)
+
+
+def test_purchase_connectivity_cuts_fire_and_cut_off_the_point():
+    """A hand-made LP point: two markets that can each supply the whole demand (2 units),
+    both half-visited by one half-weight cycle from the root, each selling half the demand
+    (``z = u y = 1``): no ``gsec`` row is violated (``x(delta(T)) = 1 = 2 y_i``), but ``T``
+    (the two markets) buys all of the demand while entered by one half visit, so the row
+    ``(2 / d) z(T) - x(delta(T)) <= 0`` is found, violated by exactly 1."""
+    import math as _m
+
+    d = np.array([[0, 10, 10], [10, 0, 1], [10, 1, 0]], float)
+    price = np.array([[_m.inf], [1.0], [1.0]])
+    qty = np.array([[0], [2], [2]])
+    demand = np.array([2])
+    m = Model(d, 0, price, qty, demand, False)
+    m.record = []
+    x = np.zeros(m.ne)
+    x[m.eid[0, 1]] = x[m.eid[1, 2]] = x[m.eid[0, 2]] = 0.5
+    y = np.array([1.0, 0.5, 0.5])
+    z = np.array([1.0, 1.0])
+    assert m.separate(x, y, integral=False, families=("gsec",), z=z) == 0
+    m.separate(x, y, integral=False, families=("pconn",), z=z)
+    rows = [r for fam, r in m.record if fam == "pconn"]
+    assert len(rows) == 1
+    lo, hi, idx, val = rows[0]
+    col = np.zeros(m.h.getNumCol())
+    col[: m.ne] = x
+    col[m.zoff :] = z
+    assert float(np.dot(col[idx], val)) - hi == 1.0
