@@ -14,6 +14,13 @@ the validity proof of each family. The families (``Model.separate``):
 ``cover``
     ``y(C) >= 1`` for a product ``k`` and a market set ``C`` whose complement cannot supply
     ``k``; separated exactly by a knapsack dynamic programme on the LP values ``y``.
+``fcover`` (off by default)
+    flow covers of a capacitated product's purchase set.
+``pconn`` (off by default)
+    ``sum_{i in T} z_ik <= (c / 2) x(delta(T))``, ``c = min(d_k, u_k(T))``: what is bought in
+    ``T`` needs a visit to ``T``; one max-flow per product.
+
+The max-flows run in the compiled :func:`sh_opt.tpp._kernels.min_cut`.
 """
 
 from __future__ import annotations
@@ -26,13 +33,14 @@ import time
 import highspy
 import numpy as np
 from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import breadth_first_order, connected_components, maximum_flow
+from scipy.sparse.csgraph import connected_components
+
+from ._kernels import min_cut
 
 __all__ = ["Model", "new_highs", "set_time_limit"]
 
 _EPS = 1e-6
 _VIOL = 1e-4  # a cut is added if violated by more than this (absolute, rows are O(1))
-_FLOW_SCALE = 1_000_000
 
 _quiet = False
 
@@ -158,7 +166,8 @@ class Model:
         self.foff = None
         self.cut_keys: set = set()
         self.n_cuts = 0
-        self.family_counts = {"link": 0, "gsec": 0, "conn": 0, "cover": 0, "fcover": 0}
+        self.family_counts = {"link": 0, "gsec": 0, "conn": 0, "cover": 0, "fcover": 0,
+                              "pconn": 0}
         # offers of each capacitated product (flow cover separation)
         self.offers_of = {k: np.flatnonzero(self.ok == k) for k in self.capacitated}
         self.families: tuple[str, ...] = ("link", "gsec", "conn", "cover")
@@ -344,6 +353,8 @@ class Model:
             cuts += self._separate_flow(x, y, fams, max_flow_nodes, deadline)
             if "fcover" in families and z is not None:
                 cuts += self._separate_fcover(y, z)
+            if "pconn" in families and z is not None:
+                cuts += self._separate_pconn(x, z, deadline)
         rows = [r for _, r in cuts]
         if self.record is not None:  # tests check every cut against brute force
             self.record.extend(cuts)
@@ -357,62 +368,27 @@ class Model:
         self.n_cuts += len(rows)
         return len(rows)
 
-    def _capacity_graph(self, x: np.ndarray, extra_sink: np.ndarray | None = None):
-        n = self.n
-        cap = np.rint(x * _FLOW_SCALE).astype(np.int64)
-        keep = cap > 0
-        rr = np.concatenate([self.ei[keep], self.ej[keep]])
-        cc = np.concatenate([self.ej[keep], self.ei[keep]])
-        vv = np.concatenate([cap[keep], cap[keep]])
-        size = n
-        if extra_sink is not None:
-            src = np.flatnonzero(extra_sink)
-            rr = np.concatenate([rr, src])
-            cc = np.concatenate([cc, np.full(len(src), n)])
-            vv = np.concatenate([vv, np.full(len(src), 4 * _FLOW_SCALE)])
-            size = n + 1
-        return csr_matrix((vv.astype(np.int32), (rr, cc)), shape=(size, size))
-
-    def _sink_template(self, x: np.ndarray):
-        """The capacity graph of ``x`` plus a super-sink ``n`` with an arc (capacity to be
-        set) from every real node; returns the graph and, per real node, the position of
-        its sink arc in ``graph.data``."""
-        n, nr = self.n, self.n_real
-        cap = np.rint(x * _FLOW_SCALE).astype(np.int64)
-        keep = cap > 0
-        rr = np.concatenate([self.ei[keep], self.ej[keep], np.arange(nr)])
-        cc = np.concatenate([self.ej[keep], self.ei[keep], np.full(nr, n)])
-        vv = np.concatenate([cap[keep], cap[keep], np.ones(nr, np.int64)])
-        g = csr_matrix((vv.astype(np.int32), (rr, cc)), shape=(n + 1, n + 1))
-        g.sort_indices()
-        pos = g.indptr[1 : nr + 1] - 1  # the sink column n is the last of each row
-        assert np.all(g.indices[pos] == n)
-        return g, pos
-
-    def _sink_side(self, graph, flow, sink: int) -> np.ndarray:
-        """The smallest sink side of a minimum cut: the nodes that reach ``sink`` in the
-        residual graph (small sides give sparse cut rows)."""
-        resid = (graph - flow).tocsr()
-        resid.data[resid.data < 0] = 0
-        resid.eliminate_zeros()
-        reach = breadth_first_order(resid.T.tocsr(), sink, directed=True,
-                                    return_predecessors=False)
-        t = np.zeros(graph.shape[0], bool)
-        t[reach] = True
-        return t
+    def _dense_capacity(self, x: np.ndarray) -> np.ndarray:
+        """The ``(n + 1, n + 1)`` capacity matrix of the support graph of ``x`` (each edge
+        both ways), with an empty column ``n`` for a super-sink."""
+        cap = np.zeros((self.n + 1, self.n + 1))
+        xx = np.maximum(x, 0.0)
+        cap[self.ei, self.ej] = xx
+        cap[self.ej, self.ei] = xx
+        return cap
 
     def _separate_flow(self, x, y, families, max_flow_nodes,
                        deadline: float) -> list[tuple[str, Row]]:
         cuts: list[tuple[str, Row]] = []
         n, root = self.n, self.root
         if "conn" in families or "cover" in families:
-            g2, sink_pos = None, None
+            cap = None
             seen: set[bytes] = set()
             # every cover of a product that the markets at y = 1 can supply alone contains
             # one of them: y(C) >= 1, and x(delta(T)) >= 2 y_i = 2 through gsec; skip it
             sure = y[: self.n_real] >= 1.0 - _EPS
-            cap = self.u[: self.n_real][sure].sum(axis=0)
-            todo = self.products[cap[self.products] < self.demand[self.products]]
+            supply = self.u[: self.n_real][sure].sum(axis=0)
+            todo = self.products[supply[self.products] < self.demand[self.products]]
             for k in todo.tolist():
                 if time.perf_counter() > deadline:
                     return cuts
@@ -437,19 +413,21 @@ class Model:
                 if key in seen:  # the same sink set as an earlier product: the same cut
                     continue
                 seen.add(key)
-                if g2 is None:  # one graph for every product: only the sink arcs change
-                    g2, sink_pos = self._sink_template(x)
-                g2.data[sink_pos] = 0
-                g2.data[sink_pos[np.flatnonzero(cmask)]] = 4 * _FLOW_SCALE
-                res = maximum_flow(g2, root, n, method="dinic")
-                if res.flow_value >= (2.0 - _VIOL) * _FLOW_SCALE:
+                if cap is None:  # one matrix for every product: only the sink arcs change
+                    cap = self._dense_capacity(x)
+                cap[:, n] = 0.0
+                cap[: self.n_real, n][cmask] = 4.0
+                flow, side = min_cut(cap, root, n, stop_at=2.0 - _VIOL)
+                if flow >= 2.0 - _VIOL or side[root]:
                     continue
-                t_mask = self._sink_side(g2, res.flow, n)[:n]
+                t_mask = side[:n]
+                if x[self.delta(t_mask)].sum() >= 2.0 - _VIOL:  # pragma: no cover - rounding
+                    continue
                 row = self.conn_row(t_mask)
                 if row is not None:
                     cuts.append(("conn", row))
         if "gsec" in families:
-            graph = self._capacity_graph(x)
+            cap0 = self._dense_capacity(x)[:n, :n].copy()
             covered = np.zeros(n, bool)
             cand = [v for v in np.argsort(-y, kind="stable").tolist()
                     if v not in (root, self.dummy) and y[v] > 1e-3]
@@ -460,10 +438,9 @@ class Model:
                     continue
                 if time.perf_counter() > deadline:
                     break
-                res = maximum_flow(graph, root, v, method="dinic")
-                if res.flow_value >= (2 * y[v] - _VIOL) * _FLOW_SCALE:
+                flow, t_mask = min_cut(cap0, root, v, stop_at=2 * y[v] - _VIOL)
+                if flow >= 2 * y[v] - _VIOL or t_mask[root]:
                     continue
-                t_mask = self._sink_side(graph, res.flow, v)
                 members = np.flatnonzero(t_mask)
                 for w in members[np.argsort(-y[members], kind="stable")][:2].tolist():
                     if 2 * y[w] > x[self.delta(t_mask)].sum() + _VIOL:
@@ -471,6 +448,53 @@ class Model:
                         if row is not None:
                             cuts.append(("gsec", row))
                 covered |= t_mask
+        return cuts
+
+    def _separate_pconn(self, x: np.ndarray, z: np.ndarray,
+                        deadline: float) -> list[tuple[str, Row]]:
+        """Purchase connectivity cuts ``sum_{i in T} z_ik <= (c / 2) x(delta(T))``,
+        ``c = min(d_k, sum_{i in T} u_ik)``, for ``T`` without the root
+        (``formulations/tpp.md``): what is bought in ``T`` needs a visit to ``T``.
+
+        Separated exactly (for ``c = d_k``) per product by one maximum flow from the root to a
+        super-sink fed by every market ``i`` of ``k`` with capacity ``2 z_ik / d_k``: a flow
+        below 2 leaves a minimum cut ``T`` with ``(2 / d_k) z_k(T) > x(delta(T))``; the row
+        is written with ``c``, which only tightens it."""
+        cuts: list[tuple[str, Row]] = []
+        n, root = self.n, self.root
+        cap = None
+        for k in self.products.tolist():
+            if time.perf_counter() > deadline:
+                break
+            offs = np.flatnonzero(self.ok == k)
+            zz = z[offs]
+            dk = float(self.demand[k])
+            mk = self.oi[offs]
+            live = zz > _EPS * dk
+            if not live.any():
+                continue
+            if cap is None:
+                cap = self._dense_capacity(x)
+            cap[:, n] = 0.0
+            cap[mk[live], n] = 2.0 * zz[live] / dk
+            flow, side = min_cut(cap, root, n, stop_at=2.0 - _VIOL)
+            if flow >= 2.0 - _VIOL or side[root]:
+                continue
+            t_mask = side[:n]
+            inside = t_mask[mk]
+            c = min(dk, float(self.u[mk[inside], k].sum()))
+            if c <= 0:
+                continue
+            edges = self.delta(t_mask)
+            if (2.0 / c) * float(zz[inside].sum()) <= float(x[edges].sum()) + _VIOL:
+                continue
+            key = ("p", int(k), t_mask.tobytes())
+            if key in self.cut_keys:
+                continue
+            self._new_key(key)
+            cols = np.concatenate([self.zoff + offs[inside], edges])
+            vals = np.concatenate([np.full(int(inside.sum()), 2.0 / c), -np.ones(len(edges))])
+            cuts.append(("pconn", (-math.inf, 0.0, cols, vals)))
         return cuts
 
     def _separate_fcover(self, y: np.ndarray, z: np.ndarray) -> list[tuple[str, Row]]:
