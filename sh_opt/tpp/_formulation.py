@@ -39,6 +39,7 @@ from ._kernels import min_cut
 
 __all__ = ["Model", "new_highs", "set_time_limit"]
 
+_FLOW_SCALE = 1_000_000  # max-flow capacities are x rounded to 1 / _FLOW_SCALE
 _EPS = 1e-6
 _VIOL = 1e-4  # a cut is added if violated by more than this (absolute, rows are O(1))
 
@@ -372,7 +373,9 @@ class Model:
         """The ``(n + 1, n + 1)`` capacity matrix of the support graph of ``x`` (each edge
         both ways), with an empty column ``n`` for a super-sink."""
         cap = np.zeros((self.n + 1, self.n + 1))
-        xx = np.maximum(x, 0.0)
+        # rounded to 1e-6, as the integer max-flows before the kernel had them: LP noise
+        # below 5e-7 is no arc (each cut found is checked on the exact x before it is kept)
+        xx = np.rint(np.maximum(x, 0.0) * _FLOW_SCALE) / _FLOW_SCALE
         cap[self.ei, self.ej] = xx
         cap[self.ej, self.ei] = xx
         return cap
