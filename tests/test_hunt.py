@@ -262,15 +262,19 @@ class SlowStart(Policy):
 
 def test_first_call_set_up_is_not_charged_to_the_decisions(lab):
     """The sleeping first call is the untimed warm-up: run_hunt, simulate and evaluate report
-    decision times far below the 0.4 s sleep, and the warm-up is one extra call only."""
+    decision times far below the 0.4 s sleep, and the warm-up is one extra call only.
+
+    The bounds are below the sleep with room for a loaded machine (at load 9 the 50 hunts'
+    decisions summed to 0.2 s): a charged warm-up would add at least 0.4 s.
+    """
     pol = prepare_policy(SlowStart(), lab)
     rec = run_hunt(lab, pol, (0, 0, 0, 0))
-    assert rec.decision_time_s < 0.1
+    assert rec.decision_time_s < 0.3
     assert pol.calls_ == rec.visits + 1  # the warm-up, then one call per move
     rec2 = run_hunt(lab, pol, (1, 1, 1, 1))  # warm already: no second warm-up
     assert pol.calls_ == rec.visits + rec2.visits + 1
     df = sh_opt.simulate(lab, SlowStart(), n_hunts=50, seed=0)
-    assert df.decision_time_s.sum() < 0.1
+    assert df.decision_time_s.sum() < 0.3
     ev = sh_opt.evaluate(lab, SlowStart())
     assert ev.decision_time_s < 0.01
 
