@@ -678,6 +678,30 @@ def _pruned(i, q, lbq, nc, least):  # pragma: no cover
 
 
 @njit(cache=True)
+def _outcome_work(visited, found, d):  # pragma: no cover
+    """The state's posterior (``post``, ``nlive``) and the work arrays of :func:`outcomes`
+    (``hit``, ``nhit``, ``out_p``, ``out_m``), for the refinements of its candidates."""
+    post = np.empty(len(d.pl_obj))
+    nlive = np.empty(d.n_obj, dtype=np.int64)
+    posterior(visited, found, d, np.empty(d.n_obj), post, nlive)
+    return (post, nlive, np.empty(d.n_obj), np.empty(d.n_obj, dtype=np.int64),
+            np.empty(d.max_out), np.empty(d.max_out, dtype=np.int64))
+
+
+@njit(cache=True)
+def _q3(a, visited, found, first, d, memo, bases, limits, top, prune, post, nlive, hit, nhit,
+        out_p, out_m, sc):  # pragma: no cover
+    """``Q3(a) = first[a] + sum_m p(m) V2(a, visited + a, found + m)`` (:func:`_v2`, inner
+    ``top``), with the state's posterior and work arrays of :func:`_outcome_work`."""
+    n_out = outcomes(a, post, nlive, d, hit, nhit, out_p, out_m)
+    vis = visited | (np.int64(1) << a)
+    total = 0.0
+    for o in range(n_out):
+        total += out_p[o] * _v2(a, vis, found | out_m[o], d, memo, bases, limits, top, prune, sc)
+    return first[a] + total
+
+
+@njit(cache=True)
 def _refine1(visited, found, first, d, memo, bases, limits, prune, cand, q, lbq, nc, count, keep,
              sc):  # pragma: no cover
     """One more step for the ``count`` best candidates by ``q`` (0: none): ``q[i]`` becomes
@@ -692,13 +716,7 @@ def _refine1(visited, found, first, d, memo, bases, limits, prune, cand, q, lbq,
     """
     if count <= 0 or nc == 0:
         return
-    post = np.empty(len(d.pl_obj))
-    nlive = np.empty(d.n_obj, dtype=np.int64)
-    posterior(visited, found, d, np.empty(d.n_obj), post, nlive)
-    hit = np.empty(d.n_obj)
-    nhit = np.empty(d.n_obj, dtype=np.int64)
-    out_p = np.empty(d.max_out)
-    out_m = np.empty(d.max_out, dtype=np.int64)
+    post, nlive, hit, nhit, out_p, out_m = _outcome_work(visited, found, d)
     least = np.empty(max(keep, 1))
     order = np.argsort(q[:nc], kind="mergesort")
     for r in range(min(count, nc)):
@@ -722,13 +740,7 @@ def _refine2(visited, found, first, d, memo, bases, limits, top, prune, cand, q,
     """:func:`_refine1` with ``V2`` (:func:`_v2`, inner ``top``) instead of ``V1``."""
     if count <= 0 or nc == 0:
         return
-    post = np.empty(len(d.pl_obj))
-    nlive = np.empty(d.n_obj, dtype=np.int64)
-    posterior(visited, found, d, np.empty(d.n_obj), post, nlive)
-    hit = np.empty(d.n_obj)
-    nhit = np.empty(d.n_obj, dtype=np.int64)
-    out_p = np.empty(d.max_out)
-    out_m = np.empty(d.max_out, dtype=np.int64)
+    post, nlive, hit, nhit, out_p, out_m = _outcome_work(visited, found, d)
     least = np.empty(max(keep, 1))
     order = np.argsort(q[:nc], kind="mergesort")
     for r in range(min(count, nc)):
@@ -737,14 +749,8 @@ def _refine2(visited, found, first, d, memo, bases, limits, top, prune, cand, q,
             break
         if _pruned(i, q, lbq, nc, least):
             continue
-        a = cand[i]
-        n_out = outcomes(a, post, nlive, d, hit, nhit, out_p, out_m)
-        vis = visited | (np.int64(1) << a)
-        total = 0.0
-        for o in range(n_out):
-            total += out_p[o] * _v2(a, vis, found | out_m[o], d, memo, bases, limits, top, prune,
-                                    sc)
-        q[i] = min(q[i], first[a] + total)
+        q[i] = min(q[i], _q3(cand[i], visited, found, first, d, memo, bases, limits, top, prune,
+                             post, nlive, hit, nhit, out_p, out_m, sc))
 
 
 @njit(cache=True)
@@ -806,13 +812,7 @@ def _extend3(visited, found, first, d, memo, bases, limits, top, prune, cand, q,
     (``formulations/anytime.md``, section 7). Returns how many were refined."""
     if extra <= 0 or nc == 0:
         return 0
-    post = np.empty(len(d.pl_obj))
-    nlive = np.empty(d.n_obj, dtype=np.int64)
-    posterior(visited, found, d, np.empty(d.n_obj), post, nlive)
-    hit = np.empty(d.n_obj)
-    nhit = np.empty(d.n_obj, dtype=np.int64)
-    out_p = np.empty(d.max_out)
-    out_m = np.empty(d.max_out, dtype=np.int64)
+    post, nlive, hit, nhit, out_p, out_m = _outcome_work(visited, found, d)
     n_ext = 0
     while n_ext < extra:
         best = np.inf
@@ -826,14 +826,8 @@ def _extend3(visited, found, first, d, memo, bases, limits, top, prune, cand, q,
             break
         done[j] = True
         n_ext += 1
-        a = cand[j]
-        n_out = outcomes(a, post, nlive, d, hit, nhit, out_p, out_m)
-        vis = visited | (np.int64(1) << a)
-        total = 0.0
-        for o in range(n_out):
-            total += out_p[o] * _v2(a, vis, found | out_m[o], d, memo, bases, limits, top, prune,
-                                    sc)
-        q[j] = min(q[j], first[a] + total)
+        q[j] = min(q[j], _q3(cand[j], visited, found, first, d, memo, bases, limits, top, prune,
+                             post, nlive, hit, nhit, out_p, out_m, sc))
     return n_ext
 
 
