@@ -92,7 +92,6 @@ def plan_cost(order: np.ndarray, start: int, cost: np.ndarray, np_ptr: np.ndarra
     return total, kept
 
 
-
 @numba.njit(cache=True)
 def repair_cost(order: np.ndarray, start: int, cost: np.ndarray, np_ptr: np.ndarray,
                 np_pl: np.ndarray, pl_obj: np.ndarray, post: np.ndarray, unf: np.ndarray,

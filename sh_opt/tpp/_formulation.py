@@ -169,8 +169,8 @@ class Model:
         self.n_cuts = 0
         self.family_counts = {"link": 0, "gsec": 0, "conn": 0, "cover": 0, "fcover": 0,
                               "pconn": 0}
-        # offers of each capacitated product (flow cover separation)
-        self.offers_of = {k: np.flatnonzero(self.ok == k) for k in self.capacitated}
+        # the offers of each product (flow cover and purchase connectivity separation)
+        self.offers_of = {k: np.flatnonzero(self.ok == k) for k in self.products.tolist()}
         self.families: tuple[str, ...] = ("link", "gsec", "conn", "cover")
         self.record: list[tuple[str, Row]] | None = None
 
@@ -469,7 +469,7 @@ class Model:
         for k in self.products.tolist():
             if time.perf_counter() > deadline:
                 break
-            offs = np.flatnonzero(self.ok == k)
+            offs = self.offers_of[k]
             zz = z[offs]
             dk = float(self.demand[k])
             mk = self.oi[offs]
@@ -508,7 +508,8 @@ class Model:
         ``u(C) >= d_k + 1`` (knapsack DP), and the markets by decreasing ``z`` until
         ``u(C) > d_k``."""
         cuts: list[tuple[str, Row]] = []
-        for k, offs in self.offers_of.items():
+        for k in self.capacitated:
+            offs = self.offers_of[k]
             dk = float(self.demand[k])
             mk = self.oi[offs]
             u = self.u[mk, k]
