@@ -14,6 +14,28 @@ from sh_opt.tpp._tour import PurchaseTable
 ALL = ("link", "gsec", "conn", "cover", "fcover")
 
 
+def _separated_rows(t, open_path: bool, seed: int, families: tuple[str, ...], family: str,
+                    n_random: int) -> tuple[Model, list]:
+    """The model and the ``family`` rows that ``Model.separate`` finds (with ``families``)
+    at ``n_random`` random fractional points with random purchases ``z``, then at up to 10
+    LP points."""
+    m = Model(t.dist, 0, t.price, t.quantity, t.demand, open_path)
+    m.record = []
+    rng = np.random.default_rng(seed)
+    for _ in range(n_random):
+        x = rng.random(m.ne) * (rng.random(m.ne) < 0.6)
+        y = np.clip(rng.random(m.n) + 0.1, 0, 1)
+        y[0] = 1.0
+        z = rng.random(len(m.oi)) * m.u[m.oi, m.ok] * y[m.oi]
+        m.separate(x, y, integral=False, families=families, z=z)
+    for _ in range(10):
+        m.h.run()
+        x, y, z = m.split(np.asarray(m.h.getSolution().col_value))
+        if m.separate(x, y, integral=False, families=families, z=z) == 0:
+            break
+    return m, [r for fam, r in m.record if fam == family]
+
+
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(tiny_tpps())
 def test_every_flow_cover_holds_at_every_feasible_purchase(case):
@@ -22,21 +44,7 @@ def test_every_flow_cover_holds_at_every_feasible_purchase(case):
     vertex of its product (fill the visited markets in every order: a row is linear in
     ``z``, so the vertices are all that need checking)."""
     t, open_path, seed = case
-    m = Model(t.dist, 0, t.price, t.quantity, t.demand, open_path)
-    m.record = []
-    rng = np.random.default_rng(seed)
-    for _ in range(6):
-        x = rng.random(m.ne) * (rng.random(m.ne) < 0.6)
-        y = np.clip(rng.random(m.n) + 0.1, 0, 1)
-        y[0] = 1.0
-        z = rng.random(len(m.oi)) * m.u[m.oi, m.ok] * y[m.oi]
-        m.separate(x, y, integral=False, families=ALL, z=z)
-    for _ in range(10):
-        m.h.run()
-        x, y, z = m.split(np.asarray(m.h.getSolution().col_value))
-        if m.separate(x, y, integral=False, families=ALL, z=z) == 0:
-            break
-    rows = [r for fam, r in m.record if fam == "fcover"]
+    m, rows = _separated_rows(t, open_path, seed, ALL, "fcover", n_random=6)
     table = PurchaseTable(t.price, t.quantity, t.demand)
     markets = range(1, t.n_nodes)
     for r in range(t.n_nodes):
@@ -136,22 +144,8 @@ def test_every_purchase_connectivity_cut_holds_at_every_tour_and_purchase(case):
     visited markets in every order; the row is linear in ``z`` and has one product's ``z``
     only, so the vertices are all that need checking)."""
     t, open_path, seed = case
-    fams = ("link", "gsec", "conn", "cover", "pconn")
-    m = Model(t.dist, 0, t.price, t.quantity, t.demand, open_path)
-    m.record = []
-    rng = np.random.default_rng(seed)
-    for _ in range(8):
-        x = rng.random(m.ne) * (rng.random(m.ne) < 0.6)
-        y = np.clip(rng.random(m.n) + 0.1, 0, 1)
-        y[0] = 1.0
-        z = rng.random(len(m.oi)) * m.u[m.oi, m.ok] * y[m.oi]
-        m.separate(x, y, integral=False, families=fams, z=z)
-    for _ in range(10):
-        m.h.run()
-        x, y, z = m.split(np.asarray(m.h.getSolution().col_value))
-        if m.separate(x, y, integral=False, families=fams, z=z) == 0:
-            break
-    rows = [r for fam, r in m.record if fam == "pconn"]
+    m, rows = _separated_rows(t, open_path, seed, ("link", "gsec", "conn", "cover", "pconn"),
+                              "pconn", n_random=8)
     table = PurchaseTable(t.price, t.quantity, t.demand)
     for r in range(t.n_nodes):
         for subset in itertools.combinations(range(1, t.n_nodes), r):
