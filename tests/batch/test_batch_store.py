@@ -159,7 +159,7 @@ def test_a_run_killed_with_sigkill_resumes_without_repeating_or_losing_rows(tmp_
     assert 6 <= len(finished) < 80, "the kill must land mid-run"
     assert journal.exists()
 
-    again = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    again = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert again.returncode == 0, again.stderr
     assert f"{len(finished)} rows were already in" in again.stderr
     assert f"computed {40 - len(finished) // 2} instance(s)" in again.stderr
@@ -195,17 +195,21 @@ def test_ctrl_c_stores_what_finished_and_exits_130(tmp_path):
     cmd = [sys.executable, "-m", "sh_opt", "batch", str(suite), "--policy", "prob-prox",
            "--method", "monte-carlo", "--hunts", "3000", "--out", str(out), "--no-progress"]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 60
+    # Generous safety timeouts: nothing here is timed, and a starved (niced, loaded) run
+    # must not fail for being slow; only the order of events is checked.
+    deadline = time.monotonic() + 600
     while time.monotonic() < deadline and proc.poll() is None and len(_keys_on_disk(out)) < 4:
         time.sleep(0.02)
+    assert proc.poll() is None, f"the batch ended before it could be interrupted: {proc.returncode}"
+    assert len(_keys_on_disk(out)) >= 4, "no 4 rows on disk within 600 s"
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+    _, err = proc.communicate(timeout=600)
     assert proc.returncode == 130, err
     done = len(read_results(out))
     assert f"interrupted: {done} row(s) are kept in {out}; run the same command again" in err
     assert 4 <= done < 40
     assert not (tmp_path / ".res.parquet.journal").exists()
-    again = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    again = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert again.returncode == 0 and f"{done} rows were already in" in again.stderr
     assert len(read_results(out)) == 40
 
