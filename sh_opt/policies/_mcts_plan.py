@@ -61,6 +61,9 @@ SKIP_NEIGHBOURS = 8
 SKIP_SCANS = 10
 SKIP_HORIZON = 20
 
+#: ``path_kicks`` without ``path_moves``: at most this many moves per path local search.
+PATH_MAX_MOVES = 1000
+
 #: ``root_search="insertion"``, ``root_passes=None``: two scans up to this many candidates,
 #: none beyond. A scan costs about ``candidates^3 x objects``: 0.03 s at 86 candidates x 100
 #: objects, 0.48 s at 155 x 200 (CPU, ``process_time``, load 5 on 2 cores).
@@ -102,12 +105,15 @@ class PlanLeaf:
 
     def __init__(self, instance: Instance, base: Policy, root_passes: int | None,
                  tour: np.ndarray | None = None, root_search: str = "insertion",
-                 seed: int = 0, repair: int = 0) -> None:
+                 seed: int = 0, repair: int = 0, path_moves: int = 0,
+                 path_kicks: int = 0) -> None:
         if root_search not in ROOT_SEARCHES:
             raise ValueError(f"root_search={root_search!r} not understood; expected one of "
                              f"{', '.join(ROOT_SEARCHES)}")
         self.root_search = root_search
         self.repair = int(repair)
+        self.path_moves = int(path_moves)
+        self.path_kicks = int(path_kicks)
         if getattr(base, "plan", None) is None:
             raise PolicyError(f"estimator 'plan' needs a base policy with plan(belief); "
                               f"{base.name!r} has none")
@@ -157,10 +163,22 @@ class PlanLeaf:
         candidates, the base's path without one."""
         seed = self.apriori if self.apriori is not None else self.tour
         if seed is None:
-            return np.asarray(self.base.plan(belief), dtype=np.int64)
-        cand = belief.candidates
-        order = seed[np.isin(seed, cand)]
-        return np.concatenate([order, np.setdiff1d(cand, order)]).astype(np.int64)
+            order = np.asarray(self.base.plan(belief), dtype=np.int64)
+        else:
+            cand = belief.candidates
+            order = seed[np.isin(seed, cand)]
+            order = np.concatenate([order, np.setdiff1d(cand, order)]).astype(np.int64)
+        if (self.path_moves or self.path_kicks) and len(order) > 1:
+            from . import _order_kernels as okern
+
+            moves = self.path_moves or PATH_MAX_MOVES
+            if self.path_kicks:
+                cuts = key_stream(self.seed, belief.key, salt=5).integers(
+                    0, 1 << 30, (self.path_kicks, 3))
+                order = okern.kick_path(order, int(belief.node), self.cost, cuts, moves)[0]
+            else:
+                order = okern.improve_path(order, int(belief.node), self.cost, moves)[0]
+        return order
 
     def _score(self, belief: Belief, order: np.ndarray,
                repair: int = 0) -> tuple[float, np.ndarray]:

@@ -34,7 +34,8 @@ import math
 import numba
 import numpy as np
 
-__all__ = ["improve_order", "order_cost"]
+__all__ = ["improve_order", "order_cost", "draw_placements", "skip_cost", "improve_skip",
+           "path_length", "improve_path", "kick_path", "ruin_recreate_skip"]
 
 _REL = 1e-9
 
@@ -498,3 +499,232 @@ def improve_skip(order: np.ndarray, start: int, cost: np.ndarray, np_ptr: np.nda
         if not improved:
             break
     return order, cur, moves, scans
+
+
+@numba.njit(cache=True)
+def path_length(order: np.ndarray, start: int, cost: np.ndarray) -> float:  # pragma: no cover
+    """Length of the open path ``start -> order[0] -> ... -> order[-1]``."""
+    total = 0.0
+    here = start
+    for t in range(len(order)):
+        total += cost[here, order[t]]
+        here = order[t]
+    return total
+
+
+@numba.njit(cache=True)
+def improve_path(order: np.ndarray, start: int, cost: np.ndarray,
+                 max_moves: int) -> tuple:  # pragma: no cover
+    """``order`` (node indices) improved on the length of its open path from ``start``.
+
+    The moves of :func:`~sh_opt.policies._anytime_kernels.local_order` (2-opt: reverse a
+    stretch, asymmetric costs summed from prefix sums; or-opt: move a stretch of 1-3 nodes
+    elsewhere, unreversed), first improvement, restarted after every accepted move, at most
+    ``max_moves`` moves; a move is accepted when it gains more than a relative ``1e-12`` (a
+    fixed rule: the result is a function of the inputs). The path's end is free. Returns
+    ``(order, length, moves)``.
+    """
+    m = len(order)
+    order = order.copy()
+    fwd = np.zeros(m)
+    bwd = np.zeros(m)
+    tmp = np.empty(m, dtype=np.int64)
+    moves = 0
+    improved = m > 1
+    while improved and moves < max_moves:
+        improved = False
+        length = path_length(order, start, cost)
+        scale = 1e-12 * (1.0 + length)
+        for t in range(1, m):
+            fwd[t] = fwd[t - 1] + cost[order[t - 1], order[t]]
+            bwd[t] = bwd[t - 1] + cost[order[t], order[t - 1]]
+        for i in range(m - 1):  # 2-opt: reverse order[i..j]
+            prev = start if i == 0 else order[i - 1]
+            for j in range(i + 1, m):
+                old = cost[prev, order[i]] + fwd[j] - fwd[i]
+                new = cost[prev, order[j]] + bwd[j] - bwd[i]
+                if j + 1 < m:
+                    old += cost[order[j], order[j + 1]]
+                    new += cost[order[i], order[j + 1]]
+                if new < old - scale:
+                    lo, hi = i, j
+                    while lo < hi:
+                        order[lo], order[hi] = order[hi], order[lo]
+                        lo += 1
+                        hi -= 1
+                    improved = True
+                    break
+            if improved:
+                break
+        if improved:
+            moves += 1
+            continue
+        for L in range(1, 4):  # or-opt: move order[i:i+L] between two nodes of the rest
+            for i in range(m - L + 1):
+                prev = start if i == 0 else order[i - 1]
+                s0 = order[i]
+                s1 = order[i + L - 1]
+                out = cost[prev, s0]
+                if i + L < m:
+                    out += cost[s1, order[i + L]] - cost[prev, order[i + L]]
+                n_rest = m - L
+                for k in range(n_rest + 1):
+                    if k == i:
+                        continue
+                    u = start
+                    if k > 0:
+                        u = order[k - 1] if k - 1 < i else order[k - 1 + L]
+                    add = cost[u, s0]
+                    if k < n_rest:
+                        v = order[k] if k < i else order[k + L]
+                        add += cost[s1, v] - cost[u, v]
+                    if add < out - scale:
+                        seg = order[i:i + L].copy()
+                        r = 0
+                        for t in range(m):
+                            if t < i or t >= i + L:
+                                tmp[r] = order[t]
+                                r += 1
+                        w = 0
+                        for t in range(k):
+                            order[w] = tmp[t]
+                            w += 1
+                        for t in range(L):
+                            order[w] = seg[t]
+                            w += 1
+                        for t in range(k, n_rest):
+                            order[w] = tmp[t]
+                            w += 1
+                        improved = True
+                        break
+                if improved:
+                    break
+            if improved:
+                break
+        if improved:
+            moves += 1
+    return order, path_length(order, start, cost), moves
+
+
+@numba.njit(cache=True)
+def kick_path(order: np.ndarray, start: int, cost: np.ndarray, cuts: np.ndarray,
+              max_moves: int) -> tuple:  # pragma: no cover
+    """Iterated local search on the open path's length: :func:`improve_path`, then for each
+    row ``(i, j, k)`` of ``cuts`` a double-bridge kick of the incumbent (``A B C D`` with
+    ``B = [i, j)``, ``C = [j, k)`` becomes ``A C B D``; the cut points are taken modulo the
+    order's length and sorted) followed by :func:`improve_path`, kept when strictly shorter
+    (relative ``1e-12``). The cuts come from the caller (a seeded generator), so the result is
+    a function of the inputs. Returns ``(order, length, accepted kicks)``.
+    """
+    m = len(order)
+    best, best_len, _ = improve_path(order, start, cost, max_moves)
+    accepted = 0
+    if m < 4:
+        return best, best_len, accepted
+    cand = np.empty(m, dtype=np.int64)
+    for r in range(cuts.shape[0]):
+        a = cuts[r, 0] % m
+        b = cuts[r, 1] % m
+        c = cuts[r, 2] % m
+        i = min(a, b, c)
+        k = max(a, b, c)
+        j = a + b + c - i - k
+        if i == j or j == k:
+            continue
+        w = 0
+        for t in range(i):
+            cand[w] = best[t]
+            w += 1
+        for t in range(j, k):
+            cand[w] = best[t]
+            w += 1
+        for t in range(i, j):
+            cand[w] = best[t]
+            w += 1
+        for t in range(k, m):
+            cand[w] = best[t]
+            w += 1
+        out, length, _ = improve_path(cand, start, cost, max_moves)
+        if length < best_len - 1e-12 * (1.0 + best_len):
+            best = out
+            best_len = length
+            accepted += 1
+    return best, best_len, accepted
+
+
+@numba.njit(cache=True)
+def ruin_recreate_skip(order: np.ndarray, start: int, cost: np.ndarray, np_ptr: np.ndarray,
+                       np_pl: np.ndarray, pl_ptr: np.ndarray, pl_node: np.ndarray,
+                       post: np.ndarray, col: np.ndarray, pl_obj: np.ndarray,
+                       truepl: np.ndarray, ruins: np.ndarray) -> tuple:  # pragma: no cover
+    """Ruin-and-recreate on :func:`skip_cost` (large moves for the closed-loop order).
+
+    For each row ``(kind, centre, size)`` of ``ruins`` (``centre`` modulo the order's length,
+    ``size`` at least 2 and at most the length): remove from the incumbent either the stretch
+    of ``size`` positions starting at ``centre`` (``kind`` even) or the node at ``centre`` and
+    its ``size - 1`` nearest nodes of the order (``kind`` odd, a "related" set); put the removed
+    nodes back one by one (in their incumbent order) at the position of least added path length
+    (the end of the order included); keep the result when its skip cost on the same sampled
+    arrangements is lower by more than a relative ``1e-9``. The rows come from the caller (a
+    seeded generator), so the result is a function of the inputs. Returns
+    ``(order, skip cost, accepted rows)``.
+    """
+    m = len(order)
+    best = order.copy()
+    best_c = skip_cost(best, start, cost, np_ptr, np_pl, pl_ptr, pl_node, post, col, pl_obj,
+                       truepl)
+    accepted = 0
+    if m < 3:
+        return best, best_c, accepted
+    removed = np.zeros(len(np_ptr) - 1, dtype=np.bool_)
+    part = np.empty(m, dtype=np.int64)
+    out = np.empty(m, dtype=np.int64)
+    dist = np.empty(m)
+    for r in range(ruins.shape[0]):
+        kind = ruins[r, 0]
+        c0 = ruins[r, 1] % m
+        size = min(max(ruins[r, 2], 2), m - 1)
+        for t in range(m):
+            removed[best[t]] = False
+        if kind % 2 == 0:
+            for t in range(size):
+                removed[best[(c0 + t) % m]] = True
+        else:
+            x = best[c0]
+            for t in range(m):
+                dist[t] = cost[x, best[t]]
+            idx = np.argsort(dist, kind="mergesort")
+            for t in range(size):
+                removed[best[idx[t]]] = True
+            removed[x] = True
+        n_p = 0
+        for t in range(m):
+            if not removed[best[t]]:
+                part[n_p] = best[t]
+                n_p += 1
+        for t in range(m):
+            x = best[t]
+            if not removed[x]:
+                continue
+            pick = n_p  # the end
+            add = cost[start if n_p == 0 else part[n_p - 1], x]
+            for k in range(n_p):
+                u = start if k == 0 else part[k - 1]
+                v = part[k]
+                d = cost[u, x] + cost[x, v] - cost[u, v]
+                if d < add - 1e-12:
+                    add = d
+                    pick = k
+            for k in range(n_p, pick, -1):
+                part[k] = part[k - 1]
+            part[pick] = x
+            n_p += 1
+        for t in range(m):
+            out[t] = part[t]
+        c = skip_cost(out, start, cost, np_ptr, np_pl, pl_ptr, pl_node, post, col, pl_obj,
+                      truepl)
+        if c < best_c - 1e-9 * (1.0 + abs(best_c)):
+            best[:] = out
+            best_c = c
+            accepted += 1
+    return best, best_c, accepted

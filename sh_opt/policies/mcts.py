@@ -55,6 +55,7 @@ from ..instance import Instance
 from ._endgame import ENDGAME_OBJECTS, EndGame
 from ._lookahead import ESTIMATORS, MEMO_LIMIT, CostToGo, base_settings, key_stream, prepared
 from ._mcts_plan import ROOT_SEARCHES, PlanLeaf
+from ._mcts_rollout import ROLLOUT_SAMPLES, RootRollout
 from .base import Policy, get, register, select
 from .rollout import check_base, check_settings, too_slow
 
@@ -206,7 +207,8 @@ class MCTS(Policy):
                  endgame_objects: int = ENDGAME_OBJECTS,
                  endgame_policy: str = "table-rollout",
                  endgame_params: dict | None = None, leaf_repair: int = 0,
-                 decision: str = "q") -> None:
+                 decision: str = "q", path_moves: int = 0, path_kicks: int = 0,
+                 root_rollout: int = 0, rollout_samples: int = ROLLOUT_SAMPLES) -> None:
         if not (isinstance(n_simulations, int) and n_simulations >= 1):
             raise ValueError(f"n_simulations={n_simulations!r} not understood; expected >= 1")
         if time_budget_s is not None and not time_budget_s > 0:
@@ -236,6 +238,19 @@ class MCTS(Policy):
         if not (isinstance(leaf_repair, int) and leaf_repair >= 0):
             raise ValueError(f"leaf_repair={leaf_repair!r} not understood; expected >= 0")
         self.leaf_repair = leaf_repair
+        if not (isinstance(path_moves, int) and path_moves >= 0):
+            raise ValueError(f"path_moves={path_moves!r} not understood; expected >= 0")
+        self.path_moves = path_moves
+        if not (isinstance(path_kicks, int) and path_kicks >= 0):
+            raise ValueError(f"path_kicks={path_kicks!r} not understood; expected >= 0")
+        self.path_kicks = path_kicks
+        if not (isinstance(root_rollout, int) and root_rollout >= 0):
+            raise ValueError(f"root_rollout={root_rollout!r} not understood; expected >= 0")
+        if not (isinstance(rollout_samples, int) and rollout_samples >= 1):
+            raise ValueError(f"rollout_samples={rollout_samples!r} not understood; "
+                             "expected >= 1")
+        self.root_rollout = root_rollout
+        self.rollout_samples = rollout_samples
         if decision not in DECISIONS:
             raise ValueError(f"decision={decision!r} not understood; expected one of "
                              f"{', '.join(DECISIONS)}")
@@ -284,7 +299,15 @@ class MCTS(Policy):
                 sales.prepare(instance)
                 path = sales.path_.order
             self.leaf_ = PlanLeaf(instance, base, self.root_passes, path, self.root_search,
-                                  self.seed, self.leaf_repair)
+                                  self.seed, self.leaf_repair, self.path_moves,
+                                  self.path_kicks)
+        self.check_ = None
+        if self.root_rollout:
+            if self.leaf_ is None:
+                raise PolicyError(f"mcts: root_rollout needs the 'plan' leaf; the estimator "
+                                  f"here is {self.estimator_!r}")
+            self.check_ = RootRollout(instance, self.root_rollout, self.rollout_samples,
+                                      self.seed)
         self.tree_: dict[tuple[int, int, int], _Node] = {}
         self.rng_ = rng if rng is not None else np.random.default_rng(self.seed)
         self.stats_ = {"decisions": 0, "simulations": 0, "reused_nodes": 0,
@@ -502,9 +525,14 @@ class MCTS(Policy):
         q = np.array([a.q for a in acts])[order]
         n = np.array([-a.n for a in acts], dtype=float)[order]
         cand = cand[order]
-        if self.decision == "visits":  # the most visited action; ties: least Q
-            return select(cand, n, q, belief.instance.cost[belief.node, cand])
-        return select(cand, q, n, belief.instance.cost[belief.node, cand])
+        travel = belief.instance.cost[belief.node, cand]
+        keys = (n, q, travel) if self.decision == "visits" else (q, n, travel)
+        choice = select(cand, *keys)
+        if self.check_ is None or root.plan is None or not len(root.plan):
+            return choice
+        ranked = [choice] + [int(cand[i]) for i in np.lexsort((cand, *reversed(keys)))
+                             if int(cand[i]) != choice]
+        return self.check_.choose(belief, root.plan, ranked)
 
     def info(self) -> dict[str, Any]:
         stats = getattr(self, "stats_", None)
@@ -520,6 +548,9 @@ class MCTS(Policy):
         }
         if self.endgame_ is not None:
             out["endgame"] = self.endgame_.info()
+        if self.check_ is not None:
+            out["root_rollout"] = {"checked": self.check_.checked,
+                                   "overruled": self.check_.overruled}
         slow = too_slow(self, self.instance_)
         if slow:
             out["too_slow"] = slow

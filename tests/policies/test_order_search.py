@@ -207,6 +207,31 @@ def test_improve_skip_is_a_permutation_no_worse_and_scored_right(seed, n, k, hor
         assert c <= c0 * (1 + 1e-9)
 
 
+@pytest.mark.parametrize("seed", range(6))
+def test_ruin_recreate_skip_is_a_permutation_no_worse_and_scored_right(seed):
+    """Ruin-and-recreate keeps every candidate once, returns the skip cost of what it returns
+    (on the same arrangements), never worse than the start, and accepts only improvements."""
+    inst = random_instance(10, 3, seed, walls=seed % 2 == 1)
+    rng = np.random.default_rng(seed)
+    sk = SkipOrder(inst)
+    for b in _some_beliefs(inst, rng, 2):
+        order = rng.permutation(b.candidates).astype(np.int64)
+        u = rng.random((12, inst.n_objects))
+        col, truepl = sk.samples(b, u)
+        arrays = sk._arrays(b, col, truepl)
+        ruins = np.stack([rng.integers(0, 2, 40), rng.integers(0, 99, 40),
+                          rng.integers(2, 6, 40)], axis=1)
+        c0 = okern.skip_cost(order, *arrays)
+        out, c, accepted = okern.ruin_recreate_skip(order, *arrays, ruins)
+        assert sorted(out.tolist()) == sorted(order.tolist())
+        assert c == pytest.approx(okern.skip_cost(out, *arrays), rel=1e-12)
+        assert c <= c0 * (1 + 1e-12)
+        if accepted == 0:
+            assert out.tolist() == order.tolist()
+        else:
+            assert c < c0
+
+
 def test_mcts_root_search_settings_are_checked_and_named():
     with pytest.raises(ValueError, match="root_search='fast'"):
         get("mcts", root_search="fast")
