@@ -11,6 +11,8 @@ policies, the Bayes optimum or a lower bound, and pomdp-py's POUCT, side by side
     .venv/bin/python benchmarks/bench_anytime.py --residual-sizes tpp100   # end-game sizes
     .venv/bin/python benchmarks/bench_anytime.py --families tpp100 --no-pouct \\
         --mcts-params '{"endgame_support": 16}'                          # an mcts option
+    .venv/bin/python benchmarks/bench_anytime.py --families tpp100 --seeds 0 1 \\
+        --compare '{"root_rollout": 4}'      # mcts settings, paired with the default
 
 Families: ``paper10`` (paper rule, 10 nodes, ``instances/generated/paper-n10-s*``); ``kx3``
 (K objects x 3 places, K = 4..8, 12-24 support, generated like ``hard-KxS``); ``big36`` and
@@ -434,6 +436,50 @@ def residual_sizes(family: str, hunts: int, policy: str = "salesman-replan",
               flush=True)
 
 
+def compare(families: list[str], variants: list[dict], hunts: int, seeds: list[int]) -> None:
+    """Paired comparison of ``mcts`` settings on the same hunts (no paper policies but
+    ``salesman``, no bound): for each family's first instance and each seed, the default
+    ``mcts`` of the benchmark (:func:`anytime_policies`) and the default with each of
+    ``variants`` applied, on ``sample_arrangements(inst, hunts, seed)``; one row per setting:
+    mean over all seeds' hunts, paired 95% interval of the per-hunt difference to
+    ``salesman`` and to the default (fractions of the reference's mean), ms per decision
+    (``decision_time_s / visits``). Costs are deterministic (every setting here is a function
+    of the belief key), so only the times depend on the load."""
+    for family in families:
+        inst = instances(family, False)[0]
+        support = len(inst.support - {inst.start})
+        base = {k: v for k, v in anytime_policies(support)["mcts"].items()
+                if k not in MCTS_EXTRA}
+        rows: dict[str, list] = {}
+        settings = [("salesman", "salesman", {}), ("mcts default", "mcts", base)]
+        settings += [(f"mcts {v}", "mcts", {**base, **v}) for v in variants]
+        for label, name, params in settings:
+            costs, dec, visits = [], 0.0, 0
+            for seed in seeds:
+                pol = get(name, **params)
+                pol.prepare(inst)
+                df = sh_opt.simulate(inst, [pol],
+                                     arrangements=sample_arrangements(inst, hunts, seed))
+                costs.extend(df.cost.tolist())
+                dec += float(df.decision_time_s.sum())
+                visits += int(df.visits.sum())
+            rows[label] = [np.array(costs), 1e3 * dec / max(visits, 1)]
+        sal, dflt = rows["salesman"][0], rows["mcts default"][0]
+        for label, (costs, ms) in rows.items():
+            txt = f"| {family} | seeds {seeds} x {hunts} | {label} | {costs.mean():.1f} |"
+            if label != "salesman":
+                d, lo, hi = rel_ci(costs, sal, sal.mean())
+                txt += f" {d:+.2%} [{lo:+.2%}, {hi:+.2%}] |"
+            else:
+                txt += " — |"
+            if label.startswith("mcts {"):
+                d, lo, hi = rel_ci(costs, dflt, dflt.mean())
+                txt += f" {d:+.2%} [{lo:+.2%}, {hi:+.2%}] |"
+            else:
+                txt += " — |"
+            print(txt + f" {ms:.0f} |", flush=True)
+
+
 def uptime() -> str:
     """The load line of ``uptime`` (the machine is shared: every number needs it)."""
     import subprocess
@@ -591,7 +637,34 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--decision-times", metavar="FAMILY", default=None,
                     help="only time every decision of the default mcts on --big-hunts hunts "
                          "of FAMILY's instance (median, p95, max)")
+    ap.add_argument("--compare", nargs="+", metavar="JSON", default=None,
+                    help="only compare mcts settings (JSON objects applied to the default) "
+                         "with the default and salesman on --big-hunts hunts per --seeds "
+                         "seed of each --families family (paired)")
+    ap.add_argument("--seeds", nargs="+", type=int, default=None,
+                    help="arrangement seeds of --compare (default: --seed)")
     args = ap.parse_args(argv)
+    if args.compare:
+        import json
+
+        variants = []
+        for text in args.compare:
+            try:
+                v = json.loads(text)
+            except json.JSONDecodeError as err:
+                ap.error(f"--compare: not JSON ({err})")
+            if not isinstance(v, dict):
+                ap.error(f"--compare: expected JSON objects, got {text!r}")
+            variants.append(v)
+        print(f"start: {uptime()}", flush=True)
+        warm_up()
+        print("| family | hunts | setting | mean cost | vs salesman, paired 95% | "
+              "vs default mcts, paired 95% | ms per decision |")
+        print("|---|---|---|---:|---|---|---:|", flush=True)
+        compare([f for fam in args.families for f in FAMILIES.get(fam, [fam])], variants,
+                args.big_hunts, args.seeds or [args.seed])
+        print(f"end: {uptime()}", flush=True)
+        return 0
     if args.residual_sizes:
         residual_sizes(args.residual_sizes, args.big_hunts)
         return 0
