@@ -44,7 +44,7 @@ from ..instance import Instance
 from ._lookahead import MEMO_LIMIT, BeliefView, key_stream
 from .base import Policy
 
-__all__ = ["PlanLeaf", "PASSES_MAX_CANDIDATES", "ROOT_SEARCHES", "OPT_SCANS", "OPT_NEIGHBOURS"]
+__all__ = ["PlanLeaf", "improved_tour", "PASSES_MAX_CANDIDATES", "ROOT_SEARCHES", "OPT_SCANS", "OPT_NEIGHBOURS"]
 
 #: How the root's order is improved: ``"insertion"`` (insertion moves over the whole order,
 #: the default), ``"opt"`` (2-opt + or-opt, neighbour lists), ``"skip"`` (moves on the sampled
@@ -64,6 +64,11 @@ SKIP_HORIZON = 20
 #: ``path_kicks`` without ``path_moves``: at most this many moves per path local search.
 PATH_MAX_MOVES = 1000
 
+#: What the kicks of ``path_kicks`` keep: a shorter path (``"length"``) or a lower sampled
+#: closed-loop cost (``"skip"``, on :data:`PATH_SKIP_SAMPLES` arrangements from the key).
+PATH_OBJECTIVES = ("length", "skip")
+PATH_SKIP_SAMPLES = 128
+
 #: ``root_search="insertion"``, ``root_passes=None``: two scans up to this many candidates,
 #: none beyond. A scan costs about ``candidates^3 x objects``: 0.03 s at 86 candidates x 100
 #: objects, 0.48 s at 155 x 200 (CPU, ``process_time``, load 5 on 2 cores).
@@ -78,6 +83,24 @@ OPT_SCANS = 20
 #: 1/3 to 1/16 of its time (0.09 s against 1.4 s CPU at 155 candidates x 200 objects, from
 #: the base's path); 5 neighbours stop earlier and higher.
 OPT_NEIGHBOURS = 8
+
+
+def improved_tour(instance: Instance, tour: np.ndarray, kicks: int, seed: int) -> np.ndarray:
+    """``tour`` (an open path from the start through the support nodes) improved on its length
+    by iterated local search (:func:`~sh_opt.policies._order_kernels.kick_path`, ``kicks``
+    double-bridge kicks drawn from ``seed`` and the prior's key): a function of the instance,
+    the tour and the seed."""
+    from . import _order_kernels as okern
+
+    tour = np.asarray(tour, dtype=np.int64)
+    head = tour[:1] if len(tour) and tour[0] == instance.start else tour[:0]
+    body = tour[len(head):]
+    if len(body) < 4 or not kicks:
+        return tour
+    cost = np.ascontiguousarray(instance.cost, dtype=float)
+    cuts = key_stream(seed, Belief.prior(instance).key, salt=7).integers(0, 1 << 30, (kicks, 3))
+    body = okern.kick_path(body, int(instance.start), cost, cuts, PATH_MAX_MOVES)[0]
+    return np.concatenate([head, body]).astype(np.int64)
 
 
 class PlanLeaf:
@@ -106,7 +129,7 @@ class PlanLeaf:
     def __init__(self, instance: Instance, base: Policy, root_passes: int | None,
                  tour: np.ndarray | None = None, root_search: str = "insertion",
                  seed: int = 0, repair: int = 0, path_moves: int = 0,
-                 path_kicks: int = 0) -> None:
+                 path_kicks: int = 0, path_objective: str = "length") -> None:
         if root_search not in ROOT_SEARCHES:
             raise ValueError(f"root_search={root_search!r} not understood; expected one of "
                              f"{', '.join(ROOT_SEARCHES)}")
@@ -114,6 +137,15 @@ class PlanLeaf:
         self.repair = int(repair)
         self.path_moves = int(path_moves)
         self.path_kicks = int(path_kicks)
+        if path_objective not in PATH_OBJECTIVES:
+            raise ValueError(f"path_objective={path_objective!r} not understood; expected one "
+                             f"of {', '.join(PATH_OBJECTIVES)}")
+        self.path_objective = path_objective
+        self.path_skip = None
+        if path_objective == "skip":
+            from ._order_skip import SkipOrder
+
+            self.path_skip = SkipOrder(instance)
         if getattr(base, "plan", None) is None:
             raise PolicyError(f"estimator 'plan' needs a base policy with plan(belief); "
                               f"{base.name!r} has none")
@@ -175,7 +207,14 @@ class PlanLeaf:
             if self.path_kicks:
                 cuts = key_stream(self.seed, belief.key, salt=5).integers(
                     0, 1 << 30, (self.path_kicks, 3))
-                order = okern.kick_path(order, int(belief.node), self.cost, cuts, moves)[0]
+                if self.path_skip is not None:
+                    u = key_stream(self.seed, belief.key, salt=8).random(
+                        (PATH_SKIP_SAMPLES, self.n_obj))
+                    col, truepl = self.path_skip.samples(belief, u)
+                    order = okern.kick_skip(order, *self.path_skip._arrays(belief, col, truepl),
+                                            cuts, moves)[0]
+                else:
+                    order = okern.kick_path(order, int(belief.node), self.cost, cuts, moves)[0]
             else:
                 order = okern.improve_path(order, int(belief.node), self.cost, moves)[0]
         return order

@@ -35,7 +35,8 @@ import numba
 import numpy as np
 
 __all__ = ["improve_order", "order_cost", "draw_placements", "skip_cost", "improve_skip",
-           "path_length", "improve_path", "kick_path", "ruin_recreate_skip"]
+           "path_length", "improve_path", "kick_path", "ruin_recreate_skip",
+           "kick_skip"]
 
 _REL = 1e-9
 
@@ -726,5 +727,54 @@ def ruin_recreate_skip(order: np.ndarray, start: int, cost: np.ndarray, np_ptr: 
         if c < best_c - 1e-9 * (1.0 + abs(best_c)):
             best[:] = out
             best_c = c
+            accepted += 1
+    return best, best_c, accepted
+
+
+@numba.njit(cache=True)
+def kick_skip(order: np.ndarray, start: int, cost: np.ndarray, np_ptr: np.ndarray,
+              np_pl: np.ndarray, pl_ptr: np.ndarray, pl_node: np.ndarray, post: np.ndarray,
+              col: np.ndarray, pl_obj: np.ndarray, truepl: np.ndarray, cuts: np.ndarray,
+              max_moves: int) -> tuple:  # pragma: no cover
+    """As :func:`kick_path` (double-bridge kicks, each followed by :func:`improve_path` on
+    path length), but a kicked local optimum is kept when its :func:`skip_cost` on the sampled
+    arrangements is lower by more than a relative ``1e-9``: a search over short paths for
+    the one of least closed-loop cost. Returns ``(order, skip cost, accepted kicks)``."""
+    m = len(order)
+    best = improve_path(order, start, cost, max_moves)[0]
+    best_c = skip_cost(best, start, cost, np_ptr, np_pl, pl_ptr, pl_node, post, col, pl_obj,
+                       truepl)
+    accepted = 0
+    if m < 4:
+        return best, best_c, accepted
+    cand = np.empty(m, dtype=np.int64)
+    for r in range(cuts.shape[0]):
+        a = cuts[r, 0] % m
+        b = cuts[r, 1] % m
+        c = cuts[r, 2] % m
+        i = min(a, b, c)
+        k = max(a, b, c)
+        j = a + b + c - i - k
+        if i == j or j == k:
+            continue
+        w = 0
+        for t in range(i):
+            cand[w] = best[t]
+            w += 1
+        for t in range(j, k):
+            cand[w] = best[t]
+            w += 1
+        for t in range(i, j):
+            cand[w] = best[t]
+            w += 1
+        for t in range(k, m):
+            cand[w] = best[t]
+            w += 1
+        out = improve_path(cand, start, cost, max_moves)[0]
+        sc = skip_cost(out, start, cost, np_ptr, np_pl, pl_ptr, pl_node, post, col, pl_obj,
+                       truepl)
+        if sc < best_c - 1e-9 * (1.0 + abs(best_c)):
+            best = out
+            best_c = sc
             accepted += 1
     return best, best_c, accepted

@@ -54,7 +54,7 @@ from ..errors import PolicyError
 from ..instance import Instance
 from ._endgame import ENDGAME_OBJECTS, EndGame
 from ._lookahead import ESTIMATORS, MEMO_LIMIT, CostToGo, base_settings, key_stream, prepared
-from ._mcts_plan import ROOT_SEARCHES, PlanLeaf
+from ._mcts_plan import PATH_OBJECTIVES, ROOT_SEARCHES, PlanLeaf, improved_tour
 from ._mcts_rollout import ROLLOUT_SAMPLES, RootRollout
 from .base import Policy, get, register, select
 from .rollout import check_base, check_settings, too_slow
@@ -208,7 +208,8 @@ class MCTS(Policy):
                  endgame_policy: str = "table-rollout",
                  endgame_params: dict | None = None, leaf_repair: int = 0,
                  decision: str = "q", path_moves: int = 0, path_kicks: int = 0,
-                 root_rollout: int = 0, rollout_samples: int = ROLLOUT_SAMPLES) -> None:
+                 root_rollout: int = 0, rollout_samples: int = ROLLOUT_SAMPLES,
+                 tour_kicks: int = 0, path_objective: str = "length") -> None:
         if not (isinstance(n_simulations, int) and n_simulations >= 1):
             raise ValueError(f"n_simulations={n_simulations!r} not understood; expected >= 1")
         if time_budget_s is not None and not time_budget_s > 0:
@@ -250,6 +251,13 @@ class MCTS(Policy):
             raise ValueError(f"rollout_samples={rollout_samples!r} not understood; "
                              "expected >= 1")
         self.root_rollout = root_rollout
+        if not (isinstance(tour_kicks, int) and tour_kicks >= 0):
+            raise ValueError(f"tour_kicks={tour_kicks!r} not understood; expected >= 0")
+        self.tour_kicks = tour_kicks
+        if path_objective not in PATH_OBJECTIVES:
+            raise ValueError(f"path_objective={path_objective!r} not understood; expected one "
+                             f"of {', '.join(PATH_OBJECTIVES)}")
+        self.path_objective = path_objective
         self.rollout_samples = rollout_samples
         if decision not in DECISIONS:
             raise ValueError(f"decision={decision!r} not understood; expected one of "
@@ -297,10 +305,12 @@ class MCTS(Policy):
             if self.tour or (self.tour is None and support > TOUR_SUPPORT):
                 sales = get("salesman")
                 sales.prepare(instance)
-                path = sales.path_.order
+                path = np.asarray(sales.path_.order, dtype=np.int64)
+                if self.tour_kicks:
+                    path = improved_tour(instance, path, self.tour_kicks, self.seed)
             self.leaf_ = PlanLeaf(instance, base, self.root_passes, path, self.root_search,
                                   self.seed, self.leaf_repair, self.path_moves,
-                                  self.path_kicks)
+                                  self.path_kicks, self.path_objective)
         self.check_ = None
         if self.root_rollout:
             if self.leaf_ is None:

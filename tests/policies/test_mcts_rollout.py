@@ -157,3 +157,57 @@ def test_settings_are_checked_and_named():
         pol.prepare(paper_rule(6, n_objects=2, seed=0))
     with pytest.raises(ValueError, match="top=0"):
         RootRollout(paper_rule(6, n_objects=2, seed=0), top=0)
+
+
+def test_improved_tour_keeps_the_start_first_and_is_no_longer():
+    """``tour_kicks``: the start stays first, every support node once, never longer; the
+    same seed gives the same tour."""
+    from sh_opt.policies._mcts_plan import improved_tour
+
+    inst = random_instance(16, 5, 7, walls=True)
+    sales = get("salesman")
+    sales.prepare(inst)
+    tour = np.asarray(sales.path_.order, dtype=np.int64)
+    cost = np.ascontiguousarray(inst.cost, dtype=float)
+    new = improved_tour(inst, tour, 200, 3)
+    assert new[0] == inst.start and sorted(new.tolist()) == sorted(tour.tolist())
+    assert okern.path_length(new[1:], inst.start, cost) <= \
+        okern.path_length(tour[1:], inst.start, cost) + 1e-9
+    assert improved_tour(inst, tour, 200, 3).tolist() == new.tolist()
+    assert improved_tour(inst, tour, 0, 3).tolist() == tour.tolist()
+
+
+def test_kick_skip_keeps_only_lower_closed_loop_costs():
+    """``path_objective="skip"``: the kernel returns a permutation whose skip cost it reports
+    (the same arrangements), never above the local search's starting optimum."""
+    from sh_opt.policies._order_skip import SkipOrder
+
+    for seed in range(4):
+        inst = random_instance(11, 4, seed, walls=seed % 2 == 0)
+        sk = SkipOrder(inst)
+        b = _beliefs(inst, seed, 1)[-1]
+        rng = np.random.default_rng(seed)
+        order = rng.permutation(b.candidates).astype(np.int64)
+        col, truepl = sk.samples(b, rng.random((16, inst.n_objects)))
+        arrays = sk._arrays(b, col, truepl)
+        start = okern.improve_path(order, int(b.node), sk.cost, 1000)[0]
+        out, c, acc = okern.kick_skip(order, *arrays, rng.integers(0, 99, (30, 3)), 1000)
+        assert sorted(out.tolist()) == sorted(order.tolist())
+        assert c == pytest.approx(okern.skip_cost(out, *arrays), rel=1e-12)
+        assert c <= okern.skip_cost(start, *arrays) * (1 + 1e-12)
+        assert acc > 0 or out.tolist() == start.tolist()
+
+
+def test_tour_kicks_and_path_objective_settings():
+    with pytest.raises(ValueError, match="tour_kicks=-1"):
+        get("mcts", tour_kicks=-1)
+    with pytest.raises(ValueError, match="path_objective='time'"):
+        get("mcts", path_objective="time")
+    inst = paper_rule(9, n_objects=3, seed=2)
+    for params in ({"tour": True, "tour_kicks": 50, "path_kicks": 5},
+                   {"path_kicks": 5, "path_objective": "skip"}):
+        pols = [get("mcts", n_simulations=10, estimator="plan", **params) for _ in range(2)]
+        for p in pols:
+            p.prepare(inst)
+        b = Belief.prior(inst).observe_mask(inst.start, 0)
+        assert pols[0].choose(b) == pols[1].choose(b)
