@@ -44,7 +44,8 @@ from ..instance import Instance
 from ._lookahead import MEMO_LIMIT, BeliefView, key_stream
 from .base import Policy
 
-__all__ = ["PlanLeaf", "improved_tour", "PASSES_MAX_CANDIDATES", "ROOT_SEARCHES", "OPT_SCANS", "OPT_NEIGHBOURS"]
+__all__ = ["PlanLeaf", "improved_tour", "PASSES_MAX_CANDIDATES", "ROOT_SEARCHES", "OPT_SCANS",
+           "OPT_NEIGHBOURS", "PATH_MAX_MOVES", "PATH_OBJECTIVES", "PATH_SKIP_SAMPLES"]
 
 #: How the root's order is improved: ``"insertion"`` (insertion moves over the whole order,
 #: the default), ``"opt"`` (2-opt + or-opt, neighbour lists), ``"skip"`` (moves on the sampled
