@@ -79,6 +79,18 @@ PLAN_SUPPORT = 30
 #: is good at 48 candidates and falls behind OR-Tools' tour beyond.
 TOUR_SUPPORT = 60
 
+#: ``path_kicks=None`` means :data:`PATH_KICKS` kicks beyond this many support nodes (where the
+#: root's order gets no insertion scans: ``_mcts_plan.PASSES_MAX_CANDIDATES``), none up to it.
+#: Paired hunts (``formulations/anytime.md`` §4.4): TPP-250 (155 support) -6.30% against
+#: ``salesman`` over 16 hunts with the kicks, -4.77% without; at 86 support (TPP-100) the
+#: default's insertion scans already re-optimise the order and the kicks did not help.
+KICK_SUPPORT = 100
+
+#: Double-bridge kicks of the iterated local search that re-optimises the root's starting
+#: order as an open path (:func:`~sh_opt.policies._order_kernels.kick_path`): about 0.2 s CPU
+#: at 155 candidates, 35 ms at 86.
+PATH_KICKS = 200
+
 #: ``max_support=None``: a batch runs ``mcts`` up to this many support nodes (rollout's
 #: :data:`~sh_opt.policies.rollout.EXPENSIVE_SUPPORT`, 120, skipped the 155-support TPP-250
 #: hunt). Measured there under the bench lock: 0.1-0.2 s per decision with its default 100
@@ -191,6 +203,26 @@ class MCTS(Policy):
         better (§4.3).
     decision
         ``"q"`` (default): the open root action of least ``Q``; ``"visits"``: of most visits.
+    path_moves, path_kicks, path_objective
+        ``plan`` only: re-optimise each root's starting order (the tour restricted to the
+        candidates, or the base's path) as an open path from the robot's node before the
+        order search: ``path_kicks`` double-bridge kicks of an iterated local search, each
+        followed by 2-opt / or-opt moves (at most ``path_moves`` per local search; 0:
+        :data:`~sh_opt.policies._mcts_plan.PATH_MAX_MOVES`), the kicks drawn from the root's
+        key (deterministic); ``path_kicks=0`` with ``path_moves > 0``: the local search only.
+        A kicked path is kept when shorter (``path_objective="length"``) or when its sampled
+        closed-loop cost is lower (``"skip"``). ``path_kicks=None`` (default):
+        :data:`PATH_KICKS` (200) beyond :data:`KICK_SUPPORT` (100) support nodes, else 0
+        (measured: ``formulations/anytime.md`` §4.4).
+    tour_kicks
+        With the tour: improve the ``salesman`` tour once in ``prepare`` by this many kicks of
+        the same iterated local search (0, default: as OR-Tools returns it).
+    root_rollout, rollout_samples
+        ``plan`` only: check the tree's decision closed loop: the ``root_rollout`` best root
+        actions and the plan's first node, scored by the sampled closed-loop cost of "go
+        there, then the rest of the order re-optimised, skipping useless nodes" on
+        ``rollout_samples`` arrangements (:class:`~sh_opt.policies._mcts_rollout.
+        RootRollout`; 0, default: off). Measured no better (§4.4).
     """
 
     name = "mcts"
@@ -207,7 +239,7 @@ class MCTS(Policy):
                  endgame_objects: int = ENDGAME_OBJECTS,
                  endgame_policy: str = "table-rollout",
                  endgame_params: dict | None = None, leaf_repair: int = 0,
-                 decision: str = "q", path_moves: int = 0, path_kicks: int = 0,
+                 decision: str = "q", path_moves: int = 0, path_kicks: int | None = None,
                  root_rollout: int = 0, rollout_samples: int = ROLLOUT_SAMPLES,
                  tour_kicks: int = 0, path_objective: str = "length") -> None:
         if not (isinstance(n_simulations, int) and n_simulations >= 1):
@@ -242,7 +274,7 @@ class MCTS(Policy):
         if not (isinstance(path_moves, int) and path_moves >= 0):
             raise ValueError(f"path_moves={path_moves!r} not understood; expected >= 0")
         self.path_moves = path_moves
-        if not (isinstance(path_kicks, int) and path_kicks >= 0):
+        if path_kicks is not None and not (isinstance(path_kicks, int) and path_kicks >= 0):
             raise ValueError(f"path_kicks={path_kicks!r} not understood; expected >= 0")
         self.path_kicks = path_kicks
         if not (isinstance(root_rollout, int) and root_rollout >= 0):
@@ -308,9 +340,12 @@ class MCTS(Policy):
                 path = np.asarray(sales.path_.order, dtype=np.int64)
                 if self.tour_kicks:
                     path = improved_tour(instance, path, self.tour_kicks, self.seed)
+            kicks = self.path_kicks
+            if kicks is None:
+                kicks = PATH_KICKS if support > KICK_SUPPORT else 0
             self.leaf_ = PlanLeaf(instance, base, self.root_passes, path, self.root_search,
-                                  self.seed, self.leaf_repair, self.path_moves,
-                                  self.path_kicks, self.path_objective)
+                                  self.seed, self.leaf_repair, self.path_moves, kicks,
+                                  self.path_objective)
         self.check_ = None
         if self.root_rollout:
             if self.leaf_ is None:

@@ -211,3 +211,21 @@ def test_tour_kicks_and_path_objective_settings():
             p.prepare(inst)
         b = Belief.prior(inst).observe_mask(inst.start, 0)
         assert pols[0].choose(b) == pols[1].choose(b)
+
+
+def test_path_kicks_default_by_support(monkeypatch):
+    """``path_kicks=None``: the kicks beyond ``KICK_SUPPORT`` support nodes only; an explicit
+    value wins either way."""
+    from sh_opt.policies import mcts as mcts_module
+
+    inst = paper_rule(9, n_objects=3, seed=1)
+    pol = get("mcts", estimator="plan")
+    pol.prepare(inst)
+    assert pol.leaf_.path_kicks == 0
+    monkeypatch.setattr(mcts_module, "KICK_SUPPORT", 3)
+    pol = get("mcts", estimator="plan")
+    pol.prepare(inst)
+    assert pol.leaf_.path_kicks == mcts_module.PATH_KICKS
+    pol = get("mcts", estimator="plan", path_kicks=0)
+    pol.prepare(inst)
+    assert pol.leaf_.path_kicks == 0
