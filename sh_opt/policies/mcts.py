@@ -20,7 +20,8 @@ simulation:
    nodes) or, beyond, the ``plan`` leaf (:class:`~sh_opt.policies._mcts_plan.PlanLeaf`: the
    parent's planned order without the visited node, scored open loop in one compiled pass;
    the root's order is the base's path, or beyond :data:`TOUR_SUPPORT` the ``salesman``
-   tour, improved by insertion moves);
+   tour restricted to the candidates, beyond :data:`KICK_SUPPORT` re-optimised as an open
+   path by an iterated local search (``path_kicks``), improved by insertion moves);
 3. **back up** along the path with full Bellman backups (DP-UCT, Keller & Helmert 2013):
    :math:`Q(b, a) = e_{n a} + \\sum_m p_m V(b \\oplus m)`, :math:`V(b) = \\min_a Q(b, a)` over
    the open actions. Exact chance nodes make these expectations exact, so no sampling noise
