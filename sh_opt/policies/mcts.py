@@ -20,7 +20,8 @@ simulation:
    nodes) or, beyond, the ``plan`` leaf (:class:`~sh_opt.policies._mcts_plan.PlanLeaf`: the
    parent's planned order without the visited node, scored open loop in one compiled pass;
    the root's order is the base's path, or beyond :data:`TOUR_SUPPORT` the ``salesman``
-   tour, improved by insertion moves);
+   tour restricted to the candidates, beyond :data:`KICK_SUPPORT` re-optimised as an open
+   path by an iterated local search (``path_kicks``), improved by insertion moves);
 3. **back up** along the path with full Bellman backups (DP-UCT, Keller & Helmert 2013):
    :math:`Q(b, a) = e_{n a} + \\sum_m p_m V(b \\oplus m)`, :math:`V(b) = \\min_a Q(b, a)` over
    the open actions. Exact chance nodes make these expectations exact, so no sampling noise
@@ -54,7 +55,8 @@ from ..errors import PolicyError
 from ..instance import Instance
 from ._endgame import ENDGAME_OBJECTS, EndGame
 from ._lookahead import ESTIMATORS, MEMO_LIMIT, CostToGo, base_settings, key_stream, prepared
-from ._mcts_plan import ROOT_SEARCHES, PlanLeaf
+from ._mcts_plan import PATH_OBJECTIVES, ROOT_SEARCHES, PlanLeaf, improved_tour
+from ._mcts_rollout import ROLLOUT_SAMPLES, RootRollout
 from .base import Policy, get, register, select
 from .rollout import check_base, check_settings, too_slow
 
@@ -77,6 +79,18 @@ PLAN_SUPPORT = 30
 #: support, 10 hunts) -4.1% without, -2.5% with. The compiled 2-opt path of ``salesman-replan``
 #: is good at 48 candidates and falls behind OR-Tools' tour beyond.
 TOUR_SUPPORT = 60
+
+#: ``path_kicks=None`` means :data:`PATH_KICKS` kicks beyond this many support nodes (where the
+#: root's order gets no insertion scans: ``_mcts_plan.PASSES_MAX_CANDIDATES``), none up to it.
+#: Paired hunts (``formulations/anytime.md`` §4.4): TPP-250 (155 support) -6.30% against
+#: ``salesman`` over 16 hunts with the kicks, -4.77% without; at 86 support (TPP-100) the
+#: default's insertion scans already re-optimise the order and the kicks did not help.
+KICK_SUPPORT = 100
+
+#: Double-bridge kicks of the iterated local search that re-optimises the root's starting
+#: order as an open path (:func:`~sh_opt.policies._order_kernels.kick_path`): about 0.2 s CPU
+#: at 155 candidates, 35 ms at 86.
+PATH_KICKS = 200
 
 #: ``max_support=None``: a batch runs ``mcts`` up to this many support nodes (rollout's
 #: :data:`~sh_opt.policies.rollout.EXPENSIVE_SUPPORT`, 120, skipped the 155-support TPP-250
@@ -190,6 +204,26 @@ class MCTS(Policy):
         better (§4.3).
     decision
         ``"q"`` (default): the open root action of least ``Q``; ``"visits"``: of most visits.
+    path_moves, path_kicks, path_objective
+        ``plan`` only: re-optimise each root's starting order (the tour restricted to the
+        candidates, or the base's path) as an open path from the robot's node before the
+        order search: ``path_kicks`` double-bridge kicks of an iterated local search, each
+        followed by 2-opt / or-opt moves (at most ``path_moves`` per local search; 0:
+        :data:`~sh_opt.policies._mcts_plan.PATH_MAX_MOVES`), the kicks drawn from the root's
+        key (deterministic); ``path_kicks=0`` with ``path_moves > 0``: the local search only.
+        A kicked path is kept when shorter (``path_objective="length"``) or when its sampled
+        closed-loop cost is lower (``"skip"``). ``path_kicks=None`` (default):
+        :data:`PATH_KICKS` (200) beyond :data:`KICK_SUPPORT` (100) support nodes, else 0
+        (measured: ``formulations/anytime.md`` §4.4).
+    tour_kicks
+        With the tour: improve the ``salesman`` tour once in ``prepare`` by this many kicks of
+        the same iterated local search (0, default: as OR-Tools returns it).
+    root_rollout, rollout_samples
+        ``plan`` only: check the tree's decision closed loop: the ``root_rollout`` best root
+        actions and the plan's first node, scored by the sampled closed-loop cost of "go
+        there, then the rest of the order re-optimised, skipping useless nodes" on
+        ``rollout_samples`` arrangements (:class:`~sh_opt.policies._mcts_rollout.
+        RootRollout`; 0, default: off). Measured no better (§4.4).
     """
 
     name = "mcts"
@@ -206,7 +240,9 @@ class MCTS(Policy):
                  endgame_objects: int = ENDGAME_OBJECTS,
                  endgame_policy: str = "table-rollout",
                  endgame_params: dict | None = None, leaf_repair: int = 0,
-                 decision: str = "q") -> None:
+                 decision: str = "q", path_moves: int = 0, path_kicks: int | None = None,
+                 root_rollout: int = 0, rollout_samples: int = ROLLOUT_SAMPLES,
+                 tour_kicks: int = 0, path_objective: str = "length") -> None:
         if not (isinstance(n_simulations, int) and n_simulations >= 1):
             raise ValueError(f"n_simulations={n_simulations!r} not understood; expected >= 1")
         if time_budget_s is not None and not time_budget_s > 0:
@@ -236,6 +272,26 @@ class MCTS(Policy):
         if not (isinstance(leaf_repair, int) and leaf_repair >= 0):
             raise ValueError(f"leaf_repair={leaf_repair!r} not understood; expected >= 0")
         self.leaf_repair = leaf_repair
+        if not (isinstance(path_moves, int) and path_moves >= 0):
+            raise ValueError(f"path_moves={path_moves!r} not understood; expected >= 0")
+        self.path_moves = path_moves
+        if path_kicks is not None and not (isinstance(path_kicks, int) and path_kicks >= 0):
+            raise ValueError(f"path_kicks={path_kicks!r} not understood; expected >= 0")
+        self.path_kicks = path_kicks
+        if not (isinstance(root_rollout, int) and root_rollout >= 0):
+            raise ValueError(f"root_rollout={root_rollout!r} not understood; expected >= 0")
+        if not (isinstance(rollout_samples, int) and rollout_samples >= 1):
+            raise ValueError(f"rollout_samples={rollout_samples!r} not understood; "
+                             "expected >= 1")
+        self.root_rollout = root_rollout
+        if not (isinstance(tour_kicks, int) and tour_kicks >= 0):
+            raise ValueError(f"tour_kicks={tour_kicks!r} not understood; expected >= 0")
+        self.tour_kicks = tour_kicks
+        if path_objective not in PATH_OBJECTIVES:
+            raise ValueError(f"path_objective={path_objective!r} not understood; expected one "
+                             f"of {', '.join(PATH_OBJECTIVES)}")
+        self.path_objective = path_objective
+        self.rollout_samples = rollout_samples
         if decision not in DECISIONS:
             raise ValueError(f"decision={decision!r} not understood; expected one of "
                              f"{', '.join(DECISIONS)}")
@@ -282,9 +338,22 @@ class MCTS(Policy):
             if self.tour or (self.tour is None and support > TOUR_SUPPORT):
                 sales = get("salesman")
                 sales.prepare(instance)
-                path = sales.path_.order
+                path = np.asarray(sales.path_.order, dtype=np.int64)
+                if self.tour_kicks:
+                    path = improved_tour(instance, path, self.tour_kicks, self.seed)
+            kicks = self.path_kicks
+            if kicks is None:
+                kicks = PATH_KICKS if support > KICK_SUPPORT else 0
             self.leaf_ = PlanLeaf(instance, base, self.root_passes, path, self.root_search,
-                                  self.seed, self.leaf_repair)
+                                  self.seed, self.leaf_repair, self.path_moves, kicks,
+                                  self.path_objective)
+        self.check_ = None
+        if self.root_rollout:
+            if self.leaf_ is None:
+                raise PolicyError(f"mcts: root_rollout needs the 'plan' leaf; the estimator "
+                                  f"here is {self.estimator_!r}")
+            self.check_ = RootRollout(instance, self.root_rollout, self.rollout_samples,
+                                      self.seed)
         self.tree_: dict[tuple[int, int, int], _Node] = {}
         self.rng_ = rng if rng is not None else np.random.default_rng(self.seed)
         self.stats_ = {"decisions": 0, "simulations": 0, "reused_nodes": 0,
@@ -502,9 +571,14 @@ class MCTS(Policy):
         q = np.array([a.q for a in acts])[order]
         n = np.array([-a.n for a in acts], dtype=float)[order]
         cand = cand[order]
-        if self.decision == "visits":  # the most visited action; ties: least Q
-            return select(cand, n, q, belief.instance.cost[belief.node, cand])
-        return select(cand, q, n, belief.instance.cost[belief.node, cand])
+        travel = belief.instance.cost[belief.node, cand]
+        keys = (n, q, travel) if self.decision == "visits" else (q, n, travel)
+        choice = select(cand, *keys)
+        if self.check_ is None or root.plan is None or not len(root.plan):
+            return choice
+        ranked = [choice] + [int(cand[i]) for i in np.lexsort((cand, *reversed(keys)))
+                             if int(cand[i]) != choice]
+        return self.check_.choose(belief, root.plan, ranked)
 
     def info(self) -> dict[str, Any]:
         stats = getattr(self, "stats_", None)
@@ -520,6 +594,9 @@ class MCTS(Policy):
         }
         if self.endgame_ is not None:
             out["endgame"] = self.endgame_.info()
+        if self.check_ is not None:
+            out["root_rollout"] = {"checked": self.check_.checked,
+                                   "overruled": self.check_.overruled}
         slow = too_slow(self, self.instance_)
         if slow:
             out["too_slow"] = slow
