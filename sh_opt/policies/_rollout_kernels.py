@@ -425,11 +425,21 @@ def base_value(base, cur, visited, found, d, memo, sc):  # pragma: no cover
 
     ``J(s) = e[cur, a] + sum_m p(m) J(a, visited + a, found + m)``, ``a`` the base's move,
     ``J = 0`` once every object is found and the tabled optimum once one table holds the
-    unfound objects; evaluated depth first on an explicit stack (one frame per move).
+    unfound objects; evaluated depth first on an explicit stack (one frame per move). The
+    cheap rules run in :func:`_cheap_value` (the same numbers, about twice as fast).
     """
     full = d.full
     if found == full:
         return 0.0
+    if base <= 2 or d.sub_k == 0:
+        return _cheap_value(base if base <= 2 else 0, cur, visited, found, d, memo, sc, base)
+    return _table_base_value(base, cur, visited, found, d, memo, sc)
+
+
+@njit(cache=True)
+def _table_base_value(base, cur, visited, found, d, memo, sc):  # pragma: no cover
+    """:func:`base_value` of ``table-greedy`` (with tables; ``found`` not ``full``)."""
+    full = d.full
     t = exact_table(cur, visited, found, d)
     if t >= 0.0:
         return t
@@ -478,11 +488,226 @@ def base_value(base, cur, visited, found, d, memo, sc):  # pragma: no cover
 
 
 @njit(cache=True)
+def _cheap_value(rule, cur, visited, found, d, memo, sc, tag):  # pragma: no cover
+    """:func:`base_value` of cheap rule ``rule`` (memo tag ``tag``): the same loop with every
+    array read out of ``d`` and ``sc`` once, before it starts, and the per-state steps
+    written on those arrays (:func:`_posterior_a`, :func:`_cheap_move_a`,
+    :func:`_outcomes_a`, :func:`_exact_a`, :func:`_key_a`: the arithmetic of
+    :func:`posterior`, :func:`_cheap_rule`, :func:`outcomes`, :func:`exact_table` and
+    :func:`canonical_key` in the same order, so the same numbers bit for bit; tested equal).
+
+    Why: numba counts references to an array each time it is read out of a NamedTuple or
+    sliced to a row (out-of-line atomic calls), and in :func:`base_value`'s loop these
+    counts were about half of the time of a cheap rule's state (1.7 against 0.9 us per state
+    at 24 support; ``formulations/anytime.md``, section 7, "Reference counts"). The
+    ``table-greedy`` states keep :func:`base_value`'s loop: written this way they measured
+    slower (8 against 5.2 us per state), for reasons not found.
+    """
+    n_obj, n, full, sub_k = d.n_obj, d.n_nodes, d.full, d.sub_k
+    cost, pl_obj, pl_prob, pl_mask = d.cost, d.pl_obj, d.pl_prob, d.pl_mask
+    obj_support, node_ptr, node_pl = d.obj_support, d.node_ptr, d.node_pl
+    lookup, stride, offset, values = d.sub_lookup, d.sub_stride, d.sub_offset, d.sub_values
+    radix, obj_nodes, obj_ns, pat2dig = d.sub_radix, d.sub_obj_nodes, d.sub_obj_ns, d.sub_pat2dig
+    t = _exact_a(cur, visited, found, full, n_obj, n, sub_k, lookup, stride, offset, values,
+                 radix, obj_nodes, obj_ns, pat2dig)
+    if t >= 0.0:
+        return t
+    key = _key_a(cur, visited, found, n_obj, n, obj_support) * N_TAGS + tag
+    v = memo.get(key, -1.0)
+    if v >= 0.0:
+        return v
+    f_cur, f_vis, f_found, f_act = sc.f_cur, sc.f_vis, sc.f_found, sc.f_act
+    f_key, f_i, f_nout, f_tot = sc.f_key, sc.f_i, sc.f_nout, sc.f_tot
+    out_p, out_m, post, nlive, mass = sc.out_p, sc.out_m, sc.post, sc.nlive, sc.mass
+    pany, nexp, hit, nhit = sc.pany, sc.nexp, sc.hit, sc.nhit
+    top = 0
+    s_cur, s_vis, s_found, s_key = cur, visited, found, key  # the state to open (s_key >= 0)
+    while True:
+        if s_key >= 0:  # open its frame at row top: the rule's move and its outcomes
+            _posterior_a(s_vis, s_found, pl_obj, pl_prob, pl_mask, mass, post, nlive)
+            a = _cheap_move_a(rule, s_cur, cost, post, n, node_ptr, node_pl, pl_obj, pany, nexp)
+            n_out = _outcomes_a(a, post, nlive, n_obj, node_ptr, node_pl, pl_obj, hit, nhit,
+                                out_p, out_m, top)
+            f_cur[top], f_vis[top], f_found[top], f_act[top] = (s_cur, s_vis | (np.int64(1) << a),
+                                                                s_found, a)
+            f_key[top], f_i[top], f_nout[top], f_tot[top] = s_key, 0, n_out, 0.0
+            s_key = -1
+        i = f_i[top]
+        if i < f_nout[top]:
+            f_i[top] = i + 1
+            a = f_act[top]
+            vis = f_vis[top]
+            f = f_found[top] | out_m[top, i]
+            p = out_p[top, i]
+            if f == full:
+                continue
+            t = _exact_a(a, vis, f, full, n_obj, n, sub_k, lookup, stride, offset, values,
+                         radix, obj_nodes, obj_ns, pat2dig)
+            if t >= 0.0:
+                f_tot[top] += p * t
+                continue
+            k = _key_a(a, vis, f, n_obj, n, obj_support) * N_TAGS + tag
+            v = memo.get(k, -1.0)
+            if v >= 0.0:
+                f_tot[top] += p * v
+                continue
+            top += 1
+            s_cur, s_vis, s_found, s_key = a, vis, f, k
+            continue
+        v = cost[f_cur[top], f_act[top]] + f_tot[top]
+        memo[f_key[top]] = v
+        if top == 0:
+            return v
+        top -= 1
+        f_tot[top] += out_p[top, f_i[top] - 1] * v
+
+
+# Array-level twins of the per-state steps, for _cheap_value only (see its docstring); each
+# is the arithmetic of the named function on ``d``, in the same order.
+@njit(**_INLINE)
+def _key_a(cur, visited, found, n_obj, n, obj_support):  # pragma: no cover
+    """:func:`canonical_key`."""
+    union = np.int64(0)
+    for k in range(n_obj):
+        if not (found >> k) & 1:
+            union |= obj_support[k]
+    return ((found * n + cur) << n) | (visited & union)
+
+
+@njit(**_INLINE)
+def _posterior_a(visited, found, pl_obj, pl_prob, pl_mask, mass, post, nlive):  # pragma: no cover
+    """:func:`posterior` (``mask_posterior`` itself, then the live counts)."""
+    mask_posterior(pl_obj, pl_prob, pl_mask, visited, found, mass, post)
+    for o in range(len(nlive)):
+        nlive[o] = 0
+    for j in range(len(post)):
+        if post[j] > 0.0:
+            nlive[pl_obj[j]] += 1
+
+
+@njit(**_INLINE)
+def _outcomes_a(a, post, nlive, n_obj, node_ptr, node_pl, pl_obj, hit, nhit, out_p, out_m,
+                row):  # pragma: no cover
+    """:func:`outcomes`, into row ``row`` of ``out_p``/``out_m``."""
+    for o in range(n_obj):
+        hit[o] = 0.0
+        nhit[o] = 0
+    for r in range(node_ptr[a], node_ptr[a + 1]):
+        j = node_pl[r]
+        if post[j] > 0.0:
+            o = pl_obj[j]
+            hit[o] += post[j]
+            nhit[o] += 1
+    n_out = 1
+    out_p[row, 0] = 1.0
+    out_m[row, 0] = 0
+    for o in range(n_obj):
+        if nhit[o] == 0:
+            continue
+        bit = np.int64(1) << o
+        q = min(hit[o], 1.0)
+        if q >= 1.0 or nhit[o] == nlive[o]:
+            for i in range(n_out):
+                out_m[row, i] |= bit
+        else:
+            for i in range(n_out):
+                out_p[row, n_out + i] = out_p[row, i] * q
+                out_m[row, n_out + i] = out_m[row, i] | bit
+                out_p[row, i] = out_p[row, i] * (1.0 - q)
+            n_out *= 2
+    return n_out
+
+
+@njit(**_INLINE)
+def _cheap_move_a(rule, cur, cost, post, n, node_ptr, node_pl, pl_obj, pany,
+                  nexp):  # pragma: no cover
+    """:func:`_cheap_rule` from local node ``cur`` (``first = cost[cur]``), with
+    :func:`p_any`."""
+    for a in range(n):
+        acc = 1.0
+        last = -1
+        s = 0.0
+        for r in range(node_ptr[a], node_ptr[a + 1]):
+            j = node_pl[r]
+            o = pl_obj[j]
+            if o != last:
+                if last >= 0:
+                    acc *= 1.0 - min(s, 1.0)
+                last = o
+                s = 0.0
+            s += post[j]
+        if last >= 0:
+            acc *= 1.0 - min(s, 1.0)
+        pany[a] = max(1.0 - acc, 0.0)
+    if rule == 2:
+        for a in range(n):
+            nexp[a] = 0.0
+            for r in range(node_ptr[a], node_ptr[a + 1]):
+                nexp[a] += post[node_pl[r]]
+    best = -1
+    bs = np.inf
+    bc = np.inf
+    for a in range(n):
+        if pany[a] <= 0.0:
+            continue
+        c = cost[cur, a]
+        if rule == 0:
+            s = c / pany[a]
+        elif rule == 1:
+            s = c
+        else:
+            s = c / nexp[a]
+        if best < 0 or s < bs - _REL * abs(bs) or (s <= bs + _REL * abs(bs) and c < bc):
+            best = a
+            bs = s
+            bc = c
+    return best
+
+
+@njit(**_INLINE)
+def _exact_a(cur, visited, found, full, n_obj, n, sub_k, lookup, stride, offset, values, radix,
+             obj_nodes, obj_ns, pat2dig):  # pragma: no cover
+    """:func:`exact_table` (with :func:`table_value` and :func:`digit`)."""
+    if sub_k == 0:
+        return -1.0
+    s = lookup[full & ~found]
+    if s < 0:
+        return -1.0
+    code = np.int64(0)
+    for o in range(n_obj):
+        st = stride[s, o]
+        if st != 0:
+            if (found >> o) & 1:
+                dg = radix[o] - 1
+            else:
+                pat = np.int64(0)
+                for i in range(obj_ns[o]):
+                    if (visited >> obj_nodes[o, i]) & 1:
+                        pat |= np.int64(1) << i
+                dg = pat2dig[o, pat]
+            code += dg * st
+    return values[offset[s] + code * n + cur]
+
+
+@njit(**_INLINE)
 def min_base_value(cur, visited, found, d, memo, bases, sc):  # pragma: no cover
-    """``V0``: the least of the bases' exact values ``J`` at a state."""
+    """``V0``: the least of the bases' exact values ``J`` at a state.
+
+    Inlined, and the done state, the tables and the memo are looked at before
+    :func:`base_value` is called (what it would return first): a call passes ``d`` and
+    ``sc`` by value, i.e. counts references to their 54 arrays, and most values asked for
+    here are already in the memo."""
+    if found == d.full:
+        return 0.0
+    t = exact_table(cur, visited, found, d)
+    if t >= 0.0:
+        return t
+    ck = canonical_key(cur, visited, found, d) * N_TAGS
     best = np.inf
     for b in bases:
-        v = base_value(b, cur, visited, found, d, memo, sc)
+        v = memo.get(ck + b, -1.0)
+        if v < 0.0:
+            v = base_value(b, cur, visited, found, d, memo, sc)
         if v < best:
             best = v
     return best
