@@ -169,3 +169,67 @@ def test_local_state_maps_visited_nodes_and_the_robot():
     assert cur == local[a]
     assert visited >> local[a] & 1
     assert bin(visited).count("1") == sum(1 for g in local if b.visited >> g & 1)
+
+
+@njit(cache=False)
+def _twin_steps(cur, visited, found, rule, d, sc):  # pragma: no cover
+    """Each per-state step of ``_cheap_value`` on arrays and on ``d``, side by side."""
+    n_pl, k, n = len(d.pl_obj), d.n_obj, d.n_nodes
+    post, post_a = np.empty(n_pl), np.empty(n_pl)
+    nlive, nlive_a = np.empty(k, dtype=np.int64), np.empty(k, dtype=np.int64)
+    kern.posterior(visited, found, d, np.empty(k), post, nlive)
+    kern._posterior_a(visited, found, d.pl_obj, d.pl_prob, d.pl_mask, np.empty(k), post_a,
+                      nlive_a)
+    pany, pany_a, nexp, nexp_a = np.empty(n), np.empty(n), np.zeros(n), np.zeros(n)
+    move = kern._cheap_rule(rule, d.cost[cur], post, d, pany, nexp)
+    move_a = kern._cheap_move_a(rule, cur, d.cost, post, n, d.node_ptr, d.node_pl, d.pl_obj,
+                                pany_a, nexp_a)
+    n_out = n_out_a = 0
+    out_p, out_m = np.zeros((1, d.max_out)), np.zeros((1, d.max_out), dtype=np.int64)
+    out_pa, out_ma = np.zeros((3, d.max_out)), np.zeros((3, d.max_out), dtype=np.int64)
+    if move >= 0:
+        n_out = kern.outcomes(move, post, nlive, d, np.empty(k), np.empty(k, dtype=np.int64),
+                              out_p[0], out_m[0])
+        n_out_a = kern._outcomes_a(move, post, nlive, k, d.node_ptr, d.node_pl, d.pl_obj,
+                                   np.empty(k), np.empty(k, dtype=np.int64), out_pa, out_ma, 2)
+    exact = kern.exact_table(cur, visited, found, d)
+    exact_a = kern._exact_a(cur, visited, found, d.full, k, n, d.sub_k, d.sub_lookup,
+                            d.sub_stride, d.sub_offset, d.sub_values, d.sub_radix,
+                            d.sub_obj_nodes, d.sub_obj_ns, d.sub_pat2dig)
+    key = kern.canonical_key(cur, visited, found, d)
+    key_a = kern._key_a(cur, visited, found, k, n, d.obj_support)
+    return ((post, nlive, pany, nexp, move, out_p[0, :n_out], out_m[0, :n_out], exact, key),
+            (post_a, nlive_a, pany_a, nexp_a, move_a, out_pa[2, :n_out_a], out_ma[2, :n_out_a],
+             exact_a, key_a))
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(n_nodes=st.integers(4, 10), n_objects=st.integers(2, 5), seed=st.integers(0, 10**6),
+       steps=st.integers(0, 4), disjoint=st.booleans())
+def test_the_cheap_base_loop_equals_the_general_loop_bit_for_bit(n_nodes, n_objects, seed,
+                                                                 steps, disjoint):
+    """``_cheap_value`` (arrays read out once, array-level twins of the per-state steps) gives
+    the same numbers, bit for bit, as the general base-value loop on ``d`` (the one
+    ``table-greedy`` runs), step by step and for the whole value, with and without tables."""
+    from sh_opt.policies._rollout_core import new_scratch
+
+    n_nodes = max(n_nodes, 3 * n_objects + 1) if disjoint else n_nodes
+    inst = sh_opt.generate(n_nodes, n_objects=n_objects, seed=seed, max_locations=3,
+                           min_locations=2 if disjoint else 1, exclude_start=disjoint,
+                           disjoint=disjoint)
+    for entries in (0, 1 << 16):
+        d, nodes = build_arrays(inst, entries)
+        sc = new_scratch(d, 4)
+        local = {int(g): i for i, g in enumerate(nodes)}
+        b = _walk(inst, seed, steps)
+        if b.done:
+            return
+        visited, cur = local_state(b, local)
+        cur, visited, found = max(cur, 0), np.int64(visited), np.int64(b.found)
+        for rule in (0, 1, 2):
+            general, arrays = _twin_steps(cur, visited, found, rule, d, sc)
+            for x, y in zip(general, arrays, strict=True):
+                np.testing.assert_array_equal(x, y)
+            v = kern._cheap_value(rule, cur, visited, found, d, kern.new_memo(), sc, rule)
+            w = kern._table_base_value(rule, cur, visited, found, d, kern.new_memo(), sc)
+            assert v == w  # exact, not approximate
