@@ -1,4 +1,11 @@
-"""Exact cost of table-rollout settings on hunts; prints gaps against cached optima."""
+"""Exact cost of table-rollout settings on hunts; prints gaps against cached optima.
+
+    .venv/bin/python formulations/results/scripts/evalset.py '{}' all53          # the 53 hunts
+    .venv/bin/python formulations/results/scripts/evalset.py '{}' 7:12-17,8:12-17 # the holdout
+
+Each line: instance, gap, seconds, and the exact expected cost (``repr``, so two runs can be
+compared digit for digit) and the optimum.
+"""
 
 import json
 import sys
@@ -51,5 +58,6 @@ for fam, inst in insts:
     worst = max(worst, g)
     if g > 1.0:
         over.append(inst.name)
-    print(f"{inst.name} {g:+.3f}% ({time.time() - t:.0f}s)", flush=True)
+    print(f"{inst.name} {g:+.3f}% ({time.time() - t:.0f}s) expected_cost {v!r} optimum {o!r}",
+          flush=True)
 print(f"SUMMARY {settings} {which}: worst {worst:+.3f}%, over 1%: {over}")
