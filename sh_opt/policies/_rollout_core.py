@@ -80,8 +80,10 @@ class Scratch(NamedTuple):
     successor bounds of one state (:func:`~sh_opt.policies._rollout_kernels.successor_bounds`:
     ``dig`` the objects' table digits, ``code`` each sub-hunt's table address, ``g_p``/``g_m``/
     ``g_n`` every node's outcomes, ``g_lb`` their bounds, ``g_ncg``/``g_cgo``/``g_cgd`` the
-    objects whose digit a look changes and by how much, ``pend_a``/``pend_i`` the outcomes
-    still to bound over every sub-hunt)."""
+    objects whose digit a look changes and by how much, ``pend_a``/``pend_i``/``pend_m`` the
+    outcomes still to bound over every sub-hunt, sorted by mask, ``pend_lb`` their bounds,
+    ``pend_nc``/``pend_o``/``pend_d`` their changed objects that are not found in them and
+    the address change, ``run_lo`` where each run of one mask starts)."""
 
     f_cur: np.ndarray
     f_vis: np.ndarray
@@ -113,6 +115,12 @@ class Scratch(NamedTuple):
     g_cgd: np.ndarray
     pend_a: np.ndarray
     pend_i: np.ndarray
+    pend_m: np.ndarray
+    pend_lb: np.ndarray
+    pend_nc: np.ndarray
+    pend_o: np.ndarray
+    pend_d: np.ndarray
+    run_lo: np.ndarray
 
 
 def new_scratch(d: HuntArrays, n_hard: int) -> Scratch:
@@ -128,7 +136,9 @@ def new_scratch(d: HuntArrays, n_hard: int) -> Scratch:
                    np.zeros(n), np.zeros(n), np.zeros(k), ints(k), ints(max(1, n_hard)),
                    np.zeros(max(1, n_hard)), ints(k), ints(max(1, len(d.sub_masks))),
                    np.zeros((n, mo)), ints(n, mo), ints(n), np.zeros((n, mo)), ints(n),
-                   ints(n, k), ints(n, k), ints(n * mo), ints(n * mo))
+                   ints(n, k), ints(n, k), ints(n * mo), ints(n * mo), ints(n * mo),
+                   np.zeros(n * mo), ints(n * mo), ints(n * mo, k), ints(n * mo, k),
+                   ints(n * mo + 1))
 
 
 def _local_nodes(instance: Instance) -> np.ndarray:

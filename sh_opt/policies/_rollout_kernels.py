@@ -271,6 +271,9 @@ def successor_bounds(visited, found, post, nlive, pany, d, sc, n_hard):  # pragm
     dig, code, hard_i = sc.dig, sc.code, sc.hard_i
     g_p, g_m, g_n, g_lb = sc.g_p, sc.g_m, sc.g_n, sc.g_lb
     g_ncg, g_cgo, g_cgd, pend_a, pend_i = sc.g_ncg, sc.g_cgo, sc.g_cgd, sc.pend_a, sc.pend_i
+    pend_m, pend_lb, pend_nc, pend_o, pend_d = (sc.pend_m, sc.pend_lb, sc.pend_nc, sc.pend_o,
+                                                sc.pend_d)
+    run_lo = sc.run_lo
     tabled = d.sub_k > 0
     n_pend = 0
     for a in range(n):
@@ -319,28 +322,57 @@ def successor_bounds(visited, found, post, nlive, pany, d, sc, n_hard):  # pragm
                 g_lb[a, i] = lb
                 continue
             g_lb[a, i] = 0.0
-            pend_a[n_pend] = a
-            pend_i[n_pend] = i
+            # pending, kept sorted by the outcome's mask (insertion): runs of one mask
+            r = n_pend
+            while r > 0 and pend_m[r - 1] > m:
+                pend_a[r], pend_i[r], pend_m[r] = pend_a[r - 1], pend_i[r - 1], pend_m[r - 1]
+                r -= 1
+            pend_a[r], pend_i[r], pend_m[r] = a, i, m
             n_pend += 1
     if n_pend == 0:
         return
+    # The maxima over every sub-hunt of the pending outcomes. A sub-hunt that holds an object
+    # found in the outcome is skipped (once per run of one mask), so the changed digits of
+    # the found objects never matter; only those of the other changed objects are added
+    # (``pend_nc``/``pend_o``/``pend_d``). The same values as reading each pending outcome's
+    # address ``off[s] + c n + a`` sub-hunt by sub-hunt (integer arithmetic), in another
+    # order; a maximum does not depend on the order.
+    n_run = 0
+    for r in range(n_pend):
+        a = pend_a[r]
+        m = pend_m[r]
+        pend_lb[r] = 0.0
+        nc = 0
+        for j in range(g_ncg[a]):
+            o = g_cgo[a, j]
+            if not (m >> o) & 1:
+                pend_o[r, nc] = o
+                pend_d[r, nc] = g_cgd[a, j] * n
+                nc += 1
+        pend_nc[r] = nc
+        if r == 0 or m != pend_m[r - 1]:
+            run_lo[n_run] = r
+            n_run += 1
+    run_lo[n_run] = n_pend
     for s in range(len(masks)):
         cs = code[s]
         if cs < 0:
             continue
         ms = masks[s]
-        base = off[s]
-        for r in range(n_pend):
-            a = pend_a[r]
-            i = pend_i[r]
-            if ms & g_m[a, i]:
+        row = off[s] + cs * n
+        for g in range(n_run):
+            lo = run_lo[g]
+            if ms & pend_m[lo]:
                 continue
-            c = cs
-            for j in range(g_ncg[a]):
-                c += g_cgd[a, j] * stride[s, g_cgo[a, j]]
-            v = vals[base + c * n + a]
-            if v > g_lb[a, i]:
-                g_lb[a, i] = v
+            for r in range(lo, run_lo[g + 1]):
+                x = row + pend_a[r]
+                for j in range(pend_nc[r]):
+                    x += pend_d[r, j] * stride[s, pend_o[r, j]]
+                v = vals[x]
+                if v > pend_lb[r]:
+                    pend_lb[r] = v
+    for r in range(n_pend):
+        g_lb[pend_a[r], pend_i[r]] = pend_lb[r]
 
 
 @njit(**_INLINE)

@@ -134,6 +134,25 @@ def test_successor_bounds_equal_the_tables_bound_per_successor():
     assert checked > 100
 
 
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(n_nodes=st.integers(5, 9), n_objects=st.integers(4, 5), seed=st.integers(0, 10**6),
+       hunt=st.integers(0, 3))
+def test_successor_bounds_equal_the_tables_bound_with_shared_nodes(n_nodes, n_objects, seed,
+                                                                   hunt):
+    """The same where placements share nodes (a look changes the digits of several objects,
+    found and not found in one outcome): the pending outcomes' maxima, read mask run by mask
+    run with only the unfound changed objects' address changes, are bound() of each
+    successor."""
+    inst = sh_opt.generate(n_nodes, n_objects=n_objects, seed=seed, max_locations=3)
+    pol = get("table-rollout", table_entries=1 << 16)
+    pol.prepare(inst)
+    d, sc = pol.data_, pol.scratch_
+    assert d.sub_k >= 2
+    fm = found_masks(inst, [int(x) for x in sample_arrangements(inst, hunt + 1, seed)[hunt]])
+    b = Belief.prior(inst)
+    _check_hunt(pol, d, sc, fm, b.observe_mask(inst.start, fm.get(inst.start, 0)))
+
+
 def _check_hunt(pol, d, sc, fm, b) -> int:
     from sh_opt.policies import _rollout_kernels as kern
 
