@@ -725,10 +725,10 @@ def _exact_a(cur, visited, found, full, n_obj, n, sub_k, lookup, stride, offset,
 def min_base_value(cur, visited, found, d, memo, bases, sc):  # pragma: no cover
     """``V0``: the least of the bases' exact values ``J`` at a state.
 
-    Inlined, and the done state, the tables and the memo are looked at before
-    :func:`base_value` is called (what it would return first): a call passes ``d`` and
-    ``sc`` by value, i.e. counts references to their 54 arrays, and most values asked for
-    here are already in the memo."""
+    Inlined; the done state, the tables and the memo are looked at before the loop of
+    :func:`base_value` is called (what it would return first), and the loop is called
+    directly: a call passes ``d`` and ``sc`` by value, i.e. counts references to their 60
+    arrays, and most values asked for here are already in the memo."""
     if found == d.full:
         return 0.0
     t = exact_table(cur, visited, found, d)
@@ -736,10 +736,14 @@ def min_base_value(cur, visited, found, d, memo, bases, sc):  # pragma: no cover
         return t
     ck = canonical_key(cur, visited, found, d) * N_TAGS
     best = np.inf
+    cheap_only = d.sub_k == 0
     for b in bases:
         v = memo.get(ck + b, -1.0)
-        if v < 0.0:
-            v = base_value(b, cur, visited, found, d, memo, sc)
+        if v < 0.0:  # what base_value calls, without its call
+            if b <= 2 or cheap_only:
+                v = _cheap_value(b if b <= 2 else 0, cur, visited, found, d, memo, sc, b)
+            else:
+                v = _table_base_value(b, cur, visited, found, d, memo, sc)
         if v < best:
             best = v
     return best
