@@ -77,7 +77,13 @@ def _store(tb, ctr, key, value, exact, act):  # pragma: no cover
             return
         keys[i] = key
         ctr[C_ENTRIES] += 1
-    elif flags[i] == 1 or (exact == 0 and vals[i] >= value):
+    elif flags[i] == 1:
+        return
+    elif exact != 1:  # a lower bound: keep the larger; complete (0) if either one is
+        if vals[i] < value:
+            vals[i] = value
+        if exact == 0:
+            flags[i] = 0
         return
     vals[i] = value
     flags[i] = exact
@@ -103,8 +109,12 @@ def grow(tb, new_cap):  # pragma: no cover
 
 
 @njit(cache=True)
-def _child_bound(m, visited, found, pb, tb, sc, ctr):  # pragma: no cover
-    """Lower bound (and exactness) of the state after observing ``m`` with ``found``."""
+def _child_bound(m, visited, found, pb, tb, sc, ctr, lazy):  # pragma: no cover
+    """Lower bound (and exactness) of the state after observing ``m`` with ``found``.
+
+    With ``lazy`` (the search, with subset tables and stored child bounds), the bound is the
+    table bound alone, stored as *pending* (flag 2): :func:`search` adds ``state_bound`` if it
+    ever expands the state (most children are only bounded, never expanded)."""
     if found == pb.full:
         return 0.0, True
     keys, vals, flags = tb.keys, tb.vals, tb.flags
@@ -122,6 +132,9 @@ def _child_bound(m, visited, found, pb, tb, sc, ctr):  # pragma: no cover
     if t_exact:  # the unfound objects are one tabled sub-hunt: its optimum (move: least Q)
         _store(tb, ctr, key, tv, 1, -1)
         return tv, True
+    if lazy and pb.store_child_bounds:
+        _store(tb, ctr, key, tv, 2, -1)
+        return tv, False
     h = max(state_bound(m, hpost, found, pb, sc), tv)
     if pb.store_child_bounds:  # keep the bound: it is looked up again from other parents
         _store(tb, ctr, key, h, 0, -1)
@@ -171,7 +184,7 @@ def _outcomes(d, a, cur, m, found, pb, sc):  # pragma: no cover
 
 
 @njit(cache=True)
-def _build_action(d, a, cur, m, visited, found, pb, tb, sc, ctr):  # pragma: no cover
+def _build_action(d, a, cur, m, visited, found, pb, tb, sc, ctr, lazy):  # pragma: no cover
     """Fill slot ``a`` of depth ``d`` with the move to ``m``: outcomes, child bounds, Q bound."""
     n = _outcomes(d, a, cur, m, found, pb, sc)
     o_p, o_f, o_lb, o_ex = sc.o_p[d, a], sc.o_f[d, a], sc.o_lb[d, a], sc.o_ex[d, a]
@@ -179,7 +192,7 @@ def _build_action(d, a, cur, m, visited, found, pb, tb, sc, ctr):  # pragma: no 
     c = pb.cost[cur, m]
     total = c
     for i in range(n):
-        lb, ex = _child_bound(m, v2, o_f[i], pb, tb, sc, ctr)
+        lb, ex = _child_bound(m, v2, o_f[i], pb, tb, sc, ctr, lazy)
         o_lb[i] = lb
         o_ex[i] = 1 if ex else 0
         total += o_p[i] * lb
@@ -202,14 +215,15 @@ def prepare_state(d, visited, found, pb, sc):  # pragma: no cover
 
 
 @njit(cache=True)
-def build_actions(d, cur, visited, found, pb, tb, sc, ctr):  # pragma: no cover
-    """Fill every candidate move of the state at depth ``d``; return their number."""
+def build_actions(d, cur, visited, found, pb, tb, sc, ctr, lazy):  # pragma: no cover
+    """Fill every candidate move of the state at depth ``d``; return their number (``lazy``:
+    as in :func:`_child_bound`)."""
     order, a_q = sc.order[d], sc.a_q[d]
     cand = prepare_state(d, visited, found, pb, sc)
     na = 0
     for m in range(pb.n_nodes):
         if (cand >> m) & 1:
-            _build_action(d, na, cur, m, visited, found, pb, tb, sc, ctr)
+            _build_action(d, na, cur, m, visited, found, pb, tb, sc, ctr, lazy)
             # insertion sort by the Q bound; equal bounds keep node order
             i = na
             while i > 0 and a_q[order[i - 1]] > a_q[na]:
@@ -231,9 +245,10 @@ def search(cur, visited, found, beta, d, observe, pb, tb, sc, ctr):  # pragma: n
     """
     key = np.int64(-1)
     lb0 = 0.0
+    lazy = pb.lazy_bounds
     if observe:
         prepare_state(d, visited, found, pb, sc)
-        _build_action(d, 0, cur, cur, visited, found, pb, tb, sc, ctr)
+        _build_action(d, 0, cur, cur, visited, found, pb, tb, sc, ctr, lazy)
         sc.order[d][0] = 0
         na = 1
     else:
@@ -243,12 +258,16 @@ def search(cur, visited, found, beta, d, observe, pb, tb, sc, ctr):  # pragma: n
         key = canonical_key(cur, visited, found, pb)
         i = _slot(keys, key)
         lb0 = -1.0
+        pending = False
+        fresh = True
         if keys[i] == key:
             if flags[i] == 1:
                 return vals[i], True
             lb0 = vals[i]
             if lb0 >= beta:
                 return lb0, False
+            pending = flags[i] == 2  # the table bound alone: add state_bound now
+            fresh = False
         ctr[C_EXPANDED] += 1
         if ctr[C_EXPANDED] >= ctr[C_MAX_EXPAND] or ctr[C_STOP]:
             ctr[C_ABORT] = 1
@@ -262,11 +281,20 @@ def search(cur, visited, found, beta, d, observe, pb, tb, sc, ctr):  # pragma: n
             if t_exact:
                 _store(tb, ctr, key, tv, 1, -1)
                 return tv, True
-            lb0 = max(state_bound(cur, sc.post[d], found, pb, sc), tv)
+            lb0 = tv
+            pending = True
+            if lazy and lb0 >= beta:  # (state_bound left pending: not needed here)
+                _store(tb, ctr, key, lb0, 2, -1)
+                return lb0, False
+        if pending:
+            if not fresh:  # (a fresh state's posterior is in place)
+                mask_posterior(pb.pl_obj, pb.pl_prob, pb.pl_mask, visited, found, sc.mass,
+                               sc.post[d])
+            lb0 = max(state_bound(cur, sc.post[d], found, pb, sc), lb0)
             if lb0 >= beta:
                 _store(tb, ctr, key, lb0, 0, -1)
                 return lb0, False
-        na = build_actions(d, cur, visited, found, pb, tb, sc, ctr)
+        na = build_actions(d, cur, visited, found, pb, tb, sc, ctr, lazy)
     a_node, a_cost, a_q = sc.a_node[d], sc.a_cost[d], sc.a_q[d]
     a_nout, order = sc.a_nout[d], sc.order[d]
     o_p, o_f, o_lb, o_ex = sc.o_p, sc.o_f, sc.o_lb, sc.o_ex
@@ -340,7 +368,7 @@ def policy_value(  # pragma: no cover
     key = np.int64(-1)
     if observe:
         prepare_state(d, visited, found, pb, sc)
-        _build_action(d, 0, cur, cur, visited, found, pb, bt, sc, frozen)
+        _build_action(d, 0, cur, cur, visited, found, pb, bt, sc, frozen, _NO)
         a = 0
     else:
         if found == pb.full:
@@ -362,7 +390,7 @@ def policy_value(  # pragma: no cover
         if mv >= 0 and (prepare_state(d, visited, found, pb, sc) >> mv) & 1:
             _outcomes(d, 0, cur, mv, found, pb, sc)  # the memo's optimal move: no bounds
         else:
-            build_actions(d, cur, visited, found, pb, bt, sc, frozen)
+            build_actions(d, cur, visited, found, pb, bt, sc, frozen, _NO)
             a = sc.order[d][0]
     m = sc.a_node[d][a]
     v2 = visited | (np.int64(1) << m)
@@ -480,7 +508,7 @@ def improved_value(  # pragma: no cover
         return iv.vals[i]
     if ctr[C_FULL] or ctr[C_STOP] or ictr[C_FULL]:
         return np.nan
-    na = build_actions(d, cur, visited, found, pb, bt, sc, frozen)
+    na = build_actions(d, cur, visited, found, pb, bt, sc, frozen, _NO)
     best = np.inf
     best_m = -1
     for r in range(min(na, width)):

@@ -49,6 +49,10 @@ class SearchConfig:
         the dense one, whose reads are faster, and the dense tables would leave at least
         4 objects to the search; else dense), ``"dense"`` or
         ``"compact"`` (an error if the supports overlap).
+    lazy_bounds : bool
+        With subset tables, a child state that is only bounded (not expanded) gets the table
+        bound alone; ``state_bound`` is added when the search expands it
+        (``formulations/optimal.md``, "Lazy child bounds").
     """
 
     max_table_entries: int | None = None
@@ -56,6 +60,7 @@ class SearchConfig:
     store_child_bounds: bool = bool(_STORE_CHILD_BOUNDS)
     max_arrangements: int = _OFFLINE_MAX_ARRANGEMENTS
     table_layout: str = "auto"
+    lazy_bounds: bool = True
 
     def __post_init__(self) -> None:
         for name in ("max_table_entries", "max_table_k"):
@@ -76,7 +81,9 @@ class ProblemData(NamedTuple):
 
     Scalars: ``n_obj``, ``n_nodes``, ``full`` (the mask of every object),
     ``max_arrangements`` (cap of the perfect-information bound's enumeration),
-    ``store_child_bounds`` (1: store the bounds of children not expanded). Arrays: ``cost``
+    ``store_child_bounds`` (1: store the bounds of children not expanded), ``lazy_bounds``
+    (1: the search's child bounds are the table bound alone until expanded; set with the
+    tables). Arrays: ``cost``
     (solver nodes), ``pl_obj``, ``pl_prob``, ``pl_mask`` (object, prior, node mask of each
     placement), ``obj_support`` (node mask of each object), ``node_ptr``/``node_pl`` (the
     placements containing each node, CSR), ``pl_dist``, ``pair_path``
@@ -91,6 +98,7 @@ class ProblemData(NamedTuple):
     full: int
     max_arrangements: int
     store_child_bounds: int
+    lazy_bounds: int
     cost: np.ndarray
     pl_obj: np.ndarray
     pl_prob: np.ndarray
@@ -244,7 +252,7 @@ class Problem:
         stride, size = transversal_radix(obj_count, obj_single, _HELD_KARP_MAX_ENTRIES)
         hk = held_karp_paths(cost, stride, size, obj_first, obj_count, pl_node)
         self.pb = ProblemData(
-            k, n, (1 << k) - 1, config.max_arrangements, int(config.store_child_bounds),
+            k, n, (1 << k) - 1, config.max_arrangements, int(config.store_child_bounds), 0,
             cost,
             t.obj.astype(np.int64),
             t.prob.astype(np.float64),
@@ -318,7 +326,8 @@ class Problem:
         budget = DEFAULT_MAX_ENTRIES if cfg.max_table_entries is None else cfg.max_table_entries
         self.tables = build_tables(self.pb, self._obj_nodes, budget, cfg.max_table_k,
                                    max_seconds=max_seconds, layout=cfg.table_layout)
-        self.pb = self.pb._replace(**self.tables.fields())
+        self.pb = self.pb._replace(**self.tables.fields(), lazy_bounds=int(
+            cfg.lazy_bounds and cfg.store_child_bounds and self.tables.k > 0))
         self._tables_built = True
 
     def state(self, node: int, visited: int, found: int) -> tuple[int, int, int]:

@@ -728,6 +728,8 @@ def table_bound(cur, visited, found, pb):  # pragma: no cover
     idx = pb.sub_lookup[unfound]
     if idx >= 0:
         return _subset_value(idx, cur, digits, pb, dig), True
+    if pb.sub_compact:
+        return _compact_max(cur, found, digits, pb, dig), False
     best = 0.0
     for s in range(len(pb.sub_masks)):
         if pb.sub_masks[s] & found:
@@ -736,6 +738,47 @@ def table_bound(cur, visited, found, pb):  # pragma: no cover
         if v > best:
             best = v
     return best, False
+
+
+@njit(cache=True)
+def _compact_max(cur, found, digits, pb, dig):  # pragma: no cover
+    """The largest :math:`V_A(c, D)` over the compact tables of unfound objects, in two
+    passes: the slot starts of every subset first, then their minima. The reads of the large
+    table are cache misses; in the second pass their addresses are independent of one
+    another, so the processor overlaps them (measured: see ``formulations/optimal.md``,
+    "Lazy child bounds")."""
+    n_sub = len(pb.sub_masks)
+    starts = np.empty(n_sub, dtype=np.int64)
+    which = np.empty(n_sub, dtype=np.int64)
+    n = 0
+    for s in range(n_sub):
+        if pb.sub_masks[s] & found:
+            continue
+        members = pb.sub_members[s]
+        for r in range(len(members)):
+            dig[r] = digits[members[r]]
+        starts[n] = pb.sub_offset[s] + _compact_base(members, pb.sub_stride[s], pb.sub_radix,
+                                                     pb.sub_nunobs, pb.sub_cum, pb.sub_ctot,
+                                                     dig)
+        which[n] = s
+        n += 1
+    best = 0.0
+    values, unobs, nunobs, cost = pb.sub_values, pb.sub_unobs, pb.sub_nunobs, pb.cost
+    for i in range(n):
+        members = pb.sub_members[which[i]]
+        slot = starts[i]
+        low = np.inf
+        for r in range(len(members)):
+            o = members[r]
+            d = digits[o]
+            for j in range(nunobs[o, d]):
+                v = cost[cur, unobs[o, d, j]] + values[slot]
+                slot += 1
+                if v < low:
+                    low = v
+        if low > best and low < np.inf:
+            best = low
+    return best
 
 
 @njit(cache=True)

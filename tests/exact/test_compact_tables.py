@@ -253,3 +253,33 @@ def test_the_table_fill_stops_at_its_time_and_keeps_the_filled_subsets(monkeypat
     ref = solve(inst, config=SearchConfig(max_table_entries=0))
     assert res["status"] is SolveStatus.OPTIMAL
     assert res["expected_cost"] == pytest.approx(ref.expected_cost, rel=1e-9)
+
+
+@PROPERTY
+@given(disjoint_instances(max_nodes=8, max_objects=4), st.integers(0, 10_000))
+def test_two_pass_compact_max_is_the_max_over_the_unfound_subsets(inst, seed):
+    """table_bound's two-pass maximum over the compact tables (_compact_max) equals the
+    one-pass maximum of _subset_value over the tabled subsets with no found member, on
+    random trajectories (pair tables, so that most states are not exact)."""
+    from sh_opt.exact.tablebase import object_digits
+
+    rng = np.random.default_rng(seed)
+    prob = _tables(inst, "compact", 2)
+    assume(prob.tables.k == 2)
+    pb = prob.pb
+    start = _after_start(inst)
+    belief = start[int(rng.integers(len(start)))][1]
+    while not belief.done:
+        cur, visited, found = prob.state(belief.node, belief.visited, belief.found)
+        value, exact = table_bound(cur, visited, found, pb)
+        if not exact:
+            digits = np.zeros(pb.n_obj, dtype=np.int64)
+            object_digits(visited, found, pb, digits)
+            dig = np.zeros(2, dtype=np.int64)
+            ref = max([_subset_value(s, cur, digits, pb, dig)
+                       for s in range(len(pb.sub_masks)) if not int(pb.sub_masks[s]) & found]
+                      + [0.0])
+            assert value == ref
+        m = int(rng.choice(belief.candidates))
+        outs = outcome_distribution(belief, m)
+        belief = belief.observe_mask(m, outs[int(rng.integers(len(outs)))][1])

@@ -509,11 +509,13 @@ def test_subset_tables_bound_and_are_exact_on_their_objects(inst, seed, k):
 
 
 @PROPERTY
-@given(tiny_instances(max_nodes=6, max_objects=4), st.sampled_from([0, 2, 3]))
-def test_solve_with_partial_tables_equals_brute_force(inst, k):
-    """Search plus subset tables of size k (0: none) gives the brute-force optimum, and the
-    returned policy has the reported value through Belief states."""
-    res = solve(inst, config=SearchConfig(max_table_k=k) if k else NO_TABLES)
+@given(tiny_instances(max_nodes=6, max_objects=4), st.sampled_from([0, 2, 3]), st.booleans())
+def test_solve_with_partial_tables_equals_brute_force(inst, k, lazy):
+    """Search plus subset tables of size k (0: none), with or without lazy child bounds,
+    gives the brute-force optimum, and the returned policy has the reported value through
+    Belief states."""
+    res = solve(inst, config=SearchConfig(max_table_k=k, lazy_bounds=lazy) if k
+                else NO_TABLES)
     assert res.status is SolveStatus.OPTIMAL
     assert res.expected_cost == pytest.approx(brute_force_optimum(inst), rel=1e-9, abs=1e-12)
     ev = sum(p * policy_value(inst, res.policy, b) for p, b in _after_start(inst))
@@ -658,3 +660,44 @@ def test_cli_solve_max_memory_is_the_searchs_budget(capsys):
             main(["solve", str(path), "--max-memory", bad])
         assert exc.value.code == 2
         assert "--max-memory" in capsys.readouterr().err
+
+
+@PROPERTY
+@given(tiny_instances(max_nodes=6, max_objects=4), st.integers(0, 10_000),
+       st.sampled_from([2, 3]), st.integers(1, 30))
+def test_memo_entries_bound_the_optimum_with_lazy_child_bounds(inst, seed, k, budget):
+    """After a budgeted search with lazy child bounds, every memo entry met on random
+    trajectories is at most the brute-force optimum of its state (pending entries, flag 2,
+    and completed bounds, flag 0) or equal to it (exact entries, flag 1)."""
+    from sh_opt.exact._problem import _kernel, _Table
+
+    K = _kernel()
+    prob = Problem(inst, config=SearchConfig(max_table_k=k, lazy_bounds=True))
+    prob.ensure_tables()
+    memo = _Table()
+    memo.ctr[K.C_MAX_EXPAND] = budget
+    while True:
+        K.search(prob.local[inst.start], 0, 0, np.inf, 0, True, prob.pb, memo.arrays, prob.sc,
+                 memo.ctr)
+        if not memo.ctr[K.C_FULL]:
+            break
+        memo.grow()
+    keys, vals, flags, _ = memo.arrays
+    entry = {int(q): (float(v), int(f)) for q, v, f in zip(keys, vals, flags, strict=True)
+             if q != -1}
+    assert set(f for _, f in entry.values()) <= {0, 1, 2}
+    rng = np.random.default_rng(seed)
+    start = _after_start(inst)
+    belief = start[int(rng.integers(len(start)))][1]
+    while not belief.done:
+        cur, visited, found = prob.state(belief.node, belief.visited, belief.found)
+        got = entry.get(prob.key(cur, visited, found))
+        if got is not None:
+            opt = brute_force_value(inst, belief)
+            if got[1] == 1:
+                assert got[0] == pytest.approx(opt, rel=1e-9, abs=1e-12)
+            else:
+                assert got[0] <= opt * (1 + 1e-9) + 1e-12
+        m = int(rng.choice(belief.candidates))
+        outs = outcome_distribution(belief, m)
+        belief = belief.observe_mask(m, outs[int(rng.integers(len(outs)))][1])
