@@ -235,6 +235,15 @@ def build_actions(d, cur, visited, found, pb, tb, sc, ctr, lazy):  # pragma: no 
     return na
 
 
+@njit(cache=True)
+def _popcount(x):  # pragma: no cover
+    n = 0
+    while x:
+        x &= x - 1
+        n += 1
+    return n
+
+
 @njit(cache=True, nogil=True)
 def search(cur, visited, found, beta, d, observe, pb, tb, sc, ctr):  # pragma: no cover
     """Optimal expected remaining cost of a state if below ``beta`` (see the module docstring).
@@ -242,6 +251,11 @@ def search(cur, visited, found, beta, d, observe, pb, tb, sc, ctr):  # pragma: n
     With ``observe`` the node is a chance node: observe ``cur`` at no cost, then go on (the
     free look at the start node); nothing is stored for it. One self-recursive function,
     because numba cannot cache mutually recursive ones.
+
+    A state's static bound is the table bound, raised by ``state_bound`` only at states with
+    more than ``pb.state_bound_above`` unfound objects (with ``k``-subset tables: ``k +``
+    :attr:`~sh_opt.exact._problem.SearchConfig.state_bound_gap`; without: every state); a
+    child bound stored lazily (flag 2, :func:`_child_bound`) gets it when expanded.
     """
     key = np.int64(-1)
     lb0 = 0.0
@@ -287,10 +301,11 @@ def search(cur, visited, found, beta, d, observe, pb, tb, sc, ctr):  # pragma: n
                 _store(tb, ctr, key, lb0, 2, -1)
                 return lb0, False
         if pending:
-            if not fresh:  # (a fresh state's posterior is in place)
-                mask_posterior(pb.pl_obj, pb.pl_prob, pb.pl_mask, visited, found, sc.mass,
-                               sc.post[d])
-            lb0 = max(state_bound(cur, sc.post[d], found, pb, sc), lb0)
+            if _popcount(pb.full & ~found) > pb.state_bound_above:
+                if not fresh:  # (a fresh state's posterior is in place)
+                    mask_posterior(pb.pl_obj, pb.pl_prob, pb.pl_mask, visited, found, sc.mass,
+                                   sc.post[d])
+                lb0 = max(state_bound(cur, sc.post[d], found, pb, sc), lb0)
             if lb0 >= beta:
                 _store(tb, ctr, key, lb0, 0, -1)
                 return lb0, False
@@ -451,15 +466,6 @@ def greedy_value(cur, visited, found, d, observe, pb, ev, sc, ctr):  # pragma: n
     if not observe:
         _store(ev, ctr, key, value, 1, m)
     return value
-
-
-@njit(cache=True)
-def _popcount(x):  # pragma: no cover
-    n = 0
-    while x:
-        x &= x - 1
-        n += 1
-    return n
 
 
 @njit(cache=True, nogil=True)

@@ -53,6 +53,12 @@ class SearchConfig:
         With subset tables, a child state that is only bounded (not expanded) gets the table
         bound alone; ``state_bound`` is added when the search expands it
         (``formulations/optimal.md``, "Lazy child bounds").
+    state_bound_gap : int or None
+        With ``k``-subset tables, the search adds the closed-form ``state_bound`` to the
+        table bound only at states with more than ``k + state_bound_gap`` unfound objects
+        (``None``: at every state). Measured on 10 x 3 (``k = 6``): it exceeded the table
+        bound at 1-7% of the states the search proved, and leaving it out halved the
+        search's CPU time at the same number of expansions.
     """
 
     max_table_entries: int | None = None
@@ -61,9 +67,10 @@ class SearchConfig:
     max_arrangements: int = _OFFLINE_MAX_ARRANGEMENTS
     table_layout: str = "auto"
     lazy_bounds: bool = True
+    state_bound_gap: int | None = 4
 
     def __post_init__(self) -> None:
-        for name in ("max_table_entries", "max_table_k"):
+        for name in ("max_table_entries", "max_table_k", "state_bound_gap"):
             v = getattr(self, name)
             if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 0):
                 raise ValueError(f"SearchConfig.{name} = {v!r} not understood; "
@@ -83,7 +90,8 @@ class ProblemData(NamedTuple):
     ``max_arrangements`` (cap of the perfect-information bound's enumeration),
     ``store_child_bounds`` (1: store the bounds of children not expanded), ``lazy_bounds``
     (1: the search's child bounds are the table bound alone until expanded; set with the
-    tables). Arrays: ``cost``
+    tables), ``state_bound_above`` (the search adds ``state_bound`` only at states with more
+    unfound objects; -1: at all; set with the tables). Arrays: ``cost``
     (solver nodes), ``pl_obj``, ``pl_prob``, ``pl_mask`` (object, prior, node mask of each
     placement), ``obj_support`` (node mask of each object), ``node_ptr``/``node_pl`` (the
     placements containing each node, CSR), ``pl_dist``, ``pair_path``
@@ -99,6 +107,7 @@ class ProblemData(NamedTuple):
     max_arrangements: int
     store_child_bounds: int
     lazy_bounds: int
+    state_bound_above: int
     cost: np.ndarray
     pl_obj: np.ndarray
     pl_prob: np.ndarray
@@ -252,7 +261,7 @@ class Problem:
         stride, size = transversal_radix(obj_count, obj_single, _HELD_KARP_MAX_ENTRIES)
         hk = held_karp_paths(cost, stride, size, obj_first, obj_count, pl_node)
         self.pb = ProblemData(
-            k, n, (1 << k) - 1, config.max_arrangements, int(config.store_child_bounds), 0,
+            k, n, (1 << k) - 1, config.max_arrangements, int(config.store_child_bounds), 0, -1,
             cost,
             t.obj.astype(np.int64),
             t.prob.astype(np.float64),
@@ -326,8 +335,12 @@ class Problem:
         budget = DEFAULT_MAX_ENTRIES if cfg.max_table_entries is None else cfg.max_table_entries
         self.tables = build_tables(self.pb, self._obj_nodes, budget, cfg.max_table_k,
                                    max_seconds=max_seconds, layout=cfg.table_layout)
-        self.pb = self.pb._replace(**self.tables.fields(), lazy_bounds=int(
-            cfg.lazy_bounds and cfg.store_child_bounds and self.tables.k > 0))
+        k = self.tables.k
+        self.pb = self.pb._replace(
+            **self.tables.fields(),
+            lazy_bounds=int(cfg.lazy_bounds and cfg.store_child_bounds and k > 0),
+            state_bound_above=-1 if k == 0 or cfg.state_bound_gap is None
+            else k + cfg.state_bound_gap)
         self._tables_built = True
 
     def state(self, node: int, visited: int, found: int) -> tuple[int, int, int]:

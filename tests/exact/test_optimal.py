@@ -509,13 +509,15 @@ def test_subset_tables_bound_and_are_exact_on_their_objects(inst, seed, k):
 
 
 @PROPERTY
-@given(tiny_instances(max_nodes=6, max_objects=4), st.sampled_from([0, 2, 3]), st.booleans())
-def test_solve_with_partial_tables_equals_brute_force(inst, k, lazy):
-    """Search plus subset tables of size k (0: none), with or without lazy child bounds,
+@given(tiny_instances(max_nodes=6, max_objects=4), st.sampled_from([0, 2, 3]), st.booleans(),
+       st.sampled_from([None, 0, 4]))
+def test_solve_with_partial_tables_equals_brute_force(inst, k, lazy, gap):
+    """Search plus subset tables of size k (0: none), with or without lazy child bounds and
+    with state_bound at every state (gap None), above k unfound objects (0) or the default,
     gives the brute-force optimum, and the returned policy has the reported value through
     Belief states."""
-    res = solve(inst, config=SearchConfig(max_table_k=k, lazy_bounds=lazy) if k
-                else NO_TABLES)
+    res = solve(inst, config=SearchConfig(max_table_k=k, lazy_bounds=lazy,
+                                          state_bound_gap=gap) if k else NO_TABLES)
     assert res.status is SolveStatus.OPTIMAL
     assert res.expected_cost == pytest.approx(brute_force_optimum(inst), rel=1e-9, abs=1e-12)
     ev = sum(p * policy_value(inst, res.policy, b) for p, b in _after_start(inst))
