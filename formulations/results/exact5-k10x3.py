@@ -1,7 +1,8 @@
 """10 x 3 (k10x3 family) seed SEED with the target's limits: 600 s, 8 GB (exact5; a copy of
 /work/notes/int4/k10x3_600.py with the seed and the limit as arguments).
 
-Usage: flock /work/notes/bench.lock .venv/bin/python formulations/results/exact5-k10x3.py SEED [LIMIT]
+Usage: flock /work/notes/bench.lock \
+    .venv/bin/python formulations/results/exact5-k10x3.py SEED [LIMIT]
 """
 import os
 import resource

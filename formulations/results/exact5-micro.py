@@ -6,11 +6,11 @@ import numpy as np
 from numba import njit
 
 import sh_opt
-from sh_opt.exact._problem import Problem, _kernel
+from sh_opt.belief import mask_posterior as _mp
+from sh_opt.exact._problem import Problem
+from sh_opt.exact.bounds import state_bound
 from sh_opt.exact.solve import _with_memory
 from sh_opt.exact.tablebase import _subset_value, object_digits, table_bound
-from sh_opt.exact.bounds import state_bound
-from sh_opt.belief import mask_posterior as _mp
 
 mp = njit(cache=True)(_mp)
 seed = int(sys.argv[1]) if len(sys.argv) > 1 else 3

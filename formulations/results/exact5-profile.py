@@ -9,10 +9,10 @@ import time
 import numpy as np
 
 import sh_opt
-from sh_opt.exact._problem import Problem, _Table, _kernel
-from sh_opt.exact.solve import _with_memory, _policy_value, _ratio_value
-from sh_opt.exact.tablebase import table_bound
+from sh_opt.exact._problem import Problem, _kernel, _Table
 from sh_opt.exact.bounds import state_bound
+from sh_opt.exact.solve import _policy_value, _ratio_value, _with_memory
+from sh_opt.exact.tablebase import table_bound
 
 seed, target, max_states = int(sys.argv[1]), float(sys.argv[2]), int(sys.argv[3])
 n_obj = int(sys.argv[4]) if len(sys.argv) > 4 else 10
