@@ -55,10 +55,14 @@ DEFAULT_TABLE_ENTRIES = 1 << 26
 #: ``formulations/results/table-rollout.md``). ``work_q3`` is off (0): with 40 the p95 per
 #: decision at 24 support was 3.2 ms, but on 8 x 3 seeds 6-11 (not those it was chosen on)
 #: four hunts ended 1.0-2.8% above the optimum; with 0 the worst of the 12 seeds is +1.02%
-#: and the p95 10-11 ms (``formulations/results/table-rollout-seeds12.log``).
+#: and the p95 10-11 ms (``formulations/results/table-rollout-seeds12.log``). ``work_cheap``
+#: is 40 (was 60): on 77 hunts with proved optima (the 53 benchmark hunts, the 12-hunt holdout
+#: and 12 fresh 7 x 3 / 8 x 3 hunts, seeds 18-23) the exact expected cost is the same as with
+#: 60 to the last digit, and the p95 per decision at 21-24 support drops by about a third
+#: (``formulations/results/table-rollout.md``, "Integration, fifth release").
 WORK_Q1 = 60
 WORK_Q3 = 0
-WORK_CHEAP = 60
+WORK_CHEAP = 40
 #: Defaults of the close calls at the decision itself (:class:`TableRollout`'s ``far3``,
 #: ``extra3``, ``close3``; ``formulations/results/table-rollout.md``, "rollout4").
 FAR3 = 0.05

@@ -1,16 +1,16 @@
 """Scratch (mcts5): paired per-hunt costs of policy variants on the benchmark's TPP hunts, cached in /tmp/mcts5/cache.
 
-    .venv/bin/python notes/mcts5_scratch_paired.py tpp100 0 12 follow '{"reopt": 1000}'
-    .venv/bin/python notes/mcts5_scratch_paired.py tpp250 1 8 mcts '{"path_kicks": 200}'
+    .venv/bin/python formulations/results/scripts/mcts5_scratch_paired.py tpp100 0 12 follow '{"reopt": 1000}'
+    .venv/bin/python formulations/results/scripts/mcts5_scratch_paired.py tpp250 1 8 mcts '{"path_kicks": 200}'
 
 follow: the restricted salesman tour (reopt: 2-opt/or-opt from the robot, kicks: ILS); skiproll: the
-no-tree closed-loop rollout of section 4.4. Not part of the package (notes only). Its "mcts-default"
+no-tree closed-loop rollout of section 4.4. Not part of the package (an analysis script). Its "mcts-default"
 is mcts with n_simulations only: since mcts5 that includes the path kicks at TPP-250 (the cached runs of
 section 4.4 were made before; pass {"path_kicks": 0} for the previous default)."""
 import hashlib, json, sys, time
 from pathlib import Path
 import numpy as np
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[3] / "benchmarks"))
 import sh_opt
 from sh_opt.policies import get
 from sh_opt.policies.base import Policy
