@@ -365,7 +365,14 @@ def build_tables(prob_data, obj_nodes_list: list[list[int]], max_entries: int,
             n_done = _fill_until(tabs, rest, 0, len(subs), parallel, compact, stop_at)
             break
         # calibrate on the machine as loaded now: time the first subset (on one thread); if
-        # the rest would not fit the time on one thread, take the next smaller k
+        # the rest would not fit the time on one thread, take the next smaller k. The kernels
+        # are compiled first by calls on an empty range of subsets (same types, no work):
+        # numba compiles on the first call (or on a stale cache, e.g. after an upgrade), and a
+        # compile counted in the timed subset made a fresh install plan k = 5 instead of 6 on
+        # 10 x 3 hunts (measured: 14% gap at 600 s instead of certified in ~120 s).
+        _fill_range(tabs, rest, 0, 0, False, compact)
+        if parallel:
+            _fill_range(tabs, rest, 0, 0, True, compact)
         t1 = time.perf_counter()
         _fill_range(tabs, rest, 0, 1, False, compact)
         projected = (time.perf_counter() - t1) * (len(subs) - 1)
