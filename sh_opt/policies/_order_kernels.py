@@ -608,6 +608,37 @@ def improve_path(order: np.ndarray, start: int, cost: np.ndarray,
 
 
 @numba.njit(cache=True)
+def _double_bridge(order: np.ndarray, cut: np.ndarray, out: np.ndarray) -> bool:  # pragma: no cover
+    """Write the double-bridge move of ``order`` at the three cut points ``cut`` (taken modulo
+    its length and sorted: ``A = [0, i)``, ``B = [i, j)``, ``C = [j, k)``, ``D = [k, m)``
+    becomes ``A C B D``) into ``out``; return False (``out`` untouched) when two cuts coincide
+    and the move is the identity."""
+    m = len(order)
+    a = cut[0] % m
+    b = cut[1] % m
+    c = cut[2] % m
+    i = min(a, b, c)
+    k = max(a, b, c)
+    j = a + b + c - i - k
+    if i == j or j == k:
+        return False
+    w = 0
+    for t in range(i):
+        out[w] = order[t]
+        w += 1
+    for t in range(j, k):
+        out[w] = order[t]
+        w += 1
+    for t in range(i, j):
+        out[w] = order[t]
+        w += 1
+    for t in range(k, m):
+        out[w] = order[t]
+        w += 1
+    return True
+
+
+@numba.njit(cache=True)
 def kick_path(order: np.ndarray, start: int, cost: np.ndarray, cuts: np.ndarray,
               max_moves: int) -> tuple:  # pragma: no cover
     """Iterated local search on the open path's length: :func:`improve_path`, then for each
@@ -624,27 +655,8 @@ def kick_path(order: np.ndarray, start: int, cost: np.ndarray, cuts: np.ndarray,
         return best, best_len, accepted
     cand = np.empty(m, dtype=np.int64)
     for r in range(cuts.shape[0]):
-        a = cuts[r, 0] % m
-        b = cuts[r, 1] % m
-        c = cuts[r, 2] % m
-        i = min(a, b, c)
-        k = max(a, b, c)
-        j = a + b + c - i - k
-        if i == j or j == k:
+        if not _double_bridge(best, cuts[r], cand):
             continue
-        w = 0
-        for t in range(i):
-            cand[w] = best[t]
-            w += 1
-        for t in range(j, k):
-            cand[w] = best[t]
-            w += 1
-        for t in range(i, j):
-            cand[w] = best[t]
-            w += 1
-        for t in range(k, m):
-            cand[w] = best[t]
-            w += 1
         out, length, _ = improve_path(cand, start, cost, max_moves)
         if length < best_len - 1e-12 * (1.0 + best_len):
             best = out
@@ -749,27 +761,8 @@ def kick_skip(order: np.ndarray, start: int, cost: np.ndarray, np_ptr: np.ndarra
         return best, best_c, accepted
     cand = np.empty(m, dtype=np.int64)
     for r in range(cuts.shape[0]):
-        a = cuts[r, 0] % m
-        b = cuts[r, 1] % m
-        c = cuts[r, 2] % m
-        i = min(a, b, c)
-        k = max(a, b, c)
-        j = a + b + c - i - k
-        if i == j or j == k:
+        if not _double_bridge(best, cuts[r], cand):
             continue
-        w = 0
-        for t in range(i):
-            cand[w] = best[t]
-            w += 1
-        for t in range(j, k):
-            cand[w] = best[t]
-            w += 1
-        for t in range(i, j):
-            cand[w] = best[t]
-            w += 1
-        for t in range(k, m):
-            cand[w] = best[t]
-            w += 1
         out = improve_path(cand, start, cost, max_moves)[0]
         sc = skip_cost(out, start, cost, np_ptr, np_pl, pl_ptr, pl_node, post, col, pl_obj,
                        truepl)
