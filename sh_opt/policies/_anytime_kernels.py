@@ -10,6 +10,7 @@ improvements accepted only when they gain more than a relative ``1e-12``.
 - :func:`open_loop_cost` — expected travel cost of following an order until every object is
   found (the objective of ``bayes-open-loop``), from the belief's live placements.
 - :func:`improve_open_loop` — insertion moves on that objective until none improves.
+- :func:`move_segment` — the or-opt move in place (shared with `_order_kernels`).
 """
 
 from __future__ import annotations
@@ -20,6 +21,31 @@ import numpy as np
 __all__ = ["held_karp_order", "local_order", "open_loop_cost", "improve_open_loop"]
 
 _EPS = 1e-12
+
+
+@numba.njit(cache=True)
+def move_segment(order: np.ndarray, i: int, length: int, k: int,
+                 tmp: np.ndarray) -> None:  # pragma: no cover
+    """Or-opt move in place: take ``order[i:i+length]`` out and insert it before position ``k``
+    of the rest (the order without the segment; ``k = len(rest)``: at the end). ``tmp`` is
+    scratch of at least ``len(order)``."""
+    m = len(order)
+    seg = order[i:i + length].copy()
+    r = 0
+    for t in range(m):
+        if t < i or t >= i + length:
+            tmp[r] = order[t]
+            r += 1
+    w = 0
+    for t in range(k):
+        order[w] = tmp[t]
+        w += 1
+    for t in range(length):
+        order[w] = seg[t]
+        w += 1
+    for t in range(k, m - length):
+        order[w] = tmp[t]
+        w += 1
 
 
 @numba.njit(cache=True)
@@ -166,22 +192,7 @@ def local_order(e: np.ndarray, first: np.ndarray) -> np.ndarray:  # pragma: no c
                     add = (_arc(e, first, u, s0) + _arc(e, first, s1, v)
                            - _arc(e, first, u, v))
                     if add < gain_out - scale:
-                        seg = order[i : i + L].copy()
-                        r = 0
-                        for t in range(m):
-                            if t < i or t >= i + L:
-                                tmp[r] = order[t]
-                                r += 1
-                        w = 0
-                        for t in range(k):
-                            order[w] = tmp[t]
-                            w += 1
-                        for t in range(L):
-                            order[w] = seg[t]
-                            w += 1
-                        for t in range(k, n_rest):
-                            order[w] = tmp[t]
-                            w += 1
+                        move_segment(order, i, L, k, tmp)
                         improved = True
                         break
                 if improved:

@@ -34,6 +34,8 @@ import math
 import numba
 import numpy as np
 
+from ._anytime_kernels import move_segment
+
 __all__ = ["improve_order", "order_cost", "draw_placements", "skip_cost", "improve_skip",
            "path_length", "improve_path", "kick_path", "ruin_recreate_skip",
            "kick_skip"]
@@ -580,22 +582,7 @@ def improve_path(order: np.ndarray, start: int, cost: np.ndarray,
                         v = order[k] if k < i else order[k + L]
                         add += cost[s1, v] - cost[u, v]
                     if add < out - scale:
-                        seg = order[i:i + L].copy()
-                        r = 0
-                        for t in range(m):
-                            if t < i or t >= i + L:
-                                tmp[r] = order[t]
-                                r += 1
-                        w = 0
-                        for t in range(k):
-                            order[w] = tmp[t]
-                            w += 1
-                        for t in range(L):
-                            order[w] = seg[t]
-                            w += 1
-                        for t in range(k, n_rest):
-                            order[w] = tmp[t]
-                            w += 1
+                        move_segment(order, i, L, k, tmp)
                         improved = True
                         break
                 if improved:
