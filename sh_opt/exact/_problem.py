@@ -28,6 +28,14 @@ _OFFLINE_MAX_ARRANGEMENTS = 8192
 _STORE_CHILD_BOUNDS = 1
 
 
+#: Smallest table size ``k`` at which :attr:`SearchConfig.lazy_bounds` and
+#: :attr:`SearchConfig.state_bound_gap` apply (below it every state gets ``state_bound``, as
+#: without tables): they were measured at k = 5 (8 x 3) and 6 (10 x 3); with pair tables on a
+#: 6-object hunt they made a search 6x slower
+#: (``tests/exact/test_compact_tables.py::test_the_table_fill_stops_at_its_time...``).
+STATE_BOUND_GAP_MIN_K = 5
+
+
 @dataclass(frozen=True)
 class SearchConfig:
     """Settings of the exact search (the defaults are the measured best).
@@ -50,15 +58,20 @@ class SearchConfig:
         4 objects to the search; else dense), ``"dense"`` or
         ``"compact"`` (an error if the supports overlap).
     lazy_bounds : bool
-        With subset tables, a child state that is only bounded (not expanded) gets the table
-        bound alone; ``state_bound`` is added when the search expands it
-        (``formulations/optimal.md``, "Lazy child bounds").
+        With subset tables of at least ``STATE_BOUND_GAP_MIN_K`` (5) objects, a child state
+        that is only bounded (not expanded) gets the table bound alone; ``state_bound`` is
+        added when the search expands it (``formulations/optimal.md``, "Lazy child bounds").
+        With smaller tables the table bound alone is too weak (measured: a 6-object hunt with
+        pair tables searched 6x longer), so every child gets both, as before.
     state_bound_gap : int or None
         With ``k``-subset tables, the search adds the closed-form ``state_bound`` to the
         table bound only at states with more than ``k + state_bound_gap`` unfound objects
         (``None``: at every state). Measured on 10 x 3 (``k = 6``): it exceeded the table
         bound at 1-7% of the states the search proved, and leaving it out halved the
-        search's CPU time at the same number of expansions.
+        search's CPU time at the same number of expansions. Applied only with tables of at
+        least ``STATE_BOUND_GAP_MIN_K`` (5) objects, where it was measured (8 x 3: k = 5,
+        10 x 3: k = 6): with small tables the table bound is weak at the states it would
+        leave to it (a 6-object hunt with pair tables searched 6x longer).
     """
 
     max_table_entries: int | None = None
@@ -338,8 +351,9 @@ class Problem:
         k = self.tables.k
         self.pb = self.pb._replace(
             **self.tables.fields(),
-            lazy_bounds=int(cfg.lazy_bounds and cfg.store_child_bounds and k > 0),
-            state_bound_above=-1 if k == 0 or cfg.state_bound_gap is None
+            lazy_bounds=int(cfg.lazy_bounds and cfg.store_child_bounds
+                            and k >= STATE_BOUND_GAP_MIN_K),
+            state_bound_above=-1 if k < STATE_BOUND_GAP_MIN_K or cfg.state_bound_gap is None
             else k + cfg.state_bound_gap)
         self._tables_built = True
 
