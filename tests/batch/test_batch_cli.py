@@ -72,7 +72,11 @@ def test_status_compares_with_the_enum_on_a_frame_read_back(tmp_path, suffix):
     assert (df.status == sh_opt.SolveStatus.TIME_LIMIT).tolist() == [True, False]
     assert (df.status == SolveStatus.TIME_LIMIT).tolist() == [True, False]
     assert (df.status == SolveStatus.FEASIBLE).tolist() == [False, True]
-    assert df.bound_method.tolist()[0] in ("solver", "offline")
+    # which bound is tightest within 0.05 s depends on the machine's load (a loaded run got the
+    # sampled offline bound): any of the schema's bound methods, never an unnamed one
+    from sh_opt.batch.schema import BOUND_METHODS
+
+    assert df.bound_method.tolist()[0] in BOUND_METHODS
     assert df.bound_method.notna().all() and (df.bound_time_s >= 0).all()
 
 
