@@ -58,23 +58,13 @@ def new_memo():
 @njit(**_INLINE)
 def canonical_key(cur, visited, found, d):  # pragma: no cover
     """``((found * n + cur) << n) | (visited & U)``, ``U`` the support of the unfound objects."""
-    obj_support = d.obj_support
-    union = np.int64(0)
-    for k in range(d.n_obj):
-        if not (found >> k) & 1:
-            union |= obj_support[k]
-    return ((found * d.n_nodes + cur) << d.n_nodes) | (visited & union)
+    return _key_a(cur, visited, found, d.n_obj, d.n_nodes, d.obj_support)
 
 
 @njit(**_INLINE)
 def posterior(visited, found, d, mass, post, nlive):  # pragma: no cover
     """Posterior of every placement (``mask_posterior``) and the live count per object."""
-    pl_obj = d.pl_obj
-    mask_posterior(pl_obj, d.pl_prob, d.pl_mask, visited, found, mass, post)
-    nlive[:] = 0
-    for j in range(len(post)):
-        if post[j] > 0.0:
-            nlive[pl_obj[j]] += 1
+    _posterior_a(visited, found, d.pl_obj, d.pl_prob, d.pl_mask, mass, post, nlive)
 
 
 @njit(**_INLINE)
@@ -116,23 +106,7 @@ def p_any(post, d, pany):  # pragma: no cover
 
     The placements of a node (``node_pl``) are in placement order, so grouped by object.
     """
-    node_ptr, node_pl, pl_obj = d.node_ptr, d.node_pl, d.pl_obj
-    for a in range(d.n_nodes):
-        acc = 1.0
-        last = -1
-        s = 0.0
-        for r in range(node_ptr[a], node_ptr[a + 1]):
-            j = node_pl[r]
-            o = pl_obj[j]
-            if o != last:
-                if last >= 0:
-                    acc *= 1.0 - min(s, 1.0)
-                last = o
-                s = 0.0
-            s += post[j]
-        if last >= 0:
-            acc *= 1.0 - min(s, 1.0)
-        pany[a] = max(1.0 - acc, 0.0)
+    _p_any_a(post, d.n_nodes, d.node_ptr, d.node_pl, d.pl_obj, pany)
 
 
 # ---------------------------------------------------------------------- the sub-hunt tables
@@ -594,8 +568,12 @@ def _cheap_value(rule, cur, visited, found, d, memo, sc, tag):  # pragma: no cov
         f_tot[top] += out_p[top, f_i[top] - 1] * v
 
 
-# Array-level twins of the per-state steps, for _cheap_value only (see its docstring); each
-# is the arithmetic of the named function on ``d``, in the same order.
+# The per-state steps on arrays: _cheap_value calls them directly with arrays it read out of
+# ``d`` once (see its docstring); canonical_key, posterior and p_any unpack ``d`` and call
+# them, so each step's arithmetic is written once. outcomes (1-D rows), _cheap_rule (a
+# ``first`` row) and exact_table (via table_value, shared with bound) keep their own
+# NamedTuple forms: slicing a row or reading a 2-D row per call is the reference-count cost
+# _cheap_value avoids.
 @njit(**_INLINE)
 def _key_a(cur, visited, found, n_obj, n, obj_support):  # pragma: no cover
     """:func:`canonical_key`."""
@@ -604,6 +582,27 @@ def _key_a(cur, visited, found, n_obj, n, obj_support):  # pragma: no cover
         if not (found >> k) & 1:
             union |= obj_support[k]
     return ((found * n + cur) << n) | (visited & union)
+
+
+@njit(**_INLINE)
+def _p_any_a(post, n, node_ptr, node_pl, pl_obj, pany):  # pragma: no cover
+    """:func:`p_any` on the arrays."""
+    for a in range(n):
+        acc = 1.0
+        last = -1
+        s = 0.0
+        for r in range(node_ptr[a], node_ptr[a + 1]):
+            j = node_pl[r]
+            o = pl_obj[j]
+            if o != last:
+                if last >= 0:
+                    acc *= 1.0 - min(s, 1.0)
+                last = o
+                s = 0.0
+            s += post[j]
+        if last >= 0:
+            acc *= 1.0 - min(s, 1.0)
+        pany[a] = max(1.0 - acc, 0.0)
 
 
 @njit(**_INLINE)
@@ -655,22 +654,7 @@ def _cheap_move_a(rule, cur, cost, post, n, node_ptr, node_pl, pl_obj, pany,
                   nexp):  # pragma: no cover
     """:func:`_cheap_rule` from local node ``cur`` (``first = cost[cur]``), with
     :func:`p_any`."""
-    for a in range(n):
-        acc = 1.0
-        last = -1
-        s = 0.0
-        for r in range(node_ptr[a], node_ptr[a + 1]):
-            j = node_pl[r]
-            o = pl_obj[j]
-            if o != last:
-                if last >= 0:
-                    acc *= 1.0 - min(s, 1.0)
-                last = o
-                s = 0.0
-            s += post[j]
-        if last >= 0:
-            acc *= 1.0 - min(s, 1.0)
-        pany[a] = max(1.0 - acc, 0.0)
+    _p_any_a(post, n, node_ptr, node_pl, pl_obj, pany)
     if rule == 2:
         for a in range(n):
             nexp[a] = 0.0
