@@ -108,7 +108,7 @@ def _header(inst: Instance, edges: list[tuple[int, int, float]]) -> list[str]:
         raise FormatError(f"instance has {len(inst.arrangements)} arrangements; the .dat [arr] "
                           "section holds one (write JSON to keep them all)")
     out = ["# scavenger-hunt world written by sh_opt; '#@' lines keep what the format cannot",
-           f"#@name {json.dumps(inst.name)}"]
+           f"#@name {json.dumps(inst.name)}", f"#@objects {inst.n_objects}"]
     if inst.metadata:
         out.append(f"#@metadata {json.dumps(dict(inst.metadata), sort_keys=True)}")
     seen = list(dict.fromkeys(k for i, j, _ in edges for k in (i, j)))

@@ -21,9 +21,20 @@ The format (``bwi_scavenger/scripts/absim`` of the paper's simulator) is a list 
 
 Lines whose first non-blank character is ``#`` are comments. Comments of the form
 ``#@key value`` are *directives* written by sh_opt to keep what the format cannot say (name,
-metadata, node order, cost kind, coordinates, arrangement name); the paper's simulator
-ignores them as comments. :func:`parse` returns the structure of :meth:`Instance.from_dict`
-and a map from each of its fields to the line it came from.
+metadata, node order, cost kind, coordinates, arrangement name, the number of objects); the
+paper's simulator ignores them as comments. :func:`parse` returns the structure of
+:meth:`Instance.from_dict` and a map from each of its fields to the line it came from.
+
+Truncation. The format has no end marker, so a file cut at a line boundary inside its last
+section still parses. What the format itself declares is checked: an object declared in
+``[obj]`` (later variant) must have a ``[distr]`` line unless a ``[hunt]`` section leaves it
+out, so a file cut inside ``[distr]`` is refused. A ``[hunt]`` list cut short cannot be told
+from a hunt of fewer objects, and the ``bwi.dat`` variant declares no count at all, so files
+written by sh_opt carry ``#@objects K`` in their header (the number of hunted objects), and
+a file with that directive and another number of objects is refused; a file whose
+``#@arr-name`` names an arrangement must have its ``[arr]`` section. A cut inside ``[map]``
+leaves no ``[distr]`` (no objects) and a cut inside ``[arr]`` leaves an object unplaced: both
+are refused by the builder.
 """
 
 from __future__ import annotations
@@ -38,7 +49,7 @@ from ..errors import FormatError
 __all__ = ["Parsed", "parse", "SECTIONS", "DIRECTIVES", "is_number_token"]
 
 SECTIONS = ("map", "start", "obj", "distr", "hunt", "arr")
-DIRECTIVES = ("name", "metadata", "nodes", "costs", "coords", "arr-name")
+DIRECTIVES = ("name", "metadata", "nodes", "costs", "coords", "arr-name", "objects")
 
 _NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?|[+-]?(nan|inf|infinity)", re.I)
 
@@ -153,6 +164,7 @@ class _Reader:
         data["costs"] = self._costs(nodes, edges)
         labels = self._labels()
         data["objects"] = self._objects(set(nodes), labels)
+        self._check_counts(data["objects"], labels)
         arr = self._arrangement(set(nodes), labels, {o["name"] for o in data["objects"]})
         if arr is not None:
             data["arrangements"] = [arr]
@@ -315,6 +327,23 @@ class _Reader:
             objects.append({"name": name, "placements": placements})
         return self._hunt(objects)
 
+    def _check_counts(self, objects: list[dict[str, Any]], labels: dict[str, str]) -> None:
+        """What the file declares against what it holds (a file cut at a line boundary)."""
+        described = {self._object_name(tok[0], labels, no) for no, tok in self.sections["distr"]}
+        hunted = {tok[0] for _, tok in self.sections["hunt"] if tok}
+        for no, tok in self.sections["obj"]:
+            name = tok[1]
+            if name not in described and (not self.headers.get("hunt") or name in hunted):
+                raise self.fail(no, f"object {name!r} is declared in [obj] but has no [distr] "
+                                    "line (is the file truncated?)")
+        if "objects" in self.directives:
+            no, value = self.directives["objects"]
+            if not value.isdigit():
+                raise self.fail(no, f"'#@objects' expects a count of objects, got {value!r}")
+            if int(value) != len(objects):
+                raise self.fail(no, f"'#@objects' declares {int(value)} objects, but the file "
+                                    f"describes {len(objects)} (is the file truncated?)")
+
     def _object_lines(self, k: int, name: str, no: int) -> None:
         for key in (f"objects[{k}]", f"object {name!r}", f"objects[{k}] {name!r}"):
             self.parsed.lines.setdefault(key, no)
@@ -342,6 +371,10 @@ class _Reader:
     def _arrangement(self, nodes: set[str], labels: dict[str, str],
                      objects: set[str]) -> dict[str, Any] | None:
         if "arr" not in self.headers:
+            if "arr-name" in self.directives:
+                raise self.fail(self.directives["arr-name"][0], "'#@arr-name' names an "
+                                "arrangement, but the file has no [arr] section (is the file "
+                                "truncated?)")
             return None
         name = self._json("arr-name", str) if "arr-name" in self.directives else "arr"
         placement: dict[str, list[str]] = {}
