@@ -316,11 +316,70 @@ def loads(text: str, source: str = "<string>") -> Instance:
     except Exception as exc:  # noqa: BLE001  (a third-party parser: any failure is the file's)
         line = getattr(exc, "position", (None,))[0] if hasattr(exc, "position") else None
         msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        if line is None:  # well-formed XML: a value networkx could not convert; find it
+            located = _bad_typed_value(text)
+            if located is not None:
+                line, msg = located
         raise FormatError(f"invalid GraphML: {msg}", path=source, line=line) from None
     try:
         return from_networkx(graph)
     except InstanceError as exc:
         raise exc.located(path=source) from None
+
+
+_CASTS: dict[str, Any] = {"int": int, "long": int, "float": float, "double": float,
+                          "boolean": lambda v: {"true": 1, "false": 0, "1": 1, "0": 0}[v.lower()]}
+
+
+def _bad_typed_value(text: str) -> tuple[int, str] | None:
+    """The line and description of the first ``<data>`` value that its key's ``attr.type``
+    cannot read (networkx's own error names neither), or ``None``."""
+    from xml.parsers import expat
+
+    keys: dict[str, tuple[str, str]] = {}
+    where: list[str] = []
+    found: list[tuple[int, str]] = []
+    current: dict[str, Any] = {}
+    parser = expat.ParserCreate(namespace_separator=" ")
+
+    def start(tag: str, attrs: dict[str, str]) -> None:
+        name = tag.rsplit(" ", 1)[-1]
+        if name == "key":
+            keys[attrs.get("id", "")] = (attrs.get("attr.name", ""), attrs.get("attr.type", ""))
+        elif name == "node":
+            where.append(f"node {attrs.get('id')!r}")
+        elif name == "edge":
+            where.append(f"edge {attrs.get('source')!r} - {attrs.get('target')!r}")
+        elif name == "data":
+            current.update(key=attrs.get("key", ""), line=parser.CurrentLineNumber, text=[])
+
+    def chars(data: str) -> None:
+        if "text" in current:
+            current["text"].append(data)
+
+    def end(tag: str) -> None:
+        name = tag.rsplit(" ", 1)[-1]
+        if name in ("node", "edge") and where:
+            where.pop()
+        elif name == "data" and "text" in current and not found:
+            attr, kind = keys.get(current["key"], ("", ""))
+            value = "".join(current.pop("text")).strip()
+            cast = _CASTS.get(kind)
+            try:
+                if cast is not None:
+                    cast(value)
+            except (ValueError, KeyError):
+                owner = where[-1] if where else "graph"
+                found.append((current["line"], f"{owner}: attribute {attr or current['key']!r} "
+                                               f"({kind}) cannot be read from {value!r}"))
+
+    parser.StartElementHandler, parser.EndElementHandler = start, end
+    parser.CharacterDataHandler = chars
+    try:
+        parser.Parse(text, True)
+    except expat.ExpatError:
+        return None
+    return found[0] if found else None
 
 
 def dumps(instance: Instance) -> str:
