@@ -110,8 +110,10 @@ def run(args: argparse.Namespace) -> int:
     table = comparison(instance, policies, args)
     if args.json:
         recs = [{k: _clean(v) for k, v in r.items()} for r in table.to_dict(orient="records")]
-        print(json.dumps({"instance": instance.name, "path": str(path), "hunts": args.hunts,
-                          "seed": args.seed, "movement": args.movement, "rows": recs}, indent=2))
+        # ``n_hunts`` is the vocabulary's name; ``hunts`` stays one release as its old spelling
+        print(json.dumps({"instance": instance.name, "path": str(path), "n_hunts": args.hunts,
+                          "hunts": args.hunts, "seed": args.seed, "movement": args.movement,
+                          "rows": recs}, indent=2))
         return 1 if getattr(args, "skipped", False) else 0
     print(
         f"{instance.name or path.name}: {instance.n_nodes} nodes, {instance.n_objects} objects, "
