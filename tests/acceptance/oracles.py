@@ -166,7 +166,8 @@ class Hunt:
         elif rule == "prob-prox":
             keys = [{m: -p[m] / c[m] if c[m] > 0 else -math.inf for m in cand}, c]
         elif rule == "bayes-open-loop":
-            keys = [self._open_loop_values(node, visited, states, cand)]
+            # formulations/bayes_open_loop.md, "The choice": least value, then shorter travel
+            keys = [self._open_loop_values(node, visited, states, cand), c]
         else:
             raise ValueError(f"unknown rule {rule!r}")
         return _select(cand, keys)

@@ -71,3 +71,24 @@ def test_a_fresh_tpp_converts_by_the_documented_rule(tmp_path, capsys):
         z = sum(math.exp(-(offers[m][k][0] - prices[0])) for m in got)
         for m, p in got.items():
             assert p == pytest.approx(math.exp(-(offers[m][k][0] - prices[0])) / z, rel=1e-9)
+
+
+def test_the_readmes_demo_table_is_what_make_demo_prints(capsys):
+    """Every row of the README's ``make demo`` table is the demo's output to the digit
+    (deterministic: seed 0). The demo also prints ``table-rollout``, which the README's table
+    lacks (notes/audit7-readme.md); once it is added, ``<=`` below can become ``==``."""
+    import re
+
+    from _paths import REPO
+
+    text = (REPO / "README.md").read_text("utf-8")
+    block = re.search(r"`make demo` prints.*?```\n(.*?)```", text, re.S).group(1)
+    readme = {line.split()[0]: line.split() for line in block.splitlines()[2:] if line.strip()}
+    assert cli.main(["demo"]) == 0
+    out = capsys.readouterr().out
+    table = out.split("\n\n", 1)[1]
+    demo = {line.split()[0]: line.split() for line in table.splitlines()[2:] if line.strip()}
+    assert len(readme) >= 10
+    assert set(readme) <= set(demo)
+    for name, row in readme.items():
+        assert demo[name] == row, (name, demo[name], row)
