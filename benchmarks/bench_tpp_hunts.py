@@ -41,9 +41,26 @@ FILES = {50: "EEuclideo.50.50.1.tpp", 100: "EEuclideo.100.100.1.tpp"}
 POLICIES = ["proximity", "probability", "prob-prox", "salesman"]
 
 
-def make_hunt(n: int, k: int) -> sh_opt.Instance:
-    """The converted hunt of size ``n`` nodes x ``k`` objects (see the module docstring)."""
-    if n in FILES and (SHARED / FILES[n]).exists():
+def tpp_file(name: str | Path) -> Path:
+    """A TPPLIB file by path, or by name in the shared TPPLIB folder or its ``bench/``."""
+    p = Path(name)
+    for cand in (p, SHARED / p, SHARED / "bench" / p):
+        if cand.is_file():
+            return cand
+    raise FileNotFoundError(f"TPPLIB file {str(name)!r} not found (looked as given, in "
+                            f"{SHARED} and in {SHARED / 'bench'})")
+
+
+def make_hunt(n: int, k: int, file: str | Path | None = None) -> sh_opt.Instance:
+    """The converted hunt of size ``n`` nodes x ``k`` objects (see the module docstring).
+
+    ``file`` names the TPPLIB file to convert instead of the default one of ``n`` nodes
+    (:func:`tpp_file`: a path, or a name in the shared TPPLIB folder or its ``bench/``),
+    e.g. ``make_hunt(100, 100, "EEuclideo.100.100.2.tpp")``; the same conversion rule.
+    """
+    if file is not None:
+        tpp = read_tpp(tpp_file(file))
+    elif n in FILES and (SHARED / FILES[n]).exists():
         tpp = read_tpp(SHARED / FILES[n])
     else:
         tpp = random_tpp(n, k, seed=0)
