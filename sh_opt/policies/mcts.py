@@ -59,6 +59,7 @@ from ..errors import PolicyError
 from ..instance import Instance
 from ._endgame import ENDGAME_OBJECTS, EndGame
 from ._lookahead import ESTIMATORS, MEMO_LIMIT, CostToGo, base_settings, key_stream, prepared
+from ._mcts_replan import REPLAN_SAMPLES, RootReplan
 from ._mcts_plan import PATH_OBJECTIVES, ROOT_SEARCHES, PlanLeaf, improved_tour
 from ._mcts_rollout import ROLLOUT_SAMPLES, RootRollout
 from .base import Policy, get, register, select
@@ -247,6 +248,13 @@ class MCTS(Policy):
         there, then the rest of the order re-optimised, skipping useless nodes" on
         ``rollout_samples`` arrangements (:class:`~sh_opt.policies._mcts_rollout.
         RootRollout`; 0, default: off). Measured no better (§4.4).
+    root_replan, replan_samples
+        Without the tree only (``plan`` leaves): a one-step rollout of a closed-loop,
+        re-planning base over the ``root_replan`` best first nodes (the plan's first node
+        and the best others near the front of the plan or the robot, by skip cost), scored
+        on ``replan_samples`` arrangements from the key
+        (:class:`~sh_opt.policies._mcts_replan.RootReplan`; 0, default: off). Measured in
+        ``formulations/anytime.md`` §4.6.
     """
 
     name = "mcts"
@@ -267,7 +275,8 @@ class MCTS(Policy):
                  root_rollout: int = 0, rollout_samples: int = ROLLOUT_SAMPLES,
                  tour_kicks: int = 0, path_objective: str | None = None,
                  path_samples: int | None = None, path_polish: int = 0,
-                 tree: bool | None = None) -> None:
+                 tree: bool | None = None, root_replan: int = 0,
+                 replan_samples: int = REPLAN_SAMPLES) -> None:
         if not (isinstance(n_simulations, int) and n_simulations >= 1):
             raise ValueError(f"n_simulations={n_simulations!r} not understood; expected >= 1")
         if time_budget_s is not None and not time_budget_s > 0:
@@ -325,6 +334,13 @@ class MCTS(Policy):
         if tree is not None and not isinstance(tree, bool):
             raise ValueError(f"tree={tree!r} not understood; expected True, False or None")
         self.tree = tree
+        if not (isinstance(root_replan, int) and root_replan >= 0):
+            raise ValueError(f"root_replan={root_replan!r} not understood; expected >= 0")
+        if not (isinstance(replan_samples, int) and replan_samples >= 1):
+            raise ValueError(f"replan_samples={replan_samples!r} not understood; "
+                             "expected >= 1")
+        self.root_replan = root_replan
+        self.replan_samples = replan_samples
         self.rollout_samples = rollout_samples
         if decision not in DECISIONS:
             raise ValueError(f"decision={decision!r} not understood; expected one of "
@@ -390,6 +406,13 @@ class MCTS(Policy):
                 raise PolicyError(f"mcts: root_rollout needs the 'plan' leaf; the estimator "
                                   f"here is {self.estimator_!r}")
             self.check_ = RootRollout(instance, self.root_rollout, self.rollout_samples,
+                                      self.seed)
+        self.replan_ = None
+        if self.root_replan:
+            if self.leaf_ is None or self.tree_on_:
+                raise PolicyError("mcts: root_replan needs the 'plan' leaf and no tree "
+                                  f"(estimator {self.estimator_!r}, tree {self.tree_on_})")
+            self.replan_ = RootReplan(instance, self.root_replan, self.replan_samples,
                                       self.seed)
         self.tree_: dict[tuple[int, int, int], _Node] = {}
         self.rng_ = rng if rng is not None else np.random.default_rng(self.seed)
@@ -633,6 +656,8 @@ class MCTS(Policy):
         plan = self.leaf_.root(belief)[1]
         if not len(plan):
             return int(self.ctg_.decide(belief))
+        if self.replan_ is not None:
+            return self.replan_.choose(belief, plan)
         return int(plan[0])
 
     def info(self) -> dict[str, Any]:
@@ -651,6 +676,9 @@ class MCTS(Policy):
         }
         if self.endgame_ is not None:
             out["endgame"] = self.endgame_.info()
+        if self.replan_ is not None:
+            out["root_replan"] = {"checked": self.replan_.checked,
+                                  "overruled": self.replan_.overruled}
         if self.check_ is not None:
             out["root_rollout"] = {"checked": self.check_.checked,
                                    "overruled": self.check_.overruled}
