@@ -59,8 +59,8 @@ from ..errors import PolicyError
 from ..instance import Instance
 from ._endgame import ENDGAME_OBJECTS, EndGame
 from ._lookahead import ESTIMATORS, MEMO_LIMIT, CostToGo, base_settings, key_stream, prepared
-from ._mcts_replan import REPLAN_SAMPLES, RootReplan
 from ._mcts_plan import PATH_OBJECTIVES, ROOT_SEARCHES, PlanLeaf, improved_tour
+from ._mcts_replan import REPLAN_SAMPLES, RootReplan
 from ._mcts_rollout import ROLLOUT_SAMPLES, RootRollout
 from .base import Policy, get, register, select
 from .rollout import check_base, check_settings, too_slow

@@ -93,4 +93,5 @@ def ci(a, b, ref: float | None = None) -> tuple[float, float, float]:
 
 def pct(t: tuple[float, float, float]) -> str:
     """``(d, lo, hi)`` as ``+x.xx% [+y.yy%, +z.zz%]``."""
-    return "%+.2f%% [%+.2f%%, %+.2f%%]" % tuple(100 * x for x in t)
+    d, lo, hi = (100 * x for x in t)
+    return f"{d:+.2f}% [{lo:+.2f}%, {hi:+.2f}%]"
