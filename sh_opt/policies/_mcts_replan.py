@@ -60,10 +60,18 @@ class RootReplan:
         Seed of the uniforms (with the root's key).
     moves
         At most this many moves per re-optimisation inside the rollout.
+    start_moves
+        At most this many moves re-optimise the rest of the plan from each proposal before
+        the rollout (``None``: ``moves``; 0: the plan without the proposal, as it is, so every
+        proposal continues with the same order).
+    nearest
+        Proposals also come from this many candidates nearest the robot (``None``:
+        :data:`REPLAN_NEAREST`).
     """
 
     def __init__(self, instance: Instance, top: int, n_samples: int = REPLAN_SAMPLES,
-                 seed: int = 0, moves: int = REPLAN_MOVES) -> None:
+                 seed: int = 0, moves: int = REPLAN_MOVES, start_moves: int | None = None,
+                 nearest: int | None = None) -> None:
         if not (isinstance(top, int) and top >= 1):
             raise ValueError(f"root_replan={top!r} not understood; expected >= 1")
         if not (isinstance(n_samples, int) and n_samples >= 1):
@@ -72,6 +80,8 @@ class RootReplan:
         self.n_samples = n_samples
         self.seed = seed
         self.moves = int(moves)
+        self.start_moves = self.moves if start_moves is None else int(start_moves)
+        self.nearest = REPLAN_NEAREST if nearest is None else int(nearest)
         self.skip = SkipOrder(instance)
         self.checked = 0
         self.overruled = 0
@@ -87,8 +97,8 @@ class RootReplan:
         from . import _order_kernels as kern
 
         rest = plan[plan != a]
-        if len(rest) > 1:
-            rest = kern.improve_path(rest, int(a), self.skip.cost, self.moves)[0]
+        if len(rest) > 1 and self.start_moves:
+            rest = kern.improve_path(rest, int(a), self.skip.cost, self.start_moves)[0]
         return np.concatenate([[a], rest]).astype(np.int64)
 
     def proposals(self, belief: Belief, plan: np.ndarray, arrays: tuple) -> list[int]:
@@ -99,7 +109,7 @@ class RootReplan:
         plan = np.ascontiguousarray(plan, dtype=np.int64)
         near = plan[np.argsort(self.skip.cost[belief.node, plan], kind="stable")]
         pool = list(dict.fromkeys([int(x) for x in plan[:REPLAN_WINDOW]]
-                                  + [int(x) for x in near[:REPLAN_NEAREST]]))
+                                  + [int(x) for x in near[:self.nearest]]))
         first, others = pool[0], pool[1:]
         if self.top == 1 or not others:
             return [first]

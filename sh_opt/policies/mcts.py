@@ -248,12 +248,13 @@ class MCTS(Policy):
         there, then the rest of the order re-optimised, skipping useless nodes" on
         ``rollout_samples`` arrangements (:class:`~sh_opt.policies._mcts_rollout.
         RootRollout`; 0, default: off). Measured no better (§4.4).
-    root_replan, replan_samples
+    root_replan, replan_samples, replan_params
         Without the tree only (``plan`` leaves): a one-step rollout of a closed-loop,
         re-planning base over the ``root_replan`` best first nodes (the plan's first node
         and the best others near the front of the plan or the robot, by skip cost), scored
         on ``replan_samples`` arrangements from the key
-        (:class:`~sh_opt.policies._mcts_replan.RootReplan`; 0, default: off). Measured in
+        (:class:`~sh_opt.policies._mcts_replan.RootReplan`, ``replan_params`` its other
+        settings; 0, default: off). Measured in
         ``formulations/anytime.md`` §4.6.
     """
 
@@ -276,7 +277,8 @@ class MCTS(Policy):
                  tour_kicks: int = 0, path_objective: str | None = None,
                  path_samples: int | None = None, path_polish: int = 0,
                  tree: bool | None = None, root_replan: int = 0,
-                 replan_samples: int = REPLAN_SAMPLES) -> None:
+                 replan_samples: int = REPLAN_SAMPLES,
+                 replan_params: dict | None = None) -> None:
         if not (isinstance(n_simulations, int) and n_simulations >= 1):
             raise ValueError(f"n_simulations={n_simulations!r} not understood; expected >= 1")
         if time_budget_s is not None and not time_budget_s > 0:
@@ -341,6 +343,7 @@ class MCTS(Policy):
                              "expected >= 1")
         self.root_replan = root_replan
         self.replan_samples = replan_samples
+        self.replan_params = None if replan_params is None else dict(replan_params)
         self.rollout_samples = rollout_samples
         if decision not in DECISIONS:
             raise ValueError(f"decision={decision!r} not understood; expected one of "
@@ -413,7 +416,7 @@ class MCTS(Policy):
                 raise PolicyError("mcts: root_replan needs the 'plan' leaf and no tree "
                                   f"(estimator {self.estimator_!r}, tree {self.tree_on_})")
             self.replan_ = RootReplan(instance, self.root_replan, self.replan_samples,
-                                      self.seed)
+                                      self.seed, **(self.replan_params or {}))
         self.tree_: dict[tuple[int, int, int], _Node] = {}
         self.rng_ = rng if rng is not None else np.random.default_rng(self.seed)
         self.stats_ = {"decisions": 0, "simulations": 0, "reused_nodes": 0,

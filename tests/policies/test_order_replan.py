@@ -188,3 +188,19 @@ def test_root_replan_settings_are_checked():
     inst = sh_opt.generate(8, n_objects=3, seed=0)
     with pytest.raises(PolicyError, match="root_replan needs"):
         get("mcts", root_replan=2).prepare(inst)  # 8 nodes: open-loop leaves and the tree
+
+
+def test_start_moves_zero_continues_with_the_plan_itself():
+    """``start_moves=0``: each proposal ``a`` continues with the plan without ``a``, as it is;
+    ``nearest=0``: the proposals come from the plan's front only."""
+    inst = _instance(5, 9, 4, multi=True)
+    check = RootReplan(inst, top=9, n_samples=8, seed=1, start_moves=0, nearest=0)
+    b = Belief.prior(inst).observe_mask(inst.start, 0)
+    plan = np.random.default_rng(0).permutation(b.candidates).astype(np.int64)
+    arrays = check._arrays(b)
+    props = check.proposals(b, plan, arrays)
+    assert set(props) == set(plan[:8].tolist())
+    vals = check.values(b, plan, props, arrays)
+    for a, v in zip(props, vals, strict=True):
+        order = np.concatenate([[a], plan[plan != a]]).astype(np.int64)
+        assert v == pytest.approx(replan_cost(order, *arrays, check.moves), rel=1e-12)
