@@ -18,7 +18,9 @@ Families: ``paper10`` (paper rule, 10 nodes, ``instances/generated/paper-n10-s*`
 (K objects x 3 places, K = 4..8, 12-24 support, generated like ``hard-KxS``); ``big36`` and
 ``big90`` (12 x 3 and 30 x 3: 36 and 90 support; ``big`` is both); ``tpp50``, ``tpp100``,
 ``tpp250`` (TPP-derived hunts of 50, 100 and 250 nodes as in ``bench_tpp_hunts.py``: 48, 86
-and 155 support; ``tpp`` is all three). ``--full`` adds seeds.
+and 155 support; ``tpp`` is all three); ``tpp100-2``, ``tpp100-3``: the same conversion of
+``EEuclideo.100.100.2.tpp`` / ``.3.tpp`` (``../shared/tpplib/bench/``; 81 and 86 support), the
+two more 100-node maps of mcts7. ``--full`` adds seeds.
 
 Cost: exact (``sh_opt.evaluate``) where the instance has at most ``--exact-support`` support
 nodes, else the mean over the same arrangements for every policy (common random numbers:
@@ -103,8 +105,13 @@ def instances(family: str, full: bool) -> list[sh_opt.Instance]:
 
         n = int(family[3:])
         return [make_hunt(n, {50: 50, 100: 100, 250: 200}[n])]
+    if family in ("tpp100-2", "tpp100-3"):
+        sys.path.insert(0, str(HERE))
+        from bench_tpp_hunts import make_hunt
+
+        return [make_hunt(100, 100, f"EEuclideo.100.100.{family[-1]}.tpp")]
     raise ValueError(f"unknown family {family!r}; expected one of paper10, kx3, big36, big90, "
-                     "big, tpp50, tpp100, tpp250, tpp")
+                     "big, tpp50, tpp100, tpp250, tpp, tpp100-2, tpp100-3")
 
 
 def anytime_policies(support: int) -> dict[str, dict]:
