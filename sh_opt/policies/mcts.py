@@ -343,6 +343,10 @@ class MCTS(Policy):
                              "expected >= 1")
         self.root_replan = root_replan
         self.replan_samples = replan_samples
+        unknown = sorted(set(replan_params or {}) - {"moves", "start_moves", "nearest"})
+        if unknown:
+            raise ValueError(f"replan_params={replan_params!r} not understood: unknown "
+                             f"{', '.join(unknown)}; expected moves, start_moves, nearest")
         self.replan_params = None if replan_params is None else dict(replan_params)
         self.rollout_samples = rollout_samples
         if decision not in DECISIONS:

@@ -185,6 +185,8 @@ def test_root_replan_settings_are_checked():
         get("mcts", root_replan=-1)
     with pytest.raises(ValueError, match="replan_samples=0"):
         get("mcts", root_replan=2, replan_samples=0)
+    with pytest.raises(ValueError, match="unknown depth"):
+        get("mcts", root_replan=2, replan_params={"depth": 3})
     inst = sh_opt.generate(8, n_objects=3, seed=0)
     with pytest.raises(PolicyError, match="root_replan needs"):
         get("mcts", root_replan=2).prepare(inst)  # 8 nodes: open-loop leaves and the tree
