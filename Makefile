@@ -26,6 +26,7 @@ serve: $(VENV)/.stamp-service
 	$(VENV)/bin/sh-opt serve --data hunt-data --sample-lab
 
 demo: $(VENV)/.stamp-base
+	$(VENV)/bin/sh-opt warm-up
 	$(VENV)/bin/sh-opt demo
 
 # The web pages' browser test (tests/service/test_browser.py) needs Debian's Chromium; install

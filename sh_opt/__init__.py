@@ -32,6 +32,7 @@ from .hunt import MOVEMENTS, HuntRecord, run_hunt
 from .instance import Arrangement, HuntObject, Instance, Placement
 from .session import Session, start
 from .simulate import simulate
+from .warmup import warm_up
 
 __version__ = "0.1.0"
 
@@ -68,6 +69,7 @@ __all__ = [
     "run_batch",
     "run_hunt",
     "simulate",
+    "warm_up",
     "solve_many",
     "start",
 ]

@@ -22,7 +22,7 @@ EXIT_USAGE = 2
 #: Sub-command modules, in the order ``sh-opt --help`` lists them.
 COMMANDS: list[str] = [
     "simulate", "evaluate", "demo", "solve", "batch", "bound", "experiment", "validate", "info",
-    "generate", "convert", "tpp", "optimize", "serve", "token", "user", "robot",
+    "generate", "convert", "tpp", "optimize", "serve", "token", "user", "robot", "warmup",
 ]
 
 

@@ -75,8 +75,7 @@ def test_a_fresh_tpp_converts_by_the_documented_rule(tmp_path, capsys):
 
 def test_the_readmes_demo_table_is_what_make_demo_prints(capsys):
     """Every row of the README's ``make demo`` table is the demo's output to the digit
-    (deterministic: seed 0). The demo also prints ``table-rollout``, which the README's table
-    lacks (notes/audit7-readme.md); once it is added, ``<=`` below can become ``==``."""
+    and the table has every row the demo prints (deterministic: seed 0)."""
     import re
 
     from _paths import REPO
@@ -89,6 +88,6 @@ def test_the_readmes_demo_table_is_what_make_demo_prints(capsys):
     table = out.split("\n\n", 1)[1]
     demo = {line.split()[0]: line.split() for line in table.splitlines()[2:] if line.strip()}
     assert len(readme) >= 10
-    assert set(readme) <= set(demo)
+    assert set(readme) == set(demo)
     for name, row in readme.items():
         assert demo[name] == row, (name, demo[name], row)
