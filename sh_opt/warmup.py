@@ -8,7 +8,10 @@ reported ``runtime_s`` 10.4, the next run 5.007) and the first ``sh-opt demo`` p
 for minutes. :func:`warm_up` runs each kernel family once on a small instance, untimed;
 ``make demo`` and ``make test`` call it (``sh-opt warm-up``) when they create the environment,
 and a user who installs with pip runs ``sh-opt warm-up`` once. After it, every time limit holds
-from the first call (README, "Time limits").
+from the first call. Measured with an empty numba cache (``NUMBA_CACHE_DIR`` fresh, niced, load
+1-3): ``sh-opt warm-up`` 285 s wall (exact solver 40 s, policies 239 s, TPP 2 s), then the first
+``sh-opt solve`` of a 10 x 3 hunt with ``--time-limit 5`` reported ``runtime_s`` 5.011 (without
+the warm-up: 10.4) and ``sh-opt demo`` took 3.6 s; once cached, the warm-up takes about 5 s.
 
 Each step is a real call of the public entry point on a tiny instance, so a kernel that a later
 release adds to one of these paths is compiled without this module knowing it.
@@ -40,6 +43,11 @@ def _exact() -> None:
     solve(inst)
     bound(inst, time_limit=None)
     solve(inst, movement="walk")
+    # 8 x 3 (dense tables of 5 objects) and 10 x 3 (compact tables of 6, lazy child bounds)
+    # reach kernels the tiny hunt does not (measured: after the steps above alone, the first
+    # 10 x 3 solve with --time-limit 5 still took 10.4 s); a time limit keeps them short
+    for n_objects in (8, 10):
+        solve(_hunt(n_objects, 3, 0), time_limit=1.0)
 
 
 def _policies() -> None:
