@@ -84,6 +84,16 @@ class RawResult:
     hard_gap: bool = False  # the hard-gap rule fired (pconn cuts, our tree, best bound)
 
 
+@dataclass
+class _RootRun:
+    """What one root cut loop returns: its bound, the rounds done so far (the earlier
+    loops' included) and the columns it fixed by reduced cost."""
+
+    lower_bound: float
+    rounds: int
+    fixed: int
+
+
 class _Incumbent:
     """The best tour found so far; :meth:`offer` never lets it get worse."""
 
@@ -204,18 +214,18 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
     search_from(order, max_moves=n // 2)
     _log(f"start: lb={lb:.3f} incumbent={inc.cost:.3f} t={time.perf_counter() - t0:.2f}")
 
-    def proven() -> bool:
-        bound = math.ceil(lb - 1e-6) if tol_int else lb
-        return bound >= inc.cost - 1e-9 * max(1.0, abs(inc.cost))
+    def proven(bound: float) -> bool:
+        """``bound`` (the current lower bound) proves the incumbent optimal."""
+        b = math.ceil(bound - 1e-6) if tol_int else bound
+        return b >= inc.cost - 1e-9 * max(1.0, abs(inc.cost))
 
     # 2. root cutting planes, with LP rounding and reduced-cost fixing along the way
-    state = {"fixed": 0, "rounds": 0}
-
-    def root_loop(first: int) -> None:
+    def root_loop(first: int, lower: float) -> _RootRun:
         """Cut rounds on the root LP until nothing is violated, the incumbent is proven or
-        the bound stalls for 10 rounds; ``first``: the number of rounds done before."""
-        nonlocal lb
-        rounds, last, stall = first, -math.inf, 0
+        the bound stalls for 10 rounds; ``first``: the number of rounds done before,
+        ``lower``: the bound before. Returns the bound, the round count and the number of
+        columns fixed by reduced cost in these rounds."""
+        rounds, last, stall, fixed_now = first, -math.inf, 0, 0
         heur_rounds = {first + r for r in (2, 5, 10, 20, 40, 80, 160)}
         while rounds < max_root_rounds + first and left() > 0:
             set_time_limit(h, left())
@@ -225,33 +235,34 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
                 break
             col = np.asarray(h.getSolution().col_value)
             obj = h.getInfo().objective_function_value
-            lb = max(lb, bound(obj))
+            lower = max(lower, bound(obj))
             x, y, z = m.split(col)
-            if proven():
+            if proven(lower):
                 break
             if rounds in heur_rounds:
                 _round(search_from, y[:n])
             if math.isfinite(inc.cost):  # duals of this LP: fix before new rows are added
-                state["fixed"] += _fix_by_reduced_cost(m, h, inc.cost * scale, tol_int)
+                fixed_now += _fix_by_reduced_cost(m, h, inc.cost * scale, tol_int)
             ta = time.perf_counter()
             added = m.separate(x, y, integral=False, deadline=deadline, families=m.families,
                                z=z)
             _log(f"  round {rounds}: lp={obj:.3f} cuts={added} "
-                 f"sep={time.perf_counter() - ta:.2f}s fixed={state['fixed']} t={ta - t0:.2f}")
+                 f"sep={time.perf_counter() - ta:.2f}s fixed={fixed_now} t={ta - t0:.2f}")
             if added == 0 and rounds not in heur_rounds:
                 _round(search_from, y[:n])
-            if added == 0 or proven():
+            if added == 0 or proven(lower):
                 break
             stall = stall + 1 if obj < last + 1e-6 * max(1.0, abs(obj)) else 0
             last = obj
             if stall >= 10:
                 break
-        state["rounds"] = rounds
-        _log(f"root: lb={lb:.3f} rounds={rounds} cuts={m.family_counts} "
-             f"fixed={state['fixed']} t={time.perf_counter() - t0:.2f} "
+        _log(f"root: lb={lower:.3f} rounds={rounds} cuts={m.family_counts} "
+             f"fixed={fixed_now} t={time.perf_counter() - t0:.2f} "
              f"incumbent={inc.cost:.3f}")
+        return _RootRun(lower, rounds, fixed_now)
 
-    root_loop(0)
+    run = root_loop(0, lb)
+    lb, fixed = run.lower_bound, run.fixed
     dive, hard = True, False
     if hard_gap(lb, inc.cost) and left() > 0:
         # a hard file (formulations/tpp.md, "The hard-gap rule"): purchase connectivity cuts
@@ -261,8 +272,8 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
             m.families = (*m.families, "pconn")
         m.sparse_rows = True
         _log(f"hard gap: {(inc.cost - lb) / max(abs(lb), 1e-9):.4f}; pconn and our tree")
-        root_loop(state["rounds"])
-    fixed = state["fixed"]
+        run = root_loop(run.rounds, lb)
+        lb, fixed = run.lower_bound, fixed + run.fixed
 
     def offer_point(xr: np.ndarray, yr: np.ndarray) -> None:
         """Offer the tour of an integral one-tour point (its greedy purchase)."""
@@ -276,7 +287,7 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
 
     # 3. the tree: ours (LPs by HiGHS, our cuts at every node) or HiGHS's MILP (4.)
     status, iterations, flow_added = "TIME_LIMIT", 0, False
-    if proven():
+    if proven(lb):
         status = "OPTIMAL"
     elif tree == "ours" and left() > 0:
         res = branch_and_cut(m, h, incumbent=lambda: inc.cost, offer=offer_point,
@@ -289,7 +300,7 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
         lb = max(lb, res.lower_bound)
         _log(f"tree: nodes={res.nodes} depth={res.max_depth} closed={res.closed} "
              f"lb={lb:.3f} incumbent={inc.cost:.3f} t={time.perf_counter() - t0:.2f}")
-        if res.closed or proven():
+        if res.closed or proven(lb):
             status = "OPTIMAL"
             lb = max(lb, inc.cost)
     elif tree == "highs":
@@ -310,7 +321,7 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
         h.setOptionValue("mip_rel_gap", 0.0)
         h.setOptionValue("mip_abs_gap", 1.0 - 1e-6 if tol_int else 1e-7)
         found: list[np.ndarray] = []
-        state = {"stop": False}
+        stop = {"now": False}
 
         def on_solution(e) -> None:
             sol = np.asarray(e.data_out.mip_solution)
@@ -319,17 +330,17 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
             if _components(m, sol[: m.ne]) > 1:
                 found.append(sol.copy())
                 if connectivity == "auto":
-                    state["stop"] = True
+                    stop["now"] = True
 
         def on_interrupt(e) -> None:  # the flag persists in HiGHS: set it both ways
-            e.interrupt(bool(state["stop"] or time.perf_counter() > deadline))
+            e.interrupt(bool(stop["now"] or time.perf_counter() > deadline))
 
         subtour_runs = 0
         h.cbMipImprovingSolution.subscribe(on_solution)
         h.cbMipInterrupt.subscribe(on_interrupt)
         while left() > 0:
             found.clear()
-            state["stop"] = False
+            stop["now"] = False
             cutoff = scale * (inc.cost + (0.5 if tol_int else 1e-7 * max(1.0, abs(inc.cost))))
             h.setOptionValue("objective_bound", float(cutoff))
             set_time_limit(h, left())
@@ -369,7 +380,7 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
                 else:
                     new_cuts += m.separate(xr.astype(float), np.rint(y), integral=True)
                     search_from([v for v in range(n) if y[v] > 0.5])
-            if proven():
+            if proven(lb):
                 status = "OPTIMAL"
                 break
             if left() <= 0 or ms == highspy.HighsModelStatus.kTimeLimit:
