@@ -55,6 +55,8 @@ class TreeResult:
     nodes: int
     closed: bool
     max_depth: int = 0
+    lp_iterations: int = 0  # dual simplex iterations of every node LP
+    warm_starts: int = 0  # jumps that re-solved from the parent's stored basis
 
 
 def branch_and_cut(m: Model, h: highspy.Highs, *, incumbent: Callable[[], float],
@@ -64,6 +66,7 @@ def branch_and_cut(m: Model, h: highspy.Highs, *, incumbent: Callable[[], float]
                    scale: float, deadline: float, max_rounds: int = 1,
                    heur_every: int = 10, heur_first: int = 3, strong: int = 0,
                    purge_every: int = 10, dive_first: bool = True,
+                   parent_basis: bool = False,
                    log: Callable[[str], None] | None = None) -> TreeResult:
     """Branch-and-cut on the LP already in ``h`` (the root relaxation with its cuts).
 
@@ -105,6 +108,11 @@ def branch_and_cut(m: Model, h: highspy.Highs, *, incumbent: Callable[[], float]
     strong : int
         Strong branching on at most this many candidates whose pseudocosts are not yet
         known (reliability branching; 0: pseudocosts only).
+    parent_basis : bool
+        Store the final basis of each branched node with its children; a node taken from
+        the queue (not the child a dive goes on with, whose parent's basis is in HiGHS
+        already) is re-solved from it (:func:`_restore_basis`: rows added since are basic,
+        rows deleted since are dropped) instead of from the basis of the node solved last.
 
     Returns
     -------
@@ -149,32 +157,36 @@ def branch_and_cut(m: Model, h: highspy.Highs, *, incumbent: Callable[[], float]
     rounded: set[bytes] = set()
     heap: list[tuple] = []  # (bound, -depth, id, changes, how)
     counter = 0
-    heapq.heappush(heap, (root_lb, 0, counter, {}, None))
+    heapq.heappush(heap, (root_lb, 0, counter, {}, None, None))
     current: dict[int, tuple[float, float]] = {}
     nodes, max_depth = 0, 0
+    iters = [0]
+    warm = 0
     dive: tuple | None = None
     while heap or dive is not None:
         if time.perf_counter() > deadline:
             break
         if dive is not None:
             parent_lb, depth, changes, how = dive
-            dive = None
+            dive, saved = None, None  # HiGHS holds the parent's basis already
         else:
-            parent_lb, negd, _, changes, how = heapq.heappop(heap)
+            parent_lb, negd, _, changes, how, saved = heapq.heappop(heap)
             depth = -negd
             if prunable(parent_lb):
                 continue
         set_bounds(changes, current)
         current = changes
+        if saved is not None and _restore_basis(m, h, saved):
+            warm += 1
         set_cutoff()
         nodes += 1
         max_depth = max(max_depth, depth)
-        node_lb, point = _solve_node(m, h, deadline, max_rounds, prunable, to_bound)
+        node_lb, point = _solve_node(m, h, deadline, max_rounds, prunable, to_bound, iters)
         if how is not None and node_lb is not None:
             pseudo.observe(how[0], how[1], how[2], node_lb - parent_lb)
         if point is None:  # infeasible, pruned by bound, or out of time
             if node_lb is None:  # out of time: the node stays open
-                heapq.heappush(heap, (parent_lb, -depth, counter, changes, None))
+                heapq.heappush(heap, (parent_lb, -depth, counter, changes, None, None))
                 counter += 1
                 break
             continue
@@ -230,19 +242,20 @@ def branch_and_cut(m: Model, h: highspy.Highs, *, incumbent: Callable[[], float]
         if frac < 0.5:
             kids.reverse()
         (first, how1), (second, how2) = kids
-        heapq.heappush(heap, (node_lb, -(depth + 1), counter, second, how2))
+        basis = _save_basis(m, h) if parent_basis else None
+        heapq.heappush(heap, (node_lb, -(depth + 1), counter, second, how2, basis))
         counter += 1
         if dive_first:
             dive = (node_lb, depth + 1, first, how1)
         else:
-            heapq.heappush(heap, (node_lb, -(depth + 1), counter, first, how1))
+            heapq.heappush(heap, (node_lb, -(depth + 1), counter, first, how1, basis))
             counter += 1
         if log is not None and nodes % 50 == 0:
             lo_open = min([b for b, *_ in heap], default=node_lb)
             log(f"  tree: nodes={nodes} open={len(heap)} depth={depth} node_lb={node_lb:.2f} "
                 f"global_lb={lo_open:.2f} ub={incumbent():.1f}")
     if dive is not None:
-        heapq.heappush(heap, (dive[0], -dive[1], counter, dive[2], None))
+        heapq.heappush(heap, (dive[0], -dive[1], counter, dive[2], None, None))
     # back to the global bounds and no cutoff (the caller may go on with the model)
     set_bounds({}, current)
     h.setOptionValue("objective_bound", math.inf)
@@ -251,13 +264,44 @@ def branch_and_cut(m: Model, h: highspy.Highs, *, incumbent: Callable[[], float]
     ub = incumbent()
     lb = min(open_lbs) if open_lbs else ub
     return TreeResult(float(max(min(lb, ub), root_lb) if not closed else ub), nodes, closed,
-                      max_depth)
+                      max_depth, iters[0], warm)
+
+
+def _save_basis(m: Model, h: highspy.Highs) -> tuple | None:
+    """The current basis with the pool keys of its cut rows (``None`` if not valid)."""
+    b = h.getBasis()
+    if not b.valid:
+        return None
+    return list(b.col_status), list(b.row_status), tuple(m.row_keys)
+
+
+def _restore_basis(m: Model, h: highspy.Highs, saved: tuple) -> bool:
+    """Set a basis stored by :func:`_save_basis` on the current rows: the base rows and the
+    cut rows still present keep their status, rows added since are basic (their slack), rows
+    deleted since are dropped. Returns ``False`` (nothing set) if the result does not have
+    one basic variable per row (a deleted row was nonbasic) or HiGHS refuses it."""
+    cols, rows, keys = saved
+    base = m.n_base_rows
+    if len(rows) != base + len(keys) or h.getNumRow() != base + len(m.row_keys):
+        return False
+    basic = highspy.HighsBasisStatus.kBasic
+    status_of = dict(zip(keys, rows[base:], strict=True))
+    new_rows = rows[:base] + [status_of.get(k, basic) for k in m.row_keys]
+    if sum(s == basic for s in cols) + sum(s == basic for s in new_rows) != len(new_rows):
+        return False
+    b = highspy.HighsBasis()
+    b.col_status = cols
+    b.row_status = new_rows
+    b.valid = True
+    return h.setBasis(b) == highspy.HighsStatus.kOk
 
 
 def _solve_node(m: Model, h: highspy.Highs, deadline: float, max_rounds: int,
-                prunable: Callable[[float], bool], to_bound: Callable[[float], float]):
+                prunable: Callable[[float], bool], to_bound: Callable[[float], float],
+                iters: list[int] | None = None):
     """The node's cut loop: ``(bound, (x, y))``, ``(bound, None)`` if pruned or infeasible,
-    ``(None, None)`` if out of time."""
+    ``(None, None)`` if out of time. ``iters[0]`` counts the simplex iterations."""
+    iters = [0] if iters is None else iters
     last = -math.inf
     stall = 0
     for _ in range(max_rounds):
@@ -266,6 +310,7 @@ def _solve_node(m: Model, h: highspy.Highs, deadline: float, max_rounds: int,
             return None, None
         set_time_limit(h, left)
         h.run()
+        iters[0] += h.getInfo().simplex_iteration_count
         ms = h.getModelStatus()
         if ms in _PRUNED:
             return math.inf, None
@@ -290,6 +335,7 @@ def _solve_node(m: Model, h: highspy.Highs, deadline: float, max_rounds: int,
         return None, None
     set_time_limit(h, left)
     h.run()
+    iters[0] += h.getInfo().simplex_iteration_count
     ms = h.getModelStatus()
     if ms in _PRUNED:
         return math.inf, None

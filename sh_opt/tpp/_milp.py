@@ -295,10 +295,12 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
                              integral=tol_int, scale=scale, deadline=deadline,
                              purge_every=10 if n > 60 else 0,
                              dive_first=dive, heur_every=10 if dive else 1,
+                             parent_basis=os.environ.get("SH_OPT_TPP_PARENT_BASIS") == "1",
                              log=_log if os.environ.get("SH_OPT_TPP_DEBUG") else None)
         iterations = res.nodes
         lb = max(lb, res.lower_bound)
         _log(f"tree: nodes={res.nodes} depth={res.max_depth} closed={res.closed} "
+             f"lp_iterations={res.lp_iterations} warm_starts={res.warm_starts} "
              f"lb={lb:.3f} incumbent={inc.cost:.3f} t={time.perf_counter() - t0:.2f}")
         if res.closed or proven(lb):
             status = "OPTIMAL"

@@ -195,3 +195,36 @@ def test_the_hard_gap_rule_path_finds_the_brute_force_optimum(cap, monkeypatch):
         assert not q.hard_gap and q.status == "OPTIMAL"
         assert q.routing_cost + q.purchase_cost == pytest.approx(best)
     assert fired >= 6 and branched >= 2
+
+
+def test_tree_from_the_parents_stored_basis_stays_exact(monkeypatch):
+    """``parent_basis=True`` with best bound first (every node but the root is taken from
+    the queue) and a purge at every node (so stored bases meet deleted and added rows): on
+    16 random 8-12 node TPPs (no local search, one root round, so the tree does the work)
+    the tree proves the optimum of HiGHS's MILP, and nodes really were re-solved from
+    their parent's stored basis."""
+    import sh_opt.tpp._milp as milp
+
+    real = milp.branch_and_cut
+    results = []
+
+    def warm(*args, **kw):
+        kw.update(parent_basis=True, dive_first=False, purge_every=1)
+        res = real(*args, **kw)
+        results.append(res)
+        return res
+
+    rng = np.random.default_rng(37)
+    cases = []
+    for i in range(16):
+        t = _random_tpp(rng, int(rng.integers(8, 13)), int(rng.integers(1, 5)), bool(i % 2))
+        ref = _raw(t, i % 3 == 0, tree="highs")
+        assert ref.status == "OPTIMAL"
+        cases.append((t, i % 3 == 0, ref.routing_cost + ref.purchase_cost))
+    monkeypatch.setattr(milp, "branch_and_cut", warm)
+    for t, open_path, best in cases:
+        r = _raw(t, open_path, max_root_rounds=1, local_search=False, tree="ours")
+        assert r.status == "OPTIMAL"
+        assert r.routing_cost + r.purchase_cost == pytest.approx(best)
+    assert sum(res.warm_starts for res in results) >= 5
+    assert sum(res.lp_iterations for res in results) > 0

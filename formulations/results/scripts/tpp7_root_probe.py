@@ -77,7 +77,7 @@ def gomory_hu(n, ei, ej, w):
 
 def best_blossom(m, x, y, hmask, tooth_ok):
     inside = hmask[m.ei] & hmask[m.ej]
-    cross = np.flatnonzero((hmask[m.ei] != hmask[m.ej]))
+    cross = np.flatnonzero(hmask[m.ei] != hmask[m.ej])
     cand = cross[tooth_ok[cross]]
     gain = x[cand] - 0.5
     f = list(cand[gain > 0])
