@@ -16,7 +16,8 @@ not a callback: HiGHS 1.16 has no lazy-constraint or user-cut callback):
 3. reduced-cost fixing against the incumbent (edges and nodes that cannot be in a better
    solution get upper bound 0);
 4. the tree: ours (:mod:`._bnb`: HiGHS solves the node LPs, our cuts at every node; the
-   default up to 60 nodes, and above where the root gap exceeds :data:`HARD_GAP`) or
+   default up to 60 nodes, and above where the root gap is below :data:`SMALL_GAP` or
+   exceeds :data:`HARD_GAP`) or
    HiGHS branch-and-bound on the relaxation, where a callback interrupts it as soon as it
    finds an integer point with a subtour, whose components
    become cuts (and whose visited set seeds the local search); re-solved until its optimum
@@ -52,6 +53,7 @@ CONNECTIVITY = ("auto", "flow", "cuts")
 TREES = ("auto", "ours", "highs")
 AUTO_TREE_MAX_NODES = 60  # "auto": our tree up to this many nodes, HiGHS's MILP above
 HARD_GAP = 0.09  # "auto" above 60 nodes: a root gap above this goes to pconn and our tree
+SMALL_GAP = 0.02  # "auto" above 60 nodes: a root gap below this goes to our tree (dives)
 _MIP_OPTIONS: dict[str, bool | float] = {
     "mip_allow_restart": False,
     "mip_heuristic_effort": 0.0,
@@ -82,6 +84,7 @@ class RawResult:
     fixed: int = 0
     flow_added: bool = False  # "auto" switched to flow rows after subtour restarts
     hard_gap: bool = False  # the hard-gap rule fired (pconn cuts, our tree, best bound)
+    small_gap: bool = False  # the small-gap rule fired (our tree with dives)
 
 
 @dataclass
@@ -128,8 +131,10 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
     ``tree``: ``"ours"`` (:mod:`._bnb`), ``"highs"`` (HiGHS's MILP, with ``connectivity``)
     or ``"auto"`` (ours up to :data:`AUTO_TREE_MAX_NODES` nodes, HiGHS's above unless the
     root gap exceeds :data:`HARD_GAP`: then ``pconn`` rows, a second root loop and our tree,
-    best bound first; ``RawResult.hard_gap``; ``formulations/tpp.md``, "the hard-gap rule").
-    ``SH_OPT_TPP_HARD_GAP`` overrides the threshold (measurement only).
+    best bound first; ``RawResult.hard_gap``; ``formulations/tpp.md``, "the hard-gap rule";
+    or is below :data:`SMALL_GAP`: then our tree with dives, ``RawResult.small_gap``, "the
+    small-gap rule"). ``SH_OPT_TPP_HARD_GAP`` / ``SH_OPT_TPP_SMALL_GAP`` override the
+    thresholds (measurement only).
     ``local_search=False`` keeps only the first tour (every market, nearest neighbour) and
     the tours of integral points: tests use it so that the tree must find the optimum itself.
     """
@@ -167,6 +172,13 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
         return (auto and tree == "highs" and "pconn" not in m.families
                 and math.isfinite(upper)
                 and upper - lower > float(os.environ.get("SH_OPT_TPP_HARD_GAP", HARD_GAP))
+                * max(abs(lower), 1.0))
+
+    def small_gap(lower: float, upper: float) -> bool:
+        """The small-gap rule (``tree="auto"`` above :data:`AUTO_TREE_MAX_NODES` nodes): a
+        root gap below :data:`SMALL_GAP` goes to our tree with dives (the 50-node path)."""
+        return (auto and tree == "highs" and math.isfinite(upper)
+                and upper - lower < float(os.environ.get("SH_OPT_TPP_SMALL_GAP", SMALL_GAP))
                 * max(abs(lower), 1.0))
     fam = os.environ.get("SH_OPT_TPP_FAMILIES")
     if fam:
@@ -263,7 +275,7 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
 
     run = root_loop(0, lb)
     lb, fixed = run.lower_bound, run.fixed
-    dive, hard = True, False
+    dive, hard, small = True, False, False
     if hard_gap(lb, inc.cost) and left() > 0:
         # a hard file (formulations/tpp.md, "The hard-gap rule"): purchase connectivity cuts
         # at the root, then our tree, best bound first
@@ -274,6 +286,12 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
         _log(f"hard gap: {(inc.cost - lb) / max(abs(lb), 1e-9):.4f}; pconn and our tree")
         run = root_loop(run.rounds, lb)
         lb, fixed = run.lower_bound, fixed + run.fixed
+    elif small_gap(lb, inc.cost) and left() > 0 and not proven(lb):
+        # a small root gap (formulations/tpp.md, "The small-gap rule"): HiGHS's MILP with
+        # flow rows was measured slower there than our tree
+        tree, small = "ours", True
+        m.sparse_rows = True
+        _log(f"small gap: {(inc.cost - lb) / max(abs(lb), 1e-9):.4f}; our tree")
 
     def offer_point(xr: np.ndarray, yr: np.ndarray) -> None:
         """Offer the tour of an integral one-tour point (its greedy purchase)."""
@@ -401,7 +419,7 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
     if not inc.route:
         return RawResult([], math.nan, math.nan, lb, status, time.perf_counter() - t0,
                          iterations, m.n_cuts, inc.history, dict(m.family_counts), fixed,
-                         flow_added, hard)
+                         flow_added, hard, small)
     total, rc, pc = inc.cost, inc.rc, inc.pc
     if tol_int:  # integer data: the objective is an integer, so is the best bound
         total, rc, pc = float(round(total)), float(round(rc)), float(round(pc))
@@ -410,7 +428,7 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
         lb = total
     return RawResult(inc.route, rc, pc, float(min(lb, total)), status,
                      time.perf_counter() - t0, iterations, m.n_cuts, inc.history,
-                     dict(m.family_counts), fixed, flow_added, hard)
+                     dict(m.family_counts), fixed, flow_added, hard, small)
 
 
 def _round(search_from, y: np.ndarray) -> None:

@@ -228,3 +228,39 @@ def test_tree_from_the_parents_stored_basis_stays_exact(monkeypatch):
         assert r.routing_cost + r.purchase_cost == pytest.approx(best)
     assert sum(res.warm_starts for res in results) >= 5
     assert sum(res.lp_iterations for res in results) > 0
+
+
+@pytest.mark.parametrize("cap", [False, True])
+def test_the_small_gap_rule_path_finds_the_brute_force_optimum(cap, monkeypatch):
+    """The path of the small-gap rule (``tree="auto"`` above ``AUTO_TREE_MAX_NODES`` nodes
+    with a root gap below ``SMALL_GAP``: our tree with dives after a root loop written for
+    HiGHS's MILP), forced on small instances (an infinite threshold): without
+    local search and with one root round it equals full enumeration on 24 random 5-8 node
+    instances (closed and open; it fires wherever the root does not prove the optimum);
+    with the threshold 0 it never fires (HiGHS's MILP)."""
+    from sh_opt.tpp import _milp
+
+    monkeypatch.setattr(_milp, "AUTO_TREE_MAX_NODES", 4)
+    monkeypatch.setattr(_milp, "SMALL_GAP", math.inf)
+    monkeypatch.setattr(_milp, "HARD_GAP", math.inf)
+    monkeypatch.delenv("SH_OPT_TPP_SMALL_GAP", raising=False)
+    monkeypatch.delenv("SH_OPT_TPP_HARD_GAP", raising=False)
+    rng = np.random.default_rng(41 + cap)
+    fired = branched = 0
+    for i in range(24):
+        t = _random_tpp(rng, int(rng.integers(5, 9)), int(rng.integers(1, 5)), cap)
+        open_path = bool(i % 2)
+        best = _brute_force(t, open_path)
+        r = _raw(t, open_path, max_root_rounds=1, local_search=False)
+        assert r.status == "OPTIMAL" and not r.hard_gap
+        assert r.routing_cost + r.purchase_cost == pytest.approx(best)
+        assert t.tour_cost(r.route, closed=not open_path) + t.purchase_cost(r.route) == \
+            pytest.approx(best)
+        fired += r.small_gap
+        branched += r.small_gap and r.iterations > 1
+        with monkeypatch.context() as mp:
+            mp.setattr(_milp, "SMALL_GAP", 0.0)
+            q = _raw(t, open_path, max_root_rounds=1, local_search=False)
+        assert not q.small_gap and q.status == "OPTIMAL"
+        assert q.routing_cost + q.purchase_cost == pytest.approx(best)
+    assert fired >= 12 and branched >= 2
