@@ -39,8 +39,8 @@ def add_parser(subparsers: Any) -> None:
                    help="distance rule (default floor: the published TPPLIB optima)")
     s.add_argument("--tree", choices=("auto", "ours", "highs"), default="auto",
                    help="search tree: ours (our cuts at every node), HiGHS's MILP, or auto "
-                        "(default: ours up to 60 nodes and on a root gap above 9%; "
-                        "formulations/tpp.md)")
+                        "(default: ours up to 60 nodes and on a root gap below 2%% or "
+                        "above 9%%; formulations/tpp.md)")
     s.add_argument("--json", action="store_true", help="one JSON object per file")
     s.add_argument("--out", default=None, metavar="FILE",
                    help="also write the results as one JSON list to FILE (atomic)")

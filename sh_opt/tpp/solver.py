@@ -173,10 +173,10 @@ def solve(
         ``"ours"``: after the root cut loop, our own branch-and-cut on the LP (HiGHS solves
         the node LPs, every cut family is separated at every node, :mod:`sh_opt.tpp._bnb`);
         ``"highs"``: HiGHS's MILP on the root relaxation, re-solved after each subtour
-        (``connectivity``); ``"auto"`` (default): ours up to 60 nodes, HiGHS's above (where
-        ours was not measured to be faster), except where the root gap exceeds 9% (the
-        hard-gap rule: purchase connectivity cuts, then our tree, best bound first). All
-        exact; measured in ``formulations/tpp.md``.
+        (``connectivity``); ``"auto"`` (default): ours up to 60 nodes; above, after the
+        root loop, ours where the root gap is below 2% (the small-gap rule) or above 9%
+        (the hard-gap rule: purchase connectivity cuts, then our tree, best bound first),
+        HiGHS's MILP in between. All exact; measured in ``formulations/tpp.md``.
 
     Returns
     -------

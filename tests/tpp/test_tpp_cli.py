@@ -67,3 +67,15 @@ def test_solve_out_writes_the_json_list_atomically(tmp_path, capsys):
     captured = capsys.readouterr()
     assert captured.out == "" and captured.err.count("\n") == 1 and "--out" in captured.err
     assert not bad.parent.exists()
+
+
+def test_solve_help_prints_and_names_the_tree_rule(capsys):
+    """``sh-opt tpp solve --help`` exits 0 and states the ``--tree auto`` rule (its help
+    text had a bare ``%`` that made argparse raise ValueError)."""
+    import pytest
+
+    with pytest.raises(SystemExit) as exc:
+        main(["tpp", "solve", "--help"])
+    assert exc.value.code == 0
+    out = " ".join(capsys.readouterr().out.split())
+    assert "below 2% or above 9%" in out
