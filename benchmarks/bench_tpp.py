@@ -142,7 +142,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--connectivity", default="auto", choices=["auto", "flow", "cuts"])
     ap.add_argument("--tree", default="auto", choices=["auto", "ours", "highs"],
                     help="our branch-and-cut tree, HiGHS's MILP, or auto (the default: "
-                         "ours up to 60 nodes and on a root gap below 2%% or above 9%%)")
+                         "ours up to 60 nodes and on a root gap below 1.5%% or above 9%%)")
     ap.add_argument("--jsonl", default=None, help="also append one JSON object per file here")
     ap.add_argument("--no-bench", action="store_true",
                     help="only the files of --dir itself, not those of --dir/bench")

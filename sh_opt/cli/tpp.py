@@ -39,7 +39,7 @@ def add_parser(subparsers: Any) -> None:
                    help="distance rule (default floor: the published TPPLIB optima)")
     s.add_argument("--tree", choices=("auto", "ours", "highs"), default="auto",
                    help="search tree: ours (our cuts at every node), HiGHS's MILP, or auto "
-                        "(default: ours up to 60 nodes and on a root gap below 2%% or "
+                        "(default: ours up to 60 nodes and on a root gap below 1.5%% or "
                         "above 9%%; formulations/tpp.md)")
     s.add_argument("--json", action="store_true", help="one JSON object per file")
     s.add_argument("--out", default=None, metavar="FILE",

@@ -53,7 +53,7 @@ CONNECTIVITY = ("auto", "flow", "cuts")
 TREES = ("auto", "ours", "highs")
 AUTO_TREE_MAX_NODES = 60  # "auto": our tree up to this many nodes, HiGHS's MILP above
 HARD_GAP = 0.09  # "auto" above 60 nodes: a root gap above this goes to pconn and our tree
-SMALL_GAP = 0.02  # "auto" above 60 nodes: a root gap below this goes to our tree (dives)
+SMALL_GAP = 0.015  # "auto" above 60 nodes: a root gap below this goes to our tree (dives)
 _MIP_OPTIONS: dict[str, bool | float] = {
     "mip_allow_restart": False,
     "mip_heuristic_effort": 0.0,

@@ -174,7 +174,7 @@ def solve(
         the node LPs, every cut family is separated at every node, :mod:`sh_opt.tpp._bnb`);
         ``"highs"``: HiGHS's MILP on the root relaxation, re-solved after each subtour
         (``connectivity``); ``"auto"`` (default): ours up to 60 nodes; above, after the
-        root loop, ours where the root gap is below 2% (the small-gap rule) or above 9%
+        root loop, ours where the root gap is below 1.5% (the small-gap rule) or above 9%
         (the hard-gap rule: purchase connectivity cuts, then our tree, best bound first),
         HiGHS's MILP in between. All exact; measured in ``formulations/tpp.md``.
 

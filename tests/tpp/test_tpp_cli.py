@@ -78,4 +78,4 @@ def test_solve_help_prints_and_names_the_tree_rule(capsys):
         main(["tpp", "solve", "--help"])
     assert exc.value.code == 0
     out = " ".join(capsys.readouterr().out.split())
-    assert "below 2% or above 9%" in out
+    assert "below 1.5% or above 9%" in out
