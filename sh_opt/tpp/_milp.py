@@ -16,7 +16,8 @@ not a callback: HiGHS 1.16 has no lazy-constraint or user-cut callback):
 3. reduced-cost fixing against the incumbent (edges and nodes that cannot be in a better
    solution get upper bound 0);
 4. the tree: ours (:mod:`._bnb`: HiGHS solves the node LPs, our cuts at every node; the
-   default up to 60 nodes, and above where the root gap exceeds :data:`HARD_GAP`) or
+   default up to 60 nodes, and above where the root gap is below :data:`SMALL_GAP` or
+   exceeds :data:`HARD_GAP`) or
    HiGHS branch-and-bound on the relaxation, where a callback interrupts it as soon as it
    finds an integer point with a subtour, whose components
    become cuts (and whose visited set seeds the local search); re-solved until its optimum
@@ -52,6 +53,7 @@ CONNECTIVITY = ("auto", "flow", "cuts")
 TREES = ("auto", "ours", "highs")
 AUTO_TREE_MAX_NODES = 60  # "auto": our tree up to this many nodes, HiGHS's MILP above
 HARD_GAP = 0.09  # "auto" above 60 nodes: a root gap above this goes to pconn and our tree
+SMALL_GAP = 0.015  # "auto" above 60 nodes: a root gap below this goes to our tree (dives)
 _MIP_OPTIONS: dict[str, bool | float] = {
     "mip_allow_restart": False,
     "mip_heuristic_effort": 0.0,
@@ -82,6 +84,17 @@ class RawResult:
     fixed: int = 0
     flow_added: bool = False  # "auto" switched to flow rows after subtour restarts
     hard_gap: bool = False  # the hard-gap rule fired (pconn cuts, our tree, best bound)
+    small_gap: bool = False  # the small-gap rule fired (our tree with dives)
+
+
+@dataclass
+class _RootRun:
+    """What one root cut loop returns: its bound, the rounds done so far (the earlier
+    loops' included) and the columns it fixed by reduced cost."""
+
+    lower_bound: float
+    rounds: int
+    fixed: int
 
 
 class _Incumbent:
@@ -118,8 +131,10 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
     ``tree``: ``"ours"`` (:mod:`._bnb`), ``"highs"`` (HiGHS's MILP, with ``connectivity``)
     or ``"auto"`` (ours up to :data:`AUTO_TREE_MAX_NODES` nodes, HiGHS's above unless the
     root gap exceeds :data:`HARD_GAP`: then ``pconn`` rows, a second root loop and our tree,
-    best bound first; ``RawResult.hard_gap``; ``formulations/tpp.md``, "the hard-gap rule").
-    ``SH_OPT_TPP_HARD_GAP`` overrides the threshold (measurement only).
+    best bound first; ``RawResult.hard_gap``; ``formulations/tpp.md``, "the hard-gap rule";
+    or is below :data:`SMALL_GAP`: then our tree with dives, ``RawResult.small_gap``, "the
+    small-gap rule"). ``SH_OPT_TPP_HARD_GAP`` / ``SH_OPT_TPP_SMALL_GAP`` override the
+    thresholds (measurement only).
     ``local_search=False`` keeps only the first tour (every market, nearest neighbour) and
     the tours of integral points: tests use it so that the tree must find the optimum itself.
     """
@@ -157,6 +172,13 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
         return (auto and tree == "highs" and "pconn" not in m.families
                 and math.isfinite(upper)
                 and upper - lower > float(os.environ.get("SH_OPT_TPP_HARD_GAP", HARD_GAP))
+                * max(abs(lower), 1.0))
+
+    def small_gap(lower: float, upper: float) -> bool:
+        """The small-gap rule (``tree="auto"`` above :data:`AUTO_TREE_MAX_NODES` nodes): a
+        root gap below :data:`SMALL_GAP` goes to our tree with dives (the 50-node path)."""
+        return (auto and tree == "highs" and math.isfinite(upper)
+                and upper - lower < float(os.environ.get("SH_OPT_TPP_SMALL_GAP", SMALL_GAP))
                 * max(abs(lower), 1.0))
     fam = os.environ.get("SH_OPT_TPP_FAMILIES")
     if fam:
@@ -204,18 +226,18 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
     search_from(order, max_moves=n // 2)
     _log(f"start: lb={lb:.3f} incumbent={inc.cost:.3f} t={time.perf_counter() - t0:.2f}")
 
-    def proven() -> bool:
-        bound = math.ceil(lb - 1e-6) if tol_int else lb
-        return bound >= inc.cost - 1e-9 * max(1.0, abs(inc.cost))
+    def proven(bound: float) -> bool:
+        """``bound`` (the current lower bound) proves the incumbent optimal."""
+        b = math.ceil(bound - 1e-6) if tol_int else bound
+        return b >= inc.cost - 1e-9 * max(1.0, abs(inc.cost))
 
     # 2. root cutting planes, with LP rounding and reduced-cost fixing along the way
-    state = {"fixed": 0, "rounds": 0}
-
-    def root_loop(first: int) -> None:
+    def root_loop(first: int, lower: float) -> _RootRun:
         """Cut rounds on the root LP until nothing is violated, the incumbent is proven or
-        the bound stalls for 10 rounds; ``first``: the number of rounds done before."""
-        nonlocal lb
-        rounds, last, stall = first, -math.inf, 0
+        the bound stalls for 10 rounds; ``first``: the number of rounds done before,
+        ``lower``: the bound before. Returns the bound, the round count and the number of
+        columns fixed by reduced cost in these rounds."""
+        rounds, last, stall, fixed_now = first, -math.inf, 0, 0
         heur_rounds = {first + r for r in (2, 5, 10, 20, 40, 80, 160)}
         while rounds < max_root_rounds + first and left() > 0:
             set_time_limit(h, left())
@@ -225,34 +247,35 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
                 break
             col = np.asarray(h.getSolution().col_value)
             obj = h.getInfo().objective_function_value
-            lb = max(lb, bound(obj))
+            lower = max(lower, bound(obj))
             x, y, z = m.split(col)
-            if proven():
+            if proven(lower):
                 break
             if rounds in heur_rounds:
                 _round(search_from, y[:n])
             if math.isfinite(inc.cost):  # duals of this LP: fix before new rows are added
-                state["fixed"] += _fix_by_reduced_cost(m, h, inc.cost * scale, tol_int)
+                fixed_now += _fix_by_reduced_cost(m, h, inc.cost * scale, tol_int)
             ta = time.perf_counter()
             added = m.separate(x, y, integral=False, deadline=deadline, families=m.families,
                                z=z)
             _log(f"  round {rounds}: lp={obj:.3f} cuts={added} "
-                 f"sep={time.perf_counter() - ta:.2f}s fixed={state['fixed']} t={ta - t0:.2f}")
+                 f"sep={time.perf_counter() - ta:.2f}s fixed={fixed_now} t={ta - t0:.2f}")
             if added == 0 and rounds not in heur_rounds:
                 _round(search_from, y[:n])
-            if added == 0 or proven():
+            if added == 0 or proven(lower):
                 break
             stall = stall + 1 if obj < last + 1e-6 * max(1.0, abs(obj)) else 0
             last = obj
             if stall >= 10:
                 break
-        state["rounds"] = rounds
-        _log(f"root: lb={lb:.3f} rounds={rounds} cuts={m.family_counts} "
-             f"fixed={state['fixed']} t={time.perf_counter() - t0:.2f} "
+        _log(f"root: lb={lower:.3f} rounds={rounds} cuts={m.family_counts} "
+             f"fixed={fixed_now} t={time.perf_counter() - t0:.2f} "
              f"incumbent={inc.cost:.3f}")
+        return _RootRun(lower, rounds, fixed_now)
 
-    root_loop(0)
-    dive, hard = True, False
+    run = root_loop(0, lb)
+    lb, fixed = run.lower_bound, run.fixed
+    dive, hard, small = True, False, False
     if hard_gap(lb, inc.cost) and left() > 0:
         # a hard file (formulations/tpp.md, "The hard-gap rule"): purchase connectivity cuts
         # at the root, then our tree, best bound first
@@ -261,8 +284,14 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
             m.families = (*m.families, "pconn")
         m.sparse_rows = True
         _log(f"hard gap: {(inc.cost - lb) / max(abs(lb), 1e-9):.4f}; pconn and our tree")
-        root_loop(state["rounds"])
-    fixed = state["fixed"]
+        run = root_loop(run.rounds, lb)
+        lb, fixed = run.lower_bound, fixed + run.fixed
+    elif small_gap(lb, inc.cost) and left() > 0 and not proven(lb):
+        # a small root gap (formulations/tpp.md, "The small-gap rule"): HiGHS's MILP with
+        # flow rows was measured slower there than our tree
+        tree, small = "ours", True
+        m.sparse_rows = True
+        _log(f"small gap: {(inc.cost - lb) / max(abs(lb), 1e-9):.4f}; our tree")
 
     def offer_point(xr: np.ndarray, yr: np.ndarray) -> None:
         """Offer the tour of an integral one-tour point (its greedy purchase)."""
@@ -276,7 +305,7 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
 
     # 3. the tree: ours (LPs by HiGHS, our cuts at every node) or HiGHS's MILP (4.)
     status, iterations, flow_added = "TIME_LIMIT", 0, False
-    if proven():
+    if proven(lb):
         status = "OPTIMAL"
     elif tree == "ours" and left() > 0:
         res = branch_and_cut(m, h, incumbent=lambda: inc.cost, offer=offer_point,
@@ -284,12 +313,14 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
                              integral=tol_int, scale=scale, deadline=deadline,
                              purge_every=10 if n > 60 else 0,
                              dive_first=dive, heur_every=10 if dive else 1,
+                             parent_basis=os.environ.get("SH_OPT_TPP_PARENT_BASIS") == "1",
                              log=_log if os.environ.get("SH_OPT_TPP_DEBUG") else None)
         iterations = res.nodes
         lb = max(lb, res.lower_bound)
         _log(f"tree: nodes={res.nodes} depth={res.max_depth} closed={res.closed} "
+             f"lp_iterations={res.lp_iterations} warm_starts={res.warm_starts} "
              f"lb={lb:.3f} incumbent={inc.cost:.3f} t={time.perf_counter() - t0:.2f}")
-        if res.closed or proven():
+        if res.closed or proven(lb):
             status = "OPTIMAL"
             lb = max(lb, inc.cost)
     elif tree == "highs":
@@ -310,7 +341,7 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
         h.setOptionValue("mip_rel_gap", 0.0)
         h.setOptionValue("mip_abs_gap", 1.0 - 1e-6 if tol_int else 1e-7)
         found: list[np.ndarray] = []
-        state = {"stop": False}
+        stop = {"now": False}
 
         def on_solution(e) -> None:
             sol = np.asarray(e.data_out.mip_solution)
@@ -319,17 +350,17 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
             if _components(m, sol[: m.ne]) > 1:
                 found.append(sol.copy())
                 if connectivity == "auto":
-                    state["stop"] = True
+                    stop["now"] = True
 
         def on_interrupt(e) -> None:  # the flag persists in HiGHS: set it both ways
-            e.interrupt(bool(state["stop"] or time.perf_counter() > deadline))
+            e.interrupt(bool(stop["now"] or time.perf_counter() > deadline))
 
         subtour_runs = 0
         h.cbMipImprovingSolution.subscribe(on_solution)
         h.cbMipInterrupt.subscribe(on_interrupt)
         while left() > 0:
             found.clear()
-            state["stop"] = False
+            stop["now"] = False
             cutoff = scale * (inc.cost + (0.5 if tol_int else 1e-7 * max(1.0, abs(inc.cost))))
             h.setOptionValue("objective_bound", float(cutoff))
             set_time_limit(h, left())
@@ -369,7 +400,7 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
                 else:
                     new_cuts += m.separate(xr.astype(float), np.rint(y), integral=True)
                     search_from([v for v in range(n) if y[v] > 0.5])
-            if proven():
+            if proven(lb):
                 status = "OPTIMAL"
                 break
             if left() <= 0 or ms == highspy.HighsModelStatus.kTimeLimit:
@@ -388,7 +419,7 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
     if not inc.route:
         return RawResult([], math.nan, math.nan, lb, status, time.perf_counter() - t0,
                          iterations, m.n_cuts, inc.history, dict(m.family_counts), fixed,
-                         flow_added, hard)
+                         flow_added, hard, small)
     total, rc, pc = inc.cost, inc.rc, inc.pc
     if tol_int:  # integer data: the objective is an integer, so is the best bound
         total, rc, pc = float(round(total)), float(round(rc)), float(round(pc))
@@ -397,7 +428,7 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
         lb = total
     return RawResult(inc.route, rc, pc, float(min(lb, total)), status,
                      time.perf_counter() - t0, iterations, m.n_cuts, inc.history,
-                     dict(m.family_counts), fixed, flow_added, hard)
+                     dict(m.family_counts), fixed, flow_added, hard, small)
 
 
 def _round(search_from, y: np.ndarray) -> None:

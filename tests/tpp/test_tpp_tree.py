@@ -195,3 +195,72 @@ def test_the_hard_gap_rule_path_finds_the_brute_force_optimum(cap, monkeypatch):
         assert not q.hard_gap and q.status == "OPTIMAL"
         assert q.routing_cost + q.purchase_cost == pytest.approx(best)
     assert fired >= 6 and branched >= 2
+
+
+def test_tree_from_the_parents_stored_basis_stays_exact(monkeypatch):
+    """``parent_basis=True`` with best bound first (every node but the root is taken from
+    the queue) and a purge at every node (so stored bases meet deleted and added rows): on
+    16 random 8-12 node TPPs (no local search, one root round, so the tree does the work)
+    the tree proves the optimum of HiGHS's MILP, and nodes really were re-solved from
+    their parent's stored basis."""
+    import sh_opt.tpp._milp as milp
+
+    real = milp.branch_and_cut
+    results = []
+
+    def warm(*args, **kw):
+        kw.update(parent_basis=True, dive_first=False, purge_every=1)
+        res = real(*args, **kw)
+        results.append(res)
+        return res
+
+    rng = np.random.default_rng(37)
+    cases = []
+    for i in range(16):
+        t = _random_tpp(rng, int(rng.integers(8, 13)), int(rng.integers(1, 5)), bool(i % 2))
+        ref = _raw(t, i % 3 == 0, tree="highs")
+        assert ref.status == "OPTIMAL"
+        cases.append((t, i % 3 == 0, ref.routing_cost + ref.purchase_cost))
+    monkeypatch.setattr(milp, "branch_and_cut", warm)
+    for t, open_path, best in cases:
+        r = _raw(t, open_path, max_root_rounds=1, local_search=False, tree="ours")
+        assert r.status == "OPTIMAL"
+        assert r.routing_cost + r.purchase_cost == pytest.approx(best)
+    assert sum(res.warm_starts for res in results) >= 5
+    assert sum(res.lp_iterations for res in results) > 0
+
+
+@pytest.mark.parametrize("cap", [False, True])
+def test_the_small_gap_rule_path_finds_the_brute_force_optimum(cap, monkeypatch):
+    """The path of the small-gap rule (``tree="auto"`` above ``AUTO_TREE_MAX_NODES`` nodes
+    with a root gap below ``SMALL_GAP``: our tree with dives after a root loop written for
+    HiGHS's MILP), forced on small instances (an infinite threshold): without
+    local search and with one root round it equals full enumeration on 24 random 5-8 node
+    instances (closed and open; it fires wherever the root does not prove the optimum);
+    with the threshold 0 it never fires (HiGHS's MILP)."""
+    from sh_opt.tpp import _milp
+
+    monkeypatch.setattr(_milp, "AUTO_TREE_MAX_NODES", 4)
+    monkeypatch.setattr(_milp, "SMALL_GAP", math.inf)
+    monkeypatch.setattr(_milp, "HARD_GAP", math.inf)
+    monkeypatch.delenv("SH_OPT_TPP_SMALL_GAP", raising=False)
+    monkeypatch.delenv("SH_OPT_TPP_HARD_GAP", raising=False)
+    rng = np.random.default_rng(41 + cap)
+    fired = branched = 0
+    for i in range(24):
+        t = _random_tpp(rng, int(rng.integers(5, 9)), int(rng.integers(1, 5)), cap)
+        open_path = bool(i % 2)
+        best = _brute_force(t, open_path)
+        r = _raw(t, open_path, max_root_rounds=1, local_search=False)
+        assert r.status == "OPTIMAL" and not r.hard_gap
+        assert r.routing_cost + r.purchase_cost == pytest.approx(best)
+        assert t.tour_cost(r.route, closed=not open_path) + t.purchase_cost(r.route) == \
+            pytest.approx(best)
+        fired += r.small_gap
+        branched += r.small_gap and r.iterations > 1
+        with monkeypatch.context() as mp:
+            mp.setattr(_milp, "SMALL_GAP", 0.0)
+            q = _raw(t, open_path, max_root_rounds=1, local_search=False)
+        assert not q.small_gap and q.status == "OPTIMAL"
+        assert q.routing_cost + q.purchase_cost == pytest.approx(best)
+    assert fired >= 12 and branched >= 2
