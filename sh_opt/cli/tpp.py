@@ -8,9 +8,10 @@
 per file (or, with ``--json``, one JSON object per file: instance, status, cost, lower_bound,
 gap, routing_cost, purchase_cost, tour (0-based), tour_ids (TPPLIB ids), runtime_s, ...: the
 names of ``formulations/vocabulary.md``, :meth:`TPPResult.to_dict`). ``--out FILE`` also
-writes the JSON list of those objects, one per file in the order given, atomically (all of it
-or, on an error, nothing). ``info`` summarises a file. The TPP options of ``sh-opt convert`` (rule,
-beta, markets, products, seed) are defined here too (:func:`convert_options`).
+writes them as JSON, atomically (all of it or, on an error, nothing): the object itself for one
+file, a list in the order given for several (as ``sh-opt solve --out`` does). ``info``
+summarises a file. The TPP options of ``sh-opt convert`` (rule, beta, markets, products, seed)
+are defined here too (:func:`convert_options`).
 """
 
 from __future__ import annotations
@@ -112,7 +113,8 @@ def run(args: argparse.Namespace) -> int:
     if out is not None and args.tpp_command == "solve":
         from .._io import atomic_write
 
-        atomic_write(out, json.dumps(results, indent=1, allow_nan=False) + "\n")
+        payload = results[0] if len(results) == 1 else results  # as ``sh-opt solve --out``
+        atomic_write(out, json.dumps(payload, indent=1, allow_nan=False) + "\n")
     return 0
 
 

@@ -52,8 +52,14 @@ def test_bad_time_limit_is_a_usage_error(capsys):
 
 
 def test_solve_out_writes_the_json_list_atomically(tmp_path, capsys):
-    """--out FILE holds one object per file (the to_dict names); an unwritable --out is
-    refused before solving (exit 2, one line) and leaves nothing behind."""
+    """--out FILE holds one object per file (the to_dict names): the object for one file, a
+    list for several, as ``sh-opt solve --out``; an unwritable --out is refused before solving
+    (exit 2, one line) and leaves nothing behind."""
+    one = tmp_path / "one.json"
+    assert main(["tpp", "solve", str(DATA / "tiny.tpp"), "--out", str(one)]) == 0
+    row = json.loads(one.read_text())
+    assert isinstance(row, dict) and row["instance"] == "tiny" and row["cost"] == 17
+    one.unlink()
     out = tmp_path / "r.json"
     assert main(["tpp", "solve", str(DATA / "tiny.tpp"), str(DATA / "tiny_cap.tpp"),
                  "--out", str(out)]) == 0

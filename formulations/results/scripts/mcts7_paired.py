@@ -1,5 +1,5 @@
 """Scratch (mcts7): the pre-registered paired measurement of ``mcts`` against the paper's
-policies (protocol in ``notes/mcts7-readme.md``), and paired comparisons of ``mcts`` settings;
+policies (protocol in ``formulations/results/mcts7-protocol.md``), and paired comparisons of ``mcts`` settings;
 a thin user of ``_paired.py`` (per-hunt costs cached in /tmp/mcts7/cache).
 
     .venv/bin/python formulations/results/scripts/mcts7_paired.py protocol tpp100 100-109 30
