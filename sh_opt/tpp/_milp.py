@@ -166,20 +166,14 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
     m = Model(d, root, price, quantity, demand, open_path)
     m.sparse_rows = tree == "ours"  # HiGHS's MILP path keeps the rows it was measured with
 
-    def hard_gap(lower: float, upper: float) -> bool:
-        """The hard-gap rule (``tree="auto"`` above :data:`AUTO_TREE_MAX_NODES` nodes): a
-        root gap above :data:`HARD_GAP` switches to pconn cuts and our tree."""
-        return (auto and tree == "highs" and "pconn" not in m.families
-                and math.isfinite(upper)
-                and upper - lower > float(os.environ.get("SH_OPT_TPP_HARD_GAP", HARD_GAP))
-                * max(abs(lower), 1.0))
-
-    def small_gap(lower: float, upper: float) -> bool:
-        """The small-gap rule (``tree="auto"`` above :data:`AUTO_TREE_MAX_NODES` nodes): a
-        root gap below :data:`SMALL_GAP` goes to our tree with dives (the 50-node path)."""
-        return (auto and tree == "highs" and math.isfinite(upper)
-                and upper - lower < float(os.environ.get("SH_OPT_TPP_SMALL_GAP", SMALL_GAP))
-                * max(abs(lower), 1.0))
+    def root_gap(lower: float, upper: float) -> float | None:
+        """The root gap ``(upper - lower) / max(|lower|, 1)`` where the gap rules apply
+        (``tree="auto"`` above :data:`AUTO_TREE_MAX_NODES` nodes, an incumbent known), else
+        ``None``: above :data:`HARD_GAP` the hard-gap rule (pconn cuts, our tree best bound
+        first), below :data:`SMALL_GAP` the small-gap rule (our tree with dives)."""
+        if not (auto and tree == "highs" and math.isfinite(upper)):
+            return None
+        return (upper - lower) / max(abs(lower), 1.0)
     fam = os.environ.get("SH_OPT_TPP_FAMILIES")
     if fam:
         m.families = tuple(fam.split(","))
@@ -276,17 +270,19 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
     run = root_loop(0, lb)
     lb, fixed = run.lower_bound, run.fixed
     dive, hard, small = True, False, False
-    if hard_gap(lb, inc.cost) and left() > 0:
+    gap = root_gap(lb, inc.cost)
+    hard_at = float(os.environ.get("SH_OPT_TPP_HARD_GAP", HARD_GAP))
+    small_at = float(os.environ.get("SH_OPT_TPP_SMALL_GAP", SMALL_GAP))
+    if gap is not None and gap > hard_at and "pconn" not in m.families and left() > 0:
         # a hard file (formulations/tpp.md, "The hard-gap rule"): purchase connectivity cuts
         # at the root, then our tree, best bound first
         tree, dive, hard = "ours", False, True
-        if "pconn" not in m.families:
-            m.families = (*m.families, "pconn")
+        m.families = (*m.families, "pconn")
         m.sparse_rows = True
         _log(f"hard gap: {(inc.cost - lb) / max(abs(lb), 1e-9):.4f}; pconn and our tree")
         run = root_loop(run.rounds, lb)
         lb, fixed = run.lower_bound, fixed + run.fixed
-    elif small_gap(lb, inc.cost) and left() > 0 and not proven(lb):
+    elif gap is not None and gap < small_at and left() > 0 and not proven(lb):
         # a small root gap (formulations/tpp.md, "The small-gap rule"): HiGHS's MILP with
         # flow rows was measured slower there than our tree
         tree, small = "ours", True
