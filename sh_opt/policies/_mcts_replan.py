@@ -115,7 +115,7 @@ class RootReplan:
             return [first]
         vals = [float(kern.skip_cost(self._start(plan, a), *arrays)) for a in others]
         keep = sorted(range(len(others)), key=lambda i: (vals[i], i))[: self.top - 1]
-        return [first] + [others[i] for i in sorted(keep, key=lambda i: (vals[i], i))]
+        return [first] + [others[i] for i in keep]
 
     def values(self, belief: Belief, plan: np.ndarray, proposals: list[int],
                arrays: tuple | None = None) -> list[float]:

@@ -27,6 +27,19 @@ from ._order_kernels import improve_path
 __all__ = ["replan_cost"]
 
 
+@numba.njit(cache=True, inline="always")
+def _useful(j: int, np_ptr: np.ndarray, np_pl: np.ndarray, post: np.ndarray,
+            elim: np.ndarray, found: np.ndarray, col: np.ndarray,
+            pl_obj: np.ndarray) -> bool:  # pragma: no cover
+    """Node ``j`` can still show an unfound object: one of its placements has positive
+    posterior, is not eliminated, and belongs to an object not yet found."""
+    for r in range(np_ptr[j], np_ptr[j + 1]):
+        pl = np_pl[r]
+        if post[pl] > 0 and not elim[pl] and not found[col[pl_obj[pl]]]:
+            return True
+    return False
+
+
 @numba.njit(cache=True)
 def replan_cost(order: np.ndarray, start: int, cost: np.ndarray, np_ptr: np.ndarray,
                 np_pl: np.ndarray, pl_ptr: np.ndarray, pl_node: np.ndarray, post: np.ndarray,
@@ -56,14 +69,7 @@ def replan_cost(order: np.ndarray, start: int, cost: np.ndarray, np_ptr: np.ndar
             # first useful node of the current order
             pick = -1
             for t in range(n):
-                j = cur[t]
-                useful = False
-                for r in range(np_ptr[j], np_ptr[j + 1]):
-                    pl = np_pl[r]
-                    if post[pl] > 0 and not elim[pl] and not found[col[pl_obj[pl]]]:
-                        useful = True
-                        break
-                if useful:
+                if _useful(cur[t], np_ptr, np_pl, post, elim, found, col, pl_obj):
                     pick = t
                     break
             if pick < 0:
@@ -98,13 +104,7 @@ def replan_cost(order: np.ndarray, start: int, cost: np.ndarray, np_ptr: np.ndar
                 k = cur[t]
                 if t == pick:
                     continue
-                useful = False
-                for r in range(np_ptr[k], np_ptr[k + 1]):
-                    pl = np_pl[r]
-                    if post[pl] > 0 and not elim[pl] and not found[col[pl_obj[pl]]]:
-                        useful = True
-                        break
-                if useful:
+                if _useful(k, np_ptr, np_pl, post, elim, found, col, pl_obj):
                     cur[w] = k
                     w += 1
                 elif t > pick:
