@@ -54,6 +54,9 @@ TREES = ("auto", "ours", "highs")
 AUTO_TREE_MAX_NODES = 60  # "auto": our tree up to this many nodes, HiGHS's MILP above
 HARD_GAP = 0.09  # "auto" above 60 nodes: a root gap above this goes to pconn and our tree
 SMALL_GAP = 0.015  # "auto" above 60 nodes: a root gap below this goes to our tree (dives)
+# the hard-gap path's tree: separation rounds per node and the parent's basis for a node taken
+# from the queue (measured on CapEuclideo.100.50.95.5, formulations/tpp.md, "tpp8")
+HARD_ROUNDS = 3
 _MIP_OPTIONS: dict[str, bool | float] = {
     "mip_allow_restart": False,
     "mip_heuristic_effort": 0.0,
@@ -309,7 +312,9 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
                              integral=tol_int, scale=scale, deadline=deadline,
                              purge_every=10 if n > 60 else 0,
                              dive_first=dive, heur_every=10 if dive else 1,
-                             parent_basis=os.environ.get("SH_OPT_TPP_PARENT_BASIS") == "1",
+                             max_rounds=HARD_ROUNDS if hard else 1,
+                             parent_basis=(hard
+                                           or os.environ.get("SH_OPT_TPP_PARENT_BASIS") == "1"),
                              log=_log if os.environ.get("SH_OPT_TPP_DEBUG") else None)
         iterations = res.nodes
         lb = max(lb, res.lower_bound)
