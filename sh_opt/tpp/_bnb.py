@@ -118,50 +118,13 @@ def branch_and_cut(m: Model, h: highspy.Highs, *, incumbent: Callable[[], float]
     -------
     TreeResult
     """
-    n_real = m.n_real
-
-    def prunable(b: float) -> bool:
-        ub = incumbent()
-        if not math.isfinite(ub):
-            return False
-        if integral:
-            return math.ceil(b - 1e-6) >= ub - 1e-9
-        return b >= ub - 1e-9 * max(1.0, abs(ub))
-
-    def set_bounds(changes: dict[int, tuple[float, float]], prev: dict) -> None:
-        cols = set(prev) | set(changes)
-        if not cols:
-            return
-        idx = np.fromiter(cols, np.int32, len(cols))
-        lo = np.array([changes.get(c, (m.col_lb[c], m.col_ub[c]))[0] for c in idx.tolist()])
-        hi = np.array([changes.get(c, (m.col_lb[c], m.col_ub[c]))[1] for c in idx.tolist()])
-        # a global fixing found after the node was queued wins
-        hi = np.minimum(hi, m.col_ub[idx])
-        lo = np.minimum(lo, hi)
-        h.changeColsBounds(len(idx), idx, lo, hi)
-
-    cutoff_set = [math.nan]
-
-    def set_cutoff() -> None:
-        """HiGHS's dual simplex stops at ``objective_bound``: a node LP above the cutoff
-        ends early with ``kObjectiveBound`` (pruned)."""
-        ub = incumbent()
-        if ub == cutoff_set[0] or not math.isfinite(ub):
-            return
-        cut = (ub - 1.0 + 1e-6) if integral else ub
-        h.setOptionValue("objective_bound", float(cut * scale + 1e-9 * max(1.0, abs(cut))))
-        cutoff_set[0] = ub
-
-    pseudo = _Pseudocosts(m.ne + m.n)
-    searched: set[bytes] = set()
-    rounded: set[bytes] = set()
-    heap: list[tuple] = []  # (bound, -depth, id, changes, how)
+    tree = _Tree(m, h, incumbent=incumbent, offer=offer, search_from=search_from,
+                 to_bound=to_bound, integral=integral, scale=scale, deadline=deadline,
+                 max_rounds=max_rounds, heur_every=heur_every, heur_first=heur_first,
+                 strong=strong, purge_every=purge_every, parent_basis=parent_basis, log=log)
+    heap: list[tuple] = []  # (bound, -depth, id, changes, how, saved basis)
     counter = 0
     heapq.heappush(heap, (root_lb, 0, counter, {}, None, None))
-    current: dict[int, tuple[float, float]] = {}
-    nodes, max_depth = 0, 0
-    iters = [0]
-    warm = 0
     dive: tuple | None = None
     while heap or dive is not None:
         if time.perf_counter() > deadline:
@@ -172,65 +135,174 @@ def branch_and_cut(m: Model, h: highspy.Highs, *, incumbent: Callable[[], float]
         else:
             parent_lb, negd, _, changes, how, saved = heapq.heappop(heap)
             depth = -negd
-            if prunable(parent_lb):
+            if tree.prunable(parent_lb):
                 continue
-        set_bounds(changes, current)
-        current = changes
-        if saved is not None and _restore_basis(m, h, saved):
-            warm += 1
-        set_cutoff()
-        nodes += 1
-        max_depth = max(max_depth, depth)
-        node_lb, point = _solve_node(m, h, deadline, max_rounds, prunable, to_bound, iters)
-        if how is not None and node_lb is not None:
-            pseudo.observe(how[0], how[1], how[2], node_lb - parent_lb)
-        if point is None:  # infeasible, pruned by bound, or out of time
-            if node_lb is None:  # out of time: the node stays open
-                heapq.heappush(heap, (parent_lb, -depth, counter, changes, None, None))
-                counter += 1
-                break
+        out = tree.process(parent_lb, depth, changes, how, saved)
+        if out.kind == "open":  # out of time: the node stays open
+            heapq.heappush(heap, (parent_lb, -depth, counter, changes, None, None))
+            counter += 1
+            break
+        if out.kind == "again":  # integral with a subtour (tolerances): solve it again
+            dive = (out.bound, depth, changes, None)
             continue
+        if out.kind == "done":
+            continue
+        (first, how1), (second, how2) = out.kids
+        heapq.heappush(heap, (out.bound, -(depth + 1), counter, second, how2, out.basis))
+        counter += 1
+        if dive_first:
+            dive = (out.bound, depth + 1, first, how1)
+        else:
+            heapq.heappush(heap, (out.bound, -(depth + 1), counter, first, how1, out.basis))
+            counter += 1
+        if log is not None and tree.nodes % 50 == 0:
+            lo_open = min([b for b, *_ in heap], default=out.bound)
+            log(f"  tree: nodes={tree.nodes} open={len(heap)} depth={depth} "
+                f"node_lb={out.bound:.2f} global_lb={lo_open:.2f} ub={incumbent():.1f}")
+    if dive is not None:
+        heapq.heappush(heap, (dive[0], -dive[1], counter, dive[2], None, None))
+    tree.finish()
+    open_lbs = [b for b, *_ in heap if not tree.prunable(b)]
+    return tree.result(open_lbs, root_lb)
+
+
+@dataclass
+class _Outcome:
+    """What processing one node gives: ``kind`` is ``"open"`` (out of time, the node stays
+    open), ``"done"`` (pruned, infeasible, or an integral tour), ``"again"`` (an integral
+    point with a subtour: cut off, the node must be solved again) or ``"branch"`` (``kids``:
+    the two children's bound changes and branching records, the one to explore first
+    first; ``basis``: the node's final basis, if stored)."""
+
+    kind: str
+    bound: float = -math.inf
+    kids: list | None = None
+    basis: tuple | None = None
+
+
+class _Tree:
+    """The node processing of :func:`branch_and_cut` (one HiGHS object, one cut pool): the
+    node's bound changes, its cut loop, the local search, the branching decision.  The
+    node order is the caller's (:func:`branch_and_cut`, or the workers of
+    :mod:`._parallel`)."""
+
+    def __init__(self, m: Model, h: highspy.Highs, *, incumbent: Callable[[], float],
+                 offer: Callable[[np.ndarray, np.ndarray], None],
+                 search_from: Callable[[list[int]], None],
+                 to_bound: Callable[[float], float], integral: bool, scale: float,
+                 deadline: float, max_rounds: int, heur_every: int, heur_first: int,
+                 strong: int, purge_every: int, parent_basis: bool,
+                 log: Callable[[str], None] | None):
+        self.m, self.h = m, h
+        self.incumbent, self.offer, self.search_from = incumbent, offer, search_from
+        self.to_bound, self.integral, self.scale = to_bound, integral, scale
+        self.deadline, self.max_rounds = deadline, max_rounds
+        self.heur_every, self.heur_first, self.strong = heur_every, heur_first, strong
+        self.purge_every, self.parent_basis, self.log = purge_every, parent_basis, log
+        self.pseudo = _Pseudocosts(m.ne + m.n)
+        self.searched: set[bytes] = set()
+        self.rounded: set[bytes] = set()
+        self.current: dict[int, tuple[float, float]] = {}
+        self.cutoff_set = math.nan
+        self.nodes = 0
+        self.max_depth = 0
+        self.iters = [0]
+        self.warm = 0
+
+    def prunable(self, b: float) -> bool:
+        ub = self.incumbent()
+        if not math.isfinite(ub):
+            return False
+        if self.integral:
+            return math.ceil(b - 1e-6) >= ub - 1e-9
+        return b >= ub - 1e-9 * max(1.0, abs(ub))
+
+    def set_bounds(self, changes: dict[int, tuple[float, float]]) -> None:
+        m, prev = self.m, self.current
+        cols = set(prev) | set(changes)
+        self.current = changes
+        if not cols:
+            return
+        idx = np.fromiter(cols, np.int32, len(cols))
+        lo = np.array([changes.get(c, (m.col_lb[c], m.col_ub[c]))[0] for c in idx.tolist()])
+        hi = np.array([changes.get(c, (m.col_lb[c], m.col_ub[c]))[1] for c in idx.tolist()])
+        # a global fixing found after the node was queued wins
+        hi = np.minimum(hi, m.col_ub[idx])
+        lo = np.minimum(lo, hi)
+        self.h.changeColsBounds(len(idx), idx, lo, hi)
+
+    def set_cutoff(self) -> None:
+        """HiGHS's dual simplex stops at ``objective_bound``: a node LP above the cutoff
+        ends early with ``kObjectiveBound`` (pruned)."""
+        ub = self.incumbent()
+        if ub == self.cutoff_set or not math.isfinite(ub):
+            return
+        cut = (ub - 1.0 + 1e-6) if self.integral else ub
+        self.h.setOptionValue("objective_bound",
+                              float(cut * self.scale + 1e-9 * max(1.0, abs(cut))))
+        self.cutoff_set = ub
+
+    def process(self, parent_lb: float, depth: int, changes: dict, how: tuple | None,
+                saved: tuple | None) -> _Outcome:
+        """Solve one node (bound changes ``changes`` from the global bounds; ``how``: the
+        branching that made it, for the pseudocosts; ``saved``: a basis to start from)."""
+        m, h, log = self.m, self.h, self.log
+        n_real = m.n_real
+        self.set_bounds(changes)
+        if saved is not None and _restore_basis(m, h, saved):
+            self.warm += 1
+        self.set_cutoff()
+        self.nodes += 1
+        self.max_depth = max(self.max_depth, depth)
+        node_lb, point = _solve_node(m, h, self.deadline, self.max_rounds, self.prunable,
+                                     self.to_bound, self.iters)
+        if how is not None and node_lb is not None:
+            self.pseudo.observe(how[0], how[1], how[2], node_lb - parent_lb)
+        if point is None:  # infeasible, pruned by bound, or out of time
+            return _Outcome("open" if node_lb is None else "done")
         node_lb = max(node_lb, parent_lb)
         x, y = point
-        if purge_every and (nodes - 1) % purge_every == 0:  # slack rows slow every LP down
-            gone = m.purge_slack()
+        if self.purge_every and (self.nodes - 1) % self.purge_every == 0:
+            gone = m.purge_slack()  # slack rows slow every LP down
             if log is not None and gone:
-                log(f"  tree: node {nodes} purged {gone} slack cut rows, "
+                log(f"  tree: node {self.nodes} purged {gone} slack cut rows, "
                     f"{h.getNumRow() - m.n_base_rows} left")
         start = np.flatnonzero(y[:n_real] > 0.5)
-        if ((nodes <= heur_first or nodes % heur_every == 0)
-                and start.tobytes() not in rounded):  # the same markets as an earlier
-            rounded.add(start.tobytes())  # search (at most in another order): skipped
+        if ((self.nodes <= self.heur_first or self.nodes % self.heur_every == 0)
+                and start.tobytes() not in self.rounded):  # the same markets as an earlier
+            self.rounded.add(start.tobytes())  # search (at most in another order): skipped
             order = np.argsort(-y[:n_real], kind="stable")
-            before = incumbent()
-            search_from([int(v) for v in order if y[v] > 0.5])
-            if log is not None and incumbent() < before:
-                log(f"  tree: node {nodes} local search {before:.1f} -> {incumbent():.1f}")
-            set_cutoff()
-            if prunable(node_lb):
-                continue
+            before = self.incumbent()
+            self.search_from([int(v) for v in order if y[v] > 0.5])
+            if log is not None and self.incumbent() < before:
+                log(f"  tree: node {self.nodes} local search {before:.1f} -> "
+                    f"{self.incumbent():.1f}")
+            self.set_cutoff()
+            if self.prunable(node_lb):
+                return _Outcome("done", node_lb)
         cands = _candidates(m, x, y)
         if cands is None:  # integral with a subtour (tolerances): cut off, solve again
-            dive = (node_lb, depth, changes, None)
-            nodes -= 1
-            continue
+            self.nodes -= 1
+            return _Outcome("again", node_lb)
         if len(cands) == 0:  # integral and no violated cut: one tour
-            before = incumbent()
-            offer(np.rint(x).astype(int), np.rint(y).astype(int))
-            if log is not None and incumbent() < before:
-                log(f"  tree: node {nodes} integral LP {before:.1f} -> {incumbent():.1f}")
-            set_cutoff()
-            continue
+            before = self.incumbent()
+            self.offer(np.rint(x).astype(int), np.rint(y).astype(int))
+            if log is not None and self.incumbent() < before:
+                log(f"  tree: node {self.nodes} integral LP {before:.1f} -> "
+                    f"{self.incumbent():.1f}")
+            self.set_cutoff()
+            return _Outcome("done", node_lb)
         if cands[0] < m.ne:  # every y integral: the visited set is fixed below this node
             key = np.flatnonzero(y[:n_real] > 0.5).tobytes()
-            if key not in searched:  # its best tour, once per visited set
-                searched.add(key)
-                search_from([int(v) for v in np.flatnonzero(y[:n_real] > 0.5)])
-                set_cutoff()
-                if prunable(node_lb):
-                    continue
+            if key not in self.searched:  # its best tour, once per visited set
+                self.searched.add(key)
+                self.search_from([int(v) for v in np.flatnonzero(y[:n_real] > 0.5)])
+                self.set_cutoff()
+                if self.prunable(node_lb):
+                    return _Outcome("done", node_lb)
         val_of = np.concatenate([x, y])
-        col = pseudo.choose(cands, val_of, h, node_lb, to_bound, strong, deadline)
+        col = self.pseudo.choose(cands, val_of, h, node_lb, self.to_bound, self.strong,
+                                 self.deadline)
         val = float(val_of[col])
         frac = val - math.floor(val)
         lo_c, hi_c = changes.get(col, (m.col_lb[col], m.col_ub[col]))
@@ -241,30 +313,21 @@ def branch_and_cut(m: Model, h: highspy.Highs, *, incumbent: Callable[[], float]
         kids = [(up, (col, 1, 1.0 - frac)), (down, (col, 0, frac))]
         if frac < 0.5:
             kids.reverse()
-        (first, how1), (second, how2) = kids
-        basis = _save_basis(m, h) if parent_basis else None
-        heapq.heappush(heap, (node_lb, -(depth + 1), counter, second, how2, basis))
-        counter += 1
-        if dive_first:
-            dive = (node_lb, depth + 1, first, how1)
-        else:
-            heapq.heappush(heap, (node_lb, -(depth + 1), counter, first, how1, basis))
-            counter += 1
-        if log is not None and nodes % 50 == 0:
-            lo_open = min([b for b, *_ in heap], default=node_lb)
-            log(f"  tree: nodes={nodes} open={len(heap)} depth={depth} node_lb={node_lb:.2f} "
-                f"global_lb={lo_open:.2f} ub={incumbent():.1f}")
-    if dive is not None:
-        heapq.heappush(heap, (dive[0], -dive[1], counter, dive[2], None, None))
-    # back to the global bounds and no cutoff (the caller may go on with the model)
-    set_bounds({}, current)
-    h.setOptionValue("objective_bound", math.inf)
-    open_lbs = [b for b, *_ in heap if not prunable(b)]
-    closed = not open_lbs
-    ub = incumbent()
-    lb = min(open_lbs) if open_lbs else ub
-    return TreeResult(float(max(min(lb, ub), root_lb) if not closed else ub), nodes, closed,
-                      max_depth, iters[0], warm)
+        basis = _save_basis(m, h) if self.parent_basis else None
+        return _Outcome("branch", node_lb, kids, basis)
+
+    def finish(self) -> None:
+        """Back to the global bounds and no cutoff (the caller may go on with the model)."""
+        self.set_bounds({})
+        self.h.setOptionValue("objective_bound", math.inf)
+
+    def result(self, open_lbs: list[float], root_lb: float) -> TreeResult:
+        """The tree's result given the bounds of the nodes still open."""
+        closed = not open_lbs
+        ub = self.incumbent()
+        lb = min(open_lbs) if open_lbs else ub
+        return TreeResult(float(max(min(lb, ub), root_lb) if not closed else ub), self.nodes,
+                          closed, self.max_depth, self.iters[0], self.warm)
 
 
 def _save_basis(m: Model, h: highspy.Highs) -> tuple | None:

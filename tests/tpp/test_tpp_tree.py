@@ -170,7 +170,8 @@ def test_the_hard_gap_rule_path_finds_the_brute_force_optimum(cap, monkeypatch):
     tree best bound first with a local search at every node), forced on small instances by
     lowering both thresholds: without local search and with one root round, so the tree
     must find and prove the optimum itself, it equals full enumeration on 12 random 5-8 node
-    instances (closed and open); with the threshold out of reach the rule never fires."""
+    instances (closed and open), with 1 and with ``HARD_ROUNDS`` separation rounds per node;
+    with the threshold out of reach the rule never fires."""
     from sh_opt.tpp import _milp
 
     monkeypatch.setattr(_milp, "AUTO_TREE_MAX_NODES", 4)
@@ -182,19 +183,21 @@ def test_the_hard_gap_rule_path_finds_the_brute_force_optimum(cap, monkeypatch):
         t = _random_tpp(rng, int(rng.integers(5, 9)), int(rng.integers(1, 5)), cap)
         open_path = bool(i % 2)
         best = _brute_force(t, open_path)
-        r = _raw(t, open_path, max_root_rounds=1, local_search=False)
-        assert r.status == "OPTIMAL"
-        assert r.routing_cost + r.purchase_cost == pytest.approx(best)
-        assert t.tour_cost(r.route, closed=not open_path) + t.purchase_cost(r.route) == \
-            pytest.approx(best)
-        fired += r.hard_gap
-        branched += r.hard_gap and r.iterations > 1
+        for rounds in (1, _milp.HARD_ROUNDS):  # the tree's rounds per node: 1 branches more
+            monkeypatch.setattr(_milp, "HARD_ROUNDS", rounds)
+            r = _raw(t, open_path, max_root_rounds=1, local_search=False)
+            assert r.status == "OPTIMAL"
+            assert r.routing_cost + r.purchase_cost == pytest.approx(best)
+            assert t.tour_cost(r.route, closed=not open_path) + t.purchase_cost(r.route) == \
+                pytest.approx(best)
+            fired += r.hard_gap
+            branched += r.hard_gap and r.iterations > 1
         with monkeypatch.context() as mp:
             mp.setattr(_milp, "HARD_GAP", math.inf)
             q = _raw(t, open_path, max_root_rounds=1, local_search=False)
         assert not q.hard_gap and q.status == "OPTIMAL"
         assert q.routing_cost + q.purchase_cost == pytest.approx(best)
-    assert fired >= 6 and branched >= 2
+    assert fired >= 12 and branched >= 2
 
 
 def test_tree_from_the_parents_stored_basis_stays_exact(monkeypatch):
