@@ -191,7 +191,9 @@ def held_karp_path(
     ``D[{j}, j] = c[start, j]`` and ``D[S, j] = min_{i in S - {j}} D[S - {j}, i] + c[i, j]``;
     the answer is ``min_j D[N, j]``. Layers of equal ``|S|`` are computed at once with numpy;
     the path is recovered by re-evaluating the minimising predecessor (no parent table).
-    Ties go to the lowest node position in ``nodes``.
+    Ties (exactly equal sums) go to the path whose last node has the lowest position in
+    ``nodes``, then the lowest second-to-last node, and so on back to the start: the least
+    path compared from its end (``tests/policies/test_tie_rules.py``).
 
     Parameters
     ----------
