@@ -355,7 +355,7 @@ def test_demo_json_mean_equals_the_simulator(lab_file, capsys):
     rec = json.loads(capsys.readouterr().out)["rows"][0]
     df = sh_opt.simulate(sh_opt.read(lab_file), "prob-prox", 300, 9)
     assert rec["policy"] == "prob-prox"
-    assert rec["mc mean"] == pytest.approx(df.cost.mean())
+    assert rec["mc_expected_cost"] == pytest.approx(df.cost.mean())
 
 
 def test_cli_stored_arrangements_are_labelled_and_compared_fairly(tmp_path, lab, capsys):

@@ -8,8 +8,26 @@ simulator's ``bwi.dat``), looked up from the current folder, then from the sourc
 
 The table is assembled from *column builders* (:data:`COLUMN_BUILDERS`): each takes the
 instance, the policy names and the parsed options and returns a DataFrame indexed by policy
-name; the demo joins them side by side. Adding a column (say an exact evaluation) is one
-function appended to that list.
+name, its columns named in the vocabulary (``formulations/vocabulary.md``); the demo joins them
+side by side. Adding a column (say an exact evaluation) is one function appended to that list.
+
+``--json`` prints ``{"instance", "path", "n_hunts", "seed", "movement", "rows"}``; each row has
+``policy`` and the builders' columns under those vocabulary names (:data:`LABELS` maps each to
+the printed table's label):
+
+=======================  ===============  ==============================================
+JSON key                 printed label    meaning
+=======================  ===============  ==============================================
+``mc_expected_cost``     ``mc mean``      mean simulated cost (method ``monte-carlo``)
+``mc_ci95_low``          ``mc 95% low``   its 95% confidence interval, low end
+``mc_ci95_high``         ``mc 95% high``  its 95% confidence interval, high end
+``mc_visits``            ``mc visits``    mean number of visits per simulated hunt
+``exact_expected_cost``  ``exact mean``   exact expected cost (method ``exact``)
+``exact_std``            ``exact std``    exact standard deviation of the cost
+=======================  ===============  ==============================================
+
+Deprecated, kept for one release: each row also carries the printed labels as keys
+(``"mc mean"``, ...: :data:`OLD_ROW_KEYS`), and the top level ``hunts`` beside ``n_hunts``.
 """
 
 from __future__ import annotations
@@ -29,11 +47,28 @@ from ..stats import summarize
 from .evaluate import exact_columns
 from .simulate import _clean, add_common_options, format_table, policy_names, report_skipped
 
-__all__ = ["add_parser", "run", "COLUMN_BUILDERS", "monte_carlo_columns", "find_lab"]
+__all__ = [
+    "add_parser", "run", "COLUMN_BUILDERS", "LABELS", "OLD_ROW_KEYS", "monte_carlo_columns",
+    "find_lab", "json_rows",
+]
 
 LAB = Path("instances") / "paper" / "lab.json"
 
 ColumnBuilder = Callable[[Instance, Sequence[str], argparse.Namespace], pd.DataFrame]
+
+#: The printed table's label of each column (a column not listed is printed under its name).
+LABELS: dict[str, str] = {
+    "mc_expected_cost": "mc mean",
+    "mc_ci95_low": "mc 95% low",
+    "mc_ci95_high": "mc 95% high",
+    "mc_visits": "mc visits",
+    "exact_expected_cost": "exact mean",
+    "exact_std": "exact std",
+}
+
+#: Row keys of ``demo --json`` before the vocabulary names, written beside them for one
+#: release (deprecated): the printed labels.
+OLD_ROW_KEYS: dict[str, str] = dict(LABELS)
 
 
 def monte_carlo_columns(
@@ -48,10 +83,10 @@ def monte_carlo_columns(
     s = summarize(df).set_index("policy")
     return pd.DataFrame(
         {
-            "mc mean": s["mean"],
-            "mc 95% low": s["ci95_low"],
-            "mc 95% high": s["ci95_high"],
-            "mc visits": df.groupby("policy", sort=False)["visits"].mean(),
+            "mc_expected_cost": s["mean"],
+            "mc_ci95_low": s["ci95_low"],
+            "mc_ci95_high": s["ci95_high"],
+            "mc_visits": df.groupby("policy", sort=False)["visits"].mean(),
         }
     )
 
@@ -91,6 +126,21 @@ def comparison(
     return table.reset_index()
 
 
+def json_rows(table: pd.DataFrame) -> list[dict[str, Any]]:
+    """The rows of ``demo --json``: vocabulary keys, then the deprecated old keys (one release).
+
+    >>> t = pd.DataFrame({"policy": ["p"], "mc_expected_cost": [2.5], "new_column": [1.0]})
+    >>> json_rows(t)
+    [{'policy': 'p', 'mc_expected_cost': 2.5, 'new_column': 1.0, 'mc mean': 2.5}]
+    """
+    rows = []
+    for r in table.to_dict(orient="records"):
+        row = {k: _clean(v) for k, v in r.items()}
+        row.update({OLD_ROW_KEYS[k]: row[k] for k in r if k in OLD_ROW_KEYS})
+        rows.append(row)
+    return rows
+
+
 def add_parser(subparsers: Any) -> None:
     p = subparsers.add_parser(
         "demo",
@@ -109,11 +159,10 @@ def run(args: argparse.Namespace) -> int:
     policies = policy_names(args.policy)
     table = comparison(instance, policies, args)
     if args.json:
-        recs = [{k: _clean(v) for k, v in r.items()} for r in table.to_dict(orient="records")]
         # ``n_hunts`` is the vocabulary's name; ``hunts`` stays one release as its old spelling
         print(json.dumps({"instance": instance.name, "path": str(path), "n_hunts": args.hunts,
                           "hunts": args.hunts, "seed": args.seed, "movement": args.movement,
-                          "rows": recs}, indent=2))
+                          "rows": json_rows(table)}, indent=2))
         return 1 if getattr(args, "skipped", False) else 0
     print(
         f"{instance.name or path.name}: {instance.n_nodes} nodes, {instance.n_objects} objects, "
@@ -121,5 +170,5 @@ def run(args: argparse.Namespace) -> int:
         f"{args.hunts} hunts (seed {args.seed}), the same arrangements for every policy"
     )
     print()
-    print(format_table(table))
+    print(format_table(table.rename(columns=LABELS)))
     return 1 if getattr(args, "skipped", False) else 0

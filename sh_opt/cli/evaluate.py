@@ -139,7 +139,8 @@ def run(args: argparse.Namespace) -> int:
 
 
 def exact_columns(instance: Any, policies: list[str], args: argparse.Namespace) -> pd.DataFrame:
-    """Demo-table builder (``sh-opt demo``): exact expected cost and std per policy.
+    """Demo-table builder (``sh-opt demo``): exact expected cost and std per policy, as the
+    columns ``exact_expected_cost`` and ``exact_std`` (printed "exact mean", "exact std").
 
     A policy whose exact evaluation does not fit (too many states) shows ``NaN``.
     """
@@ -154,4 +155,4 @@ def exact_columns(instance: Any, policies: list[str], args: argparse.Namespace) 
             mean[name] = std[name] = float("nan")
             continue
         mean[name], std[name] = ev.expected_cost, ev.std
-    return pd.DataFrame({"exact mean": pd.Series(mean), "exact std": pd.Series(std)})
+    return pd.DataFrame({"exact_expected_cost": pd.Series(mean), "exact_std": pd.Series(std)})

@@ -310,8 +310,8 @@ def test_demo_table_has_the_exact_columns(capsys):
     rows = json.loads(capsys.readouterr().out)["rows"]
     assert rows[0]["policy"] == "proximity"
     lab = evaluate(read(_lab_path()), "proximity")
-    assert rows[0]["exact mean"] == pytest.approx(lab.expected_cost)
-    assert rows[0]["exact std"] == pytest.approx(lab.std)
+    assert rows[0]["exact_expected_cost"] == pytest.approx(lab.expected_cost)
+    assert rows[0]["exact_std"] == pytest.approx(lab.std)
 
 
 def _lab_path() -> str:
