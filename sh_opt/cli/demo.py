@@ -160,7 +160,7 @@ def run(args: argparse.Namespace) -> int:
     table = comparison(instance, policies, args)
     if args.json:
         # ``n_hunts`` is the vocabulary's name; ``hunts`` stays one release as its old spelling
-        print(json.dumps({"instance": instance.name, "path": str(path), "n_hunts": args.hunts,
+        print(json.dumps({"instance": instance.name, "path": path.as_posix(), "n_hunts": args.hunts,
                           "hunts": args.hunts, "seed": args.seed, "movement": args.movement,
                           "rows": json_rows(table)}, indent=2))
         return 1 if getattr(args, "skipped", False) else 0

@@ -9,15 +9,16 @@ sampling); it refuses an enumeration that is too big (estimated before it starts
 the way: states, arrangements or memory), and ``--method auto`` then falls back to
 Monte-Carlo. ``--json`` prints a JSON array with one object per policy, with the keys of
 ``simulate --json`` (``method`` is "exact", ``n_hunts`` null and the interval collapses to the
-value); ``--out FILE`` also writes it, atomically: JSON for ``*.json``, else CSV (one row per
-policy, without the distribution). A policy that cannot run is skipped as in ``simulate``
-(stderr, exit 1).
+value; ``path`` is the file as given); ``--out FILE`` also writes it, atomically: JSON for
+``*.json``, else CSV (one row per policy, without the distribution). A policy that cannot
+run is skipped as in ``simulate`` (stderr, exit 1).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 from typing import Any
 
 import pandas as pd
@@ -70,11 +71,15 @@ def _size(text: str) -> int:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
-def records(evaluations: list[Evaluation], seed: int | None) -> list[dict[str, Any]]:
-    """One JSON-ready dict per policy (the keys of ``simulate --json``, plus exact details)."""
+def records(evaluations: list[Evaluation], seed: int | None,
+            path: str | None = None) -> list[dict[str, Any]]:
+    """One JSON-ready dict per policy (the keys of ``simulate --json``, plus exact details);
+    given, ``path`` is the input file as given (POSIX form)."""
     out = []
     for ev in evaluations:
         rec = ev.to_dict()
+        if path is not None:
+            rec["path"] = Path(path).as_posix()
         rec["seed"] = seed if ev.method == "monte-carlo" else None
         out.append({k: _clean(v) if not isinstance(v, dict) else v for k, v in rec.items()})
     return out
@@ -128,7 +133,7 @@ def run(args: argparse.Namespace) -> int:
     report_skipped(skipped)
     if not evaluations:
         return 2
-    recs = records(evaluations, args.seed)
+    recs = records(evaluations, args.seed, args.path)
     if args.out:
         write_records(recs, args.out)
     if args.json:

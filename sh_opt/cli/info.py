@@ -2,7 +2,8 @@
 
 Nodes, start, cost kind, whether the map is metric (every shortest path a direct edge, so the
 ``walk`` and ``direct`` movement models agree), each object's prior, the support size and the
-number of arrangements (distinct ones, and stored ones). ``--json`` prints the same as JSON.
+number of arrangements (distinct ones, and stored ones). ``--json`` prints the same as JSON,
+with ``path``, the file as given.
 The file is read as ``sh_opt.read`` reads it: a TPPLIB ``.tpp`` is described as its default
 conversion into a hunt, the instance ``sh-opt validate`` checks.
 """
@@ -10,6 +11,7 @@ conversion into a hunt, the instance ``sh-opt validate`` checks.
 from __future__ import annotations
 
 import json
+from pathlib import Path
 from typing import Any
 
 from ..formats import read
@@ -78,5 +80,6 @@ def format_summary(s: dict[str, Any]) -> str:
 
 def run(args: Any) -> int:
     s = summary(read(args.path, args.fmt))
+    s = {"name": s["name"], "path": Path(args.path).as_posix(), **s}  # path: as every command
     print(json.dumps(s, indent=1) if args.json else format_summary(s))
     return 0

@@ -26,6 +26,7 @@ import json
 import math
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 import pandas as pd
@@ -242,7 +243,8 @@ def run(args: argparse.Namespace) -> int:
         write_rows(df, args.out)
     if args.json:
         seed = None if args.arrangements else args.seed
-        print(json.dumps(summary_records(df, seed), indent=2))
+        path = Path(args.path).as_posix()  # the input file, as every command's JSON names it
+        print(json.dumps([{**r, "path": path} for r in summary_records(df, seed)], indent=2))
     else:
         print(human_report(df))
     return 1 if skipped else 0

@@ -6,7 +6,8 @@
 Prints, per file, the status (optimal, or the limit reached), the optimal expected cost (the
 exact value of the returned policy), the certified lower bound and gap, the states expanded,
 the solver's peak memory and the run time. ``--json`` prints one JSON object with these keys
-(a JSON array for several files); ``--out FILE`` writes the same JSON to FILE, atomically.
+and ``path``, the file as given (a JSON array for several files); ``--out FILE`` writes the
+same JSON to FILE, atomically.
 
 Batch solving is ``sh-opt batch``. Given a batch option (``--policy``, ``--jobs``,
 ``--executor``, ``--method``, ``--hunts`` ...), a folder, a glob or an ``--out`` ending in
@@ -72,9 +73,15 @@ def add_parser(subparsers: Any, name: str = "solve", help_text: str | None = Non
     p.set_defaults(run=run, prog=f"sh-opt {name}")
 
 
-def record(instance_name: str, res: Any, movement: str) -> dict[str, Any]:
-    """The JSON-ready summary of a solve: :meth:`SolveResult.to_dict` with the movement."""
-    return {**res.to_dict(), "instance": instance_name, "movement": movement}
+def record(instance_name: str, res: Any, movement: str,
+           path: str | Path | None = None) -> dict[str, Any]:
+    """The JSON-ready summary of a solve: :meth:`SolveResult.to_dict` with the movement and,
+    given, ``path``: the input file as given on the command line (POSIX form), the key every
+    file-reading command's JSON names its file by (``formulations/vocabulary.md``)."""
+    rec = {**res.to_dict(), "instance": instance_name}
+    if path is not None:
+        rec["path"] = Path(path).as_posix()
+    return {**rec, "movement": movement}
 
 
 def is_batch_call(args: argparse.Namespace) -> str | None:
@@ -123,7 +130,7 @@ def run(args: argparse.Namespace) -> int:
             "max_memory_bytes": args.max_memory or None}
         res = solve(instance, args.time_limit, max_states=args.max_states,
                     movement=args.movement, **memory)
-        records.append(record(instance.name, res, args.movement))
+        records.append(record(instance.name, res, args.movement, path))
         if save:
             res.policy.save(save)
     payload = records[0] if len(records) == 1 else records

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 from typing import Any
 
 from ..instance import Instance
@@ -94,14 +95,14 @@ def run(args: argparse.Namespace) -> int:
     for path in args.files:
         tpp = read_tpp(path, distance=args.distance)
         if args.tpp_command == "info":
-            row = _info(tpp)
+            row = {**_info(tpp), "path": Path(path).as_posix()}  # as every command's JSON
             if args.json:
                 print(json.dumps(row), flush=True)
             else:
                 print(" ".join(f"{k}={v}" for k, v in row.items()), flush=True)
             continue
         res = solve(tpp, open_path=args.open, time_limit=args.time_limit, tree=args.tree)
-        row = res.to_dict()
+        row = {**res.to_dict(), "path": Path(path).as_posix()}  # as every command's JSON
         results.append(row)
         if args.json:
             print(json.dumps(row, allow_nan=False), flush=True)

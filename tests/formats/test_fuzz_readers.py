@@ -96,7 +96,9 @@ def outcome(path: Path) -> dict | None:
         assert vcode == 2 and vout.startswith(str(path)), vout
         return None
     assert vcode == 0 and ": OK (" in vout, vout
-    return canonical(json.loads(out))
+    facts = json.loads(out)
+    assert facts.pop("path") == path.as_posix()  # the file, not the content: not compared
+    return canonical(facts)
 
 
 def _file(work: Path, suffix: str, data: bytes, tag: str = "m") -> Path:
