@@ -10,6 +10,13 @@ The read limit is :data:`DEFAULT_MAX_READ_BYTES` (256 MiB: a 1000-node cost matr
 about 20 MB, the largest TPPLIB file 0.3 MB), overridden by the environment variable
 ``SH_OPT_MAX_READ_MB`` (a number of MiB) or per call by ``max_bytes=``.
 
+Decoding (:func:`decode`) is strict UTF-8, and drops **one** leading byte-order mark on
+purpose: Windows editors write one, it carries no content, and every format (JSON, ``.dat``,
+``.tpp``, GraphML) then reads the same instance as without it (Python's own ``json.loads``
+refuses a BOM in text; this reader is lenient there, deliberately). A second leading mark is
+refused with the file and line 1, rather than left to garble the first field (a ``.tpp``
+``NAME`` line would otherwise be silently ignored). The writers never write a BOM.
+
 Writing (:func:`atomic_write`) goes through a temporary file in the target's folder and a
 rename: nothing half-written is ever left behind.
 """
@@ -26,8 +33,11 @@ from .errors import FormatError
 
 __all__ = [
     "atomic_write", "check_file", "read_bytes", "read_text", "decode", "sha256_text",
-    "max_read_bytes", "DEFAULT_MAX_READ_BYTES", "MAX_READ_ENV",
+    "max_read_bytes", "BOM", "DEFAULT_MAX_READ_BYTES", "MAX_READ_ENV",
 ]
+
+#: The byte-order mark as text (U+FEFF): one leading mark is dropped by :func:`decode`.
+BOM = "\ufeff"
 
 #: Default read limit in bytes (256 MiB).
 DEFAULT_MAX_READ_BYTES = 256 * 2**20
@@ -130,13 +140,22 @@ def _check_kind(st: os.stat_result, source: str, limit: int) -> None:
 
 
 def decode(data: bytes, source: str) -> str:
-    """Strict UTF-8 decoding; a bad byte is reported with its line and value.
+    r"""Strict UTF-8 decoding; a bad byte is reported with its line and value.
 
-    A leading byte-order mark (which some Windows editors write) is dropped; a NUL byte
-    (UTF-16 text, a binary file) is refused.
+    One leading byte-order mark (which some Windows editors write) is dropped on purpose; a
+    second one right after it is refused (nothing would read it as text), as is a NUL byte
+    (UTF-16 text, a binary file).
+
+    Examples
+    --------
+    >>> decode(b"\xef\xbb\xbf[map]", "a.dat")
+    '[map]'
+    >>> decode(b"\xef\xbb\xbf" * 2 + b"[map]", "a.dat")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    sh_opt.errors.FormatError: a.dat:1: a second byte-order mark (U+FEFF) at offset 3: ...
     """
     try:
-        text = data.decode("utf-8").removeprefix("\ufeff")
+        text = data.decode("utf-8").removeprefix(BOM)
     except UnicodeDecodeError as exc:
         line = data[: exc.start].count(b"\n") + 1
         raise FormatError(
@@ -144,6 +163,9 @@ def decode(data: bytes, source: str) -> str:
             path=source,
             line=line,
         ) from None
+    if text.startswith(BOM):
+        raise FormatError("a second byte-order mark (U+FEFF) at offset 3: one leading mark is "
+                          "dropped, a repeated one is not", path=source, line=1)
     if "\x00" in text:  # valid UTF-8, but no text file holds NUL: UTF-16 or binary
         at = data.index(b"\x00")
         raise FormatError(f"NUL byte at offset {at}: not a UTF-8 text file (UTF-16? binary?)",

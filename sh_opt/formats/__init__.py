@@ -13,6 +13,12 @@ into a plain structure, then one builder, :meth:`Instance.from_dict`) and back.
 Every read is bounded (see :mod:`sh_opt._io`): a missing file, a folder, a FIFO or device and
 a file over the read limit (256 MiB, ``$SH_OPT_MAX_READ_MB``, ``max_bytes=``) are refused at
 once with a :class:`~sh_opt.errors.FormatError` naming the path.
+
+Every file is decoded as strict UTF-8 by :func:`decode`, the same for every format (JSON,
+``.dat``, ``.tpp``, GraphML): one leading UTF-8 byte-order mark is dropped on purpose (Python's
+``json`` refuses one; Windows editors write one and it holds no content), a second one is
+refused with the file and line 1, and the writers never write one
+(``tests/formats/test_bom.py``). The ``loads`` functions take text already decoded.
 """
 
 from __future__ import annotations
