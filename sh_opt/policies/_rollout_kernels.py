@@ -68,36 +68,12 @@ def posterior(visited, found, d, mass, post, nlive):  # pragma: no cover
 
 
 @njit(**_INLINE)
-def outcomes(a, post, nlive, d, hit, nhit, out_p, out_m):  # pragma: no cover
-    """The outcome distribution of looking at local node ``a``: fills ``out_p``/``out_m``
-    (probability, mask of the objects seen) and returns their number."""
-    node_pl, pl_obj = d.node_pl, d.pl_obj
-    hit[:] = 0.0
-    nhit[:] = 0
-    for r in range(d.node_ptr[a], d.node_ptr[a + 1]):
-        j = node_pl[r]
-        if post[j] > 0.0:
-            o = pl_obj[j]
-            hit[o] += post[j]
-            nhit[o] += 1
-    n_out = 1
-    out_p[0] = 1.0
-    out_m[0] = 0
-    for o in range(d.n_obj):
-        if nhit[o] == 0:
-            continue
-        bit = np.int64(1) << o
-        q = min(hit[o], 1.0)
-        if q >= 1.0 or nhit[o] == nlive[o]:
-            for i in range(n_out):
-                out_m[i] |= bit
-        else:
-            for i in range(n_out):
-                out_p[n_out + i] = out_p[i] * q
-                out_m[n_out + i] = out_m[i] | bit
-                out_p[i] = out_p[i] * (1.0 - q)
-            n_out *= 2
-    return n_out
+def outcomes(a, post, nlive, d, hit, nhit, out_p, out_m, row):  # pragma: no cover
+    """The outcome distribution of looking at local node ``a``: fills row ``row`` of
+    ``out_p``/``out_m`` (probability, mask of the objects seen) and returns their number
+    (:func:`_outcomes_a` on the arrays of ``d``: the arithmetic is written once)."""
+    return _outcomes_a(a, post, nlive, d.n_obj, d.node_ptr, d.node_pl, d.pl_obj, hit, nhit,
+                       out_p, out_m, row)
 
 
 @njit(**_INLINE)
@@ -254,7 +230,7 @@ def successor_bounds(visited, found, post, nlive, pany, d, sc, n_hard):  # pragm
         g_n[a] = 0
         if pany[a] <= 0.0:
             continue
-        n_out = outcomes(a, post, nlive, d, sc.hit, sc.nhit, g_p[a], g_m[a])
+        n_out = outcomes(a, post, nlive, d, sc.hit, sc.nhit, g_p, g_m, a)
         g_n[a] = n_out
         vis = visited | (np.int64(1) << a)
         chg = of_node[a] & ~found
@@ -421,7 +397,7 @@ def _push(top, base, cur, visited, found, key, d, sc, post, nlive):  # pragma: n
     """Open the frame of a state at row ``top``: the base's move and its outcomes."""
     posterior(visited, found, d, sc.mass, post, nlive)
     a = base_choice(base, cur, visited, found, d.cost[cur], post, nlive, d, sc)
-    n_out = outcomes(a, post, nlive, d, sc.hit, sc.nhit, sc.out_p[top], sc.out_m[top])
+    n_out = outcomes(a, post, nlive, d, sc.hit, sc.nhit, sc.out_p, sc.out_m, top)
     return a, n_out
 
 
@@ -569,11 +545,12 @@ def _cheap_value(rule, cur, visited, found, d, memo, sc, tag):  # pragma: no cov
 
 
 # The per-state steps on arrays: _cheap_value calls them directly with arrays it read out of
-# ``d`` once (see its docstring); canonical_key, posterior and p_any unpack ``d`` and call
-# them, so each step's arithmetic is written once. outcomes (1-D rows), _cheap_rule (a
-# ``first`` row) and exact_table (via table_value, shared with bound) keep their own
-# NamedTuple forms: slicing a row or reading a 2-D row per call is the reference-count cost
-# _cheap_value avoids.
+# ``d`` once (see its docstring); canonical_key, posterior, p_any and outcomes unpack ``d``
+# and call them, so each step's arithmetic is written once (outcomes takes a 2-D out_p/out_m
+# and a row, as _outcomes_a: its callers pass the whole array, never a sliced row).
+# _cheap_rule (a ``first`` row) and exact_table (via table_value, shared with bound) keep
+# their own NamedTuple forms: slicing a row or reading a 2-D row per call is the
+# reference-count cost _cheap_value avoids.
 @njit(**_INLINE)
 def _key_a(cur, visited, found, n_obj, n, obj_support):  # pragma: no cover
     """:func:`canonical_key`."""
@@ -619,7 +596,8 @@ def _posterior_a(visited, found, pl_obj, pl_prob, pl_mask, mass, post, nlive):  
 @njit(**_INLINE)
 def _outcomes_a(a, post, nlive, n_obj, node_ptr, node_pl, pl_obj, hit, nhit, out_p, out_m,
                 row):  # pragma: no cover
-    """:func:`outcomes`, into row ``row`` of ``out_p``/``out_m``."""
+    """The outcome distribution of looking at local node ``a``, into row ``row`` of
+    ``out_p``/``out_m`` (the one implementation; :func:`outcomes` is its form on ``d``)."""
     for o in range(n_obj):
         hit[o] = 0.0
         nhit[o] = 0
@@ -925,12 +903,13 @@ def _pruned(i, q, lbq, nc, least):  # pragma: no cover
 @njit(cache=True)
 def _outcome_work(visited, found, d):  # pragma: no cover
     """The state's posterior (``post``, ``nlive``) and the work arrays of :func:`outcomes`
-    (``hit``, ``nhit``, ``out_p``, ``out_m``), for the refinements of its candidates."""
+    (``hit``, ``nhit``, and ``out_p``, ``out_m`` of one row), for the refinements of its
+    candidates."""
     post = np.empty(len(d.pl_obj))
     nlive = np.empty(d.n_obj, dtype=np.int64)
     posterior(visited, found, d, np.empty(d.n_obj), post, nlive)
     return (post, nlive, np.empty(d.n_obj), np.empty(d.n_obj, dtype=np.int64),
-            np.empty(d.max_out), np.empty(d.max_out, dtype=np.int64))
+            np.empty((1, d.max_out)), np.empty((1, d.max_out), dtype=np.int64))
 
 
 @njit(cache=True)
@@ -938,14 +917,21 @@ def _q3(a, visited, found, first, d, memo, bases, limits, top, prune, post, nliv
         out_p, out_m, sc):  # pragma: no cover
     """``Q3(a) = first[a] + sum_m p(m) V2(a, visited + a, found + m)`` (:func:`_v2`, inner
     ``top``), with the state's posterior and work arrays of :func:`_outcome_work`."""
-    n_out = outcomes(a, post, nlive, d, hit, nhit, out_p, out_m)
+    n_out = outcomes(a, post, nlive, d, hit, nhit, out_p, out_m, 0)
     vis = visited | (np.int64(1) << a)
     total = 0.0
     for o in range(n_out):
-        total += out_p[o] * _v2(a, vis, found | out_m[o], d, memo, bases, limits, top, prune, sc)
+        total += out_p[0, o] * _v2(a, vis, found | out_m[0, o], d, memo, bases, limits, top,
+                                   prune, sc)
     return first[a] + total
 
 
+# _refine1 and _refine2 are one step written twice (V1 / V2), on purpose: one function for
+# both would be recursive (refining with V2 calls _v2 -> _q2 -> the V1 refinement), and
+# numba 0.68.1 does not cache that: a toy of the same call cycle (refine -> q3 -> v2 -> q2 ->
+# refine, all cache=True) compiles and runs, then segfaults when it is loaded back from the
+# on-disk cache; passing the step as a function argument instead makes every caller
+# uncachable ("uses dynamic globals"), i.e. table-rollout's ~5 min compile on every start.
 @njit(cache=True)
 def _refine1(visited, found, first, d, memo, bases, limits, prune, cand, q, lbq, nc, count, keep,
              sc):  # pragma: no cover
@@ -971,11 +957,12 @@ def _refine1(visited, found, first, d, memo, bases, limits, prune, cand, q, lbq,
         if _pruned(i, q, lbq, nc, least):
             continue
         a = cand[i]
-        n_out = outcomes(a, post, nlive, d, hit, nhit, out_p, out_m)
+        n_out = outcomes(a, post, nlive, d, hit, nhit, out_p, out_m, 0)
         vis = visited | (np.int64(1) << a)
         total = 0.0
         for o in range(n_out):
-            total += out_p[o] * _v1(a, vis, found | out_m[o], d, memo, bases, limits, prune, sc)
+            total += out_p[0, o] * _v1(a, vis, found | out_m[0, o], d, memo, bases, limits,
+                                       prune, sc)
         q[i] = min(q[i], first[a] + total)
 
 
@@ -1137,21 +1124,21 @@ def base_move(rule, cur, visited, found, first, d, sc):  # pragma: no cover
     p_any(post, d, pany)
     hit = np.empty(d.n_obj)
     nhit = np.empty(d.n_obj, dtype=np.int64)
-    out_p = np.empty(d.max_out)
-    out_m = np.empty(d.max_out, dtype=np.int64)
+    out_p = np.empty((1, d.max_out))
+    out_m = np.empty((1, d.max_out), dtype=np.int64)
     best = -1
     bs = np.inf
     bc = np.inf
     for a in range(d.n_nodes):
         if pany[a] <= 0.0:
             continue
-        n_out = outcomes(a, post, nlive, d, hit, nhit, out_p, out_m)
+        n_out = outcomes(a, post, nlive, d, hit, nhit, out_p, out_m, 0)
         vis = visited | (np.int64(1) << a)
         tot = 0.0
         for i in range(n_out):
-            f = found | out_m[i]
+            f = found | out_m[0, i]
             if f != d.full:
-                tot += out_p[i] * exact_table(a, vis, f, d)
+                tot += out_p[0, i] * exact_table(a, vis, f, d)
         c = first[a]
         score = c + tot
         if (best < 0 or score < bs - _REL * abs(bs)

@@ -27,11 +27,11 @@ def _core(cur, visited, found, a, d):  # pragma: no cover
     kern.posterior(visited, found, d, np.empty(k), post, nlive)
     pany = np.empty(d.n_nodes)
     kern.p_any(post, d, pany)
-    out_p = np.empty(d.max_out)
-    out_m = np.empty(d.max_out, dtype=np.int64)
+    out_p = np.empty((1, d.max_out))
+    out_m = np.empty((1, d.max_out), dtype=np.int64)
     n = kern.outcomes(a, post, nlive, d, np.empty(k), np.empty(k, dtype=np.int64), out_p,
-                      out_m)
-    return post, pany, out_p[:n].copy(), out_m[:n].copy()
+                      out_m, 0)
+    return post, pany, out_p[0, :n].copy(), out_m[0, :n].copy()
 
 
 @njit(cache=False)
@@ -189,7 +189,7 @@ def _twin_steps(cur, visited, found, rule, d, sc):  # pragma: no cover
     out_pa, out_ma = np.zeros((3, d.max_out)), np.zeros((3, d.max_out), dtype=np.int64)
     if move >= 0:
         n_out = kern.outcomes(move, post, nlive, d, np.empty(k), np.empty(k, dtype=np.int64),
-                              out_p[0], out_m[0])
+                              out_p, out_m, 0)
         n_out_a = kern._outcomes_a(move, post, nlive, k, d.node_ptr, d.node_pl, d.pl_obj,
                                    np.empty(k), np.empty(k, dtype=np.int64), out_pa, out_ma, 2)
     exact = kern.exact_table(cur, visited, found, d)
