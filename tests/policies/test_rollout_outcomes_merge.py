@@ -10,12 +10,12 @@ no other, on random beliefs of random instances.
 from __future__ import annotations
 
 import numpy as np
+from conftest import random_beliefs
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from numba import njit
 
 import sh_opt
-from sh_opt.belief import Belief, outcome_distribution
 from sh_opt.policies import _rollout_kernels as kern
 from sh_opt.policies._rollout_core import build_arrays, local_state
 
@@ -71,39 +71,25 @@ def _both(a, visited, found, d, row):  # pragma: no cover
     return n_old, old_p, old_m, n_new, new_p, new_m
 
 
-def _walk(inst, seed, steps):
-    rng = np.random.default_rng(seed)
-    b = Belief.prior(inst)
-    outs = outcome_distribution(b, inst.start)
-    b = b.observe_mask(inst.start, outs[int(rng.integers(len(outs)))][1])
-    for _ in range(steps):
-        if b.done:
-            break
-        a = int(rng.choice(b.candidates))
-        outs = outcome_distribution(b, a)
-        b = b.observe_mask(a, outs[int(rng.integers(len(outs)))][1])
-    return b
-
-
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(n_nodes=st.integers(3, 10), n_objects=st.integers(1, 5), seed=st.integers(0, 10**6),
-       steps=st.integers(0, 5), row=st.integers(0, 3))
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(n_nodes=st.integers(4, 10), n_objects=st.integers(1, 5), seed=st.integers(0, 10**6),
+       row=st.integers(0, 3))
 def test_the_merged_outcome_kernel_gives_the_old_numbers_bit_for_bit(n_nodes, n_objects, seed,
-                                                                     steps, row):
-    """Every local node (candidates and nodes with nothing left), every row."""
-    inst = sh_opt.generate(n_nodes, n_objects=n_objects, seed=seed, max_locations=3)
+                                                                     row):
+    """Every local node (candidates and nodes with nothing left) at up to five beliefs along
+    a random hunt, into any row."""
+    inst = sh_opt.generate(n_nodes, n_objects=n_objects, seed=seed, max_locations=3,
+                           exclude_start=True)
     d, nodes = build_arrays(inst, 0)
     local = {int(g): i for i, g in enumerate(nodes)}
-    b = _walk(inst, seed, steps)
-    if b.done:
-        return
-    visited, _cur = local_state(b, local)
-    for a in range(d.n_nodes):
-        n_old, old_p, old_m, n_new, new_p, new_m = _both(a, np.int64(visited),
-                                                         np.int64(b.found), d, row)
-        assert n_new == n_old
-        np.testing.assert_array_equal(new_p[row, :n_new], old_p[:n_old])
-        np.testing.assert_array_equal(new_m[row, :n_new], old_m[:n_old])
-        others = np.arange(len(new_p)) != row
-        assert (new_p[others] == -7.0).all() and (new_m[others] == -7).all()
-        assert (new_p[row, n_new:] == -7.0).all()  # nothing written past the outcomes
+    for b in random_beliefs(inst, seed, 4):
+        visited, _cur = local_state(b, local)
+        for a in range(d.n_nodes):
+            n_old, old_p, old_m, n_new, new_p, new_m = _both(a, np.int64(visited),
+                                                             np.int64(b.found), d, row)
+            assert n_new == n_old
+            np.testing.assert_array_equal(new_p[row, :n_new], old_p[:n_old])
+            np.testing.assert_array_equal(new_m[row, :n_new], old_m[:n_old])
+            others = np.arange(len(new_p)) != row
+            assert (new_p[others] == -7.0).all() and (new_m[others] == -7).all()
+            assert (new_p[row, n_new:] == -7.0).all()  # nothing written past the outcomes
