@@ -8,8 +8,9 @@ keeps numba's compile time out (one untimed decision or hunt first).
     flock /work/notes/bench.lock .venv/bin/python formulations/results/tidy8_kernels_drive.py \
         7 /tmp/old-tree .
 
-Argument 1: repetitions (each runs both parts on both trees, in alternating order);
-2: the old tree; 3: the new tree (a checkout with ``.venv``).
+Argument 1: repetitions (each runs the parts on both trees, in alternating order);
+2: the old tree; 3: the new tree (a checkout with ``.venv``); 4 (optional): the parts,
+comma-separated (default ``profile,time``).
 """
 import os
 import re
@@ -28,6 +29,8 @@ PARTS = {
     "time": ["--part", "time", "--families", "kx3", "--ks", "6", "7", "8", "--seeds", "2",
              "--hunts", "8", "--only-table-rollout"],
 }
+if len(sys.argv) > 4:
+    PARTS = {p: PARTS[p] for p in sys.argv[4].split(",")}
 
 
 def run(tree: str, args: list[str]) -> str:
