@@ -38,7 +38,7 @@ import numpy as np
 
 from ._formulation import Model, set_time_limit
 
-__all__ = ["TreeResult", "branch_and_cut"]
+__all__ = ["TreeResult", "branch_and_cut", "prunable_bound"]
 
 _INT_TOL = 1e-6
 # an LP that is infeasible, or whose dual simplex passed the cutoff (objective_bound)
@@ -166,6 +166,15 @@ def branch_and_cut(m: Model, h: highspy.Highs, *, incumbent: Callable[[], float]
     return tree.result(open_lbs, root_lb)
 
 
+def prunable_bound(b: float, ub: float, integral: bool) -> bool:
+    """A node of bound ``b`` cannot beat the incumbent ``ub`` (by 1 on integer data)."""
+    if not math.isfinite(ub):
+        return False
+    if integral:
+        return math.ceil(b - 1e-6) >= ub - 1e-9
+    return b >= ub - 1e-9 * max(1.0, abs(ub))
+
+
 @dataclass
 class _Outcome:
     """What processing one node gives: ``kind`` is ``"open"`` (out of time, the node stays
@@ -210,12 +219,7 @@ class _Tree:
         self.warm = 0
 
     def prunable(self, b: float) -> bool:
-        ub = self.incumbent()
-        if not math.isfinite(ub):
-            return False
-        if self.integral:
-            return math.ceil(b - 1e-6) >= ub - 1e-9
-        return b >= ub - 1e-9 * max(1.0, abs(ub))
+        return prunable_bound(b, self.incumbent(), self.integral)
 
     def set_bounds(self, changes: dict[int, tuple[float, float]]) -> None:
         m, prev = self.m, self.current

@@ -45,7 +45,15 @@ from scipy.sparse.csgraph import connected_components
 
 from ._bnb import branch_and_cut
 from ._formulation import Model, set_time_limit
-from ._tour import PurchaseTable, _nearest_neighbour, cycle_from_edges, improve_tpp, route_length
+from ._parallel import branch_and_cut_parallel, tree_workers
+from ._tour import (
+    PurchaseTable,
+    _nearest_neighbour,
+    cycle_from_edges,
+    improve_tpp,
+    kick_search,
+    route_length,
+)
 
 __all__ = ["RawResult", "solve_arrays"]
 
@@ -57,6 +65,10 @@ SMALL_GAP = 0.015  # "auto" above 60 nodes: a root gap below this goes to our tr
 # the hard-gap path's tree: separation rounds per node and the parent's basis for a node taken
 # from the queue (measured on CapEuclideo.100.50.95.5, formulations/tpp.md, "tpp8")
 HARD_ROUNDS = 3
+# and before it, this many kicks of an iterated local search (``_tour.kick_search``, seed 0),
+# adding markets with probability proportional to max(root LP y, HARD_KICK_FLOOR)
+HARD_KICKS = 400
+HARD_KICK_FLOOR = 0.02
 _MIP_OPTIONS: dict[str, bool | float] = {
     "mip_allow_restart": False,
     "mip_heuristic_effort": 0.0,
@@ -88,6 +100,7 @@ class RawResult:
     flow_added: bool = False  # "auto" switched to flow rows after subtour restarts
     hard_gap: bool = False  # the hard-gap rule fired (pconn cuts, our tree, best bound)
     small_gap: bool = False  # the small-gap rule fired (our tree with dives)
+    tree_workers: int = 1  # processes of our tree (more than 1: the hard-gap tree, _parallel)
 
 
 @dataclass
@@ -122,7 +135,7 @@ class _Incumbent:
 def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None,
                  integral=False, connectivity="auto", max_root_rounds=300,
                  flow_after: int = 2, tree: str = "auto",
-                 local_search: bool = True) -> RawResult:
+                 local_search: bool = True, workers: int | None = None) -> RawResult:
     """Solve one TPP given as arrays (see :func:`sh_opt.tpp.solve` for the meaning).
 
     ``connectivity``: ``"auto"`` and ``"cuts"`` re-solve the MILP after cutting off each
@@ -140,6 +153,9 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
     thresholds (measurement only).
     ``local_search=False`` keeps only the first tour (every market, nearest neighbour) and
     the tours of integral points: tests use it so that the tree must find the optimum itself.
+    ``workers``: processes for the hard-gap rule's tree (:func:`._parallel.tree_workers`:
+    ``None`` means ``SH_OPT_TPP_WORKERS`` or the usable cores, at most 2; 1 is the serial
+    tree; it is serial anyway where forking is not safe).
     """
     if tree not in TREES:
         raise ValueError(f"tree={tree!r} not understood; expected auto, ours or highs")
@@ -285,6 +301,14 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
         _log(f"hard gap: {(inc.cost - lb) / max(abs(lb), 1e-9):.4f}; pconn and our tree")
         run = root_loop(run.rounds, lb)
         lb, fixed = run.lower_bound, fixed + run.fixed
+        if local_search and math.isfinite(inc.cost) and left() > 0:
+            # kicks from the root LP: the tree proves much sooner from the optimum (tpp8)
+            col = np.asarray(h.getSolution().col_value)  # the root loop's last LP point
+            weights = np.clip(m.split(col)[1][:n], HARD_KICK_FLOOR, 1.0)
+            before = inc.cost
+            inc.offer(*kick_search(inc.route, dist, table, closed, weights=weights,
+                                   kicks=HARD_KICKS, deadline=deadline))
+            _log(f"kicks: {before:.3f} -> {inc.cost:.3f} t={time.perf_counter() - t0:.2f}")
     elif gap is not None and gap < small_at and left() > 0 and not proven(lb):
         # a small root gap (formulations/tpp.md, "The small-gap rule"): HiGHS's MILP with
         # flow rows was measured slower there than our tree
@@ -303,9 +327,27 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
         inc.offer(route, route_length(route, dist, closed), float(table.cost(mask[None, :])[0]))
 
     # 3. the tree: ours (LPs by HiGHS, our cuts at every node) or HiGHS's MILP (4.)
-    status, iterations, flow_added = "TIME_LIMIT", 0, False
+    status, iterations, flow_added, n_workers = "TIME_LIMIT", 0, False, 1
     if proven(lb):
         status = "OPTIMAL"
+    elif tree == "ours" and hard and left() > 0 and tree_workers(workers) > 1:
+        # the hard-gap tree on several processes (formulations/tpp.md, "tpp8")
+        n_workers = tree_workers(workers)
+        res = branch_and_cut_parallel(
+            m, h, workers=n_workers, incumbent=lambda: inc.cost,
+            offer=offer_point, search_from=search_from, to_bound=bound, root_lb=lb,
+            integral=tol_int, scale=scale, deadline=deadline,
+            tour=lambda: (inc.route, inc.rc, inc.pc), accept=lambda t: inc.offer(*t),
+            max_rounds=HARD_ROUNDS, heur_every=1, purge_every=10 if n > 60 else 0,
+            parent_basis=True, log=_log if os.environ.get("SH_OPT_TPP_DEBUG") else None)
+        iterations = res.nodes
+        lb = max(lb, res.lower_bound)
+        _log(f"tree x{n_workers}: nodes={res.nodes} closed={res.closed} "
+             f"lp_iterations={res.lp_iterations} lb={lb:.3f} incumbent={inc.cost:.3f} "
+             f"t={time.perf_counter() - t0:.2f}")
+        if res.closed or proven(lb):
+            status = "OPTIMAL"
+            lb = max(lb, inc.cost)
     elif tree == "ours" and left() > 0:
         res = branch_and_cut(m, h, incumbent=lambda: inc.cost, offer=offer_point,
                              search_from=search_from, to_bound=bound, root_lb=lb,
@@ -420,7 +462,7 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
     if not inc.route:
         return RawResult([], math.nan, math.nan, lb, status, time.perf_counter() - t0,
                          iterations, m.n_cuts, inc.history, dict(m.family_counts), fixed,
-                         flow_added, hard, small)
+                         flow_added, hard, small, n_workers)
     total, rc, pc = inc.cost, inc.rc, inc.pc
     if tol_int:  # integer data: the objective is an integer, so is the best bound
         total, rc, pc = float(round(total)), float(round(rc)), float(round(pc))
@@ -429,7 +471,7 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
         lb = total
     return RawResult(inc.route, rc, pc, float(min(lb, total)), status,
                      time.perf_counter() - t0, iterations, m.n_cuts, inc.history,
-                     dict(m.family_counts), fixed, flow_added, hard, small)
+                     dict(m.family_counts), fixed, flow_added, hard, small, n_workers)
 
 
 def _round(search_from, y: np.ndarray) -> None:

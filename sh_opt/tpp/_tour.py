@@ -412,6 +412,52 @@ def improve_tpp(route: list[int], d: np.ndarray, table: PurchaseTable, closed: b
     return route, rc, pc
 
 
+def kick_search(route: list[int], d: np.ndarray, table: PurchaseTable, closed: bool, *,
+                weights: np.ndarray, kicks: int, seed: int = 0,
+                deadline: float = math.inf) -> tuple[list[int], float, float]:
+    """Iterated local search on the visited set: ``kicks`` times, from the best set so far,
+    drop 1-3 random visited markets, add 1-3 random unvisited ones (drawn with probability
+    proportional to ``weights``, e.g. an LP's ``y``), and run :func:`improve_tpp` from there;
+    keep the result if it is cheaper.
+
+    Deterministic for a given ``seed`` and bounded by ``kicks``, not by time (until
+    ``deadline`` cuts it), so more time never gives a worse tour. Measured on
+    CapEuclideo.100.50.95.5 (``formulations/tpp.md``, "tpp8"): about 10 ms a kick.
+
+    Returns
+    -------
+    route, routing_cost, purchase_cost
+        The best tour seen, starting with ``route`` itself (``route[0]`` the depot).
+    """
+    import time
+
+    rng = np.random.default_rng(seed)
+    root = route[0]
+    n = len(d)
+    best = list(route)
+    mask = np.zeros(n, bool)
+    mask[best] = True
+    best_rc = route_length(best, d, closed)
+    best_pc = float(table.cost(mask[None, :])[0])
+    w = np.asarray(weights, float).copy()
+    w[root] = 0.0
+    for _ in range(kicks):
+        if time.perf_counter() >= deadline:
+            break
+        visited = [v for v in best if v != root]
+        outside = np.flatnonzero((w > 0) & ~np.isin(np.arange(n), best))
+        n_drop = min(int(rng.integers(1, 4)), len(visited))
+        n_add = min(int(rng.integers(1, 4)), len(outside))
+        drop = set(rng.choice(visited, size=n_drop, replace=False).tolist()) if n_drop else set()
+        add = (rng.choice(outside, size=n_add, replace=False,
+                          p=w[outside] / w[outside].sum()).tolist() if n_add else [])
+        start = [root] + [v for v in visited if v not in drop] + [int(v) for v in add]
+        r, rc, pc = improve_tpp(start, d, table, closed, deadline=deadline)
+        if math.isfinite(pc) and _better(rc + pc, best_rc + best_pc):
+            best, best_rc, best_pc = r, rc, pc
+    return best, best_rc, best_pc
+
+
 def cycle_from_edges(root: int, edges: dict[tuple[int, int], int]) -> list[int]:
     """The node sequence of the cycle through ``root`` given edge multiplicities (i < j keys).
 
