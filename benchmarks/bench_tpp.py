@@ -97,11 +97,18 @@ def load_baseline(ref: str = "27b34f0"):
     return importlib.import_module("tpp_base._milp").solve_arrays
 
 
+def _cpu() -> float:
+    """CPU seconds of this process and of its ended children (the hard-gap tree's worker
+    processes, ``sh_opt.tpp._parallel``, are joined before the solve returns)."""
+    t = os.times()
+    return time.process_time() + t.children_user + t.children_system
+
+
 def run_baseline(solve_arrays, tpp, limit: float) -> tuple[float, float, str, float, float]:
-    t0, c0 = time.perf_counter(), time.process_time()
+    t0, c0 = time.perf_counter(), _cpu()
     raw = solve_arrays(tpp.dist, tpp.depot, tpp.price, tpp.quantity, tpp.demand,
                        open_path=False, time_limit=limit, integral=True, connectivity="auto")
-    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    wall, cpu = time.perf_counter() - t0, _cpu() - c0
     status = "optimal" if raw.status == "OPTIMAL" else "time-limit"
     return raw.routing_cost + raw.purchase_cost, raw.lower_bound, status, wall, cpu
 
@@ -166,9 +173,9 @@ def main(argv: list[str] | None = None) -> int:
         tpp = read_tpp(path)
         limit = args.time_limit if tpp.n_nodes <= 50 else args.time_limit_100
         pub, sec = opt.get(tpp.name, (None, None))
-        c0 = time.process_time()
+        c0 = _cpu()
         res = solve(tpp, time_limit=limit, connectivity=args.connectivity, tree=args.tree)
-        cpu = time.process_time() - c0
+        cpu = _cpu() - c0
         row = {"instance": tpp.name, "class": class_of(tpp.name), "nodes": tpp.n_nodes,
                "products": tpp.n_products, "published": pub, "cost": res.cost,
                "lower_bound": res.lower_bound, "status": res.status.value,
