@@ -330,39 +330,30 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
     status, iterations, flow_added, n_workers = "TIME_LIMIT", 0, False, 1
     if proven(lb):
         status = "OPTIMAL"
-    elif tree == "ours" and hard and left() > 0 and tree_workers(workers) > 1:
-        # the hard-gap tree on several processes (formulations/tpp.md, "tpp8")
-        n_workers = tree_workers(workers)
-        res = branch_and_cut_parallel(
-            m, h, workers=n_workers, incumbent=lambda: inc.cost,
-            offer=offer_point, search_from=search_from, to_bound=bound, root_lb=lb,
-            integral=tol_int, scale=scale, deadline=deadline,
-            tour=lambda: (inc.route, inc.rc, inc.pc), accept=lambda t: inc.offer(*t),
-            max_rounds=HARD_ROUNDS, heur_every=1, purge_every=10 if n > 60 else 0,
-            parent_basis=True, log=_log if os.environ.get("SH_OPT_TPP_DEBUG") else None)
-        iterations = res.nodes
-        lb = max(lb, res.lower_bound)
-        _log(f"tree x{n_workers}: nodes={res.nodes} closed={res.closed} "
-             f"lp_iterations={res.lp_iterations} lb={lb:.3f} incumbent={inc.cost:.3f} "
-             f"t={time.perf_counter() - t0:.2f}")
-        if res.closed or proven(lb):
-            status = "OPTIMAL"
-            lb = max(lb, inc.cost)
     elif tree == "ours" and left() > 0:
-        res = branch_and_cut(m, h, incumbent=lambda: inc.cost, offer=offer_point,
-                             search_from=search_from, to_bound=bound, root_lb=lb,
-                             integral=tol_int, scale=scale, deadline=deadline,
-                             purge_every=10 if n > 60 else 0,
-                             dive_first=dive, heur_every=10 if dive else 1,
-                             max_rounds=HARD_ROUNDS if hard else 1,
-                             parent_basis=(hard
-                                           or os.environ.get("SH_OPT_TPP_PARENT_BASIS") == "1"),
-                             log=_log if os.environ.get("SH_OPT_TPP_DEBUG") else None)
+        common = dict(incumbent=lambda: inc.cost, offer=offer_point, search_from=search_from,
+                      to_bound=bound, root_lb=lb, integral=tol_int, scale=scale,
+                      deadline=deadline, purge_every=10 if n > 60 else 0,
+                      log=_log if os.environ.get("SH_OPT_TPP_DEBUG") else None)
+        if hard and tree_workers(workers) > 1:
+            # the hard-gap tree on several processes (formulations/tpp.md, "tpp8")
+            n_workers = tree_workers(workers)
+            res = branch_and_cut_parallel(
+                m, h, workers=n_workers, tour=lambda: (inc.route, inc.rc, inc.pc),
+                accept=lambda t: inc.offer(*t), max_rounds=HARD_ROUNDS, heur_every=1,
+                parent_basis=True, **common)
+        else:
+            res = branch_and_cut(
+                m, h, dive_first=dive, heur_every=10 if dive else 1,
+                max_rounds=HARD_ROUNDS if hard else 1,
+                parent_basis=hard or os.environ.get("SH_OPT_TPP_PARENT_BASIS") == "1",
+                **common)
         iterations = res.nodes
         lb = max(lb, res.lower_bound)
-        _log(f"tree: nodes={res.nodes} depth={res.max_depth} closed={res.closed} "
-             f"lp_iterations={res.lp_iterations} warm_starts={res.warm_starts} "
-             f"lb={lb:.3f} incumbent={inc.cost:.3f} t={time.perf_counter() - t0:.2f}")
+        _log(f"tree x{n_workers}: nodes={res.nodes} depth={res.max_depth} "
+             f"closed={res.closed} lp_iterations={res.lp_iterations} "
+             f"warm_starts={res.warm_starts} lb={lb:.3f} incumbent={inc.cost:.3f} "
+             f"t={time.perf_counter() - t0:.2f}")
         if res.closed or proven(lb):
             status = "OPTIMAL"
             lb = max(lb, inc.cost)
