@@ -38,7 +38,7 @@ import numpy as np
 
 from ._formulation import Model, set_time_limit
 
-__all__ = ["TreeResult", "branch_and_cut", "prunable_bound"]
+__all__ = ["TreeResult", "branch_and_cut", "prunable_bound", "tree_bound"]
 
 _INT_TOL = 1e-6
 # an LP that is infeasible, or whose dual simplex passed the cutoff (objective_bound)
@@ -173,6 +173,14 @@ def prunable_bound(b: float, ub: float, integral: bool) -> bool:
     if integral:
         return math.ceil(b - 1e-6) >= ub - 1e-9
     return b >= ub - 1e-9 * max(1.0, abs(ub))
+
+
+def tree_bound(open_lbs: list[float], ub: float, root_lb: float) -> tuple[float, bool]:
+    """The global lower bound and whether the tree closed, given the bounds of the nodes
+    still open (none: closed, the bound is the incumbent ``ub``)."""
+    if not open_lbs:
+        return float(ub), True
+    return float(max(min(min(open_lbs), ub), root_lb)), False
 
 
 @dataclass
@@ -327,11 +335,8 @@ class _Tree:
 
     def result(self, open_lbs: list[float], root_lb: float) -> TreeResult:
         """The tree's result given the bounds of the nodes still open."""
-        closed = not open_lbs
-        ub = self.incumbent()
-        lb = min(open_lbs) if open_lbs else ub
-        return TreeResult(float(max(min(lb, ub), root_lb) if not closed else ub), self.nodes,
-                          closed, self.max_depth, self.iters[0], self.warm)
+        lb, closed = tree_bound(open_lbs, self.incumbent(), root_lb)
+        return TreeResult(lb, self.nodes, closed, self.max_depth, self.iters[0], self.warm)
 
 
 def _save_basis(m: Model, h: highspy.Highs) -> tuple | None:

@@ -334,20 +334,16 @@ def solve_arrays(d, root, price, quantity, demand, *, open_path, time_limit=None
         common = dict(incumbent=lambda: inc.cost, offer=offer_point, search_from=search_from,
                       to_bound=bound, root_lb=lb, integral=tol_int, scale=scale,
                       deadline=deadline, purge_every=10 if n > 60 else 0,
+                      heur_every=10 if dive else 1, max_rounds=HARD_ROUNDS if hard else 1,
+                      parent_basis=hard or os.environ.get("SH_OPT_TPP_PARENT_BASIS") == "1",
                       log=_log if os.environ.get("SH_OPT_TPP_DEBUG") else None)
-        if hard and tree_workers(workers) > 1:
-            # the hard-gap tree on several processes (formulations/tpp.md, "tpp8")
-            n_workers = tree_workers(workers)
-            res = branch_and_cut_parallel(
-                m, h, workers=n_workers, tour=lambda: (inc.route, inc.rc, inc.pc),
-                accept=lambda t: inc.offer(*t), max_rounds=HARD_ROUNDS, heur_every=1,
-                parent_basis=True, **common)
+        n_workers = tree_workers(workers) if hard else 1
+        if n_workers > 1:  # the hard-gap tree (best bound first) on several processes (tpp8)
+            res = branch_and_cut_parallel(m, h, workers=n_workers,
+                                          tour=lambda: (inc.route, inc.rc, inc.pc),
+                                          accept=lambda t: inc.offer(*t), **common)
         else:
-            res = branch_and_cut(
-                m, h, dive_first=dive, heur_every=10 if dive else 1,
-                max_rounds=HARD_ROUNDS if hard else 1,
-                parent_basis=hard or os.environ.get("SH_OPT_TPP_PARENT_BASIS") == "1",
-                **common)
+            res = branch_and_cut(m, h, dive_first=dive, **common)
         iterations = res.nodes
         lb = max(lb, res.lower_bound)
         _log(f"tree x{n_workers}: nodes={res.nodes} depth={res.max_depth} "

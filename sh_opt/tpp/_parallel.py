@@ -35,7 +35,7 @@ from multiprocessing.connection import wait
 import highspy
 import numpy as np
 
-from ._bnb import TreeResult, _Tree, prunable_bound
+from ._bnb import TreeResult, _Tree, prunable_bound, tree_bound
 from ._formulation import Model
 
 __all__ = ["branch_and_cut_parallel", "tree_workers"]
@@ -165,11 +165,9 @@ def branch_and_cut_parallel(m: Model, h: highspy.Highs, *, workers: int,
             c.close()
     open_lbs = [it[0] for it in list(heap) + list(inflight.values())
                 if not prunable_bound(it[0], incumbent(), integral)]
-    ub = incumbent()
-    closed = not open_lbs
-    lb = ub if closed else max(min(min(open_lbs), ub), root_lb)
+    lb, closed = tree_bound(open_lbs, incumbent(), root_lb)
     nodes = sum(s[0] for s in stats.values())
-    return TreeResult(float(lb), nodes, closed, max((s[3] for s in stats.values()), default=0),
+    return TreeResult(lb, nodes, closed, max((s[3] for s in stats.values()), default=0),
                       sum(s[1] for s in stats.values()), sum(s[2] for s in stats.values()))
 
 
