@@ -9,15 +9,10 @@ import multiprocessing as mp
 import numpy as np
 import pytest
 from test_tpp_solver import _brute_force, _random_tpp
+from test_tpp_tree import _assert_proven, _raw
 
 from sh_opt.tpp import _milp, _parallel
-from sh_opt.tpp._milp import solve_arrays
 from sh_opt.tpp._tour import PurchaseTable, improve_tpp, kick_search, route_length
-
-
-def _raw(t, open_path, **kw):
-    return solve_arrays(t.dist, t.depot, t.price, t.quantity, t.demand, open_path=open_path,
-                        integral=True, **kw)
 
 
 @pytest.fixture
@@ -45,11 +40,8 @@ def test_the_parallel_hard_gap_tree_finds_the_brute_force_optimum(cap, hard_rule
         open_path = bool(i % 2)
         best = _brute_force(t, open_path)
         r = _raw(t, open_path, max_root_rounds=1, local_search=False, workers=2)
-        assert r.status == "OPTIMAL"
-        assert r.routing_cost + r.purchase_cost == pytest.approx(best)
+        _assert_proven(t, open_path, r, best)
         assert r.lower_bound == pytest.approx(best)
-        assert t.tour_cost(r.route, closed=not open_path) + t.purchase_cost(r.route) == \
-            pytest.approx(best)
         ran += r.hard_gap and r.tree_workers == 2
         branched += r.hard_gap and r.tree_workers == 2 and r.iterations > 1
     assert ran >= 10 and branched >= 3

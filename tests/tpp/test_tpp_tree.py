@@ -18,6 +18,14 @@ def _raw(t, open_path, **kw):
                         integral=True, **kw)
 
 
+def _assert_proven(t, open_path, r, best):
+    """``r`` is proven optimal at cost ``best``, and its route really costs that."""
+    assert r.status == "OPTIMAL"
+    assert r.routing_cost + r.purchase_cost == pytest.approx(best)
+    assert t.tour_cost(r.route, closed=not open_path) + t.purchase_cost(r.route) == \
+        pytest.approx(best)
+
+
 @pytest.mark.parametrize("cap", [False, True])
 def test_tree_alone_finds_the_brute_force_optimum(cap):
     """No local search and one root round: the tree must find the optimal tour itself (at
@@ -186,10 +194,7 @@ def test_the_hard_gap_rule_path_finds_the_brute_force_optimum(cap, monkeypatch):
         for rounds in (1, _milp.HARD_ROUNDS):  # the tree's rounds per node: 1 branches more
             monkeypatch.setattr(_milp, "HARD_ROUNDS", rounds)
             r = _raw(t, open_path, max_root_rounds=1, local_search=False)
-            assert r.status == "OPTIMAL"
-            assert r.routing_cost + r.purchase_cost == pytest.approx(best)
-            assert t.tour_cost(r.route, closed=not open_path) + t.purchase_cost(r.route) == \
-                pytest.approx(best)
+            _assert_proven(t, open_path, r, best)
             fired += r.hard_gap
             branched += r.hard_gap and r.iterations > 1
         with monkeypatch.context() as mp:
@@ -255,10 +260,8 @@ def test_the_small_gap_rule_path_finds_the_brute_force_optimum(cap, monkeypatch)
         open_path = bool(i % 2)
         best = _brute_force(t, open_path)
         r = _raw(t, open_path, max_root_rounds=1, local_search=False)
-        assert r.status == "OPTIMAL" and not r.hard_gap
-        assert r.routing_cost + r.purchase_cost == pytest.approx(best)
-        assert t.tour_cost(r.route, closed=not open_path) + t.purchase_cost(r.route) == \
-            pytest.approx(best)
+        assert not r.hard_gap
+        _assert_proven(t, open_path, r, best)
         fired += r.small_gap
         branched += r.small_gap and r.iterations > 1
         with monkeypatch.context() as mp:
