@@ -111,8 +111,9 @@ def branch_and_cut(m: Model, h: highspy.Highs, *, incumbent: Callable[[], float]
     parent_basis : bool
         Store the final basis of each branched node with its children; a node taken from
         the queue (not the child a dive goes on with, whose parent's basis is in HiGHS
-        already) is re-solved from it (:func:`_restore_basis`: rows added since are basic,
-        rows deleted since are dropped) instead of from the basis of the node solved last.
+        already) is re-solved from it (:func:`_restore_basis`: its tight cut rows purged
+        since are put back, rows added since are basic, slack rows deleted since are
+        dropped) instead of from the basis of the node solved last.
 
     Returns
     -------
@@ -339,31 +340,49 @@ class _Tree:
         return TreeResult(lb, self.nodes, closed, self.max_depth, self.iters[0], self.warm)
 
 
+_BASIC = int(highspy.HighsBasisStatus.kBasic)
+_STATUS = {int(v): v for v in (highspy.HighsBasisStatus.kLower, highspy.HighsBasisStatus.kBasic,
+                               highspy.HighsBasisStatus.kUpper, highspy.HighsBasisStatus.kZero,
+                               highspy.HighsBasisStatus.kNonbasic)}
+
+
 def _save_basis(m: Model, h: highspy.Highs) -> tuple | None:
-    """The current basis with the pool keys of its cut rows (``None`` if not valid)."""
+    """The current basis, compact and picklable (it travels between processes,
+    :mod:`._parallel`): the column and base-row statuses (``int8``) and the pool key and
+    status of every nonbasic cut row (a cut row not listed was basic). ``None`` if HiGHS has
+    no valid basis or the rows are not the base rows and the pool's."""
     b = h.getBasis()
-    if not b.valid:
+    if not b.valid or len(b.row_status) != m.n_base_rows + len(m.row_keys):
         return None
-    return list(b.col_status), list(b.row_status), tuple(m.row_keys)
+    cols = np.fromiter(map(int, b.col_status), np.int8, len(b.col_status))
+    rows = np.fromiter(map(int, b.row_status), np.int8, len(b.row_status))
+    cut = rows[m.n_base_rows:]
+    nonbasic = [(m.row_keys[i], int(cut[i])) for i in np.flatnonzero(cut != _BASIC).tolist()]
+    return cols, rows[: m.n_base_rows].copy(), nonbasic
 
 
 def _restore_basis(m: Model, h: highspy.Highs, saved: tuple) -> bool:
-    """Set a basis stored by :func:`_save_basis` on the current rows: the base rows and the
-    cut rows still present keep their status, rows added since are basic (their slack), rows
-    deleted since are dropped. Returns ``False`` (nothing set) if the result does not have
-    one basic variable per row (a deleted row was nonbasic) or HiGHS refuses it."""
-    cols, rows, keys = saved
+    """Set a basis stored by :func:`_save_basis` on the current rows. Its nonbasic cut rows
+    that are not in the pool (purged since, or never separated by this process) are put back
+    first (:meth:`Model.add_pool_rows`, rebuilt from their keys): every cut is valid for
+    every tour, so adding one never cuts off a tour. Then the base rows and the listed cut
+    rows get their stored status, every other cut row is basic (its slack), and the stored
+    basic cut rows no longer present are dropped with their row: one basic variable per row
+    by construction. Returns ``False`` (nothing set) if the columns or rows do not match
+    (flow rows) or HiGHS refuses the basis."""
+    cols, base_rows, nonbasic = saved
     base = m.n_base_rows
-    if len(rows) != base + len(keys) or h.getNumRow() != base + len(m.row_keys):
+    if len(cols) != h.getNumCol() or h.getNumRow() != base + len(m.row_keys):
         return False
-    basic = highspy.HighsBasisStatus.kBasic
-    status_of = dict(zip(keys, rows[base:], strict=True))
-    new_rows = rows[:base] + [status_of.get(k, basic) for k in m.row_keys]
-    if sum(s == basic for s in cols) + sum(s == basic for s in new_rows) != len(new_rows):
+    m.add_pool_rows([k for k, _ in nonbasic])
+    status_of = dict(nonbasic)
+    rows = base_rows.tolist() + [status_of.get(k, _BASIC) for k in m.row_keys]
+    col_list = cols.tolist()
+    if col_list.count(_BASIC) + rows.count(_BASIC) != len(rows):  # pragma: no cover - guard
         return False
     b = highspy.HighsBasis()
-    b.col_status = cols
-    b.row_status = new_rows
+    b.col_status = [_STATUS[v] for v in col_list]
+    b.row_status = [_STATUS[v] for v in rows]
     b.valid = True
     return h.setBasis(b) == highspy.HighsStatus.kOk
 

@@ -222,6 +222,40 @@ class Model:
         self.row_keys = [k for i, k in enumerate(self.row_keys) if i not in gone]
         return int(len(drop))
 
+    def _link_row(self, e: int, end: int) -> Row:
+        """``x_e - y_end <= 0``."""
+        return (-math.inf, 0.0, np.array([e, self.yoff + end]), np.array([1.0, -1.0]))
+
+    def row_of(self, key) -> Row:
+        """The cut row of a pool key, rebuilt by the builder the separation uses (on the
+        current fixings): a purged cut wanted back, or a cut from another process's pool
+        (the keys are the same in every process: node, offer and market masks)."""
+        kind = key[0]
+        if kind == "e":
+            return self._link_row(int(key[1]), int(key[2]))
+        if kind == "g":
+            return self._gsec_row(np.frombuffer(key[1], bool), int(key[2]))
+        if kind == "c":
+            return (2.0, math.inf, *self.cut_terms(np.frombuffer(key[1], bool)))
+        if kind == "v":
+            return self._cover_row(np.frombuffer(key[1], bool))
+        if kind == "p":
+            return self._pconn_row(int(key[1]), np.frombuffer(key[2], bool))
+        if kind == "f":
+            return self._fcover_row(int(key[1]), np.frombuffer(key[2], bool))
+        raise ValueError(f"not a cut pool key: {key!r}")
+
+    def add_pool_rows(self, keys: list) -> int:
+        """Add the cut rows of ``keys`` that are not in the pool (rebuilt by
+        :meth:`row_of`), after the current rows; returns how many were added."""
+        new = [k for k in dict.fromkeys(keys) if k not in self.cut_keys]
+        if not new:
+            return 0
+        self.add_rows([self.row_of(k) for k in new])
+        self.cut_keys.update(new)
+        self.row_keys.extend(new)
+        return len(new)
+
     def add_flow(self) -> None:
         """Single-commodity flow rows: make every integer point one tour (no re-solves).
 
@@ -294,6 +328,9 @@ class Model:
         if key in self.cut_keys:
             return None
         self._new_key(key)
+        return self._gsec_row(t_mask, int(i))
+
+    def _gsec_row(self, t_mask: np.ndarray, i: int) -> Row:
         cols, vals = self.cut_terms(t_mask)
         return (0.0, math.inf, *_merge(np.append(cols, self.yoff + i), np.append(vals, -2.0)))
 
@@ -303,8 +340,7 @@ class Model:
         if key in self.cut_keys:
             return None
         self._new_key(key)
-        cols, vals = self.cut_terms(t_mask)
-        return (2.0, math.inf, cols, vals)
+        return (2.0, math.inf, *self.cut_terms(t_mask))
 
     def cover_row(self, c_mask: np.ndarray) -> Row | None:
         """``y(C) >= 1`` (``None`` if already in the pool)."""
@@ -312,6 +348,9 @@ class Model:
         if key in self.cut_keys:
             return None
         self._new_key(key)
+        return self._cover_row(c_mask)
+
+    def _cover_row(self, c_mask: np.ndarray) -> Row:
         idx = np.flatnonzero(c_mask)
         return (1.0, math.inf, self.yoff + idx, np.ones(len(idx)))
 
@@ -345,8 +384,7 @@ class Model:
                     key = ("e", e, int(end[e]))
                     if key not in self.cut_keys:
                         self._new_key(key)
-                        cuts.append(("link", (-math.inf, 0.0, np.array([e, self.yoff + end[e]]),
-                                              np.array([1.0, -1.0]))))
+                        cuts.append(("link", self._link_row(e, int(end[e]))))
         on = x > _EPS
         g = csr_matrix((np.ones(int(on.sum())), (self.ei[on], self.ej[on])), shape=(n, n))
         ncomp, label = connected_components(g, directed=False)
@@ -519,11 +557,19 @@ class Model:
             if key in self.cut_keys:
                 continue
             self._new_key(key)
-            ecols, evals = self.cut_terms(t_mask)
-            cols = np.concatenate([self.zoff + offs[inside], ecols])
-            vals = np.concatenate([np.full(int(inside.sum()), 2.0 / c), -evals])
-            cuts.append(("pconn", (-math.inf, 0.0, cols, vals)))
+            cuts.append(("pconn", self._pconn_row(int(k), t_mask)))
         return cuts
+
+    def _pconn_row(self, k: int, t_mask: np.ndarray) -> Row:
+        """``(2 / c) z_k(T) - x(delta(T)) <= 0`` (:meth:`_separate_pconn`)."""
+        offs = self.offers_of[k]
+        mk = self.oi[offs]
+        inside = t_mask[mk]
+        c = min(float(self.demand[k]), float(self.u[mk[inside], k].sum()))
+        ecols, evals = self.cut_terms(t_mask)
+        cols = np.concatenate([self.zoff + offs[inside], ecols])
+        vals = np.concatenate([np.full(int(inside.sum()), 2.0 / c), -evals])
+        return (-math.inf, 0.0, cols, vals)
 
     def _separate_fcover(self, y: np.ndarray, z: np.ndarray) -> list[tuple[str, Row]]:
         """Flow cover cuts of each capacitated product's purchase set
@@ -563,11 +609,21 @@ class Model:
                 if key in self.cut_keys:
                     continue
                 self._new_key(key)
-                keep = coef > 0
-                cols = np.concatenate([self.zoff + offs[cm], self.yoff + mk[cm][keep]])
-                vals = np.concatenate([np.ones(int(cm.sum())), -coef[keep]])
-                cuts.append(("fcover", (-math.inf, dk - float(coef.sum()), cols, vals)))
+                cuts.append(("fcover", self._fcover_row(int(k), cm)))
         return cuts
+
+    def _fcover_row(self, k: int, cm: np.ndarray) -> Row:
+        """``z_k(C) + sum_C (u_ik - lam)^+ (1 - y_i) <= d_k`` (:meth:`_separate_fcover`)."""
+        offs = self.offers_of[k]
+        dk = float(self.demand[k])
+        mk = self.oi[offs]
+        u = self.u[mk, k]
+        lam = float(u[cm].sum()) - dk
+        coef = np.maximum(u[cm] - lam, 0.0)
+        keep = coef > 0
+        cols = np.concatenate([self.zoff + offs[cm], self.yoff + mk[cm][keep]])
+        vals = np.concatenate([np.ones(int(cm.sum())), -coef[keep]])
+        return (-math.inf, dk - float(coef.sum()), cols, vals)
 
     def _min_cover(self, k: int, y: np.ndarray) -> np.ndarray | None:
         """The market set ``C`` of least ``y(C)`` whose complement cannot supply ``k``.

@@ -5,7 +5,10 @@ measured), so the workers are processes: forked after the root loop, each inheri
 its HiGHS object with the root LP, basis and cut pool, and the incumbent. The parent keeps the
 queue of open nodes, best bound first, and hands them out one at a time; a worker processes a
 node exactly as the serial tree does (:meth:`sh_opt.tpp._bnb._Tree.process`) and sends back
-its bound, its two children's bound changes, and any better tour it found.
+its bound, its two children's bound changes, its final basis, and any better tour it found.
+The basis goes with each child to whichever worker gets it: the worker first puts back the
+basis's tight cut rows that its own pool lacks (rebuilt from their keys, the same in every
+process), so every node but the root starts from its parent's basis (``warm_starts``).
 
 *Exact*, as the serial tree (``formulations/tpp.md``, "Our own tree"): every cut of every
 worker's pool is valid for every tour, so a node's LP bound is a bound of its subtree whatever
@@ -28,7 +31,6 @@ import os
 import threading
 import time
 import traceback
-from collections import OrderedDict
 from collections.abc import Callable
 from multiprocessing.connection import wait
 
@@ -40,7 +42,6 @@ from ._formulation import Model
 
 __all__ = ["branch_and_cut_parallel", "tree_workers"]
 
-_MAX_BASES = 64  # stored parent bases per worker (the children a worker is likely to get)
 _GRACE_S = 2.0  # after the deadline: how long to wait for the nodes in flight
 
 
@@ -106,7 +107,7 @@ def branch_and_cut_parallel(m: Model, h: highspy.Highs, *, workers: int,
         procs.append(p)
         conns.append(here)
     heap: list[tuple] = [(root_lb, 0, 0, {}, None, None)]  # bound, -depth, id, changes,
-    counter = 1  # how, parent id
+    counter = 1  # how, the parent's basis
     inflight: dict = {}
     idle = list(conns)
     stats: dict = {}
@@ -119,8 +120,8 @@ def branch_and_cut_parallel(m: Model, h: highspy.Highs, *, workers: int,
                 if prunable_bound(item[0], incumbent(), integral):
                     continue
                 c = idle.pop()
-                bound, negd, nid, changes, how, parent = item
-                c.send((nid, parent, bound, -negd, changes, how, incumbent()))
+                bound, negd, nid, changes, how, basis = item
+                c.send((bound, -negd, changes, how, basis, incumbent()))
                 inflight[c] = item
             if not inflight or now > deadline + _GRACE_S:
                 break
@@ -132,7 +133,7 @@ def branch_and_cut_parallel(m: Model, h: highspy.Highs, *, workers: int,
                     raise RuntimeError("a tree worker process ended unexpectedly") from exc
                 if msg[0] == "error":
                     raise RuntimeError(f"a tree worker failed:\n{msg[1]}")
-                _, nid, kind, bound, kids, found, wstats = msg
+                _, kind, bound, kids, basis, found, wstats = msg
                 item = inflight.pop(c)
                 idle.append(c)
                 stats[c] = wstats
@@ -142,7 +143,7 @@ def branch_and_cut_parallel(m: Model, h: highspy.Highs, *, workers: int,
                     heapq.heappush(heap, item)
                 elif kind == "branch":
                     for changes, how in kids:
-                        heapq.heappush(heap, (bound, item[1] - 1, counter, changes, how, nid))
+                        heapq.heappush(heap, (bound, item[1] - 1, counter, changes, how, basis))
                         counter += 1
             if log is not None and time.perf_counter() - t_log > 10:
                 t_log = time.perf_counter()
@@ -176,28 +177,22 @@ def _work(conn, make_tree: Callable[[Callable[[], float]], _Tree],
     """A worker (in the forked process): process the nodes the parent sends until ``None``."""
     shared = [math.inf]
     tree = make_tree(lambda: min(own(), shared[0]))
-    bases: OrderedDict = OrderedDict()
     sent = own()
     try:
         while True:
             msg = conn.recv()
             if msg is None:
                 break
-            nid, parent, bound, depth, changes, how, ub = msg
+            bound, depth, changes, how, saved, ub = msg
             shared[0] = min(shared[0], ub)
-            saved = bases.get(parent) if parent is not None else None
             out = tree.process(bound, depth, changes, how, saved)
             while out.kind == "again":  # cut off an integral subtour point, solve again
                 out = tree.process(out.bound, depth, changes, None, None)
-            if out.kind == "branch" and out.basis is not None:
-                bases[nid] = out.basis
-                if len(bases) > _MAX_BASES:
-                    bases.popitem(last=False)
             found = None
             if own() < sent:
                 sent = own()
                 found = tour()
-            conn.send(("ok", nid, out.kind, out.bound, out.kids, found,
+            conn.send(("ok", out.kind, out.bound, out.kids, out.basis, found,
                        (tree.nodes, tree.iters[0], tree.warm, tree.max_depth)))
     except BaseException:  # noqa: BLE001 - reported to the parent, which raises
         try:

@@ -277,3 +277,64 @@ def test_cut_terms_chooses_the_sparsest_form():
     m.sparse_rows = False
     m.col_ub[cross] = 1.0
     assert form([1, 2]) == "delta"
+
+
+def _lp_row(m: Model, i: int) -> tuple[float, float, dict[int, float]]:
+    """Row ``i`` of the HiGHS model: its bounds and its nonzero entries."""
+    idx = np.array([i], np.int32)
+    _, _, lo, hi, nnz = m.h.getRows(1, idx)
+    _, _, cols, vals = m.h.getRowsEntries(1, idx)
+    entries = zip(cols[:nnz], vals[:nnz], strict=True)
+    return float(lo[0]), float(hi[0]), {int(c): float(v) for c, v in entries}
+
+
+def _same_row(row, lp_row) -> bool:
+    lo, hi, cols, vals = row
+    want = {int(c): float(v) for c, v in zip(cols, vals, strict=True) if v != 0.0}
+    got = lp_row[2]
+    return (lo == lp_row[0] and hi == lp_row[1] and want.keys() == got.keys()
+            and all(abs(want[c] - got[c]) < 1e-12 for c in want))
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_row_of_rebuilds_every_pool_row_exactly(seed, monkeypatch):
+    """Every cut row in the LP, of every family (pconn included), is what ``row_of`` rebuilds
+    from its key: bounds and coefficients, on open paths too, with sparse rows and without."""
+    monkeypatch.setenv("SH_OPT_TPP_SPARSE", "1" if seed % 2 else "0")
+    rng = np.random.default_rng(100 + seed)
+    t = _random_tpp(rng, int(rng.integers(8, 13)), int(rng.integers(3, 6)), seed % 4 < 2)
+    m, _ = _separated_rows(t, seed % 3 == 0, seed, (*ALL, "pconn"), "link", 25)
+    assert m.sparse_rows == bool(seed % 2)
+    assert {"e", "g"} <= {k[0] for k in m.row_keys}
+    for i, key in enumerate(m.row_keys):
+        assert _same_row(m.row_of(key), _lp_row(m, m.n_base_rows + i)), key
+    with pytest.raises(ValueError, match="not a cut pool key"):
+        m.row_of(("?", 1))
+
+
+def test_add_pool_rows_puts_purged_rows_back():
+    """Purged rows come back by key, identical, after the current rows; keys already in the
+    pool are not added twice; the LP value is the one before the purge."""
+    t = _random_tpp(np.random.default_rng(8), 12, 4, True)
+    m = Model(t.dist, 0, t.price, t.quantity, t.demand, False)
+    for _ in range(30):
+        m.h.run()
+        x, y, _ = m.split(np.asarray(m.h.getSolution().col_value))
+        if m.separate(x, y, integral=False) == 0:
+            break
+    m.h.run()
+    value = m.h.getInfo().objective_function_value
+    before = list(m.row_keys)
+    rows_before = {k: _lp_row(m, m.n_base_rows + i) for i, k in enumerate(before)}
+    assert m.purge_slack() > 0
+    gone = [k for k in before if k not in m.cut_keys]
+    n_rows = m.h.getNumRow()
+    assert m.add_pool_rows(before + gone) == len(gone)
+    assert m.h.getNumRow() == n_rows + len(gone)
+    assert sorted(map(repr, m.row_keys)) == sorted(map(repr, before))
+    assert set(m.row_keys) == m.cut_keys
+    for i, key in enumerate(m.row_keys):
+        assert _lp_row(m, m.n_base_rows + i) == rows_before[key]
+    assert m.add_pool_rows(before) == 0
+    m.h.run()
+    assert abs(m.h.getInfo().objective_function_value - value) < 1e-6 * max(1.0, value)
