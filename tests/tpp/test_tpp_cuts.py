@@ -338,3 +338,52 @@ def test_add_pool_rows_puts_purged_rows_back():
     assert m.add_pool_rows(before) == 0
     m.h.run()
     assert abs(m.h.getInfo().objective_function_value - value) < 1e-6 * max(1.0, value)
+
+
+def test_a_stored_basis_restores_on_a_pool_that_lacks_its_tight_rows():
+    """The basis of an optimal LP with cuts is restored (1) on another model of the same TPP
+    that has none of those cuts (another process's pool) and (2) on the same model after a
+    branching moved the LP point and a purge there deleted some of its tight rows: the tight
+    rows are put back, HiGHS takes the basis, and the LP is optimal at once (no simplex
+    iteration) with the same value (the slack cuts left out have zero duals). 12 random TPPs,
+    closed and open."""
+    from sh_opt.tpp._bnb import _restore_basis, _save_basis
+
+    purged_tight = 0
+    for seed in range(12):
+        rng = np.random.default_rng(300 + seed)
+        t = _random_tpp(rng, int(rng.integers(9, 13)), int(rng.integers(3, 6)), seed % 2 == 0)
+        open_path = seed % 3 == 0
+        a = Model(t.dist, 0, t.price, t.quantity, t.demand, open_path)
+        for _ in range(30):
+            a.h.run()
+            x, y, z = a.split(np.asarray(a.h.getSolution().col_value))
+            if a.separate(x, y, integral=False, families=(*ALL, "pconn"), z=z) == 0:
+                break
+        a.h.run()
+        value = a.h.getInfo().objective_function_value
+        saved = _save_basis(a, a.h)
+        assert saved is not None
+        tight = {k for k, _ in saved[2]}
+        b = Model(t.dist, 0, t.price, t.quantity, t.demand, open_path)
+        assert _restore_basis(b, b.h, saved)
+        assert set(b.row_keys) == tight
+        b.h.run()
+        assert b.h.getInfo().simplex_iteration_count == 0
+        assert abs(b.h.getInfo().objective_function_value - value) < 1e-6 * max(1.0, value)
+        # branch on the most fractional market, purge at the new point, undo the branching
+        y = a.split(np.asarray(a.h.getSolution().col_value))[1]
+        frac = np.abs(y - np.rint(y))
+        if frac.max() > 1e-6:
+            col = a.yoff + int(np.argmax(frac))
+            a.h.changeColBounds(col, 0.0, 0.0)
+            a.h.run()
+            a.purge_slack()
+            a.h.changeColBounds(col, float(a.col_lb[col]), float(a.col_ub[col]))
+        purged_tight += len(tight - a.cut_keys)
+        assert _restore_basis(a, a.h, saved)
+        assert tight <= a.cut_keys
+        a.h.run()
+        assert a.h.getInfo().simplex_iteration_count == 0
+        assert abs(a.h.getInfo().objective_function_value - value) < 1e-6 * max(1.0, value)
+    assert purged_tight > 0

@@ -209,8 +209,8 @@ def test_tree_from_the_parents_stored_basis_stays_exact(monkeypatch):
     """``parent_basis=True`` with best bound first (every node but the root is taken from
     the queue) and a purge at every node (so stored bases meet deleted and added rows): on
     16 random 8-12 node TPPs (no local search, one root round, so the tree does the work)
-    the tree proves the optimum of HiGHS's MILP, and nodes really were re-solved from
-    their parent's stored basis."""
+    the tree proves the optimum of HiGHS's MILP, and every node but the root was re-solved
+    from its parent's stored basis."""
     import sh_opt.tpp._milp as milp
 
     real = milp.branch_and_cut
@@ -234,7 +234,10 @@ def test_tree_from_the_parents_stored_basis_stays_exact(monkeypatch):
         r = _raw(t, open_path, max_root_rounds=1, local_search=False, tree="ours")
         assert r.status == "OPTIMAL"
         assert r.routing_cost + r.purchase_cost == pytest.approx(best)
-    assert sum(res.warm_starts for res in results) >= 5
+    # every node but the root restored its parent's basis, although the purge at every node
+    # deleted rows that were tight in it (they are put back from their keys)
+    assert sum(res.nodes > 1 for res in results) >= 5
+    assert all(res.warm_starts == res.nodes - 1 for res in results)
     assert sum(res.lp_iterations for res in results) > 0
 
 
