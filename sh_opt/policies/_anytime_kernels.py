@@ -50,7 +50,17 @@ def move_segment(order: np.ndarray, i: int, length: int, k: int,
 
 @numba.njit(cache=True)
 def held_karp_order(e: np.ndarray, first: np.ndarray) -> np.ndarray:  # pragma: no cover
-    """Exact shortest open path from the robot through every candidate (positions)."""
+    """Exact shortest open path from the robot through every candidate (positions).
+
+    ``d[S, j]`` is the least cost of a path from the robot through the set ``S`` ending at
+    ``j``, summed from the robot along the path, one arc at a time. Ties (exactly equal sums)
+    go to the path whose last candidate has the lowest position, then the lowest
+    second-to-last, and so on back to the robot: the end is the first position with the least
+    ``d[full, j]`` and each predecessor the first ``i`` with ``d[S - j, i] + e[i, j] ==
+    d[S, j]`` (that sum is the one the forward pass stored, so the match is exact). That is
+    :func:`sh_opt.routing.held_karp_path`'s rule, so both return the same path, bit for bit
+    (``tests/policies/test_tie_rules.py``).
+    """
     m = len(first)
     out = np.empty(m, dtype=np.int64)
     if m == 0:
@@ -84,7 +94,7 @@ def held_karp_order(e: np.ndarray, first: np.ndarray) -> np.ndarray:  # pragma: 
             break
         nxt = -1
         for i in range(m):
-            if (prev >> i) & 1 and d[prev, i] + e[i, j] <= d[s, j] * (1 + _EPS) + _EPS:
+            if (prev >> i) & 1 and d[prev, i] + e[i, j] == d[s, j]:
                 nxt = i
                 break
         s = prev

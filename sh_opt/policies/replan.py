@@ -14,8 +14,14 @@ pair (beliefs with different visited sets but the same candidates share it).
 Path solvers (the choice is written down in ``formulations/anytime.md``):
 
 ``|C_t| <= exact_max_nodes``
-    exact Held–Karp (compiled, :func:`~sh_opt.policies._anytime_kernels.held_karp_order`;
-    the same optimum as :func:`sh_opt.routing.held_karp_path`, checked by the tests);
+    exact Held–Karp (compiled, :func:`~sh_opt.policies._anytime_kernels.held_karp_order`).
+    Its tie rule is ``salesman``'s: among paths with exactly equal sums (summed from the robot
+    along the path, as the programme forms them; orders equal on paper whose sums round
+    differently are not tied) it keeps the one whose last candidate has the lowest node index,
+    then the lowest second-to-last, and so on back to the robot; so it returns
+    :func:`sh_opt.routing.held_karp_path`'s path, bit for bit
+    (``tests/policies/test_tie_rules.py``: brute force on integer grids, and the two
+    programmes on 300 Euclidean grids);
 beyond, ``beyond="local"`` (default)
     nearest neighbour improved by 2-opt and or-opt until no move gains (compiled, a fixed
     stopping rule: the same path on every machine, milliseconds at 90 nodes);

@@ -5,7 +5,11 @@ short paths (exactly equal sums) Held–Karp keeps the one whose **last** node h
 index, then the lowest second-to-last node, and so on back to the start: the least path when
 paths are compared from their end (``held_karp_path`` picks the end node, then each
 predecessor, by ``argmin``, which returns the first, lowest-positioned, minimum).
-`bayes-open-loop` breaks ties of the open-loop value by shorter travel, then node order
+`salesman-replan` plans exactly by its own compiled Held–Karp (up to ``EXACT_MAX_NODES`` = 12
+candidates) and keeps the same path, bit for bit: the least of the shortest paths compared
+from their end, "shortest" by the sums as both dynamic programmes form them (from the start,
+along the path), so two orders whose lengths are equal on paper but round differently are not
+tied. `bayes-open-loop` breaks ties of the open-loop value by shorter travel, then node order
 (``formulations/bayes_open_loop.md``, "The choice").
 """
 
@@ -20,6 +24,8 @@ from sh_opt import Instance, policies
 from sh_opt.belief import Belief
 from sh_opt.hunt import found_at
 from sh_opt.routing import held_karp_path, path_cost
+
+GRID_SEEDS = range(60)
 
 
 def _tour(inst: Instance) -> list[str]:
@@ -95,3 +101,76 @@ def test_bayes_open_loop_breaks_a_full_tie_by_node_order(name):
     """Mug at node 1 or 2 (1/2 each, cost 1 each, 2 apart): equal values and travel -> node 1."""
     inst = Instance.from_matrix([[0, 1, 1], [1, 0, 2], [1, 2, 0]], {"mug": {"1": .5, "2": .5}})
     assert _choice(inst, name) == 1
+
+
+# ------------------------------------------------------------------ salesman-replan
+def _grid(seed: int, metric: str) -> Instance:
+    """5-9 distinct points of a 4 x 4 integer grid, one object spread over every non-start
+    node: Manhattan costs (integers, exact sums, many ties) or Euclidean costs (ties on
+    paper whose floating-point sums may differ in the last bit)."""
+    rng = np.random.default_rng(seed)
+    n = 5 + seed % 5
+    xy = [(int(p) % 4, int(p) // 4) for p in rng.choice(16, size=n, replace=False)]
+    names = [str(i) for i in range(n)]
+    mug = {"mug": {v: 1 / (n - 1) for v in names[1:]}}
+    if metric == "euclidean":
+        return Instance.from_coords(dict(zip(names, xy, strict=True)), mug, start="0")
+    c = [[abs(a[0] - b[0]) + abs(a[1] - b[1]) for b in xy] for a in xy]
+    return Instance.from_matrix(c, mug, nodes=names, start="0")
+
+
+def _seq_sum(c: np.ndarray, order: tuple[int, ...]) -> float:
+    """The path's cost summed as Held–Karp sums it: from the start, one arc at a time."""
+    total = 0.0
+    for a, b in itertools.pairwise(order):
+        total += float(c[a, b])
+    return total
+
+
+def _replan_beliefs(inst: Instance) -> list[Belief]:
+    """The belief after the start, and after one fruitless look at the first candidate."""
+    b = Belief.prior(inst).observe_mask(inst.start, 0)
+    return [b, b.observe_mask(int(b.candidates[0]), 0)]
+
+
+@pytest.mark.parametrize("metric", ["manhattan", "euclidean"])
+@pytest.mark.parametrize("seed", GRID_SEEDS)
+def test_replan_keeps_the_least_shortest_path_compared_from_its_end(seed, metric):
+    """Brute force on tie-rich grids: of every order of the candidates with the least cost
+    (summed from the robot along the path, as Held–Karp sums it), `salesman-replan` plans the
+    one whose reversed node sequence is least: `salesman`'s rule, from the robot's node."""
+    inst = _grid(seed, metric)
+    pol = policies.get("salesman-replan")
+    pol.prepare(inst)
+    for b in _replan_beliefs(inst):
+        cand = [int(v) for v in b.candidates]
+        costs = {p: _seq_sum(inst.cost, (b.node, *p)) for p in itertools.permutations(cand)}
+        best = min(costs.values())
+        expected = min((p for p, v in costs.items() if v == best), key=lambda p: p[::-1])
+        assert pol.plan(b) == expected
+        assert pol.info()["plans"]["local"] == 0
+
+
+@pytest.mark.parametrize("seed", range(300))
+def test_replan_plans_salesman_held_karp_path_bit_for_bit(seed):
+    """Euclidean grids of 5-9 points up to 12 candidates: the compiled Held–Karp of
+    `salesman-replan` returns `held_karp_path`'s order on every belief tried (it once took,
+    in its backward pass, the first predecessor within a relative 1e-12 of the optimum, so on
+    sums that differ only by rounding it could follow another path than `salesman`)."""
+    inst = _grid(seed, "euclidean")
+    pol = policies.get("salesman-replan")
+    pol.prepare(inst)
+    for b in _replan_beliefs(inst):
+        cand = [int(v) for v in b.candidates]
+        assert pol.plan(b) == held_karp_path(inst.cost, b.node, cand).order[1:]
+
+
+def test_replan_on_a_tie_goes_first_to_the_node_salesman_visits_first():
+    """Start 0 one unit from nodes 1 and 2, 2 apart: 0-1-2 and 0-2-1 both cost 3; like
+    `salesman`, `salesman-replan` keeps the path ending at node 1, so it goes to node 2."""
+    inst = Instance.from_matrix([[0, 1, 1], [1, 0, 2], [1, 2, 0]], {"mug": {"1": .5, "2": .5}})
+    pol = policies.get("salesman-replan")
+    pol.prepare(inst)
+    b = Belief.prior(inst).observe_mask(inst.start, 0)
+    assert pol.plan(b) == (2, 1)
+    assert pol.choose(b) == 2
