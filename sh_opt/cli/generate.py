@@ -11,7 +11,8 @@ is printed (JSON unless ``--format`` says otherwise); ``--out`` writes atomicall
 A suite: ``--count C`` makes C instances with the seeds S, S+1, ..., S+C-1. Then ``--out``
 is either a folder (an existing one, or a path ending in ``/``, which is created), where each
 instance goes to ``<name>.<ext>`` (``<ext>`` of ``--format``, default json), or a file pattern
-holding ``{i}`` (0, 1, ...) and/or ``{seed}``, e.g. ``suite/g-{seed}.json``. ``--name`` may
+holding ``{i}`` (0, 1, ...) and/or ``{seed}``, e.g. ``suite/g-{seed}.json`` (its folders are
+created too). ``--name`` may
 hold ``{i}`` and ``{seed}`` too; without either, ``-s<seed>`` is appended to keep the names
 apart (the default name ``gen-n<N>-k<K>-s<seed>`` already holds the seed). Every parameter
 is checked, and every target computed, before the first file is written.
@@ -134,6 +135,9 @@ def run(args: Any) -> int:
     paths = targets(args.out, seeds, real_names, ext)
     if folder:
         Path(args.out).mkdir(parents=True, exist_ok=True)
+    elif any(ph in args.out for ph in _PLACEHOLDERS):  # a pattern: its folders too
+        for parent in sorted({p.parent for p in paths}):
+            parent.mkdir(parents=True, exist_ok=True)
     for k, (seed, name, path) in enumerate(zip(seeds, names, paths, strict=True)):
         inst = first if k == 0 else make(seed, name)
         try:

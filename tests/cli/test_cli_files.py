@@ -222,6 +222,23 @@ def test_generate_count_with_a_pattern_and_a_name(tmp_path):
     assert read(tmp_path / "g-1.dat") == generate(4, seed=3, name="h3")
 
 
+def test_generate_count_with_a_pattern_creates_its_folder(tmp_path, monkeypatch):
+    """The README's `--out 'suite/g-{seed}.json'` in a fresh folder: `suite/` is created, as
+    it is for `--out suite/` (it used to fail: "no folder 'suite'")."""
+    monkeypatch.chdir(tmp_path)
+    assert main(["generate", "--nodes", "4", "--count", "2", "--seed", "0", "--out",
+                 "suite/g-{seed}.json"]) == 0
+    assert sorted(p.name for p in (tmp_path / "suite").iterdir()) == ["g-0.json", "g-1.json"]
+    assert read(tmp_path / "suite" / "g-1.json") == generate(4, seed=1)
+
+
+def test_generate_count_with_a_bad_pattern_creates_no_folder(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(["generate", "--nodes", "4", "--count", "2", "--out", "s/g-{i}-{j}.json"]) == 2
+    assert "bad --out pattern" in _one_error_line(capsys.readouterr().err)
+    assert list(tmp_path.iterdir()) == []
+
+
 @pytest.mark.parametrize(("args", "fragment"), [
     (["--count", "2", "--out", "one.json"], "--count 2 needs --out to be a folder"),
     (["--count", "2"], "--count 2 needs --out"),
