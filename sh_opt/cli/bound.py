@@ -83,10 +83,12 @@ def run(args: argparse.Namespace) -> int:
     from .._io import atomic_write
     from ..exact.bound import bound
     from ..formats import read_instance
+    from ._out import check_out
 
     files = _files(args.paths)
     if args.out and Path(args.out).is_dir():
         raise IsADirectoryError(f"--out {args.out}: it is a folder")
+    check_out(args.out)
     lines = []
     for path in files:
         instance = read_instance(path)

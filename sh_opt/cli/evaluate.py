@@ -29,6 +29,7 @@ from ..exact.evaluate import METHODS, Evaluation, evaluate
 from ..formats import read_instance
 from ..limits import check_hunts, format_bytes, parse_bytes
 from ..simulate import ROW_BYTES, SKIPPED
+from ._out import check_out
 from .simulate import (
     _clean,
     _positive,
@@ -116,6 +117,7 @@ def write_records(recs: list[dict[str, Any]], path: str) -> None:
 
 def run(args: argparse.Namespace) -> int:
     names = policy_names(args.policy)
+    check_out(args.out)
     instance = read_instance(args.path)
     check_hunts(args.hunts, 8 * instance.n_objects + 300 + ROW_BYTES)  # at once, any method
     evaluations, skipped = [], {}

@@ -38,6 +38,7 @@ from ..hunt import MOVEMENTS
 from ..policies import get, resolve_specs
 from ..simulate import simulate
 from ..stats import paired_tests, summarize
+from ._out import check_out
 
 __all__ = ["add_parser", "run", "summary_records", "format_table", "policy_names",
            "report_skipped"]
@@ -225,6 +226,7 @@ def write_rows(df: pd.DataFrame, path: str) -> None:
 
 def run(args: argparse.Namespace) -> int:
     names = policy_names(args.policy)
+    check_out(args.out)
     instance = read_instance(args.path)
     df = simulate(
         instance,

@@ -116,6 +116,7 @@ def run(args: argparse.Namespace) -> int:
     from .._io import atomic_write
     from ..exact.solve import solve
     from ..formats import read_instance
+    from ._out import check_out
 
     reason = is_batch_call(args)
     if reason is not None:
@@ -123,6 +124,7 @@ def run(args: argparse.Namespace) -> int:
     save = getattr(args, "save_policy", None)
     if save and len(args.paths) > 1:
         raise ValueError("--save-policy takes one instance file, not several")
+    check_out(args.out, save)
     records = []
     for path in args.paths:
         instance = read_instance(path)

@@ -1,0 +1,60 @@
+"""An output path that cannot be written is refused before any work: exit 2, one error line,
+nothing on stdout and no file (`bound --out nodir/b.json` used to print its bound, then fail;
+`solve` solved for its whole time limit first)."""
+
+from __future__ import annotations
+
+import importlib
+from pathlib import Path
+
+import pytest
+
+from sh_opt.cli import main
+
+LAB = str(Path(__file__).parents[2] / "instances" / "paper" / "lab.json")
+
+
+def _must_not_run(*args, **kwargs):
+    raise AssertionError("the work started although the output cannot be written")
+
+
+@pytest.fixture
+def no_work(monkeypatch):
+    for module, name in [("sh_opt.exact.bound", "bound"), ("sh_opt.exact.solve", "solve"),
+                         ("sh_opt.cli.evaluate", "evaluate"), ("sh_opt.cli.simulate", "simulate")]:
+        monkeypatch.setattr(importlib.import_module(module), name, _must_not_run)
+
+
+@pytest.mark.parametrize(("argv", "target"), [
+    (["bound", LAB, "--time-limit", "1", "--out", "nodir/b.json"], "nodir/b.json"),
+    (["solve", LAB, "--time-limit", "1", "--out", "nodir/r.json"], "nodir/r.json"),
+    (["solve", LAB, "--time-limit", "1", "--save-policy", "nodir/p.npz"], "nodir/p.npz"),
+    (["evaluate", LAB, "--policy", "prob-prox", "--out", "nodir/e.json"], "nodir/e.json"),
+    (["simulate", LAB, "--policy", "prob-prox", "--hunts", "10", "--out", "nodir/h.csv"],
+     "nodir/h.csv"),
+])
+def test_an_output_in_a_missing_folder_is_refused_before_any_work(
+        argv, target, tmp_path, monkeypatch, capsys, no_work):
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 2
+    out, err = capsys.readouterr()
+    assert out == ""
+    assert err.strip() == f"sh-opt: error: cannot write '{target}': no folder 'nodir'"
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("command", [
+    ["bound", LAB, "--time-limit", "1"],
+    ["solve", LAB, "--time-limit", "1"],
+    ["evaluate", LAB, "--policy", "prob-prox"],
+    ["simulate", LAB, "--policy", "prob-prox", "--hunts", "10"],
+])
+def test_an_output_that_is_a_folder_is_refused_before_any_work(
+        command, tmp_path, monkeypatch, capsys, no_work):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "d").mkdir()
+    assert main([*command, "--out", "d"]) == 2
+    out, err = capsys.readouterr()
+    assert out == ""
+    assert len(err.strip().splitlines()) == 1 and "is a folder" in err
+    assert [p.name for p in tmp_path.iterdir()] == ["d"]
