@@ -9,7 +9,8 @@ Exit codes: 0 every input and policy succeeded (a policy that does not fit an in
 *skipped*, reported, and is no failure); 1 some input files could not be read (they were
 skipped, the rest completed) or some policy or task failed (rows with status ``failed``);
 2 usage error (unknown policy, bad option, results file made with other settings, damaged
-journal, read-only output); 130 interrupted (what had finished is stored: run the same
+journal, read-only output, or no argument names any instance file: then nothing is written);
+130 interrupted (what had finished is stored: run the same
 command to resume).
 """
 
@@ -228,9 +229,12 @@ def _clean(x: Any) -> Any:
 
 def run(args: argparse.Namespace, prog: str = "sh-opt batch") -> int:
     """Run ``batch``; returns the exit code."""
-    from ..batch.runner import BatchInterrupted, run_batch
+    from ..batch.runner import BatchInterrupted, expand_inputs, run_batch
 
     cfg = config_of(args)
+    sources, errors = expand_inputs(args.paths)
+    if not sources:  # nothing to do: a typo, not a batch with failures; write no results file
+        raise FileNotFoundError("; ".join(errors) or "no instance file given")
     try:
         result = run_batch(args.paths, _policies(args), cfg)
     except BatchInterrupted as exc:

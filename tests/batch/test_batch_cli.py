@@ -262,3 +262,31 @@ def test_warnings_from_a_clean_batch_are_none():
         warnings.simplefilter("error")
         res = run_batch([near_far()], ["proximity", "optimal"])
     assert not res.failures and not res.skipped
+
+
+@pytest.mark.parametrize("paths", [["nope.json"], ["nope/", "missing-*.json"]])
+def test_batch_with_no_instance_file_is_a_usage_error_and_writes_nothing(
+        paths, tmp_path, monkeypatch, capsys):
+    """Every argument a typo (no such file, no glob match): exit 2 with one line naming them,
+    and no results file or journal (it used to exit 1 and leave an empty results file)."""
+    monkeypatch.chdir(tmp_path)
+    assert main(["batch", *paths, "--policy", "prob-prox", "--out", "r.csv",
+                 "--no-progress"]) == 2
+    out, err = capsys.readouterr()
+    assert out == ""
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    for p in paths:
+        assert p in err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_batch_with_one_missing_input_among_good_ones_still_exits_1(tmp_path, capsys):
+    """A missing path beside a good file: the good one is computed, the missing one reported
+    (exit 1, as documented), so only the every-input-missing case changed."""
+    good = tmp_path / "nf.json"
+    sh_opt.write(near_far(), good)
+    out = tmp_path / "r.csv"
+    assert main(["batch", str(good), str(tmp_path / "nope.json"), "--policy", "prob-prox",
+                 "--out", str(out), "--no-progress", "--no-bound"]) == 1
+    assert "nope.json: no such file or folder" in capsys.readouterr().err
+    assert len(pd.read_csv(out)) == 1
