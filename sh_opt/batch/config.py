@@ -37,6 +37,7 @@ from dataclasses import asdict, dataclass, fields, replace
 from typing import Any
 
 from .. import defaults as _defaults
+from ..limits import LimitError
 
 __all__ = ["BatchConfig", "MAX_HUNTS", "MAX_STATES", "BOUNDS", "default_task_memory",
            "available_cores"]
@@ -82,12 +83,21 @@ def default_task_memory(jobs: int = 1) -> int | None:
     return int(total * 0.75) // max(1, jobs)
 
 
+class SettingError(LimitError, ValueError):
+    """A setting out of range: the message names the keyword (``n_hunts``) in Python and the
+    flag (``--hunts``) on the command line (:class:`sh_opt.limits.LimitError`)."""
+
+
+def _shown(value: Any) -> str:
+    return repr(value).replace("{", "(").replace("}", ")")  # no template field in a value
+
+
 def _int(name: str, value: Any, low: int, high: int | None = None) -> None:
     if isinstance(value, bool) or not isinstance(value, int) or value < low:
-        raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
+        raise SettingError(f"{{{name}!}} must be an integer >= {low}, got {_shown(value)}")
     if high is not None and value > high:
-        raise ValueError(f"{name} = {value} is more than the {high:,} accepted (see "
-                         "sh_opt.batch.config)")
+        raise SettingError(f"{{{name}}} is more than the {high:,} accepted (see "
+                           "sh_opt.batch.config)", **{name: value})
 
 
 def _seconds(name: str, value: Any) -> None:
@@ -96,7 +106,8 @@ def _seconds(name: str, value: Any) -> None:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
         value > 0 and math.isfinite(value)
     ):
-        raise ValueError(f"{name} must be a positive number of seconds or None, got {value!r}")
+        raise SettingError(f"{{{name}!}} must be a positive number of seconds or None, got "
+                           f"{_shown(value)}")
 
 
 @dataclass(frozen=True)

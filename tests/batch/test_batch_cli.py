@@ -290,3 +290,26 @@ def test_batch_with_one_missing_input_among_good_ones_still_exits_1(tmp_path, ca
                  "--out", str(out), "--no-progress", "--no-bound"]) == 1
     assert "nope.json: no such file or folder" in capsys.readouterr().err
     assert len(pd.read_csv(out)) == 1
+
+
+@pytest.mark.parametrize(("flag", "value", "keyword", "cli", "library"), [
+    ("--hunts", "0", "n_hunts", "--hunts must be an integer >= 2, got 0",
+     "n_hunts must be an integer >= 2, got 0"),
+    ("--hunts", "20000000", "n_hunts", "--hunts 20000000 is more than the 10,000,000 accepted",
+     "n_hunts=20000000 is more than the 10,000,000 accepted"),
+    ("--max-states", "0", "max_states", "--max-states must be an integer >= 1, got 0",
+     "max_states must be an integer >= 1, got 0"),
+    ("--seed", "-1", "seed", "--seed must be an integer >= 0, got -1",
+     "seed must be an integer >= 0, got -1"),
+])
+def test_a_setting_out_of_range_names_the_flag_on_the_command_line(
+        flag, value, keyword, cli, library, tmp_path, capsys):
+    """The command line names its flag (`--hunts`), the library its keyword (`n_hunts`); it
+    used to say `n_hunts` on the command line too. Exit 2, one line, nothing written."""
+    out = tmp_path / "r.csv"
+    assert main(["batch", str(tmp_path), flag, value, "--out", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"sh-opt: error: {cli}") and len(err.splitlines()) == 1
+    assert not out.exists()
+    with pytest.raises(ValueError, match=library.replace(".", r"\.")):
+        BatchConfig(**{keyword: int(value)})
