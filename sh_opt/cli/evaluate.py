@@ -10,13 +10,15 @@ the way: states, arrangements or memory), and ``--method auto`` then falls back 
 Monte-Carlo. ``--json`` prints a JSON array with one object per policy, with the keys of
 ``simulate --json`` (``method`` is "exact", ``n_hunts`` null and the interval collapses to the
 value; ``path`` is the file as given); ``--out FILE`` also writes it, atomically: JSON for
-``*.json``, else CSV (one row per policy, without the distribution). A policy that cannot
+``*.json``, Parquet for ``*.parquet``, else CSV (one row per policy, without the
+distribution; ``simulate --out`` chooses the same way). A policy that cannot
 run is skipped as in ``simulate`` (stderr, exit 1).
 """
 
 from __future__ import annotations
 
 import argparse
+import io
 import json
 from pathlib import Path
 from typing import Any
@@ -107,11 +109,17 @@ def human_report(evaluations: list[Evaluation]) -> str:
 
 
 def write_records(recs: list[dict[str, Any]], path: str) -> None:
-    """Write the records atomically: JSON for ``*.json``, else CSV without the distribution."""
+    """Write the records atomically: JSON for ``*.json``, else one row per policy without
+    the distribution, Parquet for ``*.parquet`` and CSV otherwise."""
     if path.lower().endswith(".json"):
         atomic_write(path, json.dumps(recs, indent=2) + "\n")
+        return
+    flat = pd.DataFrame([{k: v for k, v in r.items() if k != "distribution"} for r in recs])
+    if path.lower().endswith(".parquet"):
+        buf = io.BytesIO()
+        flat.to_parquet(buf, index=False)
+        atomic_write(path, buf.getvalue())
     else:
-        flat = pd.DataFrame([{k: v for k, v in r.items() if k != "distribution"} for r in recs])
         atomic_write(path, flat.to_csv(index=False))
 
 

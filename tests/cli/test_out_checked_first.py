@@ -1,6 +1,6 @@
 """An output path that cannot be written is refused before any work: exit 2, one error line,
 nothing on stdout and no file (`bound --out nodir/b.json` used to print its bound, then fail;
-`solve` solved for its whole time limit first)."""
+`solve` solved for its whole time limit first); and `evaluate --out x.parquet` is Parquet."""
 
 from __future__ import annotations
 
@@ -58,3 +58,19 @@ def test_an_output_that_is_a_folder_is_refused_before_any_work(
     assert out == ""
     assert len(err.strip().splitlines()) == 1 and "is a folder" in err
     assert [p.name for p in tmp_path.iterdir()] == ["d"]
+
+
+def test_evaluate_out_parquet_writes_parquet(tmp_path, capsys):
+    """`evaluate --out e.parquet` writes Parquet, as `simulate --out` does (it wrote CSV text
+    into the .parquet file), with the CSV's columns and values."""
+    import pandas as pd
+
+    pq, csv = tmp_path / "e.parquet", tmp_path / "e.csv"
+    for out in (pq, csv):
+        assert main(["evaluate", LAB, "--policy", "prob-prox", "--policy", "salesman",
+                     "--out", str(out)]) == 0
+    capsys.readouterr()
+    got, want = pd.read_parquet(pq), pd.read_csv(csv)
+    assert list(got.columns) == list(want.columns) and "distribution" not in got.columns
+    assert got.policy.tolist() == ["prob-prox", "salesman"]
+    assert got.expected_cost.tolist() == pytest.approx(want.expected_cost.tolist(), rel=1e-12)
