@@ -82,14 +82,16 @@ def open_database(args: Any) -> Any:
     settings = settings_from(args)
     from ..service.db import Database, migrate
 
-    Path(settings.data_dir).mkdir(parents=True, exist_ok=True)
-    db = Database(settings.url)
-    try:
+    db = None
+    try:  # a URL SQLAlchemy cannot use, or a database that cannot be reached: one line
+        db = Database(settings.url)
         migrate(db)
-    except Exception as exc:  # a database that cannot be reached: one line, no traceback
-        db.dispose()
+    except Exception as exc:
+        if db is not None:
+            db.dispose()
         raise ValueError(f"cannot open the database: {type(exc).__name__}: "
                          f"{str(exc).splitlines()[0] if str(exc) else ''}") from None
+    Path(settings.data_dir).mkdir(parents=True, exist_ok=True)  # only once the database opened
     return db
 
 

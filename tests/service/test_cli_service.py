@@ -92,6 +92,8 @@ def test_user_add_reads_the_password_from_stdin(tmp_path, capsys, monkeypatch):
     (["robot", "--server", "ftp://x", "--token", "x", "--hunt", "1"], "http:// or https://"),
     (["token", "list", "--db", "postgresql://nobody@127.0.0.1:9/none"],
      "cannot open the database"),
+    (["serve", "--db", "bogus://x"], "cannot open the database: NoSuchModuleError"),
+    (["token", "list", "--db", "not a url"], "cannot open the database: ArgumentError"),
 ])
 def test_errors_exit_2_with_one_line(tmp_path, capsys, argv, msg):
     """Each bad call exits with 2 and one line on stderr, no traceback."""
@@ -103,6 +105,15 @@ def test_errors_exit_2_with_one_line(tmp_path, capsys, argv, msg):
     err = capsys.readouterr().err
     assert msg in err, err
     assert err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_an_unusable_database_url_creates_no_data_folder(tmp_path, capsys):
+    """`serve --db bogus://x --data DIR`: exit 2, one line, and DIR is not created (it was
+    created before the URL was tried, which then failed with a traceback)."""
+    data = tmp_path / "hunt-data"
+    assert main(["serve", "--db", "bogus://x", "--data", str(data)]) == 2
+    assert "cannot open the database" in capsys.readouterr().err
+    assert not data.exists()
 
 
 def test_robot_json_against_an_in_process_server(tmp_path, capsys, monkeypatch):
