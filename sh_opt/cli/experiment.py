@@ -43,9 +43,15 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``experiment``; returns the exit code."""
+    from pathlib import Path
+
     from ..batch.runner import BatchInterrupted
     from ..experiments import run as run_experiment
 
+    out = Path(args.out)
+    for part in (out, *out.parents):  # a file where the folder should be: say so, at once
+        if part.exists() and not part.is_dir():
+            raise NotADirectoryError(f"--out {args.out}: {part} is a file, not a folder")
     try:
         result = run_experiment(
             args.name, args.out, quick=args.quick, method=args.method, seed=args.seed,

@@ -135,3 +135,16 @@ def test_paper_envs_with_dqn_trains_both_variants_per_environment(tmp_path, monk
     assert (dqn.method == "exact").all() and (dqn.ratio_to_offline >= 1 - 1e-9).all()
     text = res.summary.read_text()
     assert "p = 0.006" in text and "DQN+Map performs as well as Bayesian" in text
+
+
+@pytest.mark.parametrize("where", ["afile", "afile/sub"])
+def test_cli_experiment_out_through_a_file_is_one_clear_line(tmp_path, capsys, where):
+    """--out naming a file (or a folder under a file): exit 2, one line saying which path is
+    a file, no traceback, nothing written (it said "[Errno 17] File exists: ...")."""
+    (tmp_path / "afile").write_text("x")
+    assert main(["experiment", "robot-lab", "--quick", "--no-progress", "--out",
+                 str(tmp_path / where)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == (f"sh-opt: error: --out {tmp_path / where}: {tmp_path / 'afile'} is a file, "
+                   "not a folder")
+    assert [p.name for p in tmp_path.iterdir()] == ["afile"]
