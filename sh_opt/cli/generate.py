@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 from pathlib import Path
 from typing import Any
 
@@ -35,6 +36,12 @@ from ..generate import generate
 __all__ = ["add_parser", "run", "targets"]
 
 _PLACEHOLDERS = ("{i}", "{seed}")
+
+#: ``sh_opt.generate``'s keywords and the flags that set them (its messages name keywords).
+_FLAGS = {"n_nodes": "--nodes", "n_objects": "--objects", "min_locations": "--min-locations",
+          "max_locations": "--max-locations", "alpha": "--alpha", "square": "--square",
+          "seed": "--seed"}
+_KEYWORD = re.compile(r"\b(" + "|".join(_FLAGS) + r")\b(=?)")  # max_locations=3: --max-locations 3
 
 
 def add_parser(subparsers: Any) -> None:
@@ -123,7 +130,13 @@ def run(args: Any) -> int:
                         args.alpha, args.square, seed, name,
                         exclude_start=args.exclude_start, disjoint=args.disjoint)
 
-    first = make(seeds[0], names[0])  # every parameter checked before anything is written
+    try:  # every parameter checked before anything is written
+        first = make(seeds[0], names[0])
+    except ValueError as exc:  # the library names keywords; the command line names flags
+        if isinstance(exc, InstanceError):
+            raise
+        raise ValueError(_KEYWORD.sub(lambda m: _FLAGS[m.group(1)] + " " * len(m.group(2)),
+                                      str(exc))) from None
     if not args.out:
         print(fmt.dumps(first), end="")
         return 0

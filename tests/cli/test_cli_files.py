@@ -101,7 +101,7 @@ def test_generate_bad_parameter_exits_2_and_writes_nothing(tmp_path, capsys):
     out = tmp_path / "g.json"
     assert main(["generate", "--nodes", "2", "--seed", "0", "--out", str(out)]) == 2
     line = _one_error_line(capsys.readouterr().err)
-    assert "max_locations=3 needs 3 distinct nodes, but only 2" in line
+    assert "--max-locations 3 needs 3 distinct nodes, but only 2" in line
     assert list(tmp_path.iterdir()) == []
 
 
@@ -268,7 +268,23 @@ def test_generate_a_billion_nodes_is_refused_at_once(tmp_path, capsys):
     t0 = time.perf_counter()
     assert main(["generate", "--nodes", "1000000000", "--out", str(tmp_path / "g.json")]) == 2
     assert time.perf_counter() - t0 < 1.0
-    assert "n_nodes must be at most 5000" in _one_error_line(capsys.readouterr().err)
+    assert "--nodes must be at most 5000" in _one_error_line(capsys.readouterr().err)
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(("args", "line"), [
+    (["--nodes", "0"], "--nodes must be at least 1, got 0"),
+    (["--nodes", "5", "--objects", "0"], "--objects must be at least 1, got 0"),
+    (["--nodes", "5", "--min-locations", "3", "--max-locations", "2"],
+     "--min-locations (3) exceeds --max-locations (2)"),
+    (["--nodes", "5", "--alpha", "-1"], "--alpha must be positive and finite, got -1.0"),
+    (["--nodes", "5", "--seed", "-2"], "--seed must be at least 0, got -2"),
+])
+def test_generate_names_its_flags_in_a_refusal(tmp_path, capsys, monkeypatch, args, line):
+    """The command line says `--nodes`, not the library's `n_nodes`; one line, no file."""
+    monkeypatch.chdir(tmp_path)
+    assert main(["generate", *args, "--out", "g.json"]) == 2
+    assert _one_error_line(capsys.readouterr().err).startswith(f"sh-opt: error: {line}")
     assert list(tmp_path.iterdir()) == []
 
 
