@@ -58,12 +58,33 @@ def to_instance(obj: Any, args: Any) -> Instance:
     raise FormatError(f"{args.input}: read a {type(obj).__name__}, which cannot be converted")
 
 
+def _converter_options_given(args: Any) -> list[str]:
+    """The converter options (:data:`OPTION_HOOKS`) set to other than their defaults, as
+    ``--flag value``."""
+    import argparse
+
+    scratch = argparse.ArgumentParser(add_help=False)
+    for add in OPTION_HOOKS:
+        add(scratch)
+    given = []
+    for action in scratch._actions:
+        value = getattr(args, action.dest, action.default)
+        if value != action.default:
+            given.append(f"{action.option_strings[0]} {value}")
+    return given
+
+
 def run(args: Any) -> int:
     out_fmt = detect(args.output, args.to_fmt)  # fail on a bad OUT before any work
     if out_fmt.dumps is None:
         raise FormatError(f"format {out_fmt.name!r} cannot be written", path=args.output)
     in_fmt = detect(args.input, args.from_fmt)
-    inst = to_instance(read_raw(args.input, in_fmt.name), args)
+    raw = read_raw(args.input, in_fmt.name)
+    given = _converter_options_given(args) if isinstance(raw, Instance) else []
+    if given:  # e.g. --beta on a .json: it would be ignored without a word
+        raise FormatError(f"{', '.join(given)}: conversion options of TPPLIB (.tpp) input; "
+                          f"this is a {in_fmt.name} file, already a hunt", path=args.input)
+    inst = to_instance(raw, args)
     try:
         write(inst, args.output, out_fmt.name)
     except InstanceError as exc:  # what the output format cannot hold

@@ -301,3 +301,16 @@ def test_convert_json_describes_what_was_written(tmp_path, capsys):
                    "to": "graphml", "name": "tiny", "n_nodes": 4, "n_objects": 2,
                    "cost_kind": "edges"}
     assert read(out) == read(DATA / "tiny.dat")
+
+
+@pytest.mark.parametrize("option", [["--beta", "2"], ["--rule", "uniform"], ["--markets", "0"],
+                                    ["--products", "1"], ["--seed", "3"]])
+def test_convert_refuses_tpp_options_on_a_hunt_file(tmp_path, capsys, option):
+    """`convert lab.json out.json --beta 2`: the option would be ignored without a word (it
+    applies to .tpp input only); now exit 2, one line naming the file and option, no file."""
+    out = tmp_path / "out.json"
+    assert main(["convert", str(PAPER / "lab.json"), str(out), *option]) == 2
+    line = _one_error_line(capsys.readouterr().err)
+    assert line.startswith(f"sh-opt: error: {PAPER / 'lab.json'}: {option[0]} ")
+    assert "TPPLIB (.tpp) input" in line
+    assert not out.exists()
