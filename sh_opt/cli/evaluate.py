@@ -63,7 +63,8 @@ def add_parser(subparsers: Any) -> None:
                    help="memory budget of the exact enumeration, e.g. 2G or 500M (default "
                         f"{format_bytes(MAX_MEMORY)})")
     p.add_argument("--out", metavar="FILE", default=None,
-                   help="also write the records: JSON if FILE ends in .json, else CSV")
+                   help="also write the records: JSON if FILE ends in .json, Parquet if "
+                        "in .parquet, else CSV")
     p.set_defaults(run=run)
 
 
