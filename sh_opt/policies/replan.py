@@ -21,7 +21,11 @@ Path solvers (the choice is written down in ``formulations/anytime.md``):
     then the lowest second-to-last, and so on back to the robot; so it returns
     :func:`sh_opt.routing.held_karp_path`'s path, bit for bit
     (``tests/policies/test_tie_rules.py``: brute force on integer grids, and the two
-    programmes on 300 Euclidean grids);
+    programmes on 300 Euclidean grids). Decision: the backward pass once took the first
+    predecessor within a relative 1e-12 of the optimum, so on sums equal on paper but
+    rounded apart it could follow another path than ``salesman`` (25 of 4,250 Euclidean
+    4 x 4 grids); it now matches exactly, so one rule, stated once, holds for both
+    (no exact expected cost of the shipped instances moved);
 beyond, ``beyond="local"`` (default)
     nearest neighbour improved by 2-opt and or-opt until no move gains (compiled, a fixed
     stopping rule: the same path on every machine, milliseconds at 90 nodes);
