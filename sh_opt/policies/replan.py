@@ -25,7 +25,7 @@ Path solvers (the choice is written down in ``formulations/anytime.md``):
     predecessor within a relative 1e-12 of the optimum, so on sums equal on paper but
     rounded apart it could follow another path than ``salesman`` (25 of 4,250 Euclidean
     4 x 4 grids); it now matches exactly, so one rule, stated once, holds for both
-    (no exact expected cost of the shipped instances moved);
+    (no exact expected cost on instances/paper and instances/generated moved);
 beyond, ``beyond="local"`` (default)
     nearest neighbour improved by 2-opt and or-opt until no move gains (compiled, a fixed
     stopping rule: the same path on every machine, milliseconds at 90 nodes);
