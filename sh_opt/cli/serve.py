@@ -39,13 +39,21 @@ def add_db_command(sub: Any, name: str, help: str) -> argparse.ArgumentParser:
 
 
 @contextmanager
-def db_session(args: Any) -> Iterator[Any]:
+def db_session(args: Any, *, create: bool = True) -> Iterator[Any]:
     """A session on the ``--data``/``--db`` database, for ``token`` and ``user``.
 
     Commits when the block ends; a refusal of the service (``ApiError``) becomes a
     ``ValueError`` with its message (the CLI's one line on stderr, exit 2); the database is
-    closed in every case.
+    closed in every case. ``create=False`` (the commands that only read or revoke) refuses a
+    ``--data`` folder without the SQLite file instead of creating an empty one: a mistyped
+    folder is an error, not an empty list.
     """
+    if not create and not args.db:
+        from pathlib import Path
+
+        if not (Path(args.data) / "service.sqlite3").is_file():
+            raise FileNotFoundError(f"--data {args.data}: no hunt data there (no "
+                                    "service.sqlite3); sh-opt serve or token add creates it")
     db = open_database(args)
     from ..service.errors import ApiError
 

@@ -37,7 +37,7 @@ def run(args: Any) -> int:
     from ..service import accounts, services
     from ..service.errors import ApiError
 
-    with db_session(args) as s:
+    with db_session(args, create=args.token_command == "add") as s:
         if args.token_command == "add":
             _, token = accounts.add_token(s, args.name, args.role)
             s.commit()

@@ -39,7 +39,7 @@ def run(args: Any) -> int:
             raise ValueError("no password on standard input")
     from ..service import services
 
-    with db_session(args) as s:
+    with db_session(args, create=args.user_command == "add") as s:
         if args.user_command == "add":
             user = services.create_user(s, args.name, args.role, password)
             s.commit()

@@ -107,6 +107,21 @@ def test_errors_exit_2_with_one_line(tmp_path, capsys, argv, msg):
     assert err.count("\n") == 1 and "Traceback" not in err
 
 
+@pytest.mark.parametrize("argv", [["token", "list"], ["token", "revoke", "sho_x"],
+                                  ["user", "list"]])
+def test_listing_a_mistyped_data_folder_is_an_error_not_an_empty_database(
+        tmp_path, capsys, argv):
+    """`token list --data typo` created typo/service.sqlite3 and listed nothing (exit 0); the
+    commands that only read or revoke now refuse a folder without the database: exit 2, one
+    line naming it, nothing created."""
+    data = tmp_path / "typo"
+    assert main([*argv, "--data", str(data)]) == 2
+    err = capsys.readouterr().err
+    assert err.strip() == (f"sh-opt: error: --data {data}: no hunt data there (no "
+                           "service.sqlite3); sh-opt serve or token add creates it")
+    assert not data.exists()
+
+
 def test_an_unusable_database_url_creates_no_data_folder(tmp_path, capsys):
     """`serve --db bogus://x --data DIR`: exit 2, one line, and DIR is not created (it was
     created before the URL was tried, which then failed with a traceback)."""
