@@ -10,13 +10,15 @@ the way: states, arrangements or memory), and ``--method auto`` then falls back 
 Monte-Carlo. ``--json`` prints a JSON array with one object per policy, with the keys of
 ``simulate --json`` (``method`` is "exact", ``n_hunts`` null and the interval collapses to the
 value; ``path`` is the file as given); ``--out FILE`` also writes it, atomically: JSON for
-``*.json``, else CSV (one row per policy, without the distribution). A policy that cannot
+``*.json``, Parquet for ``*.parquet``, else CSV (one row per policy, without the
+distribution; ``simulate --out`` chooses the same way). A policy that cannot
 run is skipped as in ``simulate`` (stderr, exit 1).
 """
 
 from __future__ import annotations
 
 import argparse
+import io
 import json
 from pathlib import Path
 from typing import Any
@@ -29,6 +31,7 @@ from ..exact.evaluate import METHODS, Evaluation, evaluate
 from ..formats import read_instance
 from ..limits import check_hunts, format_bytes, parse_bytes
 from ..simulate import ROW_BYTES, SKIPPED
+from ._out import check_out
 from .simulate import (
     _clean,
     _positive,
@@ -60,7 +63,8 @@ def add_parser(subparsers: Any) -> None:
                    help="memory budget of the exact enumeration, e.g. 2G or 500M (default "
                         f"{format_bytes(MAX_MEMORY)})")
     p.add_argument("--out", metavar="FILE", default=None,
-                   help="also write the records: JSON if FILE ends in .json, else CSV")
+                   help="also write the records: JSON if FILE ends in .json, Parquet if "
+                        "in .parquet, else CSV")
     p.set_defaults(run=run)
 
 
@@ -106,16 +110,23 @@ def human_report(evaluations: list[Evaluation]) -> str:
 
 
 def write_records(recs: list[dict[str, Any]], path: str) -> None:
-    """Write the records atomically: JSON for ``*.json``, else CSV without the distribution."""
+    """Write the records atomically: JSON for ``*.json``, else one row per policy without
+    the distribution, Parquet for ``*.parquet`` and CSV otherwise."""
     if path.lower().endswith(".json"):
         atomic_write(path, json.dumps(recs, indent=2) + "\n")
+        return
+    flat = pd.DataFrame([{k: v for k, v in r.items() if k != "distribution"} for r in recs])
+    if path.lower().endswith(".parquet"):
+        buf = io.BytesIO()
+        flat.to_parquet(buf, index=False)
+        atomic_write(path, buf.getvalue())
     else:
-        flat = pd.DataFrame([{k: v for k, v in r.items() if k != "distribution"} for r in recs])
         atomic_write(path, flat.to_csv(index=False))
 
 
 def run(args: argparse.Namespace) -> int:
     names = policy_names(args.policy)
+    check_out(args.out)
     instance = read_instance(args.path)
     check_hunts(args.hunts, 8 * instance.n_objects + 300 + ROW_BYTES)  # at once, any method
     evaluations, skipped = [], {}

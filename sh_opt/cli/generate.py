@@ -11,7 +11,8 @@ is printed (JSON unless ``--format`` says otherwise); ``--out`` writes atomicall
 A suite: ``--count C`` makes C instances with the seeds S, S+1, ..., S+C-1. Then ``--out``
 is either a folder (an existing one, or a path ending in ``/``, which is created), where each
 instance goes to ``<name>.<ext>`` (``<ext>`` of ``--format``, default json), or a file pattern
-holding ``{i}`` (0, 1, ...) and/or ``{seed}``, e.g. ``suite/g-{seed}.json``. ``--name`` may
+holding ``{i}`` (0, 1, ...) and/or ``{seed}``, e.g. ``suite/g-{seed}.json`` (its folders are
+created too). ``--name`` may
 hold ``{i}`` and ``{seed}`` too; without either, ``-s<seed>`` is appended to keep the names
 apart (the default name ``gen-n<N>-k<K>-s<seed>`` already holds the seed). Every parameter
 is checked, and every target computed, before the first file is written.
@@ -24,6 +25,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 from pathlib import Path
 from typing import Any
 
@@ -34,6 +36,12 @@ from ..generate import generate
 __all__ = ["add_parser", "run", "targets"]
 
 _PLACEHOLDERS = ("{i}", "{seed}")
+
+#: ``sh_opt.generate``'s keywords and the flags that set them (its messages name keywords).
+_FLAGS = {"n_nodes": "--nodes", "n_objects": "--objects", "min_locations": "--min-locations",
+          "max_locations": "--max-locations", "alpha": "--alpha", "square": "--square",
+          "seed": "--seed"}
+_KEYWORD = re.compile(r"\b(" + "|".join(_FLAGS) + r")\b(=?)")  # max_locations=3: --max-locations 3
 
 
 def add_parser(subparsers: Any) -> None:
@@ -122,7 +130,13 @@ def run(args: Any) -> int:
                         args.alpha, args.square, seed, name,
                         exclude_start=args.exclude_start, disjoint=args.disjoint)
 
-    first = make(seeds[0], names[0])  # every parameter checked before anything is written
+    try:  # every parameter checked before anything is written
+        first = make(seeds[0], names[0])
+    except ValueError as exc:  # the library names keywords; the command line names flags
+        if isinstance(exc, InstanceError):
+            raise
+        raise ValueError(_KEYWORD.sub(lambda m: _FLAGS[m.group(1)] + " " * len(m.group(2)),
+                                      str(exc))) from None
     if not args.out:
         print(fmt.dumps(first), end="")
         return 0
@@ -134,6 +148,9 @@ def run(args: Any) -> int:
     paths = targets(args.out, seeds, real_names, ext)
     if folder:
         Path(args.out).mkdir(parents=True, exist_ok=True)
+    elif any(ph in args.out for ph in _PLACEHOLDERS):  # a pattern: its folders too
+        for parent in sorted({p.parent for p in paths}):
+            parent.mkdir(parents=True, exist_ok=True)
     for k, (seed, name, path) in enumerate(zip(seeds, names, paths, strict=True)):
         inst = first if k == 0 else make(seed, name)
         try:

@@ -101,7 +101,7 @@ def test_generate_bad_parameter_exits_2_and_writes_nothing(tmp_path, capsys):
     out = tmp_path / "g.json"
     assert main(["generate", "--nodes", "2", "--seed", "0", "--out", str(out)]) == 2
     line = _one_error_line(capsys.readouterr().err)
-    assert "max_locations=3 needs 3 distinct nodes, but only 2" in line
+    assert "--max-locations 3 needs 3 distinct nodes, but only 2" in line
     assert list(tmp_path.iterdir()) == []
 
 
@@ -222,6 +222,23 @@ def test_generate_count_with_a_pattern_and_a_name(tmp_path):
     assert read(tmp_path / "g-1.dat") == generate(4, seed=3, name="h3")
 
 
+def test_generate_count_with_a_pattern_creates_its_folder(tmp_path, monkeypatch):
+    """The README's `--out 'suite/g-{seed}.json'` in a fresh folder: `suite/` is created, as
+    it is for `--out suite/` (it used to fail: "no folder 'suite'")."""
+    monkeypatch.chdir(tmp_path)
+    assert main(["generate", "--nodes", "4", "--count", "2", "--seed", "0", "--out",
+                 "suite/g-{seed}.json"]) == 0
+    assert sorted(p.name for p in (tmp_path / "suite").iterdir()) == ["g-0.json", "g-1.json"]
+    assert read(tmp_path / "suite" / "g-1.json") == generate(4, seed=1)
+
+
+def test_generate_count_with_a_bad_pattern_creates_no_folder(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(["generate", "--nodes", "4", "--count", "2", "--out", "s/g-{i}-{j}.json"]) == 2
+    assert "bad --out pattern" in _one_error_line(capsys.readouterr().err)
+    assert list(tmp_path.iterdir()) == []
+
+
 @pytest.mark.parametrize(("args", "fragment"), [
     (["--count", "2", "--out", "one.json"], "--count 2 needs --out to be a folder"),
     (["--count", "2"], "--count 2 needs --out"),
@@ -251,7 +268,23 @@ def test_generate_a_billion_nodes_is_refused_at_once(tmp_path, capsys):
     t0 = time.perf_counter()
     assert main(["generate", "--nodes", "1000000000", "--out", str(tmp_path / "g.json")]) == 2
     assert time.perf_counter() - t0 < 1.0
-    assert "n_nodes must be at most 5000" in _one_error_line(capsys.readouterr().err)
+    assert "--nodes must be at most 5000" in _one_error_line(capsys.readouterr().err)
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(("args", "line"), [
+    (["--nodes", "0"], "--nodes must be at least 1, got 0"),
+    (["--nodes", "5", "--objects", "0"], "--objects must be at least 1, got 0"),
+    (["--nodes", "5", "--min-locations", "3", "--max-locations", "2"],
+     "--min-locations (3) exceeds --max-locations (2)"),
+    (["--nodes", "5", "--alpha", "-1"], "--alpha must be positive and finite, got -1.0"),
+    (["--nodes", "5", "--seed", "-2"], "--seed must be at least 0, got -2"),
+])
+def test_generate_names_its_flags_in_a_refusal(tmp_path, capsys, monkeypatch, args, line):
+    """The command line says `--nodes`, not the library's `n_nodes`; one line, no file."""
+    monkeypatch.chdir(tmp_path)
+    assert main(["generate", *args, "--out", "g.json"]) == 2
+    assert _one_error_line(capsys.readouterr().err).startswith(f"sh-opt: error: {line}")
     assert list(tmp_path.iterdir()) == []
 
 
@@ -268,3 +301,16 @@ def test_convert_json_describes_what_was_written(tmp_path, capsys):
                    "to": "graphml", "name": "tiny", "n_nodes": 4, "n_objects": 2,
                    "cost_kind": "edges"}
     assert read(out) == read(DATA / "tiny.dat")
+
+
+@pytest.mark.parametrize("option", [["--beta", "2"], ["--rule", "uniform"], ["--markets", "0"],
+                                    ["--products", "1"], ["--seed", "3"]])
+def test_convert_refuses_tpp_options_on_a_hunt_file(tmp_path, capsys, option):
+    """`convert lab.json out.json --beta 2`: the option would be ignored without a word (it
+    applies to .tpp input only); now exit 2, one line naming the file and option, no file."""
+    out = tmp_path / "out.json"
+    assert main(["convert", str(PAPER / "lab.json"), str(out), *option]) == 2
+    line = _one_error_line(capsys.readouterr().err)
+    assert line.startswith(f"sh-opt: error: {PAPER / 'lab.json'}: {option[0]} ")
+    assert "TPPLIB (.tpp) input" in line
+    assert not out.exists()
