@@ -23,6 +23,7 @@ from typing import Any
 
 from ..instance import Instance
 from ..tpp import DISTANCE_RULES, RULES, TPPInstance, read_tpp, solve, to_hunt
+from ._out import check_out
 
 __all__ = ["add_parser", "run", "convert_options", "convert_tpp"]
 
@@ -75,22 +76,10 @@ def _info(tpp: TPPInstance) -> dict[str, Any]:
     }
 
 
-def _check_out(path: str) -> None:
-    """Refuse an output path that cannot be written before any (long) solve starts."""
-    from pathlib import Path
-
-    p = Path(path)
-    if p.is_dir():
-        raise ValueError(f"--out {path!r}: it is a folder")
-    folder = p.parent if str(p.parent) else Path(".")
-    if not folder.is_dir():
-        raise ValueError(f"--out {path!r}: no folder {str(folder)!r}")
-
-
 def run(args: argparse.Namespace) -> int:
     out = getattr(args, "out", None)
     if out is not None:
-        _check_out(out)
+        check_out(out)  # before any (long) solve starts
     results: list[dict[str, Any]] = []
     for path in args.files:
         tpp = read_tpp(path, distance=args.distance)

@@ -71,7 +71,8 @@ def test_solve_out_writes_the_json_list_atomically(tmp_path, capsys):
     bad = tmp_path / "missing" / "r.json"
     assert main(["tpp", "solve", str(DATA / "tiny.tpp"), "--out", str(bad)]) == 2
     captured = capsys.readouterr()
-    assert captured.out == "" and captured.err.count("\n") == 1 and "--out" in captured.err
+    assert captured.out == "" and captured.err.count("\n") == 1
+    assert str(bad) in captured.err and "no folder" in captured.err
     assert not bad.parent.exists()
 
 

@@ -37,6 +37,20 @@ def _separated_rows(t, open_path: bool, seed: int, families: tuple[str, ...], fa
     return m, [r for fam, r in m.record if fam == family]
 
 
+def _cut_loop(t, open_path: bool, families: tuple[str, ...] = ("link", "gsec", "conn", "cover"),
+              rounds: int = 30) -> Model:
+    """The model of ``t`` after a root cut loop (separate at the LP point until nothing is
+    violated, at most ``rounds`` times), its last LP solved."""
+    m = Model(t.dist, 0, t.price, t.quantity, t.demand, open_path)
+    for _ in range(rounds):
+        m.h.run()
+        x, y, z = m.split(np.asarray(m.h.getSolution().col_value))
+        if m.separate(x, y, integral=False, families=families, z=z) == 0:
+            break
+    m.h.run()
+    return m
+
+
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(tiny_tpps())
 def test_every_flow_cover_holds_at_every_feasible_purchase(case):
@@ -116,14 +130,7 @@ def test_knapsack_min_is_the_least_cost_set():
 def test_purge_slack_deletes_only_slack_rows_and_frees_their_keys():
     """After the root loop, purging keeps the LP value, deletes only cut rows, removes their
     keys from the pool (so they can be separated again) and keeps the keys of the rest."""
-    t = _random_tpp(np.random.default_rng(8), 12, 4, True)
-    m = Model(t.dist, 0, t.price, t.quantity, t.demand, False)
-    for _ in range(30):
-        m.h.run()
-        x, y, _ = m.split(np.asarray(m.h.getSolution().col_value))
-        if m.separate(x, y, integral=False) == 0:
-            break
-    m.h.run()
+    m = _cut_loop(_random_tpp(np.random.default_rng(8), 12, 4, True), False)
     value = m.h.getInfo().objective_function_value
     rows, keys = m.h.getNumRow(), set(m.cut_keys)
     gone = m.purge_slack()
@@ -315,14 +322,7 @@ def test_row_of_rebuilds_every_pool_row_exactly(seed, monkeypatch):
 def test_add_pool_rows_puts_purged_rows_back():
     """Purged rows come back by key, identical, after the current rows; keys already in the
     pool are not added twice; the LP value is the one before the purge."""
-    t = _random_tpp(np.random.default_rng(8), 12, 4, True)
-    m = Model(t.dist, 0, t.price, t.quantity, t.demand, False)
-    for _ in range(30):
-        m.h.run()
-        x, y, _ = m.split(np.asarray(m.h.getSolution().col_value))
-        if m.separate(x, y, integral=False) == 0:
-            break
-    m.h.run()
+    m = _cut_loop(_random_tpp(np.random.default_rng(8), 12, 4, True), False)
     value = m.h.getInfo().objective_function_value
     before = list(m.row_keys)
     rows_before = {k: _lp_row(m, m.n_base_rows + i) for i, k in enumerate(before)}
@@ -354,13 +354,7 @@ def test_a_stored_basis_restores_on_a_pool_that_lacks_its_tight_rows():
         rng = np.random.default_rng(300 + seed)
         t = _random_tpp(rng, int(rng.integers(9, 13)), int(rng.integers(3, 6)), seed % 2 == 0)
         open_path = seed % 3 == 0
-        a = Model(t.dist, 0, t.price, t.quantity, t.demand, open_path)
-        for _ in range(30):
-            a.h.run()
-            x, y, z = a.split(np.asarray(a.h.getSolution().col_value))
-            if a.separate(x, y, integral=False, families=(*ALL, "pconn"), z=z) == 0:
-                break
-        a.h.run()
+        a = _cut_loop(t, open_path, (*ALL, "pconn"))
         value = a.h.getInfo().objective_function_value
         saved = _save_basis(a, a.h)
         assert saved is not None
