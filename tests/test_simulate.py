@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 import sh_opt
 from sh_opt import Instance, PolicyError, run_hunt
 from sh_opt.cli import main
+from sh_opt.defaults import N_HUNTS
 from sh_opt.policies import Policy, get
 from sh_opt.simulate import (
     COLUMNS,
@@ -358,9 +359,8 @@ def test_demo_json_mean_equals_the_simulator(lab_file, capsys):
     assert rec["mc_expected_cost"] == pytest.approx(df.cost.mean())
 
 
-def test_cli_stored_arrangements_are_labelled_and_compared_fairly(tmp_path, lab, capsys):
-    """--arrangements stored: one hunt per stored run, method "stored-arrangements", no seed;
-    the paired comparison is against the best policy that does not see the arrangement."""
+def _runs_file(tmp_path, lab):
+    """The lab with three stored arrangements ("run0".."run2"), written to runs.json."""
     data = lab.to_dict()
     data["arrangements"] = [
         {"name": f"run{i}", "placement": {"plant": p, "bear": "whiteboard",
@@ -369,6 +369,13 @@ def test_cli_stored_arrangements_are_labelled_and_compared_fairly(tmp_path, lab,
     ]
     path = tmp_path / "runs.json"
     sh_opt.write(Instance.from_dict(data), path)
+    return path
+
+
+def test_cli_stored_arrangements_are_labelled_and_compared_fairly(tmp_path, lab, capsys):
+    """--arrangements stored: one hunt per stored run, method "stored-arrangements", no seed;
+    the paired comparison is against the best policy that does not see the arrangement."""
+    path = _runs_file(tmp_path, lab)
     argv = ["simulate", str(path), "--arrangements", "stored", "--policy", "prob-prox",
             "--policy", "offline-optimal"]
     assert main([*argv, "--json"]) == 0
@@ -380,6 +387,19 @@ def test_cli_stored_arrangements_are_labelled_and_compared_fairly(tmp_path, lab,
     text = capsys.readouterr().out
     assert "the given arrangements, one hunt each" in text
     assert "against the best mean (prob-prox)" in text
+
+
+@pytest.mark.parametrize("hunts", ["50", str(N_HUNTS)])  # the default too: given is given
+def test_cli_hunts_with_stored_arrangements_is_refused_not_ignored(tmp_path, lab, capsys, hunts):
+    """--hunts N with --arrangements stored (one hunt per stored run) would be ignored: it is
+    refused, exit 2, one line naming both options; nothing printed or written."""
+    path, out = _runs_file(tmp_path, lab), tmp_path / "rows.csv"
+    assert main(["simulate", str(path), "--arrangements", "stored", "--hunts", hunts,
+                 "--policy", "prob-prox", "--out", str(out)]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == "" and not out.exists()
+    assert captured.err == (f"sh-opt: error: --hunts {hunts} and --arrangements stored do not go "
+                            "together: stored arrangements run one hunt each\n")
 
 
 def random_map(seed: int, n_nodes: int, n_objects: int) -> Instance:
@@ -468,14 +488,19 @@ def test_cli_all_skips_a_policy_that_cannot_run(lab_file, capsys, monkeypatch):
         assert (f"\n{name} " in out) == (name != Refuses.name)
 
 
-def test_hunts_and_max_states_defaults_are_one_constant_across_commands():
-    """simulate, evaluate and demo share sh_opt.defaults (N_HUNTS, MAX_STATES)."""
+def test_hunts_and_max_states_defaults_are_one_constant_across_commands(lab_file, capsys):
+    """simulate, evaluate and demo share sh_opt.defaults (N_HUNTS, MAX_STATES); simulate
+    parses an absent --hunts as None (so that a given one can be refused with --arrangements
+    stored) and then runs N_HUNTS hunts."""
     from sh_opt.cli import build_parser
-    from sh_opt.defaults import MAX_STATES, N_HUNTS
+    from sh_opt.defaults import MAX_STATES
 
     parser = build_parser()
-    for argv in (["simulate", "x"], ["evaluate", "x"], ["demo"]):
+    for argv in (["evaluate", "x"], ["demo"]):
         assert parser.parse_args(argv).hunts == N_HUNTS, argv
+    assert parser.parse_args(["simulate", "x"]).hunts is None
+    assert main(["simulate", str(lab_file), "--policy", "proximity", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)[0]["n_hunts"] == N_HUNTS
     assert parser.parse_args(["evaluate", "x"]).max_states == MAX_STATES
     assert sh_opt.evaluate.__kwdefaults__["n_hunts"] == N_HUNTS
     assert sh_opt.evaluate.__kwdefaults__["max_states"] == MAX_STATES

@@ -9,7 +9,7 @@ the policy with the lowest mean among those that do not see the arrangement); ``
 prints a JSON array with one object per policy; ``--out`` also writes the per-hunt rows (CSV,
 or Parquet for a ``.parquet`` name), atomically. ``--arrangements stored`` runs the
 instance's stored arrangements (e.g. the robot runs) instead, one hunt each; its JSON
-``method`` is then ``"stored-arrangements"``.
+``method`` is then ``"stored-arrangements"``, and ``--hunts`` with it is refused (exit 2).
 
 A policy that cannot run on the instance (it refuses it, loops, or needs a missing optional
 dependency) is skipped: its reason goes to stderr as ``sh-opt: policy 'NAME' skipped: ...``,
@@ -60,7 +60,9 @@ def add_parser(subparsers: Any) -> None:
         "--out", metavar="FILE", default=None,
         help="also write the per-hunt rows: CSV, or Parquet if FILE ends in .parquet",
     )
-    p.set_defaults(run=run)
+    # None = not given (the default N_HUNTS applies): a given --hunts is refused with
+    # --arrangements stored rather than ignored
+    p.set_defaults(run=run, hunts=None)
 
 
 def add_common_options(p: argparse.ArgumentParser, hunts: int = N_HUNTS) -> None:
@@ -225,13 +227,16 @@ def write_rows(df: pd.DataFrame, path: str) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.arrangements and args.hunts is not None:
+        raise ValueError(f"--hunts {args.hunts} and --arrangements {args.arrangements} do not go "
+                         "together: stored arrangements run one hunt each")
     names = policy_names(args.policy)
     check_out(args.out)
     instance = read_instance(args.path)
     df = simulate(
         instance,
         names,
-        n_hunts=None if args.arrangements else args.hunts,
+        n_hunts=None if args.arrangements else (N_HUNTS if args.hunts is None else args.hunts),
         seed=args.seed,
         movement=args.movement,
         arrangements=args.arrangements,
