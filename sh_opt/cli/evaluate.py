@@ -27,6 +27,7 @@ import pandas as pd
 
 from .._io import atomic_write
 from ..defaults import MAX_ARRANGEMENTS, MAX_MEMORY, MAX_STATES
+from ..errors import PolicyError
 from ..exact.evaluate import METHODS, Evaluation, evaluate
 from ..formats import read_instance
 from ..limits import check_hunts, format_bytes, parse_bytes
@@ -36,6 +37,7 @@ from .simulate import (
     _clean,
     _positive,
     add_common_options,
+    cli_reason,
     format_table,
     policy_names,
     report_skipped,
@@ -138,9 +140,13 @@ def run(args: argparse.Namespace) -> int:
                 max_memory=args.max_memory, n_hunts=args.hunts, seed=args.seed,
             ))
         except SKIPPED as exc:
-            if len(names) == 1:
-                raise  # the one policy asked for: an error (exit 2), not a skip
-            skipped[name] = exc.for_cli() if hasattr(exc, "for_cli") else str(exc)
+            reason = cli_reason(name, exc.for_cli() if hasattr(exc, "for_cli") else str(exc),
+                                "evaluate")
+            if len(names) == 1:  # the one policy asked for: an error (exit 2), not a skip
+                if isinstance(exc, PolicyError) and reason != str(exc):
+                    raise PolicyError(reason) from None
+                raise
+            skipped[name] = reason
     report_skipped(skipped)
     if not evaluations:
         return 2

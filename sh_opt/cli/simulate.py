@@ -33,15 +33,17 @@ import pandas as pd
 
 from .._io import atomic_write
 from ..defaults import N_HUNTS
+from ..errors import PolicyError
 from ..formats import read_instance
 from ..hunt import MOVEMENTS
 from ..policies import get, resolve_specs
+from ..policies.bayes import MAX_NODES_HINT
 from ..simulate import simulate
 from ..stats import paired_tests, summarize
 from ._out import check_out
 
 __all__ = ["add_parser", "run", "summary_records", "format_table", "policy_names",
-           "report_skipped"]
+           "report_skipped", "cli_reason"]
 
 
 def add_parser(subparsers: Any) -> None:
@@ -100,6 +102,18 @@ def report_skipped(skipped: dict[str, str]) -> None:
     """One stderr line per skipped policy: ``sh-opt: policy 'NAME' skipped: reason``."""
     for name, reason in skipped.items():
         print(f"sh-opt: policy {name!r} skipped: {reason}", file=sys.stderr)
+
+
+def cli_reason(name: str, reason: str, command: str) -> str:
+    """Why policy ``name`` cannot run, said for ``sh-opt COMMAND`` (simulate, evaluate): the
+    policy's Python advice to raise ``max_nodes``, a setting these commands have no option
+    for, becomes what can be done (``sh-opt batch --policy-param``, or the Python keyword)."""
+    if not reason.endswith(MAX_NODES_HINT):
+        return reason
+    return (reason.removesuffix(MAX_NODES_HINT)
+            + f"sh-opt {command} has no option for max_nodes: run sh-opt batch PATH --policy "
+              f"{name} --policy-param {name}.max_nodes=N, or from Python pass "
+              f"sh_opt.policies.get({name!r}, max_nodes=N)")
 
 
 def _clean(x: Any) -> Any:
@@ -233,17 +247,23 @@ def run(args: argparse.Namespace) -> int:
     names = policy_names(args.policy)
     check_out(args.out)
     instance = read_instance(args.path)
-    df = simulate(
-        instance,
-        names,
-        n_hunts=None if args.arrangements else (N_HUNTS if args.hunts is None else args.hunts),
-        seed=args.seed,
-        movement=args.movement,
-        arrangements=args.arrangements,
-        on_error="skip" if len(names) > 1 else "raise",  # one policy: its error is the error
-    )
+    try:
+        df = simulate(
+            instance,
+            names,
+            n_hunts=None if args.arrangements else (N_HUNTS if args.hunts is None else args.hunts),
+            seed=args.seed,
+            movement=args.movement,
+            arrangements=args.arrangements,
+            on_error="skip" if len(names) > 1 else "raise",  # one policy: its error is the error
+        )
+    except PolicyError as exc:
+        reason = cli_reason(names[0], str(exc), "simulate")
+        if reason == str(exc):
+            raise
+        raise PolicyError(reason) from None
     skipped = df.attrs.get("skipped", {})
-    report_skipped(skipped)
+    report_skipped({n: cli_reason(n, r, "simulate") for n, r in skipped.items()})
     if df.empty:
         return 2
     if args.out:

@@ -47,10 +47,16 @@ __all__ = [
     "unfinished_probabilities",
     "open_loop_values",
     "brute_force_values",
+    "MAX_NODES_HINT",
 ]
 
 
 ENGINES = ("numba", "numpy")
+
+#: The end of the refusal of too many candidate nodes: the Python advice (``max_nodes`` is a
+#: keyword of the policy); a command line that has no such option rewrites it
+#: (:func:`sh_opt.cli.simulate.cli_reason`).
+MAX_NODES_HINT = "raise max_nodes if you mean it"
 
 
 class LivePlacements(NamedTuple):
@@ -283,7 +289,7 @@ class _OpenLoop(Policy):
         if m > limit:
             raise PolicyError(
                 f"policy {self.name!r}: {m} candidate nodes on {instance.name or 'the instance'!r}"
-                f" exceed max_nodes={limit} ({self._growth(m)}); raise max_nodes if you mean it"
+                f" exceed max_nodes={limit} ({self._growth(m)}); {MAX_NODES_HINT}"
             )
 
     def choose(self, belief: Belief) -> int:
