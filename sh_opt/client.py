@@ -149,7 +149,12 @@ class Client:
         parts = urllib.parse.urlsplit(self.url)
         self._https = parts.scheme == "https"
         self._host = parts.hostname or ""
-        self._port = parts.port
+        if not self._host:
+            raise ValueError(f"server URL has no host: {url!r}")
+        try:
+            self._port = parts.port
+        except ValueError as exc:  # not a number, or out of range
+            raise ValueError(f"server URL {url!r}: {exc}") from None
         self._base = parts.path.rstrip("/")
         self._local = threading.local()
         self.keep_alive = keep_alive

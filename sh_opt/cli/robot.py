@@ -48,18 +48,23 @@ def run(args: Any) -> int:
     from ..client import Client, ClientError, run_simulated_hunt
     from ..policies import get
 
+    # every purely local argument is checked before anything is sent
+    if args.hunt < 1:
+        raise ValueError(f"--hunt must be a hunt id (1 or more), got {args.hunt}")
+    if args.retries < 0:
+        raise ValueError(f"--retries must be >= 0, got {args.retries}")
+    if not args.wait_verdicts >= 0:  # also NaN
+        raise ValueError(f"--wait-verdicts must be >= 0 seconds, got {args.wait_verdicts}")
     token = args.token or os.environ.get("SH_OPT_TOKEN")
     if not token:
         raise ValueError("give --token or set SH_OPT_TOKEN")
-    get(args.policy)  # an unknown policy fails before anything is sent
+    get(args.policy)  # an unknown policy
     world = None
     if args.world:
         from ..formats import read_instance
 
         world = read_instance(args.world)
-    if args.retries < 0:
-        raise ValueError(f"--retries must be >= 0, got {args.retries}")
-    client = Client(args.server, token, retries=args.retries)
+    client = Client(args.server, token, retries=args.retries)  # checks the URL, sends nothing
     try:
         result = run_simulated_hunt(client, args.hunt, args.policy, seed=args.seed,
                                     movement=args.movement, world=world)
