@@ -377,9 +377,20 @@ def _objects(raw: Any, index: Mapping[str, int]) -> tuple[HuntObject, ...]:
             placements.append(Placement(nodes=key, prob=_as_prob(pl.get("p"), pw)))
         total = math.fsum(p.prob for p in placements)
         if abs(total - 1.0) > PROB_TOL:
-            raise InstanceError(f"probabilities sum to {total!r}, expected 1", field=where)
+            raise InstanceError(f"probabilities sum to {readable_sum(total)}, expected 1",
+                                field=where)
         out.append(HuntObject(name=name, placements=tuple(placements)))
     return tuple(out)
+
+
+def readable_sum(total: float) -> str:
+    """``total`` for a message: 12 significant digits (``0.9``, not ``0.8999999999999999``),
+    more (up to 17, exact) if those would print a sum that is not 1 as ``1``."""
+    for digits in range(12, 18):
+        text = f"{total:.{digits}g}"
+        if total == 1.0 or float(text) != 1.0:
+            return text
+    return repr(total)
 
 
 def _arrangements(

@@ -55,7 +55,10 @@ CASES = [
     ("dat-prob-sum", ".dat", dat("[distr]\nk a 1\nm b 0.5 a 0.4\n"), InstanceError, 5,
      ["object 'm'", "probabilities sum to 0.9, expected 1"]),
     ("dat-fraction-sum", ".dat", dat("[distr]\nm b 1/3 a 1/3\n"), InstanceError, 4,
-     ["object 'm'", "probabilities sum to 0.666"]),
+     ["object 'm'", "probabilities sum to 0.666666666667, expected 1"]),
+    # 0.3 + 0.3 + 0.3 is 0.8999999999999999 in floats: printed readably
+    ("dat-prob-sum-rounding", ".dat", "[map]\na* b 2\nb c 2\n[distr]\nm a 0.3 b 0.3 c 0.3\n",
+     InstanceError, 5, ["object 'm'", "probabilities sum to 0.9, expected 1"]),
     ("dat-fraction-by-zero", ".dat", dat("[distr]\nm b 1/0\n"), InstanceError, 4,
      ["object 'm' placement 0", "probability '1/0' is not a number"]),
     # ------------------------------------------------------------------ .dat: costs
@@ -305,3 +308,16 @@ def test_the_python_builders_refuse_bad_values_with_an_instance_error(build, fra
     with pytest.raises(InstanceError) as err:
         build()
     assert fragment in str(err.value)
+
+
+@pytest.mark.parametrize(("total", "text"), [
+    (0.8999999999999999, "0.9"), (0.9, "0.9"), (1 / 3 + 1 / 3, "0.666666666667"),
+    (0.99999999999, "0.99999999999"), (1 + 2e-9, "1.000000002"),
+    (0.9999999999999, "0.9999999999999"),  # 12 digits would say 1: 13 are shown
+    (1.0, "1"),
+])
+def test_a_probability_sum_is_printed_readably_and_never_as_1_unless_it_is(total, text):
+    from sh_opt._build import readable_sum
+
+    assert readable_sum(total) == text
+    assert (float(text) == 1.0) == (total == 1.0)
