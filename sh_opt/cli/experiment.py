@@ -62,8 +62,13 @@ def run(args: argparse.Namespace) -> int:
         print(f"sh-opt experiment: {exc}", file=sys.stderr)
         return 130
     print(result.summary.read_text(encoding="utf-8"))
-    print(f"wrote {result.summary}, {len(result.tables)} tables, {len(result.figures)} "
-          f"figures in {result.wall_time_s:.1f} s")
+    print(f"wrote {result.summary}, {_count(len(result.tables), 'table')}, "
+          f"{_count(len(result.figures), 'figure')} in {result.wall_time_s:.1f} s")
     for msg in result.failures:
         print(f"sh-opt experiment: failed: {msg}", file=sys.stderr)
     return 1 if result.failures else 0
+
+
+def _count(n: int, word: str) -> str:
+    """``"1 figure"``, ``"0 figures"``, ``"2 figures"``."""
+    return f"{n} {word}" if n == 1 else f"{n} {word}s"
