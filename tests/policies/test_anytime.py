@@ -136,12 +136,15 @@ def _length(c: np.ndarray, order) -> float:
 @settings(max_examples=40, deadline=None)
 @given(st.integers(1, 9), st.integers(0, 10_000), st.booleans())
 def test_held_karp_kernel_matches_the_routing_solver(m, seed, symmetric):
+    """The compiled Held–Karp of salesman-replan: the optimum and the very path of
+    ``held_karp_path`` (same tie rule)."""
     c = _matrix(seed, m, symmetric)
     e, first = np.ascontiguousarray(c[1:, 1:]), np.ascontiguousarray(c[0, 1:])
     order = kern.held_karp_order(e, first)
     assert sorted(order.tolist()) == list(range(m))
     ref = held_karp_path(c, 0, range(1, m + 1))
     assert _length(c, order) == pytest.approx(ref.cost, rel=1e-12)
+    assert tuple(int(i) + 1 for i in order) == tuple(ref.order[1:])  # the same path (b4a403c)
 
 
 @settings(max_examples=40, deadline=None)
