@@ -9,9 +9,15 @@ Exit codes: 0 every input and policy succeeded (a policy that does not fit an in
 *skipped*, reported, and is no failure); 1 some input files could not be read (they were
 skipped, the rest completed) or some policy or task failed (rows with status ``failed``);
 2 usage error (unknown policy, bad option, results file made with other settings, damaged
-journal, read-only output, or no argument names any instance file: then nothing is written);
+journal, read-only output, an ``--out`` whose folder does not exist, or no argument names any
+instance file: then nothing is written);
 130 interrupted (what had finished is stored: run the same
 command to resume).
+
+As with every command, ``--out`` must be in a folder that exists (``mkdir`` a fresh one
+first): the batch resumes by being run again with the same ``--out``, so a mistyped folder
+that were created would silently start the whole run afresh beside the results it meant to
+resume (with its own ``.run.json`` and journal) instead of saying so.
 """
 
 from __future__ import annotations
@@ -230,8 +236,10 @@ def _clean(x: Any) -> Any:
 def run(args: argparse.Namespace, prog: str = "sh-opt batch") -> int:
     """Run ``batch``; returns the exit code."""
     from ..batch.runner import BatchInterrupted, expand_inputs, run_batch
+    from ._out import check_out
 
     cfg = config_of(args)
+    check_out(args.out)  # a missing folder is refused, not created: see the module docstring
     sources, errors = expand_inputs(args.paths)
     if not sources:  # nothing to do: a typo, not a batch with failures; write no results file
         raise FileNotFoundError("; ".join(errors) or "no instance file given")

@@ -1,6 +1,7 @@
 """An output path that cannot be written is refused before any work: exit 2, one error line,
 nothing on stdout and no file (`bound --out nodir/b.json` used to print its bound, then fail;
-`solve` solved for its whole time limit first); and `evaluate --out x.parquet` is Parquet."""
+`solve` solved for its whole time limit first; `batch --out nodir/x.csv` created the folder);
+and `evaluate --out x.parquet` is Parquet."""
 
 from __future__ import annotations
 
@@ -21,7 +22,8 @@ def _must_not_run(*args, **kwargs):
 @pytest.fixture
 def no_work(monkeypatch):
     for module, name in [("sh_opt.exact.bound", "bound"), ("sh_opt.exact.solve", "solve"),
-                         ("sh_opt.cli.evaluate", "evaluate"), ("sh_opt.cli.simulate", "simulate")]:
+                         ("sh_opt.cli.evaluate", "evaluate"), ("sh_opt.cli.simulate", "simulate"),
+                         ("sh_opt.batch.runner", "run_batch")]:
         monkeypatch.setattr(importlib.import_module(module), name, _must_not_run)
 
 
@@ -32,6 +34,11 @@ def no_work(monkeypatch):
     (["evaluate", LAB, "--policy", "prob-prox", "--out", "nodir/e.json"], "nodir/e.json"),
     (["simulate", LAB, "--policy", "prob-prox", "--hunts", "10", "--out", "nodir/h.csv"],
      "nodir/h.csv"),
+    # batch too (it created the folder): a mistyped folder would start afresh, not resume
+    (["batch", LAB, "--policy", "prob-prox", "--no-progress", "--out", "nodir/x.csv"],
+     "nodir/x.csv"),
+    (["batch", LAB, "--policy", "prob-prox", "--no-progress", "--out", "nodir/x.parquet"],
+     "nodir/x.parquet"),
 ])
 def test_an_output_in_a_missing_folder_is_refused_before_any_work(
         argv, target, tmp_path, monkeypatch, capsys, no_work):
@@ -48,6 +55,7 @@ def test_an_output_in_a_missing_folder_is_refused_before_any_work(
     ["solve", LAB, "--time-limit", "1"],
     ["evaluate", LAB, "--policy", "prob-prox"],
     ["simulate", LAB, "--policy", "prob-prox", "--hunts", "10"],
+    ["batch", LAB, "--policy", "prob-prox", "--no-progress"],
 ])
 def test_an_output_that_is_a_folder_is_refused_before_any_work(
         command, tmp_path, monkeypatch, capsys, no_work):
