@@ -489,17 +489,20 @@ def test_cli_all_skips_a_policy_that_cannot_run(lab_file, capsys, monkeypatch):
 
 
 def test_hunts_and_max_states_defaults_are_one_constant_across_commands(lab_file, capsys):
-    """simulate, evaluate and demo share sh_opt.defaults (N_HUNTS, MAX_STATES); simulate
-    parses an absent --hunts as None (so that a given one can be refused with --arrangements
-    stored) and then runs N_HUNTS hunts."""
+    """simulate, evaluate and demo share sh_opt.defaults (N_HUNTS, MAX_STATES); simulate and
+    evaluate parse an absent --hunts as None (so that a given one can be refused with
+    --arrangements stored, or with --method exact) and then run N_HUNTS hunts."""
     from sh_opt.cli import build_parser
     from sh_opt.defaults import MAX_STATES
 
     parser = build_parser()
-    for argv in (["evaluate", "x"], ["demo"]):
-        assert parser.parse_args(argv).hunts == N_HUNTS, argv
-    assert parser.parse_args(["simulate", "x"]).hunts is None
+    assert parser.parse_args(["demo"]).hunts == N_HUNTS
+    for command in ("simulate", "evaluate"):
+        assert parser.parse_args([command, "x"]).hunts is None
     assert main(["simulate", str(lab_file), "--policy", "proximity", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)[0]["n_hunts"] == N_HUNTS
+    assert main(["evaluate", str(lab_file), "--policy", "proximity", "--method",
+                 "monte-carlo", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)[0]["n_hunts"] == N_HUNTS
     assert parser.parse_args(["evaluate", "x"]).max_states == MAX_STATES
     assert sh_opt.evaluate.__kwdefaults__["n_hunts"] == N_HUNTS

@@ -25,6 +25,7 @@ from __future__ import annotations
 import argparse
 import ast
 import json
+import re
 import sys
 from typing import Any
 
@@ -233,6 +234,19 @@ def _clean(x: Any) -> Any:
     return x
 
 
+def _with_cli_hint(msg: str) -> str:
+    """A skip message whose Python advice to raise ``max_nodes`` (:data:`MAX_NODES_HINT`)
+    becomes the flag that does it here, for the policy the message names."""
+    from ..policies.bayes import MAX_NODES_HINT
+
+    if MAX_NODES_HINT not in msg:
+        return msg
+    named = re.search(r"policy '([^']+)'", msg)
+    name = named.group(1) if named else "bayes-open-loop"
+    return (msg.replace(MAX_NODES_HINT, "raise max_nodes")
+            + f"; on the command line: --policy-param {name}.max_nodes=N")
+
+
 def run(args: argparse.Namespace, prog: str = "sh-opt batch") -> int:
     """Run ``batch``; returns the exit code."""
     from ..batch.runner import BatchInterrupted, expand_inputs, run_batch
@@ -251,10 +265,7 @@ def run(args: argparse.Namespace, prog: str = "sh-opt batch") -> int:
     for msg in result.notes:
         print(f"{prog}: note: {msg}", file=sys.stderr)
     for msg in result.skipped:
-        hint = ("; on the command line: --policy-param bayes-open-loop.max_nodes=N"
-                if "max_nodes" in msg else "")
-        print(f"{prog}: skipped: {msg.replace('raise max_nodes if you mean it', 'raise max_nodes')}"
-              f"{hint}", file=sys.stderr)
+        print(f"{prog}: skipped: {_with_cli_hint(msg)}", file=sys.stderr)
     for msg in result.failures:
         print(f"{prog}: failed: {msg}", file=sys.stderr)
     if result.n_resumed:

@@ -12,7 +12,8 @@ Monte-Carlo. ``--json`` prints a JSON array with one object per policy, with the
 value; ``path`` is the file as given); ``--out FILE`` also writes it, atomically: JSON for
 ``*.json``, Parquet for ``*.parquet``, else CSV (one row per policy, without the
 distribution; ``simulate --out`` chooses the same way). A policy that cannot
-run is skipped as in ``simulate`` (stderr, exit 1).
+run is skipped as in ``simulate`` (stderr, exit 1). ``--hunts`` is for the Monte-Carlo method
+(``auto``'s fallback included); with ``--method exact`` it is refused (exit 2), not ignored.
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ from typing import Any
 import pandas as pd
 
 from .._io import atomic_write
-from ..defaults import MAX_ARRANGEMENTS, MAX_MEMORY, MAX_STATES
+from ..defaults import MAX_ARRANGEMENTS, MAX_MEMORY, MAX_STATES, N_HUNTS
 from ..errors import PolicyError
 from ..exact.evaluate import METHODS, Evaluation, evaluate
 from ..formats import read_instance
@@ -67,7 +68,9 @@ def add_parser(subparsers: Any) -> None:
     p.add_argument("--out", metavar="FILE", default=None,
                    help="also write the records: JSON if FILE ends in .json, Parquet if "
                         "in .parquet, else CSV")
-    p.set_defaults(run=run)
+    # None = not given (N_HUNTS applies): with --method exact no hunt is simulated, so a
+    # given --hunts is refused rather than ignored (--seed still seeds the policies)
+    p.set_defaults(run=run, hunts=None)
 
 
 def _size(text: str) -> int:
@@ -130,14 +133,18 @@ def run(args: argparse.Namespace) -> int:
     names = policy_names(args.policy)
     check_out(args.out)
     instance = read_instance(args.path)
-    check_hunts(args.hunts, 8 * instance.n_objects + 300 + ROW_BYTES)  # at once, any method
+    if args.method == "exact" and args.hunts is not None:
+        raise ValueError(f"--hunts {args.hunts} and --method exact do not go together: the "
+                         "exact method simulates no hunt (--method auto or monte-carlo does)")
+    n_hunts = N_HUNTS if args.hunts is None else args.hunts
+    check_hunts(n_hunts, 8 * instance.n_objects + 300 + ROW_BYTES)  # at once, any method
     evaluations, skipped = [], {}
     for name in names:
         try:
             evaluations.append(evaluate(
                 instance, name, args.movement, method=args.method,
                 max_states=args.max_states, max_arrangements=args.max_arrangements,
-                max_memory=args.max_memory, n_hunts=args.hunts, seed=args.seed,
+                max_memory=args.max_memory, n_hunts=n_hunts, seed=args.seed,
             ))
         except SKIPPED as exc:
             reason = cli_reason(name, exc.for_cli() if hasattr(exc, "for_cli") else str(exc),

@@ -313,3 +313,16 @@ def test_a_setting_out_of_range_names_the_flag_on_the_command_line(
     assert not out.exists()
     with pytest.raises(ValueError, match=library.replace(".", r"\.")):
         BatchConfig(**{keyword: int(value)})
+
+
+def test_the_skip_hint_names_the_policy_that_was_skipped(tmp_path, capsys):
+    """The flag the skip line names is for the policy skipped (it said bayes-open-loop for
+    bayes-open-loop-brute too), and the Python advice is not left in the line."""
+    path = tmp_path / "g.json"
+    sh_opt.write(sh_opt.generate(5, seed=1), path)
+    for name in ("bayes-open-loop-brute", "bayes-open-loop"):
+        assert main(["batch", str(path), "--policy", name, "--policy", "proximity",
+                     "--policy-param", f"{name}.max_nodes=2", "--no-progress"]) == 0
+        line = next(t for t in capsys.readouterr().err.splitlines() if "skipped" in t)
+        assert line.endswith(f"; on the command line: --policy-param {name}.max_nodes=N")
+        assert "if you mean it" not in line

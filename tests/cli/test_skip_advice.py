@@ -31,7 +31,8 @@ def twelve(tmp_path):
 ])
 def test_too_many_nodes_says_what_the_command_line_can_do(twelve, capsys, command, others,
                                                           code, head):
-    assert main([command, twelve, "--policy", BRUTE, *others, "--hunts", "5"]) == code
+    hunts = ["--hunts", "5"] if command == "simulate" else []  # evaluate: exact, no hunts
+    assert main([command, twelve, "--policy", BRUTE, *others, *hunts]) == code
     line = next(t for t in capsys.readouterr().err.splitlines() if BRUTE in t)
     assert line.startswith(head)
     assert "exceed max_nodes=8" in line and "raise max_nodes" not in line

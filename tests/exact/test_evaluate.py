@@ -441,7 +441,9 @@ def test_cli_refuses_huge_hunt_counts_with_the_flag(tmp_path, capsys, command):
     from sh_opt.cli import main
 
     path = _write(tmp_path, _two_way())
-    assert main([command, path, "--policy", "proximity", "--hunts", "1000000000000"]) == 2
+    method = ["--method", "monte-carlo"] if command == "evaluate" else []  # exact: no hunts
+    assert main([command, path, "--policy", "proximity", *method,
+                 "--hunts", "1000000000000"]) == 2
     err = capsys.readouterr().err
     assert "--hunts 1000000000000 hunts need" in err and "lower --hunts" in err
     assert "n_hunts" not in err and "Traceback" not in err and err.count("\n") == 1
@@ -531,8 +533,9 @@ def test_cli_skips_a_policy_that_cannot_run_and_exits_1(tmp_path, capsys, monkey
     monkeypatch.setitem(base._REGISTRY, "test-refuses", Refuses)
     path = _write(tmp_path, _two_way())
     for command in ("simulate", "evaluate"):
+        hunts = ["--hunts", "50"] if command == "simulate" else []  # evaluate: exact
         rc = main([command, path, "--policy", "proximity", "--policy", "test-refuses",
-                   "--policy", "probability", "--hunts", "50", "--json"])
+                   "--policy", "probability", *hunts, "--json"])
         out, err = capsys.readouterr()
         assert rc == 1, command
         assert err == "sh-opt: policy 'test-refuses' skipped: policy 'test-refuses': no, " \
@@ -554,3 +557,28 @@ def test_the_exact_limits_are_one_checked_configuration():
             ExactLimits(**{name: 0})
         with pytest.raises(ValueError, match=f"{name} must be a positive integer"):
             evaluate(_two_way(), "proximity", **{name: 0})
+
+
+def test_cli_hunts_with_method_exact_is_refused_not_ignored(tmp_path, capsys):
+    """`evaluate --method exact --hunts N` simulates no hunt: refused (exit 2, one line naming
+    both options, nothing on stdout), not silently ignored; `--hunts` with `--method
+    monte-carlo` is used (`n_hunts` in the JSON), and without `--hunts` the default applies."""
+    import json
+
+    from sh_opt.cli import main
+    from sh_opt.defaults import N_HUNTS
+
+    path = _write(tmp_path, _two_way())
+    for n in ("50", str(N_HUNTS)):  # the default typed out is refused too: it was given
+        assert main(["evaluate", path, "--policy", "proximity", "--hunts", n]) == 2
+        cap = capsys.readouterr()
+        assert cap.out == "" and cap.err.count("\n") == 1 and "Traceback" not in cap.err
+        assert f"--hunts {n}" in cap.err and "--method exact" in cap.err
+    assert main(["evaluate", path, "--policy", "proximity", "--method", "monte-carlo",
+                 "--hunts", "50", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)[0]["n_hunts"] == 50
+    assert main(["evaluate", path, "--policy", "proximity", "--method", "monte-carlo",
+                 "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)[0]["n_hunts"] == N_HUNTS
+    assert main(["evaluate", path, "--policy", "proximity", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)[0]["method"] == "exact"
