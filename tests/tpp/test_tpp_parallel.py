@@ -116,3 +116,26 @@ def test_kick_search_never_worsens_and_is_deterministic():
         assert pc == pytest.approx(t.purchase_cost(route))
         assert math.isfinite(pc)
         assert rc + pc >= _brute_force(t, False) - 1e-9
+
+
+def test_every_node_of_the_parallel_tree_starts_from_its_parents_basis(hard_rule, monkeypatch):
+    """The basis travels with each child to whichever worker gets it, and that worker puts
+    back the tight rows its pool lacks: every node but the root is a warm start (with the
+    per-worker cache of before, a child given to the other worker started cold)."""
+    real = _milp.branch_and_cut_parallel
+    results = []
+
+    def spy(*args, **kw):
+        res = real(*args, **kw)
+        results.append(res)
+        return res
+
+    monkeypatch.setattr(_milp, "branch_and_cut_parallel", spy)
+    rng = np.random.default_rng(71)
+    for i in range(14):
+        t = _random_tpp(rng, int(rng.integers(6, 10)), int(rng.integers(2, 6)), False)
+        r = _raw(t, bool(i % 2), max_root_rounds=1, local_search=False, workers=2)
+        assert r.status == "OPTIMAL"
+    branched = [res for res in results if res.nodes > 1]
+    assert len(branched) >= 3
+    assert all(res.warm_starts == res.nodes - 1 for res in branched)
