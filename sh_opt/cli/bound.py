@@ -86,9 +86,7 @@ def run(args: argparse.Namespace) -> int:
     from ._out import check_out
 
     files = _files(args.paths)
-    if args.out and Path(args.out).is_dir():
-        raise IsADirectoryError(f"--out {args.out}: it is a folder")
-    check_out(args.out)
+    check_out(args.out)  # a folder, or no folder to write in: refused before any bound
     lines = []
     for path in files:
         instance = read_instance(path)

@@ -78,8 +78,7 @@ def _info(tpp: TPPInstance) -> dict[str, Any]:
 
 def run(args: argparse.Namespace) -> int:
     out = getattr(args, "out", None)
-    if out is not None:
-        check_out(out)  # before any (long) solve starts
+    check_out(out)  # before any (long) solve starts; None (info, no --out) passes
     results: list[dict[str, Any]] = []
     for path in args.files:
         tpp = read_tpp(path, distance=args.distance)
