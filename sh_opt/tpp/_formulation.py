@@ -236,7 +236,7 @@ class Model:
         if kind == "g":
             return self._gsec_row(np.frombuffer(key[1], bool), int(key[2]))
         if kind == "c":
-            return (2.0, math.inf, *self.cut_terms(np.frombuffer(key[1], bool)))
+            return self._conn_row(np.frombuffer(key[1], bool))
         if kind == "v":
             return self._cover_row(np.frombuffer(key[1], bool))
         if kind == "p":
@@ -340,6 +340,9 @@ class Model:
         if key in self.cut_keys:
             return None
         self._new_key(key)
+        return self._conn_row(t_mask)
+
+    def _conn_row(self, t_mask: np.ndarray) -> Row:
         return (2.0, math.inf, *self.cut_terms(t_mask))
 
     def cover_row(self, c_mask: np.ndarray) -> Row | None:
